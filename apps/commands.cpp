@@ -1,0 +1,200 @@
+#include "commands.hpp"
+
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+
+#include "kdskip/procedural.hpp"
+#include "util/report.hpp"
+
+namespace kdskip::cli {
+
+Volume InputOptions::load() const {
+    LoadOptions opt;
+    if (dims.empty() != type.empty()) throw Error("--dims and --type go together: give both or neither");
+    if (!dims.empty()) {
+        opt.dims = report::parse_dims(dims);
+        opt.type = parse_scalar_type(type);
+        if (!opt.type) throw Error("--type: unknown scalar type \"" + type + "\"");
+    }
+    return load_volume(volume, opt);
+}
+
+TransferFunction InputOptions::transfer_function() const {
+    if (!tf.empty()) return TransferFunction::load_paraview(tf, tf_name);
+    if (tf_name) throw Error("--tf-name needs --tf");
+    if (!alpha_range.empty()) {
+        auto r = report::parse_alpha_range(alpha_range);
+        return TransferFunction::alpha_range(r[0], r[1]);
+    }
+    throw Error("a transfer function is required: --tf FILE or --alpha-range LO:HI");
+}
+
+int resolve_threads(std::optional<int> requested) {
+    if (!requested) return omp_get_num_procs();
+    if (*requested < 1) throw Error("--threads must be at least 1, got " + std::to_string(*requested));
+    return *requested;
+}
+
+Mode resolve_mode(const std::string& name) {
+    auto m = parse_mode(name);
+    if (!m) throw Error("--mode: unknown mode \"" + name + "\" (voxel or cell)");
+    return *m;
+}
+
+namespace {
+
+void check_positive(int v, const char* option) {
+    if (v < 1) throw Error(std::string(option) + " must be at least 1, got " + std::to_string(v));
+}
+
+void print_summary(const Tree& tree, const PhaseTimes& t, const Builder& b, int repeat) {
+    std::printf("grid %lld x %lld x %lld (%s mode), %lld occupied cells\n", (long long)tree.grid_dims[0],
+                (long long)tree.grid_dims[1], (long long)tree.grid_dims[2], std::string(mode_name(b.mode())).c_str(),
+                (long long)tree.occupied);
+    std::printf("%zu nodes, %zu leaves, %.2f %% of the grid removed as empty space\n", tree.nodes.size(),
+                tree.leaves.size(), 100.0 * report::empty_space_removed(tree));
+    std::printf("builder %s, %d threads, %s%d rebuild%s: classify %.3f ms, index %.3f ms, split %.3f ms, total %.3f ms"
+                " (prepare %.3f ms)\n",
+                std::string(b.name()).c_str(), b.threads(), repeat > 1 ? "median of " : "", repeat,
+                repeat > 1 ? "s" : "", t.classify, t.index, t.split, t.total, t.prepare);
+    std::printf("auxiliary memory %.2f MiB\n", double(b.aux_bytes()) / (1024.0 * 1024.0));
+}
+
+}  // namespace
+
+int run_build(const BuildOptions& o) {
+    const Mode mode = resolve_mode(o.mode);
+    const int threads = resolve_threads(o.threads);
+    check_positive(o.dl, "--dl");
+    check_positive(o.leaf_div, "--leaf-div");
+    check_positive(o.gain_div, "--gain-div");
+    check_positive(o.repeat, "--repeat");
+    auto builder = make_builder(o.builder, threads);
+    const TreeParams params{o.dl, o.leaf_div, o.gain_div};
+    // The TF first: its errors are cheaper to find than a volume's.
+    const TransferFunction tf = o.input.transfer_function();
+    const Volume volume = o.input.load();
+
+    builder->prepare(volume, mode);
+    Tree tree;
+    std::vector<PhaseTimes> runs;
+    for (int r = 0; r < o.repeat; ++r) {
+        tree = builder->build(tf, params);
+        runs.push_back(builder->last_times());
+    }
+    const PhaseTimes t = report::median_times(runs);
+
+    if (!o.json) {
+        print_summary(tree, t, *builder, o.repeat);
+        return 0;
+    }
+    nlohmann::json out;
+    out["volume_dims"] = volume.dims();
+    out["grid_dims"] = tree.grid_dims;
+    out["type"] = scalar_name(volume.type());
+    out["mode"] = mode_name(mode);
+    out["builder"] = builder->name();
+    out["threads"] = threads;
+    report::add_tree(out, tree);
+    out["timings_ms"] = report::timings_json(t);
+    out["memory_bytes"] = {{"aux", builder->aux_bytes()}};
+    std::cout << out.dump() << '\n';
+    return 0;
+}
+
+int run_info(const InputOptions& in) {
+    const Volume v = in.load();
+    const auto& d = v.dims();
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    std::int64_t nans = 0;
+    dispatch_scalar(v.type(), [&](auto t) {
+        using T = decltype(t);
+        const T* p = v.as<T>();
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+            double x = double(p[i]);
+            if (std::isnan(x)) {
+                ++nans;
+                continue;
+            }
+            lo = std::min(lo, x);
+            hi = std::max(hi, x);
+        }
+    });
+    std::printf("%s\n", in.volume.c_str());
+    std::printf("dims %lld x %lld x %lld, %s, %lld voxels, %.2f MiB\n", (long long)d[0], (long long)d[1],
+                (long long)d[2], std::string(scalar_name(v.type())).c_str(), (long long)v.voxel_count(),
+                double(v.byte_size()) / (1024.0 * 1024.0));
+    std::printf("spacing %g %g %g\n", v.spacing()[0], v.spacing()[1], v.spacing()[2]);
+    if (lo > hi) {
+        std::printf("value range: none (all %lld voxels are NaN)\n", (long long)nans);
+        return 0;
+    }
+    std::printf("value range %g .. %g%s\n", lo, hi,
+                nans ? (", " + std::to_string(nans) + " NaN voxels").c_str() : "");
+    constexpr int kBins = 16;
+    std::vector<std::int64_t> bins(kBins, 0);
+    const double width = (hi - lo) / kBins;
+    dispatch_scalar(v.type(), [&](auto t) {
+        using T = decltype(t);
+        const T* p = v.as<T>();
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+            double x = double(p[i]);
+            if (std::isnan(x)) continue;
+            int b = width > 0 ? int((x - lo) / width) : 0;
+            bins[std::size_t(std::clamp(b, 0, kBins - 1))]++;
+        }
+    });
+    const std::int64_t peak = *std::max_element(bins.begin(), bins.end());
+    std::printf("histogram (%d bins, bar length ~ log of count):\n", kBins);
+    for (int b = 0; b < kBins; ++b) {
+        int bar = bins[b] ? int(std::lround(40.0 * std::log1p(double(bins[b])) / std::log1p(double(peak)))) : 0;
+        std::printf("  [%12.6g, %12.6g%c %12lld %s\n", lo + b * width, lo + (b + 1) * width, b + 1 == kBins ? ']' : ')',
+                    (long long)bins[b], std::string(std::size_t(bar), '#').c_str());
+    }
+    return 0;
+}
+
+int run_demo(std::optional<int> requested_threads) {
+    const int threads = resolve_threads(requested_threads);
+    const Dims dims{192, 192, 192};
+    std::printf("kdskip demo: procedural sparse volume %lldx%lldx%lld uint8 (24 blobs), TF alpha-range 40:255,"
+                " %d threads, median of 5 rebuilds\n\n",
+                (long long)dims[0], (long long)dims[1], (long long)dims[2], threads);
+    const Volume volume = procedural::sparse_blobs(dims);
+    const TransferFunction tf = TransferFunction::alpha_range(40, 255);
+    bool agree = true;
+    for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+        std::printf("%s mode\n", std::string(mode_name(mode)).c_str());
+        std::printf("  %-10s %10s %10s %10s %10s %10s %8s %9s %10s\n", "builder", "prepare", "classify", "index",
+                    "split", "total", "leaves", "removed", "aux MiB");
+        std::optional<Tree> first;
+        for (const auto& name : builder_names()) {
+            auto b = make_builder(name, threads);
+            b->prepare(volume, mode);
+            std::vector<PhaseTimes> runs;
+            Tree tree;
+            for (int r = 0; r < 5; ++r) {
+                tree = b->build(tf);
+                runs.push_back(b->last_times());
+            }
+            const PhaseTimes t = report::median_times(runs);
+            std::printf("  %-10s %8.2fms %8.2fms %8.2fms %8.2fms %8.2fms %8zu %8.2f%% %10.2f\n", name.c_str(),
+                        t.prepare, t.classify, t.index, t.split, t.total, tree.leaves.size(),
+                        100.0 * report::empty_space_removed(tree), double(b->aux_bytes()) / (1024.0 * 1024.0));
+            if (!first)
+                first = tree;
+            else if (!(*first == tree))
+                agree = false;
+        }
+        std::printf("\n");
+    }
+    std::printf(agree ? "all builders returned the same tree, node for node\n"
+                      : "ERROR: the builders disagree\n");
+    return agree ? 0 : 1;
+}
+
+}  // namespace kdskip::cli

@@ -1,0 +1,74 @@
+// kdskip: k-d trees for empty-space skipping in direct volume rendering.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "commands.hpp"
+
+namespace {
+
+void add_input_options(CLI::App* cmd, kdskip::cli::InputOptions& in, bool with_tf) {
+    cmd->add_option("volume", in.volume, "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz)")->required();
+    cmd->add_option("--dims", in.dims, "dims X,Y,Z of a raw file whose name does not give them");
+    cmd->add_option("--type", in.type, "scalar type of such a raw file (uint8, int8, uint16, int16, int32, float32, float64)");
+    if (!with_tf) return;
+    auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset (JSON)");
+    cmd->add_option("--tf-name", in.tf_name, "preset to use from the --tf file (default: the first)");
+    auto* range = cmd->add_option("--alpha-range", in.alpha_range, "opacity 1 for LO <= value <= HI, else 0")
+                      ->type_name("LO:HI");
+    tf->excludes(range);
+    range->excludes(tf);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"kdskip: rapid k-d tree construction for empty-space skipping in sparse volumes"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "kdskip 0.1.0");
+
+    kdskip::cli::BuildOptions build;
+    auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
+    add_input_options(b, build.input, true);
+    b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)");
+    b->add_option("--builder", build.builder, "ser, ser-split, par");
+    b->add_option("--threads", build.threads, "threads (default: all cores)");
+    b->add_option("--dl", build.dl, "candidate plane spacing (default 4)");
+    b->add_option("--leaf-div", build.leaf_div, "leaf divisor Dleaf (default 10)");
+    b->add_option("--gain-div", build.gain_div, "gain divisor Dgain (default 20)");
+    b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians");
+    b->add_flag("--json", build.json, "print one JSON object");
+
+    kdskip::cli::InputOptions info;
+    auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume");
+    add_input_options(i, info, false);
+
+    std::optional<int> demo_threads;
+    auto* d = app.add_subcommand("demo", "all builders on a built-in procedural sparse volume");
+    d->add_option("--threads", demo_threads, "threads (default: all cores)");
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "kdskip: error: %s\n", e.what());
+        return 2;
+    }
+    try {
+        if (b->parsed()) return kdskip::cli::run_build(build);
+        if (i->parsed()) return kdskip::cli::run_info(info);
+        if (d->parsed()) return kdskip::cli::run_demo(demo_threads);
+    } catch (const kdskip::Error& e) {
+        std::fprintf(stderr, "kdskip: error: %s\n", e.what());
+        return 2;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "kdskip: error: out of memory\n");
+        return 2;
+    }
+    return 0;
+}

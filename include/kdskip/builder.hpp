@@ -1,0 +1,73 @@
+#pragma once
+// Builders: objects that turn (volume, transfer function, mode, parameters)
+// into the k-d tree of the spec. All builders return the same tree, node for
+// node; they differ in how fast they get there and what memory they hold.
+//
+//   auto builder = kdskip::make_builder("par", threads);
+//   builder->prepare(volume, kdskip::Mode::Voxel);   // once per volume
+//   kdskip::Tree tree = builder->build(tf, params);  // after every TF edit
+//   builder->last_times();                           // phase times of that build
+//
+// The volume must outlive the builder's use of it (builders may keep a view).
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "kdskip/transfer_function.hpp"
+#include "kdskip/tree.hpp"
+#include "kdskip/volume.hpp"
+
+namespace kdskip {
+
+// Wall-clock milliseconds of each phase (spec section 4).
+struct PhaseTimes {
+    double prepare = 0;   // once per volume, not part of total
+    double classify = 0;  // TF -> occupancy
+    double index = 0;     // tables that answer occupancy queries
+    double split = 0;     // the recursion
+    double total = 0;     // the whole rebuild
+};
+
+class Builder {
+public:
+    virtual ~Builder() = default;
+    virtual std::string_view name() const = 0;
+
+    // Once per volume (and mode): everything that does not depend on the TF.
+    void prepare(const Volume& volume, Mode mode);
+    // Rebuild for a TF; requires prepare().
+    Tree build(const TransferFunction& tf, const TreeParams& params = {});
+
+    const PhaseTimes& last_times() const { return times_; }
+    // Bytes of auxiliary memory the builder holds now (beyond the volume).
+    virtual std::size_t aux_bytes() const = 0;
+    int threads() const { return threads_; }
+    Mode mode() const { return mode_; }
+
+protected:
+    explicit Builder(int threads);
+    virtual void do_prepare() = 0;
+    // Must fill times_.classify / index / split; total is measured around it.
+    virtual Tree do_build(const TransferFunction& tf, const TreeParams& params) = 0;
+
+    const Volume* volume_ = nullptr;
+    Mode mode_ = Mode::Voxel;
+    int threads_ = 1;
+    PhaseTimes times_;
+};
+
+// Names accepted by make_builder, in the order reports list them.
+const std::vector<std::string>& builder_names();
+inline constexpr std::string_view kDefaultBuilder = "par";
+// Throws kdskip::Error for an unknown name or threads < 1.
+std::unique_ptr<Builder> make_builder(std::string_view name, int threads);
+
+// Throws kdskip::Error unless dl, leaf_div and gain_div are all >= 1.
+void check_params(const TreeParams& params);
+
+// Grid dims of a volume in a mode (cell mode: one less per axis, >= 0).
+std::array<std::int64_t, 3> grid_dims(const Dims& volume_dims, Mode mode);
+
+}  // namespace kdskip

@@ -1,0 +1,156 @@
+#include "builders/bricked.hpp"
+
+#include <cstring>
+
+#include "builders/split.hpp"
+#include "occupancy/classify.hpp"
+#include "occupancy/shrink.hpp"
+#include "util/timer.hpp"
+
+namespace kdskip::detail {
+
+namespace {
+
+// Count of occupied cells in local box [lo, hi) (coordinates 0..32) of one
+// brick's inclusive SVT s.
+inline std::int32_t brick_count(const std::uint16_t* s, const Box& b) {
+    auto at = [s](std::int32_t x, std::int32_t y, std::int32_t z) -> std::int32_t {
+        if (x == 0 || y == 0 || z == 0) return 0;
+        return s[((z - 1) * kBrick + (y - 1)) * kBrick + (x - 1)];
+    };
+    return at(b.hi[0], b.hi[1], b.hi[2]) - at(b.lo[0], b.hi[1], b.hi[2]) - at(b.hi[0], b.lo[1], b.hi[2]) -
+           at(b.hi[0], b.hi[1], b.lo[2]) + at(b.lo[0], b.lo[1], b.hi[2]) + at(b.lo[0], b.hi[1], b.lo[2]) +
+           at(b.hi[0], b.lo[1], b.lo[2]) - at(b.lo[0], b.lo[1], b.lo[2]);
+}
+
+// r intersected with brick c, in the brick's local coordinates.
+inline Box to_local(const Box& r, const std::array<std::int32_t, 3>& c) {
+    Box l = box_intersection(r, brick_box(c));
+    for (int a = 0; a < 3; ++a) {
+        l.lo[a] -= c[a] * kBrick;
+        l.hi[a] -= c[a] * kBrick;
+    }
+    return l;
+}
+
+}  // namespace
+
+void BrickedBuilder::do_prepare() {
+    layout_ = BrickLayout(grid_dims(volume_->dims(), mode_), mode_);
+    const std::size_t bytes =
+        static_cast<std::size_t>(layout_.count() * layout_.voxels_per_brick()) * scalar_size(volume_->type());
+    swizzled_.resize(bytes);
+    dispatch_scalar(volume_->type(), [&](auto t) {
+        using T = decltype(t);
+        swizzle_bricks(volume_->as<T>(), volume_->dims(), layout_, threads_, reinterpret_cast<T*>(swizzled_.data()));
+    });
+    occupancy_.resize(static_cast<std::size_t>(layout_.count() * kBrickCells));
+    svt_.resize(occupancy_.size());
+    brick_count_.resize(static_cast<std::size_t>(layout_.count()));
+}
+
+template <class T>
+void BrickedBuilder::classify(const TransferFunction& tf) {
+    const Classifier<T> c(tf);
+    const T* all = reinterpret_cast<const T*>(swizzled_.data());
+    const std::int64_t s = layout_.span;
+    par::parallel_for(0, layout_.count(), threads_, [&](std::int64_t b) {
+        const auto e = layout_.extent(layout_.coords(b));
+        std::uint8_t* out = occupancy_.data() + b * kBrickCells;
+        if (e[0] < kBrick || e[1] < kBrick || e[2] < kBrick) std::memset(out, 0, kBrickCells);
+        const T* v = all + b * layout_.voxels_per_brick();
+        for (std::int32_t z = 0; z < e[2]; ++z)
+            for (std::int32_t y = 0; y < e[1]; ++y) {
+                const T* r00 = v + (z * s + y) * s;
+                std::uint8_t* o = out + (z * kBrick + y) * kBrick;
+                if (mode_ == Mode::Voxel)
+                    classify_voxel_row(c, r00, e[0], o);
+                else
+                    classify_cell_row(c, r00, r00 + s, r00 + s * s, r00 + s * s + s, e[0], o);
+            }
+    });
+}
+
+// Inclusive 3-D prefix sums per brick, in parallel over bricks.
+void BrickedBuilder::build_tables() {
+    par::parallel_for(0, layout_.count(), threads_, [&](std::int64_t b) {
+        const std::uint8_t* o = occupancy_.data() + b * kBrickCells;
+        std::uint16_t* s = svt_.data() + b * kBrickCells;
+        for (std::int32_t z = 0; z < kBrick; ++z)
+            for (std::int32_t y = 0; y < kBrick; ++y) {
+                const std::int32_t row = (z * kBrick + y) * kBrick;
+                std::uint16_t run = 0;
+                for (std::int32_t x = 0; x < kBrick; ++x) {
+                    run = std::uint16_t(run + o[row + x]);
+                    std::uint16_t v = run;
+                    if (y > 0) v = std::uint16_t(v + s[row - kBrick + x]);
+                    if (z > 0) v = std::uint16_t(v + s[row - kBrick * kBrick + x]);
+                    if (y > 0 && z > 0) v = std::uint16_t(v - s[row - kBrick * kBrick - kBrick + x]);
+                    s[row + x] = v;
+                }
+            }
+        brick_count_[static_cast<std::size_t>(b)] = s[kBrickCells - 1];
+    });
+}
+
+std::int64_t BrickedBuilder::count(const Box& r) const {
+    std::int64_t n = 0;
+    for_each_overlapped_brick(layout_, r, [&](std::int64_t b, const auto& c) {
+        if (brick_count_[static_cast<std::size_t>(b)] == 0) return;
+        n += brick_count(svt_.data() + b * kBrickCells, to_local(r, c));
+    });
+    return n;
+}
+
+Box BrickedBuilder::tight_serial(const Box& r) const {
+    return shrink_to_tight(r, [&](const Box& b) { return count(b); });
+}
+
+Box BrickedBuilder::tight_parallel(const Box& r) const {
+    // Gather the overlapped non-empty bricks (empty ones culled in O(1)),
+    // then local tight boxes in parallel, united.
+    thread_local std::vector<std::pair<std::int64_t, std::array<std::int32_t, 3>>> scratch;
+    auto& work = scratch;  // a reference, so that worker threads see this thread's list
+    work.clear();
+    for_each_overlapped_brick(layout_, r, [&](std::int64_t b, const auto& c) {
+        if (brick_count_[static_cast<std::size_t>(b)] != 0) work.emplace_back(b, c);
+    });
+    return par::parallel_reduce(
+        0, static_cast<std::int64_t>(work.size()), threads_, kEmptyBox,
+        [&](std::int64_t i) {
+            const auto& [b, c] = work[static_cast<std::size_t>(i)];
+            const std::uint16_t* s = svt_.data() + b * kBrickCells;
+            Box local = shrink_to_tight(to_local(r, c), [s](const Box& q) { return brick_count(s, q); });
+            if (local.empty()) return kEmptyBox;
+            for (int a = 0; a < 3; ++a) {
+                local.lo[a] += c[a] * kBrick;
+                local.hi[a] += c[a] * kBrick;
+            }
+            return local;
+        },
+        [](const Box& a, const Box& b) { return box_union(a, b); });
+}
+
+Tree BrickedBuilder::do_build(const TransferFunction& tf, const TreeParams& params) {
+    Stopwatch watch;
+    dispatch_scalar(volume_->type(), [&](auto t) { classify<decltype(t)>(tf); });
+    times_.classify = watch.lap();
+    build_tables();
+    times_.index = watch.lap();
+    Tree tree;
+    for (auto n : brick_count_) tree.occupied += n;
+    const auto& g = layout_.grid;
+    if (parallel_queries_)
+        split_tree([&](const Box& r) { return tight_parallel(r); }, g, params, tree);
+    else
+        split_tree([&](const Box& r) { return tight_serial(r); }, g, params, tree);
+    times_.split = watch.lap();
+    return tree;
+}
+
+std::size_t BrickedBuilder::aux_bytes() const {
+    return swizzled_.capacity() + occupancy_.capacity() + svt_.capacity() * sizeof(std::uint16_t) +
+           brick_count_.capacity() * sizeof(std::uint16_t);
+}
+
+}  // namespace kdskip::detail

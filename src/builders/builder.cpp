@@ -1,0 +1,62 @@
+#include "kdskip/builder.hpp"
+
+#include "builders/registry.hpp"
+#include "util/timer.hpp"
+
+namespace kdskip {
+
+Builder::Builder(int threads) : threads_(threads) {}
+
+void Builder::prepare(const Volume& volume, Mode mode) {
+    if (volume.empty()) throw Error("builder: empty volume");
+    volume_ = &volume;
+    mode_ = mode;
+    times_ = {};
+    Stopwatch watch;
+    do_prepare();
+    times_.prepare = watch.ms();
+}
+
+Tree Builder::build(const TransferFunction& tf, const TreeParams& params) {
+    if (!volume_) throw Error("builder: build() before prepare()");
+    check_params(params);
+    double prepare = times_.prepare;
+    times_ = {};
+    times_.prepare = prepare;
+    Stopwatch watch;
+    Tree tree = do_build(tf, params);
+    times_.total = watch.ms();
+    return tree;
+}
+
+void check_params(const TreeParams& p) {
+    if (p.dl < 1) throw Error("parameter dl must be at least 1");
+    if (p.leaf_div < 1) throw Error("parameter leaf-div must be at least 1");
+    if (p.gain_div < 1) throw Error("parameter gain-div must be at least 1");
+}
+
+std::array<std::int64_t, 3> grid_dims(const Dims& d, Mode mode) {
+    if (mode == Mode::Voxel) return {d[0], d[1], d[2]};
+    auto less = [](std::int64_t n) { return n > 0 ? n - 1 : 0; };
+    return {less(d[0]), less(d[1]), less(d[2])};
+}
+
+const std::vector<std::string>& builder_names() {
+    static const std::vector<std::string> names = [] {
+        std::vector<std::string> n;
+        for (const auto& e : detail::builder_registry()) n.push_back(e.name);
+        return n;
+    }();
+    return names;
+}
+
+std::unique_ptr<Builder> make_builder(std::string_view name, int threads) {
+    if (threads < 1) throw Error("threads must be at least 1");
+    for (const auto& e : detail::builder_registry())
+        if (e.name == name) return e.make(threads);
+    std::string known;
+    for (const auto& n : builder_names()) known += (known.empty() ? "" : ", ") + n;
+    throw Error("unknown builder \"" + std::string(name) + "\" (known: " + known + ")");
+}
+
+}  // namespace kdskip

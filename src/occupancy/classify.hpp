@@ -1,0 +1,45 @@
+#pragma once
+// Row kernels of classification, shared by all builders whatever their
+// memory layout: a builder hands in pointers to voxel rows.
+#include <cstdint>
+
+#include "occupancy/classifier.hpp"
+
+namespace kdskip::detail {
+
+// out[i] = voxel i of the row is occupied, for i in [0, n).
+template <class T, class Out>
+inline void classify_voxel_row(const Classifier<T>& c, const T* row, std::int64_t n, Out* out) {
+    if constexpr (kTabulated<T>) {
+        const std::uint8_t* table = c.table();
+        constexpr std::int64_t offset = -std::int64_t(std::numeric_limits<T>::min());
+        for (std::int64_t i = 0; i < n; ++i) out[i] = Out(table[std::int64_t(row[i]) + offset]);
+    } else {
+        for (std::int64_t i = 0; i < n; ++i) out[i] = Out(c.voxel(row[i]));
+    }
+}
+
+// out[i] = cell i of the row is occupied: the cell spans voxels i, i+1 of the
+// four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1).
+template <class T, class Out>
+inline void classify_cell_row(const Classifier<T>& c, const T* r00, const T* r10, const T* r01, const T* r11,
+                              std::int64_t n, Out* out) {
+    MinMax<T> prev;
+    prev.add(r00[0]);
+    prev.add(r10[0]);
+    prev.add(r01[0]);
+    prev.add(r11[0]);
+    for (std::int64_t i = 0; i < n; ++i) {
+        MinMax<T> next;
+        next.add(r00[i + 1]);
+        next.add(r10[i + 1]);
+        next.add(r01[i + 1]);
+        next.add(r11[i + 1]);
+        MinMax<T> cell = next;
+        cell.merge(prev);
+        out[i] = Out(c.range(cell.lo, cell.hi));
+        prev = next;
+    }
+}
+
+}  // namespace kdskip::detail

@@ -1,0 +1,223 @@
+#include "kdskip/transfer_function.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "kdskip/error.hpp"
+
+namespace kdskip {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double clamp01(double a) { return a > 0 ? (a < 1 ? a : 1) : 0; }
+
+// Appends `next` to the sorted interval list, merging it with the last
+// interval when the two touch and the touching point is visible.
+void append_interval(std::vector<Interval>& out, Interval next) {
+    if (!out.empty()) {
+        Interval& last = out.back();
+        if (last.hi == next.lo && (last.hi_closed || next.lo_closed)) {
+            last.hi = next.hi;
+            last.hi_closed = next.hi_closed;
+            return;
+        }
+    }
+    out.push_back(next);
+}
+
+}  // namespace
+
+TransferFunction TransferFunction::from_points(std::vector<OpacityPoint> opacity, std::vector<ColorPoint> colors) {
+    for (const auto& p : opacity)
+        if (!std::isfinite(p.x) || !std::isfinite(p.alpha)) throw Error("transfer function: non-finite opacity point");
+    for (const auto& c : colors)
+        if (!std::isfinite(c.x) || !std::isfinite(c.r) || !std::isfinite(c.g) || !std::isfinite(c.b))
+            throw Error("transfer function: non-finite colour point");
+    std::stable_sort(opacity.begin(), opacity.end(), [](auto& a, auto& b) { return a.x < b.x; });
+    std::stable_sort(colors.begin(), colors.end(), [](auto& a, auto& b) { return a.x < b.x; });
+    for (auto& p : opacity) p.alpha = clamp01(p.alpha);
+    TransferFunction tf;
+    tf.opacity_ = std::move(opacity);
+    tf.colors_ = std::move(colors);
+    tf.derive_visible_set();
+    return tf;
+}
+
+TransferFunction TransferFunction::alpha_range(double lo, double hi) {
+    if (!(lo <= hi)) throw Error("alpha range: LO must not exceed HI (and neither may be NaN)");
+    TransferFunction tf;
+    tf.range_ = {lo, hi};
+    tf.visible_ = {Interval{lo, hi, true, true}};
+    std::ostringstream name;
+    name << "alpha-range " << lo << ':' << hi;
+    tf.name_ = name.str();
+    return tf;
+}
+
+// alpha(v) is a0 left of the first point, a_last right of the last one, and
+// linear on [x_i, x_{i+1}) where i is the last point with x_i <= v. So on the
+// piece between two consecutive distinct positions the visible part is the
+// whole half-open piece if the left opacity is positive, the open piece if
+// only the right one is, and nothing otherwise.
+void TransferFunction::derive_visible_set() {
+    visible_.clear();
+    const auto& p = opacity_;
+    if (p.empty()) return;
+    if (p.front().alpha > 0) append_interval(visible_, {-kInf, p.front().x, false, false});
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+        if (!(p[i].x < p[i + 1].x)) continue;  // repeated position: a step
+        if (p[i].alpha > 0)
+            append_interval(visible_, {p[i].x, p[i + 1].x, true, false});
+        else if (p[i + 1].alpha > 0)
+            append_interval(visible_, {p[i].x, p[i + 1].x, false, false});
+    }
+    if (p.back().alpha > 0) append_interval(visible_, {p.back().x, kInf, true, false});
+}
+
+double TransferFunction::alpha(double v) const {
+    if (std::isnan(v)) return 0;
+    if (range_) return (v >= (*range_)[0] && v <= (*range_)[1]) ? 1.0 : 0.0;
+    const auto& p = opacity_;
+    if (p.empty()) return 0;
+    if (v < p.front().x) return p.front().alpha;
+    // Last point with x <= v.
+    auto it = std::upper_bound(p.begin(), p.end(), v, [](double value, const OpacityPoint& q) { return value < q.x; });
+    std::size_t i = static_cast<std::size_t>(it - p.begin()) - 1;
+    if (i + 1 == p.size()) return p.back().alpha;
+    double t = (v - p[i].x) / (p[i + 1].x - p[i].x);
+    return p[i].alpha + t * (p[i + 1].alpha - p[i].alpha);
+}
+
+std::array<double, 3> TransferFunction::color(double v) const {
+    const auto& c = colors_;
+    if (c.empty() || std::isnan(v)) return {1, 1, 1};
+    if (v <= c.front().x) return {c.front().r, c.front().g, c.front().b};
+    if (v >= c.back().x) return {c.back().r, c.back().g, c.back().b};
+    auto it = std::upper_bound(c.begin(), c.end(), v, [](double value, const ColorPoint& q) { return value < q.x; });
+    const ColorPoint& b = *it;
+    const ColorPoint& a = *(it - 1);
+    double t = (v - a.x) / (b.x - a.x);
+    return {a.r + t * (b.r - a.r), a.g + t * (b.g - a.g), a.b + t * (b.b - a.b)};
+}
+
+std::vector<double> TransferFunction::breakpoints() const {
+    if (range_) return {(*range_)[0], (*range_)[1]};
+    std::vector<double> b;
+    for (const auto& p : opacity_) b.push_back(p.x);
+    return b;
+}
+
+bool TransferFunction::visible_at(double v) const { return visible_in(v, v); }
+
+bool TransferFunction::visible_in(double lo, double hi) const {
+    if (!(lo <= hi)) return false;  // also NaN
+    // First interval that does not end strictly before lo.
+    auto it = std::lower_bound(visible_.begin(), visible_.end(), lo, [](const Interval& iv, double value) {
+        return iv.hi < value || (iv.hi == value && !iv.hi_closed);
+    });
+    if (it == visible_.end()) return false;
+    return it->lo < hi || (it->lo == hi && it->lo_closed);
+}
+
+// ---------------------------------------------------------------- ParaView
+
+namespace {
+
+std::vector<double> number_array(const nlohmann::json& preset, const char* key, std::size_t group,
+                                 std::string_view source) {
+    std::vector<double> out;
+    if (!preset.contains(key)) return out;
+    const auto& arr = preset.at(key);
+    if (!arr.is_array()) throw Error(std::string(source) + ": \"" + key + "\" is not an array");
+    for (const auto& v : arr) {
+        if (!v.is_number()) throw Error(std::string(source) + ": \"" + key + "\" holds a non-number");
+        double d = v.get<double>();
+        if (!std::isfinite(d)) throw Error(std::string(source) + ": \"" + key + "\" holds a non-finite number");
+        out.push_back(d);
+    }
+    if (out.size() % group != 0)
+        throw Error(std::string(source) + ": \"" + key + "\" has " + std::to_string(out.size()) +
+                    " numbers, not a multiple of " + std::to_string(group));
+    return out;
+}
+
+}  // namespace
+
+TransferFunction TransferFunction::parse_paraview(std::string_view text, const std::optional<std::string>& name,
+                                                  std::string_view source) {
+    const std::string src(source);
+    nlohmann::json doc;
+    try {
+        doc = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+        std::string what = e.what();
+        std::replace(what.begin(), what.end(), '\n', ' ');
+        throw Error(src + ": malformed JSON (" + what + ")");
+    }
+    std::vector<const nlohmann::json*> presets;
+    if (doc.is_array()) {
+        for (const auto& p : doc) presets.push_back(&p);
+    } else if (doc.is_object()) {
+        presets.push_back(&doc);
+    } else {
+        throw Error(src + ": expected an array of ParaView presets");
+    }
+    if (presets.empty()) throw Error(src + ": no presets in the file");
+    const nlohmann::json* chosen = nullptr;
+    for (const auto* p : presets) {
+        if (!p->is_object()) throw Error(src + ": a preset is not a JSON object");
+        if (!name) {
+            chosen = p;
+            break;
+        }
+        if (p->contains("Name") && (*p)["Name"].is_string() && (*p)["Name"].get<std::string>() == *name) {
+            chosen = p;
+            break;
+        }
+    }
+    if (!chosen) throw Error(src + ": no preset named \"" + *name + "\"");
+    const auto& preset = *chosen;
+
+    auto pts = number_array(preset, "Points", 4, src);
+    if (pts.empty()) throw Error(src + ": preset has no opacity \"Points\"");
+    std::vector<OpacityPoint> opacity;
+    for (std::size_t i = 0; i < pts.size(); i += 4) {
+        double mid = pts[i + 2], sharp = pts[i + 3];
+        if (mid != 0.5 || sharp != 0)
+            throw Error(src + ": opacity point " + std::to_string(i / 4) +
+                        " has midpoint/sharpness other than 0.5/0, which kdskip does not interpolate");
+        opacity.push_back({pts[i], pts[i + 1]});
+    }
+    auto rgb = number_array(preset, "RGBPoints", 4, src);
+    std::vector<ColorPoint> colors;
+    for (std::size_t i = 0; i < rgb.size(); i += 4) colors.push_back({rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]});
+
+    TransferFunction tf = from_points(std::move(opacity), std::move(colors));
+    if (preset.contains("Name") && preset["Name"].is_string()) tf.name_ = preset["Name"].get<std::string>();
+    return tf;
+}
+
+TransferFunction TransferFunction::load_paraview(const std::filesystem::path& path,
+                                                 const std::optional<std::string>& name) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw Error(path.string() + ": no such file");
+    if (std::filesystem::is_directory(path, ec)) throw Error(path.string() + ": is a directory, not a JSON file");
+    auto size = std::filesystem::file_size(path, ec);
+    if (ec) throw Error(path.string() + ": cannot read (" + ec.message() + ")");
+    if (size > (std::uintmax_t{64} << 20)) throw Error(path.string() + ": too large for a transfer function file");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(path.string() + ": cannot open");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw Error(path.string() + ": empty file");
+    TransferFunction tf = parse_paraview(text, name, path.string());
+    if (tf.name_.empty()) tf.name_ = path.filename().string();
+    return tf;
+}
+
+}  // namespace kdskip

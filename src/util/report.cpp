@@ -1,0 +1,99 @@
+#include "util/report.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+
+namespace kdskip::report {
+
+nlohmann::json box_json(const Box& b) {
+    return nlohmann::json::array({b.lo[0], b.lo[1], b.lo[2], b.hi[0], b.hi[1], b.hi[2]});
+}
+
+void add_tree(nlohmann::json& out, const Tree& tree) {
+    out["grid_dims"] = tree.grid_dims;
+    out["occupied"] = tree.occupied;
+    out["root"] = tree.nodes.empty() ? nlohmann::json(nullptr) : box_json(tree.nodes[0].box);
+    auto nodes = nlohmann::json::array();
+    for (const Node& n : tree.nodes) {
+        auto children = nlohmann::json::array();
+        for (int c : n.child)
+            if (c >= 0) children.push_back(c);
+        nodes.push_back({{"box", box_json(n.box)},
+                         {"axis", n.axis},
+                         {"split", n.axis >= 0 ? nlohmann::json(n.split) : nlohmann::json(nullptr)},
+                         {"children", children}});
+    }
+    out["nodes"] = std::move(nodes);
+    auto leaves = nlohmann::json::array();
+    for (const Box& b : tree.leaves) leaves.push_back(box_json(b));
+    out["leaves"] = std::move(leaves);
+}
+
+nlohmann::json timings_json(const PhaseTimes& t) {
+    return {{"prepare", t.prepare}, {"classify", t.classify}, {"index", t.index}, {"split", t.split}, {"total", t.total}};
+}
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+PhaseTimes median_times(const std::vector<PhaseTimes>& runs) {
+    auto pick = [&](double PhaseTimes::*field) {
+        std::vector<double> v;
+        for (const auto& r : runs) v.push_back(r.*field);
+        return median(v);
+    };
+    return {pick(&PhaseTimes::prepare), pick(&PhaseTimes::classify), pick(&PhaseTimes::index),
+            pick(&PhaseTimes::split), pick(&PhaseTimes::total)};
+}
+
+namespace {
+
+double parse_number(const std::string& s, const std::string& what) {
+    double v = 0;
+    const char* end = s.data() + s.size();
+    auto [ptr, ec] = std::from_chars(s.data(), end, v);
+    if (s.empty() || ec != std::errc() || ptr != end || !std::isfinite(v))
+        throw Error(what + ": \"" + s + "\" is not a finite number");
+    return v;
+}
+
+}  // namespace
+
+std::array<double, 2> parse_alpha_range(const std::string& text) {
+    auto colon = text.find(':');
+    if (colon == std::string::npos) throw Error("--alpha-range: expected LO:HI, got \"" + text + "\"");
+    double lo = parse_number(text.substr(0, colon), "--alpha-range");
+    double hi = parse_number(text.substr(colon + 1), "--alpha-range");
+    if (lo > hi) throw Error("--alpha-range: LO must not exceed HI in \"" + text + "\"");
+    return {lo, hi};
+}
+
+Dims parse_dims(const std::string& text) {
+    Dims d{};
+    std::size_t start = 0;
+    for (int a = 0; a < 3; ++a) {
+        std::size_t comma = text.find(',', start);
+        if ((a < 2) != (comma != std::string::npos)) throw Error("--dims: expected X,Y,Z, got \"" + text + "\"");
+        std::string part = text.substr(start, a < 2 ? comma - start : std::string::npos);
+        std::int64_t v = 0;
+        auto [ptr, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
+        if (part.empty() || ec != std::errc() || ptr != part.data() + part.size())
+            throw Error("--dims: \"" + part + "\" is not an integer");
+        d[a] = v;
+        start = comma + 1;
+    }
+    check_dims(d, "--dims");
+    return d;
+}
+
+double empty_space_removed(const Tree& tree) {
+    const double cells = double(tree.grid_dims[0]) * double(tree.grid_dims[1]) * double(tree.grid_dims[2]);
+    return cells > 0 ? 1.0 - double(tree.leaf_volume()) / cells : 1.0;
+}
+
+}  // namespace kdskip::report

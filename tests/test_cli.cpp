@@ -1,0 +1,198 @@
+// The CLI contract: JSON shape, agreement with the library, and one-line
+// errors with exit status 2 for bad input.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "kdskip/builder.hpp"
+#include "kdskip/io.hpp"
+#include "kdskip/procedural.hpp"
+#include "kdskip/reference.hpp"
+#include "test_util.hpp"
+
+namespace kdskip {
+namespace {
+
+struct CliRun {
+    int status;
+    std::string out, err;
+};
+
+// Runs the CLI with arguments (shell-quoted by the caller where needed).
+CliRun run_cli(const std::string& args) {
+    static int counter = 0;
+    const auto err_path = std::filesystem::temp_directory_path() /
+                          ("kdskip_cli_err_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    const std::string cmd = std::string(KDSKIP_CLI_PATH) + " " + args + " 2>" + err_path.string() + " </dev/null";
+    CliRun r;
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    std::array<char, 4096> buf;
+    std::size_t n;
+    while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+    int raw = ::pclose(pipe);
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+    std::ifstream e(err_path);
+    r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+    std::filesystem::remove(err_path);
+    return r;
+}
+
+class Cli : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = std::filesystem::temp_directory_path() / ("kdskip_cli_" + std::to_string(::getpid()));
+        std::filesystem::create_directories(dir_);
+        volume_ = (dir_ / "blobs_48x40x36_uint8.raw").string();
+        if (!std::filesystem::exists(volume_)) save_raw(procedural::sparse_blobs({48, 40, 36}, 6, 3), volume_);
+    }
+    void TearDown() override { std::filesystem::remove_all(dir_); }
+    std::string write(const std::string& name, const std::string& text) {
+        auto p = dir_ / name;
+        std::ofstream(p, std::ios::binary) << text;
+        return p.string();
+    }
+    std::filesystem::path dir_;
+    std::string volume_;
+};
+
+TEST_F(Cli, BuildJsonFollowsTheContractAndEqualsTheReference) {
+    const Volume vol = load_volume(volume_);
+    for (const char* mode : {"voxel", "cell"})
+        for (const auto& builder : builder_names()) {
+            CliRun r = run_cli("build " + volume_ + " --alpha-range 40:255 --json --repeat 3 --threads 2 --mode " + mode +
+                            " --builder " + builder + " --dl 3 --leaf-div 12 --gain-div 15");
+            ASSERT_EQ(r.status, 0) << r.err;
+            EXPECT_EQ(r.err, "");
+            auto j = nlohmann::json::parse(r.out);
+            const Mode m = *parse_mode(mode);
+            const Tree t = reference::build(vol, TransferFunction::alpha_range(40, 255), m, {3, 12, 15});
+            EXPECT_EQ(j["volume_dims"], nlohmann::json({48, 40, 36}));
+            EXPECT_EQ(j["grid_dims"], nlohmann::json(t.grid_dims));
+            EXPECT_EQ(j["type"], "uint8");
+            EXPECT_EQ(j["mode"], mode);
+            EXPECT_EQ(j["builder"], builder);
+            EXPECT_EQ(j["threads"], 2);
+            EXPECT_EQ(j["occupied"], t.occupied);
+            ASSERT_EQ(j["nodes"].size(), t.nodes.size());
+            ASSERT_EQ(j["leaves"].size(), t.leaves.size());
+            for (std::size_t i = 0; i < t.nodes.size(); ++i) {
+                const auto& n = j["nodes"][i];
+                const Box& b = t.nodes[i].box;
+                EXPECT_EQ(n["box"], nlohmann::json({b.lo[0], b.lo[1], b.lo[2], b.hi[0], b.hi[1], b.hi[2]}));
+                EXPECT_EQ(n["axis"], t.nodes[i].axis);
+                if (t.nodes[i].axis < 0) {
+                    EXPECT_TRUE(n["split"].is_null());
+                } else {
+                    EXPECT_EQ(n["split"], t.nodes[i].split);
+                }
+                std::vector<int> children;
+                for (int c : t.nodes[i].child)
+                    if (c >= 0) children.push_back(c);
+                EXPECT_EQ(n["children"], nlohmann::json(children));
+            }
+            EXPECT_EQ(j["root"], j["nodes"][0]["box"]);
+            for (const char* phase : {"prepare", "classify", "index", "split", "total"})
+                EXPECT_TRUE(j["timings_ms"][phase].is_number()) << phase;
+            EXPECT_GT(j["memory_bytes"]["aux"].get<double>(), 0);
+        }
+}
+
+TEST_F(Cli, BuildWithParaViewPresetAndHumanSummary) {
+    auto tf = write("ramp.json", R"([{"Name": "ramp", "Points": [30, 0, 0.5, 0, 200, 1, 0.5, 0]}])");
+    CliRun r = run_cli("build " + volume_ + " --tf " + tf);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("leaves"), std::string::npos);
+    EXPECT_NE(r.out.find("removed"), std::string::npos);
+    CliRun empty = run_cli("build " + volume_ + " --alpha-range 300:400 --json");
+    ASSERT_EQ(empty.status, 0) << empty.err;
+    auto j = nlohmann::json::parse(empty.out);
+    EXPECT_TRUE(j["root"].is_null());
+    EXPECT_TRUE(j["nodes"].empty());
+}
+
+TEST_F(Cli, InfoPrintsDimsTypeRangeHistogram) {
+    CliRun r = run_cli("info " + volume_);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("48 x 40 x 36"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("uint8"), std::string::npos);
+    EXPECT_NE(r.out.find("value range"), std::string::npos);
+    EXPECT_NE(r.out.find("histogram"), std::string::npos);
+}
+
+// Each bad input: exit status 2, nothing on stdout, exactly one line on
+// stderr starting "kdskip: error: ".
+TEST_F(Cli, BadInputGivesOneLineAndStatusTwo) {
+    const std::string v = volume_;
+    const std::string good_tf = write("good.json", R"([{"Points": [0, 0, 0.5, 0, 1, 1, 0.5, 0]}])");
+    const std::string truncated = write("trunc_48x40x36_uint8.raw", std::string(100, '\0'));
+    const std::string longer = write("long_4x4x4_uint8.raw", std::string(65, '\0'));
+    const std::string zero = write("zero_0x4x4_uint8.raw", "");
+    const std::string absurd = write("absurd_99999999x99999999x99999999_uint8.raw", "abc");
+    const std::string badtype = write("bad_4x4x4_uint7.raw", std::string(64, '\0'));
+    const std::string noname = write("plain.dat", std::string(64, '\0'));
+    const std::string badgz = write("broken_4x4x4_uint8.raw.gz", "\x1f\x8b\x08\x00garbage-garbage");
+    const std::string nrrd = write("bad.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4\nencoding: raw\n\n");
+    const std::string nii = write("bad.nii", std::string(100, 'x'));
+    const std::string emptyjson = write("empty.json", "");
+    const std::string malformed = write("malformed.json", "[{\"Points\": [0, 1,");
+    const std::string odd = write("odd.json", R"([{"Points": [0, 1, 0.5]}])");
+    const std::vector<std::string> cases = {
+        "build " + dir_.string() + "/missing_4x4x4_uint8.raw --alpha-range 1:2",
+        "build " + dir_.string() + " --alpha-range 1:2",
+        "build " + truncated + " --alpha-range 1:2",
+        "build " + longer + " --alpha-range 1:2",
+        "build " + zero + " --alpha-range 1:2",
+        "build " + absurd + " --alpha-range 1:2",
+        "build " + badtype + " --alpha-range 1:2",
+        "build " + noname + " --alpha-range 1:2",
+        "build " + noname + " --dims 4,4 --type uint8 --alpha-range 1:2",
+        "build " + noname + " --dims 4,4,4 --type uint9 --alpha-range 1:2",
+        "build " + noname + " --dims 4,4,-4 --type uint8 --alpha-range 1:2",
+        "build " + badgz + " --alpha-range 1:2",
+        "build " + nrrd + " --alpha-range 1:2",
+        "build " + nii + " --alpha-range 1:2",
+        "build " + v + " --tf " + emptyjson,
+        "build " + v + " --tf " + malformed,
+        "build " + v + " --tf " + odd,
+        "build " + v + " --tf " + dir_.string() + "/nope.json",
+        "build " + v + " --tf " + good_tf + " --tf-name missing",
+        "build " + v + " --alpha-range 5:1",
+        "build " + v + " --alpha-range x:1",
+        "build " + v + " --alpha-range 5",
+        "build " + v,
+        "build " + v + " --alpha-range 1:2 --tf " + good_tf,
+        "build " + v + " --alpha-range 1:2 --dl 0",
+        "build " + v + " --alpha-range 1:2 --leaf-div -1",
+        "build " + v + " --alpha-range 1:2 --gain-div 0",
+        "build " + v + " --alpha-range 1:2 --threads 0",
+        "build " + v + " --alpha-range 1:2 --threads -2",
+        "build " + v + " --alpha-range 1:2 --repeat 0",
+        "build " + v + " --alpha-range 1:2 --dl abc",
+        "build " + v + " --alpha-range 1:2 --builder fastest",
+        "build " + v + " --alpha-range 1:2 --mode cells",
+        "build " + v + " --alpha-range 1:2 --bogus",
+        "info " + dir_.string() + "/missing.raw",
+        "frobnicate",
+        "",
+    };
+    for (const auto& args : cases) {
+        CliRun r = run_cli(args);
+        EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+        EXPECT_EQ(r.out, "") << args;
+        EXPECT_EQ(r.err.rfind("kdskip: error: ", 0), 0u) << args << "\n" << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+    }
+}
+
+TEST_F(Cli, DemoRunsAndAgrees) {
+    CliRun r = run_cli("demo --threads 2");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("same tree"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace kdskip

@@ -1,0 +1,119 @@
+#pragma once
+// Shared helpers of the tests: random TFs and parameters, the spec's tree
+// invariants, the real data folder.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "kdskip/builder.hpp"
+#include "kdskip/reference.hpp"
+
+namespace kdskip::testing {
+
+inline std::filesystem::path shared_data() { return KDSKIP_SHARED_DATA; }
+
+// Real volumes of ../shared/data (sorted), or empty if the folder is absent.
+inline std::vector<std::filesystem::path> real_volumes() {
+    std::vector<std::filesystem::path> out;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(shared_data(), ec))
+        if (e.path().extension() == ".raw") out.push_back(e.path());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+// A random piecewise-linear TF over [lo, hi]: a few points, some with zero
+// opacity, sometimes repeated positions (steps) and points outside the range.
+inline TransferFunction random_tf(std::mt19937& rng, double lo, double hi) {
+    std::uniform_real_distribution<double> u(0, 1);
+    if (u(rng) < 0.25) {
+        double a = lo + (hi - lo) * u(rng), b = lo + (hi - lo) * u(rng);
+        return TransferFunction::alpha_range(std::min(a, b), std::max(a, b));
+    }
+    std::vector<OpacityPoint> pts;
+    const int n = 1 + int(u(rng) * 6);
+    for (int i = 0; i < n; ++i) {
+        double x = lo - 0.1 * (hi - lo) + 1.2 * (hi - lo) * u(rng);
+        if (u(rng) < 0.3) x = std::round(x);
+        double alpha = u(rng) < 0.45 ? 0.0 : u(rng);
+        pts.push_back({x, alpha});
+        if (u(rng) < 0.15) pts.push_back({x, u(rng) < 0.5 ? 0.0 : u(rng)});  // a step
+    }
+    return TransferFunction::from_points(pts);
+}
+
+inline TreeParams random_params(std::mt19937& rng) {
+    std::uniform_int_distribution<int> dl(1, 6), leaf(1, 40), gain(1, 50);
+    return TreeParams{dl(rng), leaf(rng), gain(rng)};
+}
+
+// The properties of spec section 3: every occupied cell in exactly one
+// leaf, leaves disjoint, every node box tight, children inside parents and
+// on the right side of the split, pre-order listing.
+inline void expect_invariants(const Tree& tree, const std::vector<std::uint8_t>& occ, const TreeParams& params) {
+    const auto& g = tree.grid_dims;
+    std::int64_t occupied = 0;
+    for (auto o : occ) occupied += o;
+    EXPECT_EQ(tree.occupied, occupied);
+    if (occupied == 0) {
+        EXPECT_TRUE(tree.nodes.empty());
+        EXPECT_TRUE(tree.leaves.empty());
+        return;
+    }
+    ASSERT_FALSE(tree.nodes.empty());
+    // Coverage: each occupied cell lies in exactly one leaf; each cell in at
+    // most one leaf (disjoint).
+    std::vector<std::uint8_t> hits(occ.size(), 0);
+    for (const Box& b : tree.leaves)
+        for (std::int32_t z = b.lo[2]; z < b.hi[2]; ++z)
+            for (std::int32_t y = b.lo[1]; y < b.hi[1]; ++y)
+                for (std::int32_t x = b.lo[0]; x < b.hi[0]; ++x) {
+                    auto& h = hits[static_cast<std::size_t>((z * g[1] + y) * g[0] + x)];
+                    ASSERT_EQ(h, 0) << "leaves overlap at " << x << "," << y << "," << z;
+                    h = 1;
+                }
+    for (std::size_t i = 0; i < occ.size(); ++i)
+        if (occ[i]) {
+            ASSERT_EQ(hits[i], 1) << "occupied cell " << i << " outside every leaf";
+        }
+    // Tight boxes and structure.
+    auto tight = [&](const Box& r) {
+        Box t = kEmptyBox;
+        for (std::int32_t z = r.lo[2]; z < r.hi[2]; ++z)
+            for (std::int32_t y = r.lo[1]; y < r.hi[1]; ++y)
+                for (std::int32_t x = r.lo[0]; x < r.hi[0]; ++x)
+                    if (occ[static_cast<std::size_t>((z * g[1] + y) * g[0] + x)])
+                        t = box_union(t, Box{{x, y, z}, {x + 1, y + 1, z + 1}});
+        return t;
+    };
+    std::size_t leaf = 0;
+    for (std::size_t i = 0; i < tree.nodes.size(); ++i) {
+        const Node& n = tree.nodes[i];
+        EXPECT_EQ(tight(n.box), n.box) << "node " << i << " box not tight";
+        if (n.is_leaf()) {
+            EXPECT_EQ(n.axis, -1);
+            ASSERT_LT(leaf, tree.leaves.size());
+            EXPECT_EQ(tree.leaves[leaf++], n.box);
+            continue;
+        }
+        ASSERT_GE(n.axis, 0);
+        EXPECT_EQ((n.split - n.box.lo[n.axis]) % params.dl, 0);
+        if (n.child[0] >= 0) {
+            EXPECT_EQ(n.child[0], int(i) + 1) << "lower child must follow its parent (pre-order)";
+            const Box& c = tree.nodes[std::size_t(n.child[0])].box;
+            EXPECT_LE(c.hi[n.axis], n.split);
+            EXPECT_EQ(box_union(c, n.box), n.box);
+        }
+        if (n.child[1] >= 0) {
+            const Box& c = tree.nodes[std::size_t(n.child[1])].box;
+            EXPECT_GE(c.lo[n.axis], n.split);
+            EXPECT_EQ(box_union(c, n.box), n.box);
+        }
+    }
+    EXPECT_EQ(leaf, tree.leaves.size());
+}
+
+}  // namespace kdskip::testing

@@ -1,8 +1,9 @@
 find_package(GTest REQUIRED)
+find_package(ZLIB REQUIRED)
 file(GLOB KDSKIP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(kdskip_tests ${KDSKIP_TEST_SOURCES})
 target_include_directories(kdskip_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(kdskip_tests PRIVATE kdskip GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(kdskip_tests PRIVATE kdskip GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json ZLIB::ZLIB)
 # Where the tests find the CLI, the real volumes (../shared/data) and fixtures.
 target_compile_definitions(kdskip_tests PRIVATE
   KDSKIP_CLI_PATH="$<TARGET_FILE:kdskip_cli>"

@@ -1,0 +1,271 @@
+// Reading and writing blocks of bytes, plain or gzip (zlib inflate/deflate,
+// streamed through fixed buffers).
+#include <zlib.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cerrno>
+#include <climits>
+#include <cstring>
+#include <fstream>
+
+#include "io/detail.hpp"
+
+namespace kdskip::io_detail {
+
+void fail(const std::string& where, const std::string& what) { throw Error(where + ": " + what); }
+
+std::string quote(std::string_view text) {
+    constexpr std::size_t kMax = 60;
+    std::string out = "'";
+    for (char c : text.substr(0, kMax)) out += (c >= 32 && c < 127) ? c : '?';
+    return out + (text.size() > kMax ? "...'" : "'");
+}
+
+std::string describe(const Dims& dims, ScalarType type) {
+    return std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + " " +
+           std::string(scalar_name(type));
+}
+
+std::size_t voxel_bytes(const Dims& dims, ScalarType type, const std::string& where) {
+    check_dims(dims, where);
+    // <= 2^36 voxels * 8 bytes: fits 64 bits; refuse where size_t is smaller.
+    const std::uint64_t bytes = static_cast<std::uint64_t>(dims[0] * dims[1] * dims[2]) * scalar_size(type);
+    if (bytes > SIZE_MAX) fail(where, describe(dims, type) + " does not fit in memory on this machine");
+    return static_cast<std::size_t>(bytes);
+}
+
+std::uintmax_t checked_file_size(const fs::path& path, const std::string& where) {
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (st.type() == fs::file_type::not_found) fail(where, "no such file");
+    if (ec) fail(where, "cannot access: " + ec.message());
+    if (fs::is_directory(st)) fail(where, "is a directory, not a volume file");
+    if (!fs::is_regular_file(st)) fail(where, "not a regular file");
+    const std::uintmax_t size = fs::file_size(path, ec);
+    if (ec) fail(where, "cannot get the file size: " + ec.message());
+    return size;
+}
+
+namespace {
+
+std::ifstream open_for_reading(const fs::path& path, const std::string& where) {
+    errno = 0;
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail(where, std::string("cannot open: ") + (errno ? std::strerror(errno) : "unknown error"));
+    return in;
+}
+
+// Reads into `buf` what is left of the file, up to buf's size; 0 at its end.
+std::size_t read_some(std::ifstream& in, char* buf, std::size_t n, const std::string& where) {
+    in.read(buf, static_cast<std::streamsize>(n));
+    if (in.bad()) fail(where, "read error");
+    return static_cast<std::size_t>(in.gcount());
+}
+
+std::string expected_text(std::uint64_t before, std::size_t size, const std::string& what) {
+    if (before == 0) return std::to_string(size) + " for " + what;
+    return std::to_string(before + size) + " (" + std::to_string(before) + " bytes before the data + " +
+           std::to_string(size) + " for " + what + ")";
+}
+
+std::vector<std::byte> read_plain(std::ifstream& in, std::uintmax_t file_size, const std::string& where,
+                                  const Payload& p, std::size_t size, const std::string& what) {
+    // Offsets come from headers: compare without forming sums that could wrap.
+    const bool short_file = p.offset > file_size || p.skip > file_size - p.offset ||
+                            size > file_size - p.offset - p.skip;
+    if (short_file || (p.exact && file_size - p.offset - p.skip != size))
+        fail(where, std::string(short_file ? "truncated" : "longer than expected") + ": file has " +
+                        std::to_string(file_size - std::min<std::uintmax_t>(p.offset, file_size)) +
+                        " bytes" + (p.offset ? " after offset " + std::to_string(p.offset) : "") + ", expected " +
+                        expected_text(p.skip, size, what));
+    in.seekg(static_cast<std::streamoff>(p.offset + p.skip));
+    std::vector<std::byte> out(size);
+    if (read_some(in, reinterpret_cast<char*>(out.data()), size, where) != size)
+        fail(where, "truncated: the file shrank while it was read");
+    return out;
+}
+
+struct Inflater {
+    z_stream zs{};
+    bool ok = inflateInit2(&zs, 16 + MAX_WBITS) == Z_OK;  // 16: gzip wrapper
+    ~Inflater() { inflateEnd(&zs); }
+};
+
+std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, const Payload& p, std::size_t size,
+                                 const std::string& what) {
+    Inflater z;
+    if (!z.ok) fail(where, "cannot initialise zlib");
+    in.seekg(static_cast<std::streamoff>(p.offset));
+    std::vector<unsigned char> input(std::size_t{1} << 16);
+    std::array<unsigned char, 1 << 14> sink;  // skipped bytes, and the probe for extra data
+    std::vector<std::byte> out;
+    std::uint64_t skipped = 0;
+    std::size_t produced = 0;
+    bool stream_end = false;
+    bool eof = false;
+
+    const auto refill = [&] {  // false once the input is used up and the file ends
+        if (z.zs.avail_in > 0) return true;
+        if (eof) return false;
+        const std::size_t n = read_some(in, reinterpret_cast<char*>(input.data()), input.size(), where);
+        eof = n == 0;
+        z.zs.next_in = input.data();
+        z.zs.avail_in = static_cast<uInt>(n);
+        return n > 0;
+    };
+
+    for (;;) {
+        if (stream_end) {
+            // Concatenated gzip members form one valid .gz file; anything else
+            // after the stream is junk.
+            if (!refill()) break;
+            if (z.zs.next_in[0] != 0x1f) {
+                if (p.exact) fail(where, "broken gzip data: junk after the end of the gzip stream");
+                break;
+            }
+            inflateReset(&z.zs);
+            stream_end = false;
+        }
+        unsigned char* dst = sink.data();
+        std::size_t room;
+        if (skipped < p.skip) {
+            room = static_cast<std::size_t>(std::min<std::uint64_t>(sink.size(), p.skip - skipped));
+        } else if (produced < size) {
+            // Grow geometrically, so that a header promising gigabytes over a
+            // tiny stream costs only what the stream really holds.
+            if (produced == out.size()) {
+                const std::size_t grown = std::min(size, std::max<std::size_t>(2 * out.size(), std::size_t{1} << 20));
+                out.reserve(grown);  // exactly: resize alone may over-allocate
+                out.resize(grown);
+            }
+            dst = reinterpret_cast<unsigned char*>(out.data()) + produced;
+            room = out.size() - produced;
+        } else if (p.exact) {
+            room = 1;  // everything expected is here: is there more?
+        } else {
+            break;
+        }
+        room = std::min<std::size_t>(room, UINT_MAX);
+        refill();
+        z.zs.next_out = dst;
+        z.zs.avail_out = static_cast<uInt>(room);
+        const int ret = inflate(&z.zs, Z_NO_FLUSH);
+        const std::size_t got = room - z.zs.avail_out;
+        if (skipped < p.skip) {
+            skipped += got;
+        } else if (produced < size) {
+            produced += got;
+        } else if (got > 0) {
+            fail(where, "gzip data longer than expected: more than " + expected_text(p.skip, size, what));
+        }
+        if (ret == Z_STREAM_END) {
+            stream_end = true;
+        } else if (ret == Z_BUF_ERROR) {  // no progress possible: input used up
+            if (eof && z.zs.avail_in == 0) break;
+            if (z.zs.avail_in > 0 && got == 0) fail(where, "broken gzip data: inflate made no progress");
+        } else if (ret != Z_OK) {
+            fail(where, std::string("broken gzip data: ") + (z.zs.msg ? z.zs.msg : "inflate error " + std::to_string(ret)));
+        }
+    }
+    if (skipped < p.skip || produced < size)
+        fail(where, "truncated gzip data: it holds " + std::to_string(skipped + produced) + " bytes, expected " +
+                        expected_text(p.skip, size, what));
+    if (p.exact && !stream_end) fail(where, "truncated gzip data: the stream ends before its trailer");
+    return out;
+}
+
+}  // namespace
+
+bool has_gzip_magic(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    unsigned char magic[2] = {0, 0};
+    in.read(reinterpret_cast<char*>(magic), 2);
+    return in.gcount() == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
+}
+
+std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,
+                                    std::size_t size, const std::string& what) {
+    const std::uintmax_t file_size = checked_file_size(path, where);
+    std::ifstream in = open_for_reading(path, where);
+    return payload.gzip ? read_gzip(in, where, payload, size, what)
+                        : read_plain(in, file_size, where, payload, size, what);
+}
+
+void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is_little_endian) {
+    if (width < 2 || file_is_little_endian == (std::endian::native == std::endian::little)) return;
+    for (auto it = data.begin(); it + static_cast<std::ptrdiff_t>(width) <= data.end(); it += static_cast<std::ptrdiff_t>(width))
+        std::reverse(it, it + static_cast<std::ptrdiff_t>(width));
+}
+
+namespace {
+
+struct Deflater {
+    z_stream zs{};
+    bool ok = deflateInit2(&zs, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY) == Z_OK;
+    ~Deflater() { deflateEnd(&zs); }
+};
+
+void write_stream(std::ofstream& out, const std::string& where, const std::byte* data, std::size_t size,
+                  std::size_t width, bool gzip) {
+    Deflater z;
+    if (gzip && !z.ok) fail(where, "cannot initialise zlib");
+    constexpr std::size_t kChunk = std::size_t{1} << 20;  // a multiple of every scalar size
+    std::vector<std::byte> swapped;
+    std::vector<unsigned char> packed(gzip ? kChunk : 0);
+    const auto put = [&](const void* bytes, std::size_t n) {
+        if (!out.write(static_cast<const char*>(bytes), static_cast<std::streamsize>(n)))
+            fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"));
+    };
+    for (std::size_t pos = 0;;) {
+        const std::size_t n = std::min(kChunk, size - pos);
+        const std::byte* chunk = data + pos;
+        if (width > 1 && std::endian::native != std::endian::little) {  // the byte-swap path
+            swapped.assign(chunk, chunk + n);
+            to_host_order(swapped, width, false);  // the swap is its own inverse
+            chunk = swapped.data();
+        }
+        pos += n;
+        const bool last = pos == size;
+        if (!gzip) {
+            put(chunk, n);
+        } else {
+            z.zs.next_in = reinterpret_cast<Bytef*>(const_cast<std::byte*>(chunk));
+            z.zs.avail_in = static_cast<uInt>(n);
+            int ret;
+            do {  // drain deflate's output until it has taken the whole chunk
+                z.zs.next_out = packed.data();
+                z.zs.avail_out = static_cast<uInt>(packed.size());
+                ret = deflate(&z.zs, last ? Z_FINISH : Z_NO_FLUSH);
+                if (ret == Z_STREAM_ERROR) fail(where, "gzip compression failed");
+                put(packed.data(), packed.size() - z.zs.avail_out);
+            } while (z.zs.avail_out == 0 || (last && ret != Z_STREAM_END));
+        }
+        if (last) break;
+    }
+    out.flush();
+    if (!out) fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"));
+}
+
+}  // namespace
+
+void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
+                         bool gzip) {
+    const std::string where = path.string();
+    errno = 0;
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    if (!out) fail(where, std::string("cannot open for writing: ") + (errno ? std::strerror(errno) : "unknown error"));
+    try {
+        write_stream(out, where, data, size, width, gzip);
+        out.close();
+        if (out.fail()) fail(where, std::string("write failed on close: ") + (errno ? std::strerror(errno) : "unknown error"));
+    } catch (...) {
+        out.close();
+        std::error_code ec;
+        fs::remove(path, ec);  // no half-written volume left behind
+        throw;
+    }
+}
+
+}  // namespace kdskip::io_detail

@@ -1,0 +1,65 @@
+#pragma once
+// Private helpers shared by the raw, NRRD and NIfTI readers: one routine that
+// reads a block of bytes from a file, plain or gzip, with every size checked
+// before anything is allocated, and one that writes one.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "kdskip/volume.hpp"
+
+namespace kdskip::io_detail {
+
+namespace fs = std::filesystem;
+
+// Throws kdskip::Error("<where>: <what>"); `where` is the file path (and for a
+// detached NRRD header, the data file too).
+[[noreturn]] void fail(const std::string& where, const std::string& what);
+
+// A printable, one-line, bounded excerpt of untrusted text (a header value)
+// for error messages.
+std::string quote(std::string_view text);
+
+// "256x256x256 uint8"
+std::string describe(const Dims& dims, ScalarType type);
+
+// Checks dims (check_dims) and returns the volume's size in bytes.
+std::size_t voxel_bytes(const Dims& dims, ScalarType type, const std::string& where);
+
+// Size of `path`, which must be an existing regular file (not a directory, a
+// FIFO that would block, ...).
+std::uintmax_t checked_file_size(const fs::path& path, const std::string& where);
+
+// Whether the file starts with the gzip magic bytes 1f 8b.
+bool has_gzip_magic(const fs::path& path);
+
+// Where a block of bytes lies in a file. The plain or gzip data starts at
+// `offset`; `skip` bytes of the (decompressed) data precede the block.
+struct Payload {
+    std::uint64_t offset = 0;
+    std::uint64_t skip = 0;
+    bool gzip = false;
+    bool exact = true;  // data after the block is an error ("longer than expected")
+};
+
+// Reads the `size` bytes of `payload` from `path`. `what` names them for
+// messages ("256x256x256 uint8"). Never allocates more than `size` bytes, and
+// for gzip only as much as the stream really yields.
+std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,
+                                    std::size_t size, const std::string& what);
+
+// Converts elements `width` bytes wide from the file's byte order to the host's.
+void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is_little_endian);
+
+// Writes `size` bytes of `width`-byte host-order elements to `path` in
+// little-endian order, gzipped if `gzip`. Removes the partial file on failure.
+void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
+                         bool gzip);
+
+Volume load_nrrd(const fs::path& path);
+Volume load_nifti(const fs::path& path);
+
+}  // namespace kdskip::io_detail

@@ -1,0 +1,135 @@
+// load_volume (format dispatch and raw files), parse_raw_name, save_raw.
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <fstream>
+
+#include "io/detail.hpp"
+#include "kdskip/io.hpp"
+
+namespace kdskip {
+
+using namespace io_detail;
+
+namespace {
+
+std::string lowercase(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+// A whole, non-negative decimal number, nothing else.
+std::optional<std::int64_t> parse_extent(std::string_view s) {
+    std::int64_t v = 0;
+    if (s.empty() || !std::isdigit(static_cast<unsigned char>(s[0]))) return std::nullopt;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+    return v;
+}
+
+// parse_raw_name, saying in `why` what is wrong when it fails, so that
+// load_volume can tell the user more than "bad name".
+std::optional<RawName> parse_raw_name_why(const std::string& filename, std::string& why) {
+    std::string stem = lowercase(std::filesystem::path(filename).filename().string());
+    if (stem.ends_with(".gz")) stem.resize(stem.size() - 3);
+    if (!stem.ends_with(".raw")) {
+        why = "the name does not end in .raw or .raw.gz";
+        return std::nullopt;
+    }
+    stem.resize(stem.size() - 4);
+    // The dims and the type are the last two '_' fields; the name itself may
+    // hold more underscores (bonsai_hazeremoved_256x256x256_uint8.raw).
+    const std::size_t type_sep = stem.rfind('_');
+    if (type_sep == std::string::npos || type_sep == 0) {
+        why = "the name has no _XxYxZ_type part";
+        return std::nullopt;
+    }
+    const std::size_t dims_sep = stem.rfind('_', type_sep - 1);
+    const std::size_t dims_begin = dims_sep == std::string::npos ? 0 : dims_sep + 1;
+    const std::string_view dims_field = std::string_view(stem).substr(dims_begin, type_sep - dims_begin);
+    const std::string type_field = stem.substr(type_sep + 1);
+
+    RawName out{};
+    std::size_t pos = 0;
+    for (int a = 0; a < 3; ++a) {
+        const std::size_t x = a < 2 ? dims_field.find('x', pos) : dims_field.size();
+        const auto extent = x == std::string_view::npos ? std::nullopt : parse_extent(dims_field.substr(pos, x - pos));
+        if (!extent) {
+            why = "dims " + quote(dims_field) + " in the name are not XxYxZ whole numbers";
+            return std::nullopt;
+        }
+        out.dims[a] = *extent;
+        pos = x + 1;
+    }
+    const auto type = parse_scalar_type(type_field);
+    if (!type) {
+        why = "unknown scalar type " + quote(type_field) +
+              " in the name (known: uint8, int8, uint16, int16, int32, float32, float64)";
+        return std::nullopt;
+    }
+    out.type = *type;
+    return out;
+}
+
+Volume load_raw(const std::filesystem::path& path, const std::string& where, const LoadOptions& options,
+                std::uintmax_t file_size) {
+    std::optional<Dims> dims = options.dims;
+    std::optional<ScalarType> type = options.type;
+    if (!dims || !type) {  // options override the name; the name fills in the rest
+        std::string why;
+        const auto named = parse_raw_name_why(path.filename().string(), why);
+        if (!named)
+            fail(where, "cannot tell the dims and type: " + why +
+                            "; name it name_XxYxZ_type.raw or give dims and type");
+        if (!dims) dims = named->dims;
+        if (!type) type = named->type;
+    }
+    const std::size_t size = voxel_bytes(*dims, *type, where);
+    // A plain file of exactly the right size is taken as raw even if its
+    // first two voxels happen to be 1f 8b.
+    const bool gzip = lowercase(path.filename().string()).ends_with(".gz") ||
+                      (file_size != size && has_gzip_magic(path));
+    std::vector<std::byte> data = read_payload(path, where, Payload{.gzip = gzip}, size, describe(*dims, *type));
+    to_host_order(data, scalar_size(*type), true);
+    return Volume(*dims, *type, std::move(data));
+}
+
+bool has_nrrd_magic(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[4] = {};
+    in.read(magic, 4);
+    return in.gcount() == 4 && std::string_view(magic, 4) == "NRRD";
+}
+
+}  // namespace
+
+std::optional<RawName> parse_raw_name(const std::string& filename) {
+    std::string why;
+    return parse_raw_name_why(filename, why);
+}
+
+Volume load_volume(const std::filesystem::path& path, const LoadOptions& options) {
+    const std::string where = path.empty() ? std::string("(empty path)") : path.string();
+    const std::uintmax_t file_size = checked_file_size(path, where);
+    const std::string name = lowercase(path.filename().string());
+    if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path);
+    if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path);
+    const bool raw_named = name.ends_with(".raw") || name.ends_with(".raw.gz");
+    if (!raw_named && !(options.dims && options.type) && has_nrrd_magic(path)) return load_nrrd(path);
+    return load_raw(path, where, options, file_size);
+}
+
+void save_raw(const Volume& volume, const std::filesystem::path& path, bool overwrite) {
+    const std::string where = path.string();
+    if (volume.empty()) fail(where, "cannot save an empty volume");
+    std::error_code ec;
+    const auto st = std::filesystem::status(path, ec);
+    if (std::filesystem::is_directory(st)) fail(where, "is a directory");
+    if (std::filesystem::exists(st) && !overwrite) fail(where, "exists; refusing to overwrite");
+    // Never truncate (or, on failure, remove) a device or other special file.
+    if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) fail(where, "not a regular file");
+    write_little_endian(path, volume.data(), volume.byte_size(), scalar_size(volume.type()),
+                        lowercase(path.filename().string()).ends_with(".gz"));
+}
+
+}  // namespace kdskip

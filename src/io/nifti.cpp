@@ -1,0 +1,129 @@
+// NIfTI-1 reader (https://nifti.nimh.nih.gov/nifti-1): single-file .nii and
+// .nii.gz, either byte order, 3-D or the first volume of 4-D images.
+#include <bit>
+#include <cmath>
+#include <cstring>
+
+#include "io/detail.hpp"
+
+namespace kdskip::io_detail {
+
+namespace {
+
+constexpr std::size_t kHeaderSize = 348;
+
+// The 348-byte header, read field by field at its fixed offsets in the
+// file's byte order (never by casting to a struct, which would depend on the
+// host's order and padding).
+struct HeaderView {
+    const std::vector<std::byte>& bytes;
+    bool little;
+
+    std::uint32_t u32(std::size_t off) const {
+        std::uint32_t v = 0;
+        for (int i = 0; i < 4; ++i)
+            v |= std::uint32_t(std::to_integer<unsigned>(bytes[off + (little ? i : 3 - i)])) << (8 * i);
+        return v;
+    }
+    std::int16_t i16(std::size_t off) const {
+        const unsigned lo = std::to_integer<unsigned>(bytes[off + (little ? 0 : 1)]);
+        const unsigned hi = std::to_integer<unsigned>(bytes[off + (little ? 1 : 0)]);
+        return static_cast<std::int16_t>(static_cast<std::uint16_t>(lo | (hi << 8)));
+    }
+    float f32(std::size_t off) const { return std::bit_cast<float>(u32(off)); }
+};
+
+std::optional<ScalarType> nifti_type(int code) {
+    switch (code) {
+        case 2: return ScalarType::UInt8;
+        case 256: return ScalarType::Int8;
+        case 4: return ScalarType::Int16;
+        case 512: return ScalarType::UInt16;
+        case 8: return ScalarType::Int32;
+        case 16: return ScalarType::Float32;
+        case 64: return ScalarType::Float64;
+        default: return std::nullopt;
+    }
+}
+
+const char* unsupported_type_name(int code) {
+    switch (code) {
+        case 1: return "binary";
+        case 32: return "complex64";
+        case 128: return "rgb24";
+        case 768: return "uint32";
+        case 1024: return "int64";
+        case 1280: return "uint64";
+        case 1536: return "float128";
+        case 1792: return "complex128";
+        case 2048: return "complex256";
+        case 2304: return "rgba32";
+        default: return "unknown";
+    }
+}
+
+}  // namespace
+
+Volume load_nifti(const fs::path& path) {
+    const std::string where = path.string();
+    // .nii.gz holds the header inside the gzip stream too; tell by the magic
+    // bytes, not the name (sizeof_hdr = 348 never starts with 1f 8b).
+    const bool gzip = has_gzip_magic(path);
+    const std::vector<std::byte> bytes =
+        read_payload(path, where, Payload{.gzip = gzip, .exact = false}, kHeaderSize, "the NIfTI-1 header");
+
+    // sizeof_hdr is 348 in the file's byte order: that tells the order.
+    HeaderView h{bytes, true};
+    if (h.u32(0) != kHeaderSize) h.little = false;
+    if (h.u32(0) != kHeaderSize) {
+        const std::uint32_t le = HeaderView{bytes, true}.u32(0), be = HeaderView{bytes, false}.u32(0);
+        if (le == 540 || be == 540) fail(where, "NIfTI-2 files are not supported (only NIfTI-1)");
+        fail(where, "bad NIfTI header: sizeof_hdr is " + std::to_string(le) + ", expected 348 (not a NIfTI-1 file?)");
+    }
+    const std::string_view magic(reinterpret_cast<const char*>(bytes.data()) + 344, 4);
+    if (magic == std::string_view("ni1\0", 4))
+        fail(where, "NIfTI-1 header/image pairs (.hdr/.img) are not supported; expected a single .nii file");
+    if (magic != std::string_view("n+1\0", 4))
+        fail(where, "bad NIfTI magic " + quote(magic) + " (expected \"n+1\")");
+
+    const int ndim = h.i16(40);
+    if (ndim < 3 || ndim > 4)
+        fail(where, "NIfTI dim[0] is " + std::to_string(ndim) + ": only 3-D and 4-D images are supported");
+    const Dims dims{h.i16(42), h.i16(44), h.i16(46)};
+    if (ndim == 4 && h.i16(48) < 1)
+        fail(where, "bad NIfTI header: dim[4] is " + std::to_string(h.i16(48)) + " for a 4-D image");
+
+    const int code = h.i16(70);
+    const auto type = nifti_type(code);
+    if (!type)
+        fail(where, "unsupported NIfTI datatype " + std::to_string(code) + " (" + unsupported_type_name(code) +
+                        "); supported: uint8, int8, int16, uint16, int32, float32, float64");
+    const int bitpix = h.i16(72);
+    if (bitpix != static_cast<int>(8 * scalar_size(*type)))
+        fail(where, "bad NIfTI header: bitpix " + std::to_string(bitpix) + " does not match datatype " +
+                        std::string(scalar_name(*type)));
+
+    const float vox_offset = h.f32(108);
+    // Extensions may sit between the header and the data, but not a gigabyte.
+    if (!(vox_offset >= kHeaderSize && vox_offset <= float(1 << 30)) || vox_offset != std::floor(vox_offset))
+        fail(where, "bad NIfTI header: vox_offset " + std::to_string(vox_offset) + " (need a whole number >= 348)");
+
+    std::array<double, 3> spacing{};
+    for (int a = 0; a < 3; ++a) {
+        const double v = std::abs(h.f32(80 + 4 * a));  // pixdim[1..3]
+        spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;
+    }
+    // scl_slope/scl_inter (offsets 112, 116) are ignored on purpose: we keep
+    // the stored type and values, which is what empty-space skipping works
+    // on; applying them would force a float volume for every scaled file.
+
+    const std::size_t size = voxel_bytes(dims, *type, where);
+    // Only the first volume of a 4-D image is read; later ones may follow.
+    std::vector<std::byte> data =
+        read_payload(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
+                     size, describe(dims, *type));
+    to_host_order(data, scalar_size(*type), h.little);
+    return Volume(dims, *type, std::move(data), spacing);
+}
+
+}  // namespace kdskip::io_detail

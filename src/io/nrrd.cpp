@@ -1,0 +1,284 @@
+// NRRD reader (http://teem.sourceforge.net/nrrd/format.html): attached
+// (.nrrd) and detached (.nhdr + data file) headers, raw and gzip encodings,
+// either endianness, spacings or space directions, byte and line skips.
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <map>
+
+#include "io/detail.hpp"
+
+namespace kdskip::io_detail {
+
+namespace {
+
+constexpr std::uint64_t kMaxHeaderBytes = std::uint64_t{1} << 20;
+
+std::string_view trim(std::string_view s) {
+    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+    return s;
+}
+
+// Whitespace-separated words; runs of spaces count as one ("short  int").
+std::vector<std::string_view> words(std::string_view s) {
+    std::vector<std::string_view> out;
+    for (s = trim(s); !s.empty(); s = trim(s)) {
+        std::size_t n = 0;
+        while (n < s.size() && !std::isspace(static_cast<unsigned char>(s[n]))) ++n;
+        out.push_back(s.substr(0, n));
+        s.remove_prefix(n);
+    }
+    return out;
+}
+
+// The words of `s` lower-cased and joined by single spaces: "Short  Int" is
+// "short int".
+std::string normalized(std::string_view s) {
+    std::string out;
+    for (std::string_view w : words(s)) {
+        if (!out.empty()) out += ' ';
+        out.append(w);
+    }
+    std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return out;
+}
+
+template <class T>
+std::optional<T> number(std::string_view s) {
+    s = trim(s);
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);  // from_chars refuses a '+'
+    T v{};
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (s.empty() || ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+    return v;
+}
+
+// All the spellings the NRRD format allows, and the ones we cannot store.
+ScalarType nrrd_type(const std::string& where, std::string_view value) {
+    const std::string name = normalized(value);
+    static const std::map<std::string, ScalarType, std::less<>> kTypes = {
+        {"signed char", ScalarType::Int8},       {"int8", ScalarType::Int8},
+        {"int8_t", ScalarType::Int8},            {"uchar", ScalarType::UInt8},
+        {"unsigned char", ScalarType::UInt8},    {"uint8", ScalarType::UInt8},
+        {"uint8_t", ScalarType::UInt8},          {"short", ScalarType::Int16},
+        {"short int", ScalarType::Int16},        {"signed short", ScalarType::Int16},
+        {"signed short int", ScalarType::Int16}, {"int16", ScalarType::Int16},
+        {"int16_t", ScalarType::Int16},          {"ushort", ScalarType::UInt16},
+        {"unsigned short", ScalarType::UInt16},  {"unsigned short int", ScalarType::UInt16},
+        {"uint16", ScalarType::UInt16},          {"uint16_t", ScalarType::UInt16},
+        {"int", ScalarType::Int32},              {"signed int", ScalarType::Int32},
+        {"int32", ScalarType::Int32},            {"int32_t", ScalarType::Int32},
+        {"float", ScalarType::Float32},          {"double", ScalarType::Float64},
+    };
+    if (const auto it = kTypes.find(name); it != kTypes.end()) return it->second;
+    fail(where, "unsupported NRRD type " + quote(value) +
+                    " (supported: 8-, 16- and signed 32-bit integers, float, double)");
+}
+
+struct Header {
+    std::map<std::string, std::string, std::less<>> fields;
+    bool blank_line = false;       // the header ended with the blank line before attached data
+    std::uint64_t data_offset = 0;  // bytes up to and including that blank line
+};
+
+Header read_header(const fs::path& path, const std::string& where) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail(where, "cannot open");
+    Header h;
+    std::string line;
+    // Reads one line, bounded: a binary file without newlines must not be
+    // slurped as a "line".
+    const auto next_line = [&]() {
+        line.clear();
+        for (int c; (c = in.get()) != std::char_traits<char>::eof();) {
+            if (++h.data_offset > kMaxHeaderBytes)
+                fail(where, "NRRD header longer than 1 MiB (no blank line before the data?)");
+            if (c == '\n') {
+                if (!line.empty() && line.back() == '\r') line.pop_back();
+                return true;
+            }
+            line.push_back(static_cast<char>(c));
+        }
+        return !line.empty();
+    };
+    if (!next_line()) fail(where, "empty file, expected a NRRD header");
+    if (line.size() != 8 || line.rfind("NRRD000", 0) != 0 || !std::isdigit(static_cast<unsigned char>(line[7])))
+        fail(where, "bad magic " + quote(line) + ": not a NRRD file (expected NRRD000X)");
+    for (int n = 2; next_line(); ++n) {
+        if (line.empty()) {
+            h.blank_line = true;
+            break;
+        }
+        if (line[0] == '#') continue;
+        const std::size_t colon = line.find(": ");
+        const std::size_t pair = line.find(":=");
+        if (pair != std::string::npos && (colon == std::string::npos || pair < colon)) continue;  // key:=value
+        if (colon == std::string::npos)
+            fail(where, "malformed NRRD header line " + std::to_string(n) + " " + quote(line) +
+                            " (expected 'field: value')");
+        std::string key = normalized(std::string_view(line).substr(0, colon));
+        if (key == "datafile") key = "data file";
+        if (!h.fields.emplace(key, std::string(trim(std::string_view(line).substr(colon + 2)))).second)
+            fail(where, "NRRD field " + quote(key) + " appears twice");
+    }
+    return h;
+}
+
+// One value per axis: "1.5 1.5 nan" (spacings) or "(1,0,0) (0,1,0) none"
+// (space directions: each vector's length is the spacing).
+std::vector<double> per_axis(const std::string& where, const std::string& field, std::string_view value) {
+    std::vector<double> out;
+    if (field == "spacings") {
+        for (std::string_view w : words(value)) {
+            const auto v = number<double>(w);
+            if (!v) fail(where, "NRRD spacings " + quote(value) + " are not numbers");
+            out.push_back(*v);
+        }
+        return out;
+    }
+    for (value = trim(value); !value.empty(); value = trim(value)) {
+        if (value.starts_with("none")) {
+            out.push_back(NAN);
+            value.remove_prefix(4);
+            continue;
+        }
+        const std::size_t close = value.find(')');
+        if (value.front() != '(' || close == std::string_view::npos)
+            fail(where, "NRRD space directions " + quote(value) + " are not (x,y,z) vectors");
+        double sum = 0;
+        for (std::string_view inner = value.substr(1, close - 1); ;) {
+            const std::size_t comma = inner.find(',');
+            const auto v = number<double>(inner.substr(0, comma));
+            if (!v) fail(where, "NRRD space directions " + quote(value) + " are not (x,y,z) vectors");
+            sum += *v * *v;
+            if (comma == std::string_view::npos) break;
+            inner.remove_prefix(comma + 1);
+        }
+        out.push_back(std::sqrt(sum));
+        value.remove_prefix(close + 1);
+    }
+    return out;
+}
+
+}  // namespace
+
+Volume load_nrrd(const fs::path& path) {
+    const std::string where = path.string();
+    checked_file_size(path, where);
+    const Header h = read_header(path, where);
+    const auto field = [&](const char* key) -> const std::string* {
+        const auto it = h.fields.find(key);
+        return it == h.fields.end() ? nullptr : &it->second;
+    };
+    const auto required = [&](const char* key) -> const std::string& {
+        if (const std::string* v = field(key)) return *v;
+        fail(where, std::string("NRRD header has no '") + key + "' field" +
+                        (h.blank_line || field("data file") ? "" : " (truncated header?)"));
+    };
+
+    const ScalarType type = nrrd_type(where, required("type"));
+    const auto dimension = number<int>(required("dimension"));
+    if (!dimension) fail(where, "NRRD dimension " + quote(required("dimension")) + " is not a number");
+    std::vector<std::int64_t> sizes;
+    for (std::string_view w : words(required("sizes"))) {
+        const auto v = number<std::int64_t>(w);
+        if (!v) fail(where, "NRRD sizes " + quote(required("sizes")) + " are not whole numbers");
+        sizes.push_back(*v);
+    }
+    if (*dimension != 3 && *dimension != 4)
+        fail(where, "NRRD dimension " + std::to_string(*dimension) + " is not supported (need 3)");
+    if (sizes.size() != static_cast<std::size_t>(*dimension))
+        fail(where, "NRRD sizes " + quote(required("sizes")) + " do not give " + std::to_string(*dimension) + " values");
+    // A 4-D file whose first axis has size 1 (a one-component "vector") is a
+    // plain 3-D volume; drop that axis everywhere.
+    const std::size_t first = *dimension == 4 ? 1 : 0;
+    if (first && sizes[0] != 1)
+        fail(where, "NRRD dimension 4 is supported only with a first size of 1, not " + std::to_string(sizes[0]));
+    const Dims dims{sizes[first], sizes[first + 1], sizes[first + 2]};
+    const std::size_t size = voxel_bytes(dims, type, where);
+
+    const std::string& encoding = required("encoding");
+    const bool gzip = encoding == "gzip" || encoding == "gz";
+    if (!gzip && encoding != "raw")
+        fail(where, "unsupported NRRD encoding " + quote(encoding) + " (supported: raw, gzip)");
+
+    bool little = true;
+    if (const std::string* endian = field("endian")) {
+        if (*endian != "little" && *endian != "big") fail(where, "bad NRRD endian " + quote(*endian));
+        little = *endian == "little";
+    } else if (scalar_size(type) > 1) {
+        fail(where, "NRRD header has no 'endian' field (needed for " + std::string(scalar_name(type)) + ")");
+    }
+
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};
+    for (const char* key : {"spacings", "space directions"}) {
+        const std::string* value = field(key);
+        if (!value) continue;
+        const std::vector<double> s = per_axis(where, key, *value);
+        if (s.size() != static_cast<std::size_t>(*dimension))
+            fail(where, "NRRD " + std::string(key) + " " + quote(*value) + " do not give " +
+                            std::to_string(*dimension) + " values");
+        for (int a = 0; a < 3; ++a) {
+            const double v = std::abs(s[first + a]);
+            spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;  // nan, "none", 0: no spacing
+        }
+        break;  // spacings win over space directions (the format allows only one)
+    }
+
+    std::int64_t byte_skip = 0, line_skip = 0;
+    if (const std::string* v = field("byte skip")) {
+        const auto n = number<std::int64_t>(*v);
+        if (!n || *n < -1 || (*n == -1 && gzip))
+            fail(where, "unsupported NRRD byte skip " + quote(*v) + " (need >= 0, or -1 with raw encoding)");
+        byte_skip = *n;
+    }
+    if (const std::string* v = field("line skip")) {
+        const auto n = number<std::int64_t>(*v);
+        if (!n || *n < 0) fail(where, "bad NRRD line skip " + quote(*v));
+        line_skip = *n;
+    }
+
+    // Where the data is: after the header, or in the detached data file,
+    // relative to the header's folder.
+    fs::path data_path = path;
+    std::string data_where = where;
+    Payload payload{.gzip = gzip};
+    if (const std::string* file = field("data file")) {
+        if (file->starts_with("LIST") || file->find('%') != std::string::npos)
+            fail(where, "NRRD data file " + quote(*file) + ": data split over several files is not supported");
+        data_path = fs::path(*file);
+        if (data_path.is_relative()) data_path = path.parent_path() / data_path;
+        data_where = where + ": data file " + data_path.string();
+    } else if (normalized(path.extension().string()) == ".nhdr") {
+        fail(where, "detached NRRD header (.nhdr) has no 'data file' field");
+    } else if (!h.blank_line) {
+        fail(where, "truncated NRRD header: it ends before the blank line that precedes the data");
+    } else {
+        payload.offset = h.data_offset;
+    }
+    const std::uintmax_t file_size = checked_file_size(data_path, data_where);
+    if (line_skip > 0) {  // skipped in the file, before any decompression
+        std::ifstream in(data_path, std::ios::binary);
+        in.seekg(static_cast<std::streamoff>(payload.offset));
+        for (std::int64_t lines = 0; lines < line_skip;) {
+            const int c = in.get();
+            if (c == std::char_traits<char>::eof())
+                fail(data_where, "truncated: fewer lines than the NRRD line skip of " + std::to_string(line_skip));
+            ++payload.offset;
+            lines += c == '\n';
+        }
+    }
+    if (byte_skip == -1) {  // the data are the last bytes of the file
+        if (file_size >= size && file_size - size > payload.offset) payload.offset = file_size - size;
+    } else {
+        payload.skip = static_cast<std::uint64_t>(byte_skip);  // counted in the decompressed data
+    }
+    std::vector<std::byte> data = read_payload(data_path, data_where, payload, size, describe(dims, type));
+    to_host_order(data, scalar_size(type), little);
+    return Volume(dims, type, std::move(data), spacing);
+}
+
+}  // namespace kdskip::io_detail

@@ -3,6 +3,7 @@
 // supplies `tight(region) -> Box`, the tight box of the occupied cells of a
 // region (the empty box if there are none); how it answers is its business.
 #include <cstdint>
+#include <utility>
 
 #include "kdskip/tree.hpp"
 
@@ -19,6 +20,42 @@ inline bool is_small_leaf(std::int64_t v, std::int64_t v_root, std::int32_t leaf
     return i128(v) * leaf_div < i128(v_root);
 }
 
+// Steps 2.1 and 2.3 of the recursion: is a node with box b a leaf before
+// any plane is tried?
+inline bool leaf_before_planes(const Box& b, int axis, std::int64_t v_root, const TreeParams& p) {
+    return is_small_leaf(b.volume(), v_root, p.leaf_div) || b.extent(axis) < p.dl;
+}
+
+struct PlaneChoice {
+    bool found = false;
+    std::int32_t plane = 0;
+    Box lower, upper;  // tight children boxes (either may be empty)
+};
+
+// Step 2.4: candidate planes p = lo + k*dl, k = 1 .. floor(L/dl) - 1, the
+// cheapest accepted one, the smallest p among equal costs. `children(k, p)`
+// returns the pair {T(lower part), T(upper part)} for plane p.
+template <class ChildrenFn>
+PlaneChoice choose_plane(const Box& b, int axis, const TreeParams& params, ChildrenFn&& children) {
+    PlaneChoice best;
+    std::int64_t best_cost = 0;
+    const std::int64_t v = b.volume();
+    const std::int32_t planes = b.extent(axis) / params.dl;
+    for (std::int32_t k = 1; k < planes; ++k) {
+        const std::int32_t p = b.lo[axis] + k * params.dl;
+        const auto [bl, br] = children(k, p);
+        const std::int64_t c = bl.volume() + br.volume();
+        if (plane_rejected(v, c, params.gain_div)) continue;
+        if (!best.found || c < best_cost) {
+            best = {true, p, bl, br};
+            best_cost = c;
+        }
+    }
+    return best;
+}
+
+// The recursion over a builder's tight(region) query, listing nodes in
+// pre-order as it goes.
 template <class TightFn>
 class TreeSplitter {
 public:
@@ -37,44 +74,28 @@ private:
     std::int32_t split(const Box& b) {
         const auto index = static_cast<std::int32_t>(tree_.nodes.size());
         tree_.nodes.push_back(Node{b});
-        const std::int64_t v = b.volume();
         const int a = split_axis(b);
-        const std::int32_t len = b.extent(a);
-        bool found = false;
-        std::int32_t best_p = 0;
-        std::int64_t best_c = 0;
-        Box best_l, best_r;
-        if (!is_small_leaf(v, v_root_, p_.leaf_div) && len >= p_.dl) {
-            const std::int32_t planes = len / p_.dl;
-            for (std::int32_t k = 1; k < planes; ++k) {
-                const std::int32_t p = b.lo[a] + k * p_.dl;
+        PlaneChoice choice;
+        if (!leaf_before_planes(b, a, v_root_, p_)) {
+            choice = choose_plane(b, a, p_, [&](std::int32_t, std::int32_t p) {
                 Box lower = b, upper = b;
                 lower.hi[a] = p;
                 upper.lo[a] = p;
-                Box bl = tight_(lower), br = tight_(upper);
-                const std::int64_t c = bl.volume() + br.volume();
-                if (plane_rejected(v, c, p_.gain_div)) continue;
-                if (!found || c < best_c) {
-                    found = true;
-                    best_c = c;
-                    best_p = p;
-                    best_l = bl;
-                    best_r = br;
-                }
-            }
+                return std::pair<Box, Box>{tight_(lower), tight_(upper)};
+            });
         }
-        if (!found) {
+        if (!choice.found) {
             tree_.leaves.push_back(b);
             return index;
         }
         tree_.nodes[index].axis = a;
-        tree_.nodes[index].split = best_p;
-        if (!best_l.empty()) {
-            std::int32_t c = split(best_l);
+        tree_.nodes[index].split = choice.plane;
+        if (!choice.lower.empty()) {
+            std::int32_t c = split(choice.lower);
             tree_.nodes[index].child[0] = c;
         }
-        if (!best_r.empty()) {
-            std::int32_t c = split(best_r);
+        if (!choice.upper.empty()) {
+            std::int32_t c = split(choice.upper);
             tree_.nodes[index].child[1] = c;
         }
         return index;

@@ -1,0 +1,80 @@
+#pragma once
+// The TF's visible set as closed bounds in the volume's own scalar type, so
+// that classification needs only <= and >= on raw values (SIMD friendly):
+// a voxel v is occupied iff A_i <= v <= B_i for some i, and a cell with value
+// range [lo, hi] iff lo <= B_i and hi >= A_i for some i. (One test serves
+// both modes: a voxel is the range [v, v].)
+//
+// For integer types A_i / B_i are the smallest / largest integer inside the
+// interval, which may cross (A_i > B_i) for a visible sliver between two
+// integers: no voxel sees it, a cell spanning it does. For floating types an
+// open end becomes the next representable value inside, so the closed test
+// is exact; NaN fails every comparison and is never visible.
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+#include "kdskip/transfer_function.hpp"
+
+namespace kdskip::detail {
+
+template <class T>
+struct VisibleBounds {
+    std::vector<T> lo, hi;  // A_i and B_i
+
+    bool overlaps(T l, T h) const {
+        for (std::size_t i = 0; i < lo.size(); ++i)
+            if (l <= hi[i] && h >= lo[i]) return true;
+        return false;
+    }
+    // [l, h] lies within one bound: every value in it is visible.
+    bool contains(T l, T h) const {
+        for (std::size_t i = 0; i < lo.size(); ++i)
+            if (lo[i] <= l && h <= hi[i]) return true;
+        return false;
+    }
+};
+
+namespace bounds_detail {
+
+// Smallest float/double >= x (closed) or > x (open); largest <= x or < x.
+template <class T>
+T first_inside(double x, bool closed) {
+    T f = static_cast<T>(x);
+    if (double(f) < x || (!closed && double(f) == x)) f = std::nextafter(f, std::numeric_limits<T>::infinity());
+    return f;
+}
+template <class T>
+T last_inside(double x, bool closed) {
+    T f = static_cast<T>(x);
+    if (double(f) > x || (!closed && double(f) == x)) f = std::nextafter(f, -std::numeric_limits<T>::infinity());
+    return f;
+}
+
+}  // namespace bounds_detail
+
+template <class T>
+VisibleBounds<T> make_bounds(const TransferFunction& tf) {
+    using namespace bounds_detail;
+    VisibleBounds<T> b;
+    for (const Interval& iv : tf.visible()) {
+        if constexpr (std::is_integral_v<T>) {
+            constexpr double tmin = double(std::numeric_limits<T>::min()), tmax = double(std::numeric_limits<T>::max());
+            // Integer-valued ends, clipped to T (a bound below T's range is
+            // as good as T's minimum for the tests above).
+            double a = iv.lo < tmin ? tmin : (iv.lo_closed ? std::ceil(iv.lo) : std::floor(iv.lo) + 1);
+            double z = iv.hi > tmax ? tmax : (iv.hi_closed ? std::floor(iv.hi) : std::ceil(iv.hi) - 1);
+            if (a > tmax || z < tmin) continue;
+            b.lo.push_back(static_cast<T>(std::max(a, tmin)));
+            b.hi.push_back(static_cast<T>(std::min(z, tmax)));
+        } else {
+            b.lo.push_back(first_inside<T>(iv.lo, iv.lo_closed));
+            b.hi.push_back(last_inside<T>(iv.hi, iv.hi_closed));
+        }
+    }
+    return b;
+}
+
+}  // namespace kdskip::detail

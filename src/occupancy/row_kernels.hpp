@@ -1,0 +1,132 @@
+#pragma once
+// Classification of 32 consecutive cells into one 32-bit mask, for the fast
+// builder. With AVX2 + BMI2 (x86-64-v3) the 32 values are compared as
+// 256-bit vectors (GCC vector extensions) against the closed visible bounds;
+// otherwise a scalar loop does the same test.
+#include <cstdint>
+#include <cstring>
+#include <limits>
+
+#include "occupancy/bounds.hpp"
+
+#if defined(__AVX2__) && defined(__BMI2__)
+#include <immintrin.h>
+#define KDSKIP_SIMD_ROWS 1
+#endif
+
+namespace kdskip::detail {
+
+// Value range of a cell or a voxel (lo == hi); NaN-free except that a range
+// with nothing but NaNs is [+inf, -inf] (or [max, lowest]), which no bound
+// overlaps.
+template <class T>
+inline std::uint32_t classify_ranges_scalar(const VisibleBounds<T>& b, const T* lo, const T* hi, int n) {
+    std::uint32_t m = 0;
+    for (int i = 0; i < n; ++i) m |= std::uint32_t(b.overlaps(lo[i], hi[i])) << i;
+    return m;
+}
+
+template <class T>
+constexpr T range_init_lo() {
+    return std::numeric_limits<T>::has_infinity ? std::numeric_limits<T>::infinity() : std::numeric_limits<T>::max();
+}
+template <class T>
+constexpr T range_init_hi() {
+    return std::numeric_limits<T>::has_infinity ? -std::numeric_limits<T>::infinity() : std::numeric_limits<T>::lowest();
+}
+
+#ifdef KDSKIP_SIMD_ROWS
+
+template <class T>
+struct Vec {
+    typedef T type __attribute__((vector_size(32)));
+    static constexpr int lanes = 32 / sizeof(T);
+    static type load(const T* p) {
+        type v;
+        std::memcpy(&v, p, sizeof v);
+        return v;
+    }
+    static type splat(T x) {
+        type v;
+        for (int i = 0; i < lanes; ++i) v[i] = x;
+        return v;
+    }
+    // One bit per lane of a comparison mask (all-ones / zero lanes).
+    template <class M>
+    static std::uint32_t bits(M mask) {
+        const auto bytes = static_cast<std::uint32_t>(_mm256_movemask_epi8(reinterpret_cast<__m256i>(mask)));
+        if constexpr (sizeof(T) == 1) return bytes;
+        if constexpr (sizeof(T) == 2) return _pext_u32(bytes, 0x55555555u);
+        if constexpr (sizeof(T) == 4) return _pext_u32(bytes, 0x11111111u);
+        return _pext_u32(bytes, 0x01010101u);
+    }
+};
+
+// Mask of the ranges [lo, hi] (one vector each) that overlap a bound.
+template <class T>
+inline std::uint32_t overlap_bits(const VisibleBounds<T>& b, typename Vec<T>::type lo, typename Vec<T>::type hi) {
+    using V = Vec<T>;
+    decltype(lo < hi) any = {};
+    for (std::size_t i = 0; i < b.lo.size(); ++i) any |= (lo <= V::splat(b.hi[i])) & (hi >= V::splat(b.lo[i]));
+    return V::bits(any);
+}
+
+#endif
+
+// Bits of 32 voxels row[0..31] (n == 32) or the first n < 32 of them.
+template <class T>
+inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const T* row, int n) {
+#ifdef KDSKIP_SIMD_ROWS
+    if (n == 32) {
+        using V = Vec<T>;
+        std::uint32_t m = 0;
+        for (int j = 0; j < 32; j += V::lanes) {
+            const auto v = V::load(row + j);
+            m |= overlap_bits(b, v, v) << j;
+        }
+        return m;
+    }
+#endif
+    return classify_ranges_scalar(b, row, row, n);
+}
+
+// Bits of 32 cells (n == 32) or the first n < 32: cell i spans voxels i and
+// i+1 of the four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1).
+template <class T>
+inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const T* r00, const T* r10, const T* r01,
+                                      const T* r11, int n) {
+    const T* rows[4] = {r00, r10, r01, r11};
+#ifdef KDSKIP_SIMD_ROWS
+    if (n == 32) {
+        using V = Vec<T>;
+        std::uint32_t m = 0;
+        for (int j = 0; j < 32; j += V::lanes) {
+            auto lo = V::splat(range_init_lo<T>()), hi = V::splat(range_init_hi<T>());
+            for (const T* r : rows)
+                for (int o = 0; o < 2; ++o) {
+                    const auto v = V::load(r + j + o);
+                    // Written so that a NaN v leaves lo and hi unchanged.
+                    lo = v < lo ? v : lo;
+                    hi = v > hi ? v : hi;
+                }
+            m |= overlap_bits(b, lo, hi) << j;
+        }
+        return m;
+    }
+#endif
+    T lo[32], hi[32];
+    for (int i = 0; i < n; ++i) {
+        T l = range_init_lo<T>(), h = range_init_hi<T>();
+        for (const T* r : rows)
+            for (int o = 0; o < 2; ++o) {
+                const T v = r[i + o];
+                l = v < l ? v : l;
+                h = v > h ? v : h;
+            }
+        lo[i] = l;
+        hi[i] = h;
+    }
+    return classify_ranges_scalar(b, lo, hi, n);
+}
+
+}  // namespace kdskip::detail

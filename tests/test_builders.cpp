@@ -67,6 +67,21 @@ TEST(Builders, MatchReferenceOnRandomVolumes) {
     }
 }
 
+TEST(Builders, MatchReferenceOnWideAndTallVolumes) {
+    // Rows of many 32-cell words, and many blocks along y and z.
+    std::mt19937 rng(77);
+    const Dims shapes[] = {{2100, 3, 5}, {3, 300, 20}, {40, 9, 130}};
+    for (std::size_t i = 0; i < std::size(shapes); ++i) {
+        Volume vol = procedural::random(shapes[i], ScalarType::UInt8, 0.02, 0, 255, 0, 500 + std::uint32_t(i));
+        const auto tf = TransferFunction::alpha_range(100, 255);
+        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+            const TreeParams params = testing::random_params(rng);
+            const Tree expected = reference::build(vol, tf, mode, params);
+            expect_all_builders_match(vol, tf, mode, params, expected, "shape " + std::to_string(i));
+        }
+    }
+}
+
 TEST(Builders, EmptyVolumeHasNoNodes) {
     Volume vol = Volume::zeros({40, 33, 20}, ScalarType::UInt8);
     const auto tf = TransferFunction::alpha_range(1, 255);

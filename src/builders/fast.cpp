@@ -17,20 +17,6 @@ namespace {
 
 enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
 
-// Calls fn(word index) for every set bit w in [w0, w1] of a row mask.
-template <class Fn>
-inline void for_each_word(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1, Fn&& fn) {
-    for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
-        std::uint64_t bits = mask[m];
-        if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
-        if (m == (w1 >> 6)) bits &= ~std::uint64_t{0} >> (63 - (w1 & 63));
-        while (bits) {
-            fn(m * 64 + std::countr_zero(bits));
-            bits &= bits - 1;
-        }
-    }
-}
-
 }  // namespace
 
 FastBuilder::FastBuilder(int threads) : Builder(threads), scratch_(std::size_t(threads)), arenas_(std::size_t(threads)) {}
@@ -40,8 +26,7 @@ void FastBuilder::do_prepare() {
     blocks_ = {(grid_[0] + kBlockX - 1) / kBlockX, (grid_[1] + kBlockY - 1) / kBlockY,
                (grid_[2] + kBlockZ - 1) / kBlockZ};
     const std::int64_t nblocks = blocks_[0] * blocks_[1] * blocks_[2];
-    row_words_ = 2 * ((grid_[0] + 63) / 64);
-    mask_words_ = (row_words_ + 63) / 64;
+    row_words_ = blocks_[0];
     const std::int64_t rows = grid_[1] * grid_[2];
     const std::size_t tsize = scalar_size(volume_->type());
     range_lo_.assign(std::size_t(nblocks) * tsize, std::byte{0});
@@ -49,7 +34,7 @@ void FastBuilder::do_prepare() {
     has_nan_.assign(std::size_t(nblocks), 0);
     state_.assign(std::size_t(nblocks), kZero);
     bits_.assign(std::size_t(rows * row_words_), 0);
-    row_mask_.assign(std::size_t(rows * mask_words_), 0);
+    summary_.assign(std::size_t(nblocks), BlockSummary{});
     dispatch_scalar(volume_->type(), [&](auto t) { prepare_ranges<decltype(t)>(); });
 }
 
@@ -92,23 +77,25 @@ void FastBuilder::prepare_ranges() {
 }
 
 // TF -> bits. Blocks are decided from their ranges; only mixed ones read
-// voxels. Block columns (all bx of 8x8 rows) go to threads whole, so a row's
-// words and its mask have one writer. Returns the occupied cell count.
+// voxels. Block columns (all bx of 8x8 rows) go to threads whole. Returns
+// the occupied cell count and the tight box of the grid (the root).
 template <class T>
-std::int64_t FastBuilder::classify(const TransferFunction& tf) {
+FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
     const VisibleBounds<T> bounds = make_bounds<T>(tf);
+    const SimdBounds<T> simd(bounds);
     const T* v = volume_->as<T>();
     const Dims& d = volume_->dims();
     const T* lo = reinterpret_cast<const T*>(range_lo_.data());
     const T* hi = reinterpret_cast<const T*>(range_hi_.data());
     const bool cell = mode_ == Mode::Cell;
-    return par::parallel_reduce<std::int64_t>(
-        0, blocks_[1] * blocks_[2], threads_, 0,
+    return par::parallel_reduce<Classified>(
+        0, blocks_[1] * blocks_[2], threads_, Classified{},
         [&](std::int64_t column) {
             const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
             const std::int64_t y0 = by * kBlockY, y1 = std::min(grid_[1], y0 + kBlockY);
             const std::int64_t z0 = bz * kBlockZ, z1 = std::min(grid_[2], z0 + kBlockZ);
             std::int64_t occupied = 0;
+            Box box = kEmptyBox;
             for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);
                 const int n = int(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX));
@@ -119,75 +106,159 @@ std::int64_t FastBuilder::classify(const TransferFunction& tf) {
                 else if (!has_nan_[b] && bounds.contains(lo[b], hi[b]))
                     next = kFull;
                 if (next == kFull) occupied += std::int64_t(n) * (y1 - y0) * (z1 - z0);
-                if (next != kMixed && next == state_[b]) continue;  // bits already right
+                if (next != kMixed && next == state_[b]) {  // bits and summary already right
+                    if (next == kFull) box = box_union(box, summary_box(summary_[b], bx, by, bz));
+                    continue;
+                }
+                BlockSummary sum{};
                 for (std::int64_t z = z0; z < z1; ++z)
                     for (std::int64_t y = y0; y < y1; ++y) {
-                        const std::int64_t r = z * grid_[1] + y;
                         std::uint32_t word = next == kFull ? valid : 0;
                         if (next == kMixed) {
                             const T* r00 = v + (z * d[1] + y) * d[0] + bx * kBlockX;
-                            word = cell ? classify_cells32(bounds, r00, r00 + d[0], r00 + d[0] * d[1],
+                            word = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1],
                                                            r00 + d[0] * d[1] + d[0], n)
-                                        : classify_voxels32(bounds, r00, n);
+                                        : classify_voxels32(bounds, simd, r00, n);
                             occupied += std::popcount(word);
                         }
-                        bits_[std::size_t(r * row_words_ + bx)] = word;
-                        std::uint64_t& m = row_mask_[std::size_t(r * mask_words_ + (bx >> 6))];
-                        const std::uint64_t bit = std::uint64_t{1} << (bx & 63);
-                        m = word ? (m | bit) : (m & ~bit);
+                        bits_[std::size_t((z * grid_[1] + y) * row_words_ + bx)] = word;
+                        const std::int64_t yy = y - y0, zz = z - z0;
+                        sum.y_words[yy] |= word;
+                        sum.z_words[zz] |= word;
+                        sum.z_rows[yy] = std::uint8_t(sum.z_rows[yy] | (word ? 1u << zz : 0u));
+                        sum.y_rows[zz] = std::uint8_t(sum.y_rows[zz] | (word ? 1u << yy : 0u));
                     }
+                summary_[b] = sum;
+                box = box_union(box, summary_box(sum, bx, by, bz));
                 state_[b] = next;
             }
-            return occupied;
+            return Classified{occupied, box};
         },
-        [](std::int64_t a, std::int64_t b) { return a + b; });
+        [](const Classified& a, const Classified& b) {
+            return Classified{a.occupied + b.occupied, box_union(a.root, b.root)};
+        });
 }
 
-// The heart of the split: one pass over the rows of box b gives, for every
-// slice along axis a, the rectangle of its occupied cells (an empty Box if
-// none) in s.slices[0 .. extent).
+// Tight box of block (bx, by, bz) in grid coordinates, from its summary.
+Box FastBuilder::summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz) {
+    std::uint32_t x = 0, y = 0, z = 0;
+    for (int i = 0; i < kBlockY; ++i) {
+        x |= sum.y_words[i];
+        y |= sum.z_rows[i] ? 1u << i : 0u;
+    }
+    for (int i = 0; i < kBlockZ; ++i) z |= sum.y_rows[i] ? 1u << i : 0u;
+    if (!x) return kEmptyBox;
+    auto lo = [](std::uint32_t m) { return std::countr_zero(m); };
+    auto hi = [](std::uint32_t m) { return 32 - std::countl_zero(m); };
+    return Box{{std::int32_t(bx * kBlockX + lo(x)), std::int32_t(by * kBlockY + lo(y)), std::int32_t(bz * kBlockZ + lo(z))},
+               {std::int32_t(bx * kBlockX + hi(x)), std::int32_t(by * kBlockY + hi(y)), std::int32_t(bz * kBlockZ + hi(z))}};
+}
+
+// The heart of the split: one pass over the blocks of box b gives, for
+// every slice along axis a, the rectangle of its occupied cells (an empty
+// Box if none) in s.slices[0 .. extent). Three steps, so that a large node
+// can spread the middle one over threads: init, accumulate over block
+// layers [bz_begin, bz_end), slices.
 void FastBuilder::sweep(const Box& b, int a, Scratch& s) const {
+    sweep_init(b, a, s);
+    sweep_blocks(b, a, s, b.lo[2] / kBlockZ, (b.hi[2] - 1) / kBlockZ + 1);
+    sweep_slices(b, a, s);
+}
+
+void FastBuilder::sweep_init(const Box& b, int a, Scratch& s) const {
+    const std::int64_t nw = ((b.hi[0] - 1) >> 5) - (b.lo[0] >> 5) + 1;
+    const std::int32_t ny = b.extent(1), nz = b.extent(2);
+    if (a != 2) s.by_y.assign(std::size_t(ny * nw), 0);
+    if (a != 1) s.by_z.assign(std::size_t(nz * nw), 0);
+    if (a != 0) {
+        s.lo_a.assign(std::size_t(a == 1 ? ny : nz), INT_MAX);
+        s.hi_a.assign(std::size_t(a == 1 ? ny : nz), INT_MIN);
+    }
+}
+
+void FastBuilder::sweep_merge(const Scratch& from, Scratch& into, int a) {
+    if (a != 2)
+        for (std::size_t i = 0; i < into.by_y.size(); ++i) into.by_y[i] |= from.by_y[i];
+    if (a != 1)
+        for (std::size_t i = 0; i < into.by_z.size(); ++i) into.by_z[i] |= from.by_z[i];
+    if (a != 0)
+        for (std::size_t i = 0; i < into.lo_a.size(); ++i) {
+            into.lo_a[i] = std::min(into.lo_a[i], from.lo_a[i]);
+            into.hi_a[i] = std::max(into.hi_a[i], from.hi_a[i]);
+        }
+}
+
+void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_begin, std::int32_t bz_end) const {
     const std::int64_t x0 = b.lo[0], x1 = b.hi[0];
     const std::int64_t w0 = x0 >> 5, w1 = (x1 - 1) >> 5, nw = w1 - w0 + 1;
     const std::uint32_t first_mask = ~0u << (x0 & 31), last_mask = ~0u >> (31 - ((x1 - 1) & 31));
-    const std::int32_t ny = b.extent(1), nz = b.extent(2);
     const bool need_y = a != 2, need_z = a != 1;
-    if (need_y) s.by_y.assign(std::size_t(ny * nw), 0);
-    if (need_z) s.by_z.assign(std::size_t(nz * nw), 0);
-    if (a == 1) {
-        s.lo_a.assign(std::size_t(ny), INT_MAX);
-        s.hi_a.assign(std::size_t(ny), INT_MIN);
-    } else if (a == 2) {
-        s.lo_a.assign(std::size_t(nz), INT_MAX);
-        s.hi_a.assign(std::size_t(nz), INT_MIN);
-    }
-    for (std::int32_t z = b.lo[2]; z < b.hi[2]; ++z)
-        for (std::int32_t y = b.lo[1]; y < b.hi[1]; ++y) {
-            const std::int64_t r = std::int64_t(z) * grid_[1] + y;
-            const std::uint32_t* row = bits_.data() + r * row_words_;
-            std::uint32_t any = 0;
-            std::uint32_t* oy = need_y ? s.by_y.data() + std::int64_t(y - b.lo[1]) * nw - w0 : nullptr;
-            std::uint32_t* oz = need_z ? s.by_z.data() + std::int64_t(z - b.lo[2]) * nw - w0 : nullptr;
-            for_each_word(row_mask_.data() + r * mask_words_, w0, w1, [&](std::int64_t w) {
-                std::uint32_t word = row[w];
-                if (w == w0) word &= first_mask;
-                if (w == w1) word &= last_mask;
-                any |= word;
-                if (need_y) oy[w] |= word;
-                if (need_z) oz[w] |= word;
-            });
-            if (!any) continue;
-            if (a == 1) {
-                auto& l = s.lo_a[std::size_t(y - b.lo[1])];
-                l = std::min(l, z);
-                s.hi_a[std::size_t(y - b.lo[1])] = z + 1;
-            } else if (a == 2) {
-                auto& l = s.lo_a[std::size_t(z - b.lo[2])];
-                l = std::min(l, y);
-                s.hi_a[std::size_t(z - b.lo[2])] = y + 1;
+    // Row (y, z) of the node has occupied word `word` in block column w.
+    auto add_row = [&](std::int32_t y, std::int32_t z, std::int64_t w, std::uint32_t word) {
+        if (need_y) s.by_y[std::size_t((y - b.lo[1]) * nw + w - w0)] |= word;
+        if (need_z) s.by_z[std::size_t((z - b.lo[2]) * nw + w - w0)] |= word;
+        if (a == 1 && word) {
+            const std::size_t i = std::size_t(y - b.lo[1]);
+            s.lo_a[i] = std::min(s.lo_a[i], z);
+            s.hi_a[i] = std::max(s.hi_a[i], z + 1);
+        } else if (a == 2 && word) {
+            const std::size_t i = std::size_t(z - b.lo[2]);
+            s.lo_a[i] = std::min(s.lo_a[i], y);
+            s.hi_a[i] = std::max(s.hi_a[i], y + 1);
+        }
+    };
+    for (std::int32_t bz = bz_begin; bz < bz_end; ++bz)
+        for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
+            const std::int32_t ylo = std::max(b.lo[1], by * kBlockY), yhi = std::min(b.hi[1], (by + 1) * kBlockY);
+            const std::int32_t zlo = std::max(b.lo[2], bz * kBlockZ), zhi = std::min(b.hi[2], (bz + 1) * kBlockZ);
+            const bool rows_inside = ylo == by * kBlockY && yhi == std::min<std::int64_t>(grid_[1], (by + 1) * kBlockY) &&
+                                     zlo == bz * kBlockZ && zhi == std::min<std::int64_t>(grid_[2], (bz + 1) * kBlockZ);
+            const std::size_t column = std::size_t((std::int64_t(bz) * blocks_[1] + by) * blocks_[0]);
+            for (std::int64_t w = w0; w <= w1; ++w) {
+                if (state_[column + std::size_t(w)] == kZero) continue;
+                std::uint32_t xmask = ~0u;
+                if (w == w0) xmask &= first_mask;
+                if (w == w1) xmask &= last_mask;
+                if (rows_inside && xmask == ~0u) {
+                    // Inside the node: the summary says it all.
+                    const BlockSummary& sum = summary_[column + std::size_t(w)];
+                    for (std::int32_t y = ylo; y < yhi; ++y) {
+                        const std::uint8_t zr = sum.z_rows[y - ylo];
+                        if (!zr) continue;
+                        if (need_y) s.by_y[std::size_t((y - b.lo[1]) * nw + w - w0)] |= sum.y_words[y - ylo];
+                        if (a == 1) {
+                            const std::size_t i = std::size_t(y - b.lo[1]);
+                            s.lo_a[i] = std::min(s.lo_a[i], zlo + std::countr_zero(zr));
+                            s.hi_a[i] = std::max(s.hi_a[i], zlo + 32 - std::countl_zero(std::uint32_t(zr)));
+                        }
+                    }
+                    for (std::int32_t z = zlo; z < zhi; ++z) {
+                        const std::uint8_t yr = sum.y_rows[z - zlo];
+                        if (!yr) continue;
+                        if (need_z) s.by_z[std::size_t((z - b.lo[2]) * nw + w - w0)] |= sum.z_words[z - zlo];
+                        if (a == 2) {
+                            const std::size_t i = std::size_t(z - b.lo[2]);
+                            s.lo_a[i] = std::min(s.lo_a[i], ylo + std::countr_zero(yr));
+                            s.hi_a[i] = std::max(s.hi_a[i], ylo + 32 - std::countl_zero(std::uint32_t(yr)));
+                        }
+                    }
+                    continue;
+                }
+                // Cut by a face of the node: read its rows.
+                for (std::int32_t z = zlo; z < zhi; ++z)
+                    for (std::int32_t y = ylo; y < yhi; ++y) {
+                        const std::uint32_t word =
+                            bits_[std::size_t((std::int64_t(z) * grid_[1] + y) * row_words_ + w)] & xmask;
+                        if (word) add_row(y, z, w, word);
+                    }
             }
         }
+}
 
+void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
+    const std::int64_t x0 = b.lo[0];
+    const std::int64_t w0 = x0 >> 5, nw = ((b.hi[0] - 1) >> 5) - w0 + 1;
+    const std::int32_t ny = b.extent(1), nz = b.extent(2);
     const std::int32_t len = b.extent(a);
     s.slices.assign(std::size_t(len), kEmptyBox);
     // x extent of one OR-ed row of words, or false if empty.
@@ -258,12 +329,28 @@ FastBuilder::TmpNode* FastBuilder::new_node(const Box& b) {
 }
 
 void FastBuilder::split_node(TmpNode* n, const TreeParams& params, std::int64_t v_root) {
-    const Box b = n->box;
-    const int a = split_axis(b);
-    if (leaf_before_planes(b, a, v_root, params)) return;
+    const int a = split_axis(n->box);
+    if (leaf_before_planes(n->box, a, v_root, params)) return;
     Scratch& s = scratch_[std::size_t(omp_get_thread_num())];
-    sweep(b, a, s);
-    // Prefix and suffix unions of the slices at every candidate plane.
+    sweep(n->box, a, s);
+    choose_children(n, a, s, params);
+    for (TmpNode* child : n->child) {
+        if (!child) continue;
+        // Subtrees over many rows are worth a task; small ones run inline.
+        const bool big = std::int64_t(child->box.extent(1)) * child->box.extent(2) >= 4096;
+        if (threads_ > 1 && big) {
+#pragma omp task firstprivate(child) default(shared)
+            split_node(child, params, v_root);
+        } else {
+            split_node(child, params, v_root);
+        }
+    }
+}
+
+// With s.slices the sweep of n along axis a: prefix and suffix unions of the
+// slices at every candidate plane, the spec's choice, the children.
+void FastBuilder::choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params) {
+    const Box& b = n->box;
     const std::int32_t len = b.extent(a), planes = len / params.dl;
     s.lower.assign(std::size_t(std::max(planes, 1)), kEmptyBox);
     s.upper.assign(std::size_t(std::max(planes, 1)), kEmptyBox);
@@ -284,19 +371,22 @@ void FastBuilder::split_node(TmpNode* n, const TreeParams& params, std::int64_t 
     if (!choice.found) return;
     n->axis = a;
     n->split = choice.plane;
-    const Box kids[2] = {choice.lower, choice.upper};
-    for (int c = 0; c < 2; ++c) {
-        if (kids[c].empty()) continue;
-        TmpNode* child = n->child[c] = new_node(kids[c]);
-        // Subtrees over many rows are worth a task; small ones run inline.
-        const bool big = std::int64_t(kids[c].extent(1)) * kids[c].extent(2) >= 4096;
-        if (threads_ > 1 && big) {
-#pragma omp task firstprivate(child) default(shared)
-            split_node(child, params, v_root);
-        } else {
-            split_node(child, params, v_root);
-        }
+    if (!choice.lower.empty()) n->child[0] = new_node(choice.lower);
+    if (!choice.upper.empty()) n->child[1] = new_node(choice.upper);
+}
+
+void FastBuilder::sweep_parallel(const Box& b, int a) {
+    const std::int32_t first = b.lo[2] / kBlockZ, last = (b.hi[2] - 1) / kBlockZ + 1;
+    const int threads = int(std::min<std::int64_t>(threads_, last - first));
+#pragma omp parallel num_threads(threads)
+    {
+        const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+        Scratch& s = scratch_[std::size_t(t)];
+        sweep_init(b, a, s);
+        sweep_blocks(b, a, s, first + (last - first) * t / nt, first + (last - first) * (t + 1) / nt);
     }
+    for (int t = 1; t < threads; ++t) sweep_merge(scratch_[std::size_t(t)], scratch_[0], a);
+    sweep_slices(b, a, scratch_[0]);
 }
 
 std::int32_t FastBuilder::emit(const TmpNode* n, Tree& tree) const {
@@ -319,31 +409,36 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
         times_.classify = watch.lap();
         return tree;
     }
-    tree.occupied = dispatch_scalar(volume_->type(), [&](auto t) { return classify<decltype(t)>(tf); });
+    const Classified c = dispatch_scalar(volume_->type(), [&](auto t) { return classify<decltype(t)>(tf); });
+    tree.occupied = c.occupied;
     times_.classify = watch.lap();
-    times_.index = watch.lap();  // the bit grid and its row masks are the index
+    times_.index = watch.lap();  // the bit grid and the block summaries are the index
     if (tree.occupied == 0) {
         times_.split = watch.lap();
         return tree;
     }
     for (auto& a : arenas_) a.clear();
-    // Root: the union of all slices of the grid.
-    const Box grid{{0, 0, 0}, {std::int32_t(grid_[0]), std::int32_t(grid_[1]), std::int32_t(grid_[2])}};
-    Scratch& s = scratch_[0];
-    sweep(grid, 1, s);
-    Box root = kEmptyBox;
-    for (const Box& sl : s.slices) root = box_union(root, sl);
-    TmpNode* top = nullptr;
-    if (threads_ > 1) {
+    TmpNode* top = new_node(c.root);
+    const std::int64_t v_root = c.root.volume();
+    if (threads_ == 1) {
+        split_node(top, params, v_root);
+    } else {
+        // The root is the largest node: its sweep is spread over the
+        // threads; below it, subtrees are tasks.
+        const int a = split_axis(c.root);
+        if (!leaf_before_planes(c.root, a, v_root, params)) {
+            sweep_parallel(c.root, a);
+            choose_children(top, a, scratch_[0], params);
+        }
+        if (top->child[0] || top->child[1]) {
 #pragma omp parallel num_threads(threads_)
 #pragma omp single
-        {
-            top = new_node(root);
-            split_node(top, params, root.volume());
+            for (TmpNode* child : top->child)
+                if (child) {
+#pragma omp task firstprivate(child) default(shared)
+                    split_node(child, params, v_root);
+                }
         }
-    } else {
-        top = new_node(root);
-        split_node(top, params, root.volume());
     }
     emit(top, tree);
     times_.split = watch.lap();
@@ -352,7 +447,7 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
 
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
-           bits_.capacity() * sizeof(std::uint32_t) + row_mask_.capacity() * sizeof(std::uint64_t);
+           bits_.capacity() * sizeof(std::uint32_t) + summary_.capacity() * sizeof(BlockSummary);
 }
 
 }  // namespace kdskip::detail

@@ -6,12 +6,15 @@
 //  - classify: per block an O(1) decision from that range and the TF's
 //    closed visible bounds -- empty, full, or mixed -- and only mixed blocks
 //    read voxels, 32 cells at a time with SIMD, into a 1-bit-per-cell grid
-//    (rows of 32-bit words) plus a per-row mask of its non-zero words;
-//  - split: for each node one sweep over its rows gives the occupied
-//    rectangle of every slice along the split axis; prefix and suffix unions
-//    of those give the tight children of every candidate plane at once.
-//    Subtrees are OpenMP tasks.
-// Auxiliary memory: 1 bit per cell, 8 bytes per row, a few bytes per block.
+//    (rows of 32-bit words, one word per block row) and a per-block summary
+//    (OR of its rows per y and per z, which rows are non-empty);
+//  - split: for each node one sweep over its blocks gives the occupied
+//    rectangle of every slice along the split axis -- zero blocks skipped,
+//    blocks inside the node from their summaries, only blocks cut by the
+//    node's faces from their rows; prefix and suffix unions of the slices
+//    give the tight children of every candidate plane at once. Subtrees are
+//    OpenMP tasks.
+// Auxiliary memory: 1 bit per cell and about 100 bytes per 2048-cell block.
 #include <deque>
 #include <vector>
 
@@ -28,6 +31,13 @@ public:
     static constexpr std::int32_t kBlockX = 32, kBlockY = 8, kBlockZ = 8;
 
 private:
+    // What the split needs of a block without reading its rows.
+    struct BlockSummary {
+        std::uint32_t y_words[kBlockY];  // OR over z of the word of row (y, z)
+        std::uint32_t z_words[kBlockZ];  // OR over y
+        std::uint8_t z_rows[kBlockY];    // bit z: row (y, z) is non-empty
+        std::uint8_t y_rows[kBlockZ];    // bit y: row (y, z) is non-empty
+    };
     struct TmpNode {
         Box box;
         std::int32_t axis = -1, split = 0;
@@ -44,24 +54,35 @@ private:
     Tree do_build(const TransferFunction& tf, const TreeParams& params) override;
     template <class T>
     void prepare_ranges();
+    struct Classified {
+        std::int64_t occupied = 0;
+        Box root;  // tight box of the whole grid
+    };
     template <class T>
-    std::int64_t classify(const TransferFunction& tf);
+    Classified classify(const TransferFunction& tf);
+    static Box summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz);
+    void choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params);
 
     // Occupied rectangle of every slice of b along axis a, into s.slices.
     void sweep(const Box& b, int a, Scratch& s) const;
+    void sweep_init(const Box& b, int a, Scratch& s) const;
+    void sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_begin, std::int32_t bz_end) const;
+    void sweep_slices(const Box& b, int a, Scratch& s) const;
+    static void sweep_merge(const Scratch& from, Scratch& into, int a);
+    // The root's sweep, spread over all threads (it is the largest node).
+    void sweep_parallel(const Box& b, int a);
     void split_node(TmpNode* n, const TreeParams& params, std::int64_t v_root);
     TmpNode* new_node(const Box& b);
     std::int32_t emit(const TmpNode* n, Tree& tree) const;
 
     std::array<std::int64_t, 3> grid_{0, 0, 0};
     std::array<std::int64_t, 3> blocks_{0, 0, 0};
-    std::int64_t row_words_ = 0;  // 32-bit words per row (even, so 64-bit reads stay in the row)
-    std::int64_t mask_words_ = 0; // 64-bit words of the per-row non-zero-word mask
+    std::int64_t row_words_ = 0;  // 32-bit words per row (one per block along x)
     std::vector<std::byte> range_lo_, range_hi_;  // per block, the volume's type
     std::vector<std::uint8_t> has_nan_;           // per block
     std::vector<std::uint8_t> state_;             // per block: what its bits hold now
     std::vector<std::uint32_t> bits_;             // 1 bit per cell, rows (y, z) of row_words_
-    std::vector<std::uint64_t> row_mask_;         // per row: bit w set iff word w is non-zero
+    std::vector<BlockSummary> summary_;           // per block, valid unless its state is zero
     std::vector<Scratch> scratch_;
     std::vector<std::deque<TmpNode>> arenas_;
 };

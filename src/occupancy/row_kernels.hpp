@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include "occupancy/bounds.hpp"
 
@@ -62,39 +63,58 @@ struct Vec {
     }
 };
 
-// Mask of the ranges [lo, hi] (one vector each) that overlap a bound.
+// The bounds as splatted vectors, made once per TF.
 template <class T>
-inline std::uint32_t overlap_bits(const VisibleBounds<T>& b, typename Vec<T>::type lo, typename Vec<T>::type hi) {
-    using V = Vec<T>;
-    decltype(lo < hi) any = {};
-    for (std::size_t i = 0; i < b.lo.size(); ++i) any |= (lo <= V::splat(b.hi[i])) & (hi >= V::splat(b.lo[i]));
-    return V::bits(any);
-}
+struct SimdBounds {
+    using V = typename Vec<T>::type;
+    std::vector<V> lo, hi;
+    explicit SimdBounds(const VisibleBounds<T>& b) {
+        for (std::size_t i = 0; i < b.lo.size(); ++i) {
+            lo.push_back(Vec<T>::splat(b.lo[i]));
+            hi.push_back(Vec<T>::splat(b.hi[i]));
+        }
+    }
+    // Mask of the lanes whose range [l, h] overlaps a bound.
+    std::uint32_t overlap_bits(V l, V h) const {
+        decltype(l < h) any = {};
+        for (std::size_t i = 0; i < lo.size(); ++i) any |= (l <= hi[i]) & (h >= lo[i]);
+        return Vec<T>::bits(any);
+    }
+};
+
+#else
+
+// Without SIMD the scalar bounds serve as they are.
+template <class T>
+struct SimdBounds {
+    explicit SimdBounds(const VisibleBounds<T>&) {}
+};
 
 #endif
 
 // Bits of 32 voxels row[0..31] (n == 32) or the first n < 32 of them.
 template <class T>
-inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const T* row, int n) {
+inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* row, int n) {
 #ifdef KDSKIP_SIMD_ROWS
     if (n == 32) {
         using V = Vec<T>;
         std::uint32_t m = 0;
         for (int j = 0; j < 32; j += V::lanes) {
             const auto v = V::load(row + j);
-            m |= overlap_bits(b, v, v) << j;
+            m |= sb.overlap_bits(v, v) << j;
         }
         return m;
     }
 #endif
+    (void)sb;
     return classify_ranges_scalar(b, row, row, n);
 }
 
 // Bits of 32 cells (n == 32) or the first n < 32: cell i spans voxels i and
 // i+1 of the four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1).
 template <class T>
-inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const T* r00, const T* r10, const T* r01,
-                                      const T* r11, int n) {
+inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* r00,
+                                      const T* r10, const T* r01, const T* r11, int n) {
     const T* rows[4] = {r00, r10, r01, r11};
 #ifdef KDSKIP_SIMD_ROWS
     if (n == 32) {
@@ -109,11 +129,12 @@ inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const T* r00, c
                     lo = v < lo ? v : lo;
                     hi = v > hi ? v : hi;
                 }
-            m |= overlap_bits(b, lo, hi) << j;
+            m |= sb.overlap_bits(lo, hi) << j;
         }
         return m;
     }
 #endif
+    (void)sb;
     T lo[32], hi[32];
     for (int i = 0; i < n; ++i) {
         T l = range_init_lo<T>(), h = range_init_hi<T>();

@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
     auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
     add_input_options(b, build.input, true);
     b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)");
-    b->add_option("--builder", build.builder, "ser, ser-split, par");
+    b->add_option("--builder", build.builder, "ser, ser-split, par, fast (default)");
     b->add_option("--threads", build.threads, "threads (default: all cores)");
     b->add_option("--dl", build.dl, "candidate plane spacing (default 4)");
     b->add_option("--leaf-div", build.leaf_div, "leaf divisor Dleaf (default 10)");

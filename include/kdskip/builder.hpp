@@ -60,7 +60,7 @@ protected:
 
 // Names accepted by make_builder, in the order reports list them.
 const std::vector<std::string>& builder_names();
-inline constexpr std::string_view kDefaultBuilder = "par";
+inline constexpr std::string_view kDefaultBuilder = "fast";
 // Throws kdskip::Error for an unknown name or threads < 1.
 std::unique_ptr<Builder> make_builder(std::string_view name, int threads);
 

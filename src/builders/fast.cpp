@@ -6,6 +6,10 @@
 #include <bit>
 #include <climits>
 
+#if defined(__SSE4_1__) && defined(__BMI2__)
+#include <immintrin.h>
+#endif
+
 #include "builders/split.hpp"
 #include "occupancy/row_kernels.hpp"
 #include "util/parallel.hpp"
@@ -96,41 +100,57 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
             const std::int64_t z0 = bz * kBlockZ, z1 = std::min(grid_[2], z0 + kBlockZ);
             std::int64_t occupied = 0;
             Box box = kEmptyBox;
+            // 1. Decide every block of the column; zero and full blocks are
+            //    written at once (unless their bits are right already).
+            thread_local std::vector<std::int32_t> mixed_list;
+            auto& mixed = mixed_list;
+            mixed.clear();
             for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);
-                const int n = int(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX));
-                const std::uint32_t valid = n == 32 ? ~0u : (1u << n) - 1;
                 BlockState next = kMixed;
                 if (!bounds.overlaps(lo[b], hi[b]))
                     next = kZero;
                 else if (!has_nan_[b] && bounds.contains(lo[b], hi[b]))
                     next = kFull;
-                if (next == kFull) occupied += std::int64_t(n) * (y1 - y0) * (z1 - z0);
-                if (next != kMixed && next == state_[b]) {  // bits and summary already right
-                    if (next == kFull) box = box_union(box, summary_box(summary_[b], bx, by, bz));
+                if (next == kMixed) {
+                    mixed.push_back(std::int32_t(bx));
                     continue;
                 }
-                BlockSummary sum{};
-                for (std::int64_t z = z0; z < z1; ++z)
-                    for (std::int64_t y = y0; y < y1; ++y) {
-                        std::uint32_t word = next == kFull ? valid : 0;
-                        if (next == kMixed) {
-                            const T* r00 = v + (z * d[1] + y) * d[0] + bx * kBlockX;
-                            word = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1],
-                                                           r00 + d[0] * d[1] + d[0], n)
-                                        : classify_voxels32(bounds, simd, r00, n);
-                            occupied += std::popcount(word);
-                        }
-                        bits_[std::size_t((z * grid_[1] + y) * row_words_ + bx)] = word;
-                        const std::int64_t yy = y - y0, zz = z - z0;
-                        sum.y_words[yy] |= word;
-                        sum.z_words[zz] |= word;
-                        sum.z_rows[yy] = std::uint8_t(sum.z_rows[yy] | (word ? 1u << zz : 0u));
-                        sum.y_rows[zz] = std::uint8_t(sum.y_rows[zz] | (word ? 1u << yy : 0u));
+                if (next != state_[b]) {
+                    const int n = int(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX));
+                    const std::uint32_t word = next == kFull ? (n == 32 ? ~0u : (1u << n) - 1) : 0u;
+                    for (std::int64_t z = z0; z < z1; ++z)
+                        for (std::int64_t y = y0; y < y1; ++y) bits_[std::size_t((z * grid_[1] + y) * row_words_ + bx)] = word;
+                    summary_[b] = summarize(bx, by, bz, nullptr);
+                    state_[b] = next;
+                }
+                if (next == kFull) {
+                    occupied += std::int64_t(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX)) * (y1 - y0) * (z1 - z0);
+                    box = box_union(box, summary_box(summary_[b], bx, by, bz));
+                }
+            }
+            if (mixed.empty()) return Classified{occupied, box};
+            // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
+            //    are consecutive in memory.
+            const std::int64_t last_width = grid_[0] - (blocks_[0] - 1) * kBlockX;  // of the last block
+            for (std::int64_t z = z0; z < z1; ++z)
+                for (std::int64_t y = y0; y < y1; ++y) {
+                    const T* row = v + (z * d[1] + y) * d[0];
+                    std::uint32_t* out = bits_.data() + (z * grid_[1] + y) * row_words_;
+                    for (const std::int32_t bx : mixed) {
+                        const T* r00 = row + std::int64_t(bx) * kBlockX;
+                        const int n = int(bx + 1 < blocks_[0] ? kBlockX : last_width);
+                        out[bx] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1],
+                                                          r00 + d[0] * d[1] + d[0], n)
+                                       : classify_voxels32(bounds, simd, r00, n);
                     }
-                summary_[b] = sum;
-                box = box_union(box, summary_box(sum, bx, by, bz));
-                state_[b] = next;
+                }
+            // 3. Their summaries, from the words just written.
+            for (const std::int32_t bx : mixed) {
+                const std::size_t b = std::size_t(column * blocks_[0] + bx);
+                summary_[b] = summarize(bx, by, bz, &occupied);
+                state_[b] = kMixed;
+                box = box_union(box, summary_box(summary_[b], bx, by, bz));
             }
             return Classified{occupied, box};
         },
@@ -139,14 +159,59 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
         });
 }
 
+// Summary of block (bx, by, bz) from its words in bits_; adds its occupied
+// cells to *count if given.
+FastBuilder::BlockSummary FastBuilder::summarize(std::int64_t bx, std::int64_t by, std::int64_t bz,
+                                                 std::int64_t* count) const {
+    const std::int64_t y0 = by * kBlockY, ny = std::min<std::int64_t>(kBlockY, grid_[1] - y0);
+    const std::int64_t z0 = bz * kBlockZ, nz = std::min<std::int64_t>(kBlockZ, grid_[2] - z0);
+    // words[z][y], zero beyond the grid, so the loops below have fixed trip counts.
+    std::uint32_t words[kBlockZ][kBlockY] = {};
+    for (std::int64_t zz = 0; zz < nz; ++zz)
+        for (std::int64_t yy = 0; yy < ny; ++yy)
+            words[zz][yy] = bits_[std::size_t(((z0 + zz) * grid_[1] + y0 + yy) * row_words_ + bx)];
+    BlockSummary sum{};
+    std::int64_t n = 0;
+#if defined(__SSE4_1__) && defined(__BMI2__)
+    static_assert(kBlockY == 4 && kBlockZ == 4, "the SIMD summary is written for 4x4 rows");
+    // Each z holds 4 rows (y) as one 128-bit vector.
+    __m128i y_or = _mm_setzero_si128();
+    std::uint32_t nonzero = 0;  // bit 4*z + y: row (y, z) is non-empty
+    for (int zz = 0; zz < kBlockZ; ++zz) {
+        const __m128i w = _mm_loadu_si128(reinterpret_cast<const __m128i*>(words[zz]));
+        y_or = _mm_or_si128(y_or, w);
+        __m128i h = _mm_or_si128(w, _mm_shuffle_epi32(w, 0x4e));
+        h = _mm_or_si128(h, _mm_shuffle_epi32(h, 0xb1));
+        sum.z_words[zz] = std::uint32_t(_mm_cvtsi128_si32(h));
+        const int zero = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(w, _mm_setzero_si128())));
+        sum.y_rows[zz] = std::uint8_t(~zero & 0xf);
+        nonzero |= std::uint32_t(sum.y_rows[zz]) << (4 * zz);
+        n += std::popcount(words[zz][0]) + std::popcount(words[zz][1]) + std::popcount(words[zz][2]) +
+             std::popcount(words[zz][3]);
+    }
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(sum.y_words), y_or);
+    for (int yy = 0; yy < kBlockY; ++yy) sum.z_rows[yy] = std::uint8_t(_pext_u32(nonzero, 0x1111u << yy));
+#else
+    for (int zz = 0; zz < kBlockZ; ++zz)
+        for (int yy = 0; yy < kBlockY; ++yy) {
+            const std::uint32_t word = words[zz][yy];
+            n += std::popcount(word);
+            sum.y_words[yy] |= word;
+            sum.z_words[zz] |= word;
+            sum.z_rows[yy] = std::uint8_t(sum.z_rows[yy] | (word ? 1u << zz : 0u));
+            sum.y_rows[zz] = std::uint8_t(sum.y_rows[zz] | (word ? 1u << yy : 0u));
+        }
+#endif
+    if (count) *count += n;
+    return sum;
+}
+
 // Tight box of block (bx, by, bz) in grid coordinates, from its summary.
 Box FastBuilder::summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz) {
     std::uint32_t x = 0, y = 0, z = 0;
-    for (int i = 0; i < kBlockY; ++i) {
-        x |= sum.y_words[i];
-        y |= sum.z_rows[i] ? 1u << i : 0u;
-    }
-    for (int i = 0; i < kBlockZ; ++i) z |= sum.y_rows[i] ? 1u << i : 0u;
+    for (int i = 0; i < kBlockY; ++i) x |= sum.y_words[i];
+    for (int i = 0; i < kBlockY; ++i) z |= sum.z_rows[i];  // z bits of non-empty rows
+    for (int i = 0; i < kBlockZ; ++i) y |= sum.y_rows[i];  // y bits
     if (!x) return kEmptyBox;
     auto lo = [](std::uint32_t m) { return std::countr_zero(m); };
     auto hi = [](std::uint32_t m) { return 32 - std::countl_zero(m); };

@@ -28,7 +28,7 @@ public:
     std::string_view name() const override { return "fast"; }
     std::size_t aux_bytes() const override;
 
-    static constexpr std::int32_t kBlockX = 32, kBlockY = 8, kBlockZ = 8;
+    static constexpr std::int32_t kBlockX = 32, kBlockY = 4, kBlockZ = 4;
 
 private:
     // What the split needs of a block without reading its rows.
@@ -60,6 +60,7 @@ private:
     };
     template <class T>
     Classified classify(const TransferFunction& tf);
+    BlockSummary summarize(std::int64_t bx, std::int64_t by, std::int64_t bz, std::int64_t* count) const;
     static Box summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz);
     void choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params);
 

@@ -76,6 +76,7 @@ struct SimdBounds {
     }
     // Mask of the lanes whose range [l, h] overlaps a bound.
     std::uint32_t overlap_bits(V l, V h) const {
+        if (lo.size() == 1) return Vec<T>::bits((l <= hi[0]) & (h >= lo[0]));  // the usual case
         decltype(l < h) any = {};
         for (std::size_t i = 0; i < lo.size(); ++i) any |= (l <= hi[i]) & (h >= lo[i]);
         return Vec<T>::bits(any);

@@ -82,6 +82,23 @@ TEST(Builders, MatchReferenceOnWideAndTallVolumes) {
     }
 }
 
+// Issue 3's memory bound: at most 0.25 bytes per voxel plus a small
+// per-block overhead, for every scalar type and both modes.
+TEST(Builders, FastAuxiliaryMemoryStaysUnderAQuarterBytePerVoxel) {
+    for (ScalarType type : {ScalarType::UInt8, ScalarType::Int16, ScalarType::Float32, ScalarType::Float64})
+        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+            Volume vol = procedural::random({256, 128, 96}, type, 0.3, 0, 100, 0, 9);
+            auto b = make_builder("fast", 2);
+            b->prepare(vol, mode);
+            b->build(TransferFunction::alpha_range(50, 100));
+            const double per_voxel = double(b->aux_bytes()) / double(vol.voxel_count());
+            EXPECT_LE(per_voxel, 0.25) << scalar_name(type) << " " << mode_name(mode);
+            auto par = make_builder("par", 1);
+            par->prepare(vol, mode);
+            EXPECT_GT(double(par->aux_bytes()) / double(vol.voxel_count()), 2.0) << "par holds more than 2 bytes/voxel";
+        }
+}
+
 TEST(Builders, EmptyVolumeHasNoNodes) {
     Volume vol = Volume::zeros({40, 33, 20}, ScalarType::UInt8);
     const auto tf = TransferFunction::alpha_range(1, 255);

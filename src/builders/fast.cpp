@@ -129,7 +129,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                     box = box_union(box, summary_box(summary_[b], bx, by, bz));
                 }
             }
-            if (mixed.empty()) return Classified{occupied, box};
+            if (mixed.empty()) return Classified{occupied, box, 0};
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = grid_[0] - (blocks_[0] - 1) * kBlockX;  // of the last block
@@ -152,10 +152,10 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                 state_[b] = kMixed;
                 box = box_union(box, summary_box(summary_[b], bx, by, bz));
             }
-            return Classified{occupied, box};
+            return Classified{occupied, box, std::int64_t(mixed.size())};
         },
         [](const Classified& a, const Classified& b) {
-            return Classified{a.occupied + b.occupied, box_union(a.root, b.root)};
+            return Classified{a.occupied + b.occupied, box_union(a.root, b.root), a.mixed + b.mixed};
         });
 }
 
@@ -476,6 +476,7 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
     }
     const Classified c = dispatch_scalar(volume_->type(), [&](auto t) { return classify<decltype(t)>(tf); });
     tree.occupied = c.occupied;
+    cells_classified_ = c.mixed * kBlockX * kBlockY * kBlockZ;  // an upper bound at the grid's far border
     times_.classify = watch.lap();
     times_.index = watch.lap();  // the bit grid and the block summaries are the index
     if (tree.occupied == 0) {
@@ -508,6 +509,39 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
     emit(top, tree);
     times_.split = watch.lap();
     return tree;
+}
+
+double FastBuilder::read_pass_ms() const {
+    Stopwatch watch;
+    const std::int64_t overlap = mode_ == Mode::Cell ? 1 : 0;
+    const std::int64_t sum = dispatch_scalar(volume_->type(), [&](auto t) {
+        using T = decltype(t);
+        const T* v = volume_->as<T>();
+        const Dims& d = volume_->dims();
+        return par::parallel_reduce<std::int64_t>(
+            0, blocks_[1] * blocks_[2], threads_, 0,
+            [&](std::int64_t column) {
+                const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
+                std::int64_t acc = 0;
+                for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
+                    if (state_[std::size_t(column * blocks_[0] + bx)] != kMixed) continue;
+                    const std::int64_t x0 = bx * kBlockX, x1 = std::min(d[0], x0 + kBlockX + overlap);
+                    for (std::int64_t z = bz * kBlockZ; z < std::min(d[2], (bz + 1) * kBlockZ + overlap); ++z)
+                        for (std::int64_t y = by * kBlockY; y < std::min(d[1], (by + 1) * kBlockY + overlap); ++y) {
+                            const T* row = v + (z * d[1] + y) * d[0];
+                            T m = row[x0];
+                            for (std::int64_t x = x0 + 1; x < x1; ++x) m = row[x] > m ? row[x] : m;
+                            acc += std::int64_t(m != T(0));
+                        }
+                }
+                return acc;
+            },
+            [](std::int64_t a, std::int64_t b) { return a + b; });
+    });
+    // Use the result so the reads cannot be optimized away.
+    volatile std::int64_t sink = sum;
+    (void)sink;
+    return watch.ms();
 }
 
 std::size_t FastBuilder::aux_bytes() const {

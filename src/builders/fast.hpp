@@ -28,6 +28,13 @@ public:
     std::string_view name() const override { return "fast"; }
     std::size_t aux_bytes() const override;
 
+    // Diagnostics for the benchmarks: the cells the last build classified
+    // voxel by voxel (those of mixed blocks), and the wall-clock time of a
+    // plain read of the voxels those cells need, same threads, same order:
+    // the memory floor the classification is measured against.
+    std::int64_t cells_classified() const { return cells_classified_; }
+    double read_pass_ms() const;
+
     static constexpr std::int32_t kBlockX = 32, kBlockY = 4, kBlockZ = 4;
 
 private:
@@ -56,7 +63,8 @@ private:
     void prepare_ranges();
     struct Classified {
         std::int64_t occupied = 0;
-        Box root;  // tight box of the whole grid
+        Box root;                 // tight box of the whole grid
+        std::int64_t mixed = 0;   // blocks whose voxels were read
     };
     template <class T>
     Classified classify(const TransferFunction& tf);
@@ -84,6 +92,7 @@ private:
     std::vector<std::uint8_t> state_;             // per block: what its bits hold now
     std::vector<std::uint32_t> bits_;             // 1 bit per cell, rows (y, z) of row_words_
     std::vector<BlockSummary> summary_;           // per block, valid unless its state is zero
+    std::int64_t cells_classified_ = 0;
     std::vector<Scratch> scratch_;
     std::vector<std::deque<TmpNode>> arenas_;
 };

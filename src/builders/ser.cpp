@@ -18,6 +18,7 @@ void classify_grid(const Volume& vol, Mode mode, const TransferFunction& tf, std
     const auto& d = vol.dims();
     const auto g = grid_dims(d, mode);
     occ.resize(static_cast<std::size_t>(g[0] * g[1] * g[2]));
+    if (occ.empty()) return;  // a grid with a zero extent (cell mode, a flat volume)
     for (std::int64_t z = 0; z < g[2]; ++z)
         for (std::int64_t y = 0; y < g[1]; ++y) {
             std::uint8_t* out = &occ[static_cast<std::size_t>((z * g[1] + y) * g[0])];
@@ -46,9 +47,14 @@ Tree SerBuilder::do_build(const TransferFunction& tf, const TreeParams& params) 
     times_.classify = watch.lap();
 
     const auto g = grid_dims(volume_->dims(), mode_);
+    Tree tree;
+    if (occupancy_.empty()) {  // nothing to index: the tree is empty
+        tree.grid_dims = g;
+        times_.index = watch.lap();
+        return tree;
+    }
     // 32-bit entries while every count fits, 64-bit beyond.
     const bool wide = g[0] * g[1] * g[2] >= (std::int64_t{1} << 32);
-    Tree tree;
     auto run = [&](auto& svt) {
         svt.build(occupancy_.data(), g[0], g[1], g[2]);
         tree.occupied = svt.count(Box{{0, 0, 0}, {std::int32_t(g[0]), std::int32_t(g[1]), std::int32_t(g[2])}});

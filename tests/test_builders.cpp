@@ -12,9 +12,7 @@ namespace kdskip {
 namespace {
 
 using testing::expect_invariants;
-
-// A scale knob for the sanitizer run: KDSKIP_TEST_QUICK=1 trims the largest cases.
-bool quick() { return std::getenv("KDSKIP_TEST_QUICK") != nullptr; }
+using testing::quick;  // KDSKIP_TEST_QUICK=1 (the sanitizer run) trims the largest cases
 
 void expect_all_builders_match(const Volume& vol, const TransferFunction& tf, Mode mode, const TreeParams& params,
                                const Tree& expected, const std::string& what) {

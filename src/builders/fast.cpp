@@ -39,6 +39,8 @@ void FastBuilder::do_prepare() {
     state_.assign(std::size_t(nblocks), kZero);
     bits_.assign(std::size_t(rows * row_words_), 0);
     summary_.assign(std::size_t(nblocks), BlockSummary{});
+    column_words_ = (blocks_[0] + 63) / 64;
+    nonzero_.assign(std::size_t(blocks_[1] * blocks_[2] * column_words_), 0);
     dispatch_scalar(volume_->type(), [&](auto t) { prepare_ranges<decltype(t)>(); });
 }
 
@@ -50,7 +52,8 @@ void FastBuilder::prepare_ranges() {
     const std::int64_t overlap = mode_ == Mode::Cell ? 1 : 0;
     T* lo = reinterpret_cast<T*>(range_lo_.data());
     T* hi = reinterpret_cast<T*>(range_hi_.data());
-    par::parallel_for(0, blocks_[1] * blocks_[2], threads_, [&](std::int64_t column) {
+    par::parallel_for(
+        0, blocks_[1] * blocks_[2], threads_, [&](std::int64_t column) {
         const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
         const std::int64_t first = column * blocks_[0];
         for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
@@ -77,7 +80,8 @@ void FastBuilder::prepare_ranges() {
                     has_nan_[std::size_t(first + bx)] |= nan;
                 }
             }
-    });
+        },
+        par::grain_for(blocks_[1] * blocks_[2], threads_));
 }
 
 // TF -> bits. Blocks are decided from their ranges; only mixed ones read
@@ -123,6 +127,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                         for (std::int64_t y = y0; y < y1; ++y) bits_[std::size_t((z * grid_[1] + y) * row_words_ + bx)] = word;
                     summary_[b] = summarize(bx, by, bz, nullptr);
                     state_[b] = next;
+                    set_nonzero(column, bx, next != kZero);
                 }
                 if (next == kFull) {
                     occupied += std::int64_t(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX)) * (y1 - y0) * (z1 - z0);
@@ -150,13 +155,21 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);
                 summary_[b] = summarize(bx, by, bz, &occupied);
                 state_[b] = kMixed;
+                set_nonzero(column, bx, true);
                 box = box_union(box, summary_box(summary_[b], bx, by, bz));
             }
             return Classified{occupied, box, std::int64_t(mixed.size())};
         },
         [](const Classified& a, const Classified& b) {
             return Classified{a.occupied + b.occupied, box_union(a.root, b.root), a.mixed + b.mixed};
-        });
+        },
+        par::grain_for(blocks_[1] * blocks_[2], threads_));
+}
+
+void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
+    std::uint64_t& m = nonzero_[std::size_t(column * column_words_ + (bx >> 6))];
+    const std::uint64_t bit = std::uint64_t{1} << (bx & 63);
+    m = on ? (m | bit) : (m & ~bit);
 }
 
 // Summary of block (bx, by, bz) from its words in bits_; adds its occupied
@@ -278,9 +291,9 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
             const std::int32_t zlo = std::max(b.lo[2], bz * kBlockZ), zhi = std::min(b.hi[2], (bz + 1) * kBlockZ);
             const bool rows_inside = ylo == by * kBlockY && yhi == std::min<std::int64_t>(grid_[1], (by + 1) * kBlockY) &&
                                      zlo == bz * kBlockZ && zhi == std::min<std::int64_t>(grid_[2], (bz + 1) * kBlockZ);
-            const std::size_t column = std::size_t((std::int64_t(bz) * blocks_[1] + by) * blocks_[0]);
-            for (std::int64_t w = w0; w <= w1; ++w) {
-                if (state_[column + std::size_t(w)] == kZero) continue;
+            const std::int64_t column_index = std::int64_t(bz) * blocks_[1] + by;
+            const std::size_t column = std::size_t(column_index * blocks_[0]);
+            for_each_nonzero(column_index, w0, w1, [&](std::int64_t w) {
                 std::uint32_t xmask = ~0u;
                 if (w == w0) xmask &= first_mask;
                 if (w == w1) xmask &= last_mask;
@@ -307,7 +320,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                             s.hi_a[i] = std::max(s.hi_a[i], ylo + 32 - std::countl_zero(std::uint32_t(yr)));
                         }
                     }
-                    continue;
+                    return;
                 }
                 // Cut by a face of the node: read its rows.
                 for (std::int32_t z = zlo; z < zhi; ++z)
@@ -316,7 +329,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                             bits_[std::size_t((std::int64_t(z) * grid_[1] + y) * row_words_ + w)] & xmask;
                         if (word) add_row(y, z, w, word);
                     }
-            }
+            });
         }
 }
 
@@ -536,7 +549,7 @@ double FastBuilder::read_pass_ms() const {
                 }
                 return acc;
             },
-            [](std::int64_t a, std::int64_t b) { return a + b; });
+            [](std::int64_t a, std::int64_t b) { return a + b; }, par::grain_for(blocks_[1] * blocks_[2], threads_));
     });
     // Use the result so the reads cannot be optimized away.
     volatile std::int64_t sink = sum;
@@ -546,7 +559,8 @@ double FastBuilder::read_pass_ms() const {
 
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
-           bits_.capacity() * sizeof(std::uint32_t) + summary_.capacity() * sizeof(BlockSummary);
+           bits_.capacity() * sizeof(std::uint32_t) + summary_.capacity() * sizeof(BlockSummary) +
+           nonzero_.capacity() * sizeof(std::uint64_t);
 }
 
 }  // namespace kdskip::detail

@@ -15,6 +15,7 @@
 //    give the tight children of every candidate plane at once. Subtrees are
 //    OpenMP tasks.
 // Auxiliary memory: 1 bit per cell and about 100 bytes per 2048-cell block.
+#include <bit>
 #include <deque>
 #include <vector>
 
@@ -68,6 +69,21 @@ private:
     };
     template <class T>
     Classified classify(const TransferFunction& tf);
+    void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
+    // fn(bx) for the non-zero blocks bx in [w0, w1] of a block column.
+    template <class Fn>
+    void for_each_nonzero(std::int64_t column, std::int64_t w0, std::int64_t w1, Fn&& fn) const {
+        const std::uint64_t* mask = nonzero_.data() + column * column_words_;
+        for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
+            std::uint64_t bits = mask[m];
+            if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
+            if (m == (w1 >> 6)) bits &= ~std::uint64_t{0} >> (63 - (w1 & 63));
+            while (bits) {
+                fn(m * 64 + std::countr_zero(bits));
+                bits &= bits - 1;
+            }
+        }
+    }
     BlockSummary summarize(std::int64_t bx, std::int64_t by, std::int64_t bz, std::int64_t* count) const;
     static Box summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz);
     void choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params);
@@ -92,6 +108,8 @@ private:
     std::vector<std::uint8_t> state_;             // per block: what its bits hold now
     std::vector<std::uint32_t> bits_;             // 1 bit per cell, rows (y, z) of row_words_
     std::vector<BlockSummary> summary_;           // per block, valid unless its state is zero
+    std::int64_t column_words_ = 0;               // 64-bit words per block column mask
+    std::vector<std::uint64_t> nonzero_;          // per block column (by, bz): bit bx = block not zero
     std::int64_t cells_classified_ = 0;
     std::vector<Scratch> scratch_;
     std::vector<std::deque<TmpNode>> arenas_;

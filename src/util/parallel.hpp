@@ -10,6 +10,7 @@
 namespace kdskip::par {
 
 // fn(i) for i in [begin, end), dynamically scheduled in chunks of `grain`.
+// (A grain of about range / (16 * threads) keeps scheduling overhead small.)
 template <class Fn>
 void parallel_for(std::int64_t begin, std::int64_t end, int threads, Fn&& fn, std::int64_t grain = 1) {
     if (end <= begin) return;
@@ -21,13 +22,15 @@ void parallel_for(std::int64_t begin, std::int64_t end, int threads, Fn&& fn, st
     for (std::int64_t i = begin; i < end; ++i) fn(i);
 }
 
-// Reduces map(i) over [begin, end) with `combine`, starting from `identity`.
-// combine must be associative; per-thread partial results are combined in
-// thread order, so the result is deterministic for commutative combines.
+// Reduces map(i) over [begin, end) with `combine`, starting from `identity`,
+// handing out indices in chunks of `grain`. combine must be associative;
+// per-thread partial results are combined in thread order, so the result is
+// deterministic for commutative combines.
 template <class T, class Map, class Combine>
-T parallel_reduce(std::int64_t begin, std::int64_t end, int threads, T identity, Map&& map, Combine&& combine) {
+T parallel_reduce(std::int64_t begin, std::int64_t end, int threads, T identity, Map&& map, Combine&& combine,
+                  std::int64_t grain = 1) {
     if (end <= begin) return identity;
-    if (threads <= 1 || end - begin == 1) {
+    if (threads <= 1 || end - begin <= grain) {
         T acc = identity;
         for (std::int64_t i = begin; i < end; ++i) acc = combine(acc, map(i));
         return acc;
@@ -36,7 +39,7 @@ T parallel_reduce(std::int64_t begin, std::int64_t end, int threads, T identity,
 #pragma omp parallel num_threads(threads)
     {
         T acc = identity;
-#pragma omp for schedule(dynamic, 1) nowait
+#pragma omp for schedule(dynamic, grain) nowait
         for (std::int64_t i = begin; i < end; ++i) acc = combine(acc, map(i));
         partial[static_cast<std::size_t>(omp_get_thread_num())] = acc;
     }
@@ -68,6 +71,15 @@ T exclusive_scan(std::vector<T>& v, int threads) {
         }
     });
     return sums[blocks];
+}
+
+}  // namespace kdskip::par
+
+namespace kdskip::par {
+
+// A chunk size giving each thread about 16 chunks of [0, n).
+inline std::int64_t grain_for(std::int64_t n, int threads) {
+    return std::max<std::int64_t>(1, n / (16 * std::int64_t(std::max(threads, 1))));
 }
 
 }  // namespace kdskip::par

@@ -17,29 +17,8 @@
 namespace kdskip {
 namespace {
 
-struct CliRun {
-    int status;
-    std::string out, err;
-};
-
-// Runs the CLI with arguments (shell-quoted by the caller where needed).
-CliRun run_cli(const std::string& args) {
-    static int counter = 0;
-    const auto err_path = std::filesystem::temp_directory_path() /
-                          ("kdskip_cli_err_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    const std::string cmd = std::string(KDSKIP_CLI_PATH) + " " + args + " 2>" + err_path.string() + " </dev/null";
-    CliRun r;
-    FILE* pipe = ::popen(cmd.c_str(), "r");
-    std::array<char, 4096> buf;
-    std::size_t n;
-    while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-    int raw = ::pclose(pipe);
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-    std::ifstream e(err_path);
-    r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
-    std::filesystem::remove(err_path);
-    return r;
-}
+using testing::CliRun;
+using testing::run_cli;
 
 class Cli : public ::testing::Test {
 protected:

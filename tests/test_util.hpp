@@ -2,8 +2,14 @@
 // Shared helpers of the tests: random TFs and parameters, the spec's tree
 // invariants, the real data folder.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <array>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +20,34 @@
 namespace kdskip::testing {
 
 inline std::filesystem::path shared_data() { return KDSKIP_SHARED_DATA; }
+
+// KDSKIP_TEST_QUICK=1 (the sanitizer run) asks tests to trim their largest cases.
+inline bool quick() { return std::getenv("KDSKIP_TEST_QUICK") != nullptr; }
+
+// The CLI's exit status, stdout and stderr.
+struct CliRun {
+    int status;
+    std::string out, err;
+};
+
+// Runs the CLI with arguments (shell-quoted by the caller where needed).
+inline CliRun run_cli(const std::string& args) {
+    static int counter = 0;
+    const auto err_path = std::filesystem::temp_directory_path() /
+                          ("kdskip_cli_err_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    const std::string cmd = std::string(KDSKIP_CLI_PATH) + " " + args + " 2>" + err_path.string() + " </dev/null";
+    CliRun r;
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    std::array<char, 4096> buf;
+    std::size_t n;
+    while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+    int raw = ::pclose(pipe);
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+    std::ifstream e(err_path);
+    r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+    std::filesystem::remove(err_path);
+    return r;
+}
 
 // Real volumes of ../shared/data (sorted), or empty if the folder is absent.
 inline std::vector<std::filesystem::path> real_volumes() {

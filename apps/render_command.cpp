@@ -1,0 +1,149 @@
+// `kdskip render`: a ray-cast PNG of a volume under a TF, with none / kdtree
+// / grid empty-space skipping (identical images, different speeds).
+#include <CLI/CLI.hpp>
+#include <charconv>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "kdskip/render.hpp"
+#include "util/png.hpp"
+#include "util/report.hpp"
+
+namespace kdskip::cli {
+
+void add_render_options(CLI::App* r, RenderOptions& o) {
+    r->add_option("--out", o.out, "PNG file to write (RGBA)")->required();
+    r->add_option("--size", o.size, "image size (default 512x512)")->type_name("WxH");
+    r->add_option("--camera", o.camera,
+                  "orbit camera: azimuth and elevation in degrees, distance in bounding-sphere radii"
+                  " (default 30,20 and a distance that frames the volume)")
+        ->type_name("AZ,EL[,DIST]");
+    auto* fov = r->add_option("--fov", o.fov, "perspective field of view in degrees (default 30)");
+    auto* ortho = r->add_flag("--ortho", o.ortho, "orthographic projection");
+    fov->excludes(ortho);
+    ortho->excludes(fov);
+    r->add_option("--step", o.step, "sample spacing in voxels (default 0.5)");
+    r->add_flag("--shading", o.shading, "Blinn-Phong shading with central-difference gradients");
+    r->add_option("--skip", o.skip, "empty-space skipping: none, kdtree (default), grid");
+    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree: ser, ser-split, par");
+    r->add_option("--dl", o.tree.dl, "kdtree: candidate plane spacing (default 4)");
+    r->add_option("--leaf-div", o.tree.leaf_div, "kdtree: leaf divisor Dleaf (default 1000 here, finer than build's 10)");
+    r->add_option("--gain-div", o.tree.gain_div, "kdtree: gain divisor Dgain (default 20)");
+    r->add_option("--threads", o.threads, "threads (default: all cores)");
+    r->add_option("--repeat", o.repeat, "render N frames, report the median frame time");
+    r->add_flag("--draw-boxes", o.draw_boxes, "draw the leaf boxes (kdtree) or visible macrocells (grid) over the image");
+    r->add_flag("--transparent", o.transparent, "transparent background (default: black)");
+    r->add_flag("--force", o.force, "overwrite --out if it exists");
+    r->add_flag("--json", o.json, "print one JSON object");
+}
+
+namespace {
+
+// Parses the whole of `text` as a number, or nothing.
+template <class T>
+std::optional<T> parse_number(std::string_view text) {
+    T v{};
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+    return v;
+}
+
+std::array<int, 2> parse_size(const std::string& text) {
+    const auto x = text.find('x');
+    const auto w = parse_number<int>(std::string_view(text).substr(0, x));
+    const auto h = x == std::string::npos ? std::nullopt : parse_number<int>(std::string_view(text).substr(x + 1));
+    if (!w || !h) throw Error("--size: expected WxH (e.g. 512x512), got \"" + text + "\"");
+    return {*w, *h};
+}
+
+Camera parse_camera(const std::string& text, const RenderOptions& o) {
+    Camera c;
+    c.ortho = o.ortho;
+    if (o.fov) c.fov = *o.fov;
+    if (text.empty()) return c;
+    std::vector<double> v;
+    std::string_view rest(text);
+    while (true) {
+        const auto comma = rest.find(',');
+        const auto num = parse_number<double>(rest.substr(0, comma));
+        if (!num) throw Error("--camera: expected AZ,EL or AZ,EL,DIST (numbers), got \"" + text + "\"");
+        v.push_back(*num);
+        if (comma == std::string_view::npos) break;
+        rest.remove_prefix(comma + 1);
+    }
+    if (v.size() != 2 && v.size() != 3)
+        throw Error("--camera: expected AZ,EL or AZ,EL,DIST, got " + std::to_string(v.size()) + " numbers");
+    c.azimuth = v[0];
+    c.elevation = v[1];
+    if (v.size() == 3) c.distance = v[2];
+    return c;
+}
+
+}  // namespace
+
+int run_render(const RenderOptions& o) {
+    // Everything that can be checked without the data first: cheap failures.
+    const auto [width, height] = parse_size(o.size);
+    const Camera camera = parse_camera(o.camera, o);
+    kdskip::RenderOptions ro;
+    ro.width = width;
+    ro.height = height;
+    ro.step = o.step;
+    ro.shading = o.shading;
+    ro.transparent = o.transparent;
+    check_render_input(camera, ro);
+    const auto skip = parse_skip(o.skip);
+    if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree or grid)");
+    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree or --skip grid");
+    if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
+    check_params(o.tree);
+    const int threads = resolve_threads(o.threads);
+    std::error_code ec;
+    if (!o.force && std::filesystem::exists(o.out, ec))
+        throw Error(o.out + ": already exists; pass --force to overwrite it");
+    const TransferFunction tf = o.input.transfer_function();
+    const Volume volume = o.input.load();
+
+    Renderer renderer(volume, *skip, threads, o.builder);
+    renderer.set_transfer_function(tf, o.tree);
+    Image image;
+    RenderStats stats;
+    std::vector<double> frame_ms;
+    for (int i = 0; i < o.repeat; ++i) {
+        image = renderer.render(camera, ro, &stats);
+        frame_ms.push_back(stats.ms);
+    }
+    const double median_ms = report::median(frame_ms);
+    if (o.draw_boxes) renderer.draw_boxes(image, camera);
+    png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
+
+    if (o.json) {
+        nlohmann::json out;
+        out["time_ms"] = median_ms;
+        out["build_ms"] = renderer.build_ms();
+        out["prepare_ms"] = renderer.prepare_ms();
+        out["samples"] = stats.samples;
+        out["rays"] = stats.rays;
+        out["leaves"] = renderer.boxes();
+        out["skip"] = skip_name(*skip);
+        out["width"] = width;
+        out["height"] = height;
+        out["threads"] = threads;
+        out["repeat"] = o.repeat;
+        out["out"] = o.out;
+        std::cout << out.dump() << '\n';
+        return 0;
+    }
+    std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
+                std::string(skip_name(*skip)).c_str(), (long long)renderer.boxes(),
+                *skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
+    std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples\n", median_ms,
+                o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer.build_ms(), renderer.prepare_ms(),
+                (long long)stats.rays, (long long)stats.samples);
+    return 0;
+}
+
+}  // namespace kdskip::cli

@@ -1,0 +1,71 @@
+#include "render/macrocells.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "util/parallel.hpp"
+
+namespace kdskip::detail {
+
+Macrocells::Macrocells(const Volume& volume, int threads) {
+    const Dims& d = volume.dims();
+    for (int a = 0; a < 3; ++a) {
+        cells_[a] = d[a] - 1;
+        n_[a] = (cells_[a] + kSize - 1) / kSize;
+    }
+    const std::int64_t total = n_[0] * n_[1] * n_[2];
+    lo_.assign(std::size_t(total), std::numeric_limits<double>::infinity());
+    hi_.assign(std::size_t(total), -std::numeric_limits<double>::infinity());
+    visible_.assign(std::size_t(total), 0);
+    dispatch_scalar(volume.type(), [&](auto tag) {
+        using T = decltype(tag);
+        const T* v = volume.as<T>();
+        par::parallel_for(0, total, threads, [&](std::int64_t m) {
+            const std::int64_t mx = m % n_[0], my = (m / n_[0]) % n_[1], mz = m / (n_[0] * n_[1]);
+            // Voxels [8m - 1, 8m + 9] per axis (see the header).
+            auto first = [](std::int64_t mc) { return std::max<std::int64_t>(mc * kSize - 1, 0); };
+            auto last = [](std::int64_t mc, std::int64_t n) { return std::min(mc * kSize + kSize + 1, n - 1); };
+            const std::int64_t x0 = first(mx), x1 = last(mx, d[0]);
+            const std::int64_t y0 = first(my), y1 = last(my, d[1]);
+            const std::int64_t z0 = first(mz), z1 = last(mz, d[2]);
+            double lo = lo_[std::size_t(m)], hi = hi_[std::size_t(m)];
+            for (std::int64_t z = z0; z <= z1; ++z)
+                for (std::int64_t y = y0; y <= y1; ++y) {
+                    const T* row = v + (z * d[1] + y) * d[0];
+                    for (std::int64_t x = x0; x <= x1; ++x) {
+                        const double s = double(row[x]);
+                        if (std::isnan(s)) continue;
+                        lo = std::min(lo, s);
+                        hi = std::max(hi, s);
+                    }
+                }
+            lo_[std::size_t(m)] = lo;
+            hi_[std::size_t(m)] = hi;
+        });
+    });
+}
+
+std::int64_t Macrocells::set_transfer_function(const TransferFunction& tf, int threads) {
+    return par::parallel_reduce(
+        0, count(), threads, std::int64_t{0},
+        [&](std::int64_t m) {
+            // An all-NaN macrocell has lo > hi: never visible.
+            const bool vis = tf.visible_in(lo_[std::size_t(m)], hi_[std::size_t(m)]);
+            visible_[std::size_t(m)] = vis;
+            return std::int64_t(vis);
+        },
+        [](std::int64_t a, std::int64_t b) { return a + b; });
+}
+
+std::array<std::array<double, 3>, 2> Macrocells::bounds(std::int64_t m) const {
+    const std::array<std::int64_t, 3> c{m % n_[0], (m / n_[0]) % n_[1], m / (n_[0] * n_[1])};
+    std::array<std::array<double, 3>, 2> b;
+    for (int a = 0; a < 3; ++a) {
+        b[0][a] = double(c[a] * kSize);
+        b[1][a] = double(std::min((c[a] + 1) * kSize, cells_[a]));
+    }
+    return b;
+}
+
+}  // namespace kdskip::detail

@@ -1,0 +1,368 @@
+// The ray caster: lossless skipping (none, kdtree and grid give identical
+// images, byte for byte, on procedural and real volumes, many TFs and
+// cameras), fewer samples with skipping, PNG files, and the render CLI.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "kdskip/io.hpp"
+#include "kdskip/procedural.hpp"
+#include "kdskip/render.hpp"
+#include "test_util.hpp"
+#include "util/png.hpp"
+
+namespace kdskip {
+namespace {
+
+using testing::run_cli;
+
+struct Frame {
+    Image image;
+    RenderStats stats;
+};
+
+// The same view through every skipping mode.
+std::vector<Frame> render_all(const Volume& v, const TransferFunction& tf, const Camera& cam,
+                              const RenderOptions& opt, const TreeParams& params = {}) {
+    std::vector<Frame> out;
+    for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid}) {
+        Renderer r(v, s, 2);
+        r.set_transfer_function(tf, params);
+        Frame f;
+        f.image = r.render(cam, opt, &f.stats);
+        out.push_back(std::move(f));
+    }
+    return out;
+}
+
+// Counts differing pixels (for the message) and checks byte equality.
+void expect_identical(const std::vector<Frame>& f, const std::string& what) {
+    ASSERT_EQ(f.size(), 3u);
+    for (std::size_t m = 1; m < f.size(); ++m) {
+        ASSERT_EQ(f[m].image.rgba.size(), f[0].image.rgba.size());
+        std::size_t diff = 0;
+        for (std::size_t i = 0; i < f[0].image.rgba.size(); i += 4)
+            diff += !std::equal(&f[0].image.rgba[i], &f[0].image.rgba[i] + 4, &f[m].image.rgba[i]);
+        EXPECT_EQ(diff, 0u) << what << ": " << skip_name(m == 1 ? Skip::KdTree : Skip::Grid)
+                            << " differs from none in " << diff << " pixels";
+        EXPECT_EQ(f[m].stats.rays, f[0].stats.rays) << what;
+        EXPECT_LE(f[m].stats.samples, f[0].stats.samples) << what;
+    }
+}
+
+bool any_visible_pixel(const Image& img) {
+    for (std::size_t i = 0; i < img.rgba.size(); i += 4)
+        if (img.rgba[i] || img.rgba[i + 1] || img.rgba[i + 2]) return true;
+    return false;
+}
+
+std::vector<TransferFunction> test_tfs(double lo, double hi) {
+    const double w = hi - lo;
+    std::vector<TransferFunction> tfs;
+    tfs.push_back(TransferFunction::alpha_range(lo + 0.3 * w, hi));
+    // ParaView-like: a semi-transparent ramp with colours.
+    tfs.push_back(TransferFunction::from_points({{lo + 0.15 * w, 0}, {lo + 0.5 * w, 0.1}, {hi, 0.6}},
+                                                {{lo, 0.2, 0.3, 0.9}, {lo + 0.6 * w, 1, 0.5, 0.2}, {hi, 1, 1, 0.8}}));
+    // A narrow open band (alpha 0 at both ends) and a step: boundaries where
+    // the visible set is open.
+    tfs.push_back(TransferFunction::from_points(
+        {{lo + 0.2 * w, 0}, {lo + 0.3 * w, 0.5}, {lo + 0.4 * w, 0}, {lo + 0.7 * w, 0}, {lo + 0.7 * w, 0.05}, {hi, 0.05}},
+        {{lo, 0, 1, 0}, {hi, 1, 0, 1}}));
+    return tfs;
+}
+
+// Cameras of every kind (fewer in the sanitizer run).
+std::vector<std::pair<std::string, Camera>> test_cameras() {
+    std::vector<std::pair<std::string, Camera>> c;
+    c.push_back({"default", Camera{}});
+    Camera ortho;
+    ortho.ortho = true;
+    ortho.azimuth = -50;
+    ortho.elevation = 35;
+    c.push_back({"ortho", ortho});
+    // Axis-aligned: rays with zero direction components, the centre row and
+    // column of an odd-sized image exactly in mid planes (split planes when
+    // the centre is an integer), samples exactly on cell faces.
+    Camera axis_ortho;
+    axis_ortho.ortho = true;
+    axis_ortho.azimuth = 0;
+    axis_ortho.elevation = 0;
+    c.push_back({"ortho along +y", axis_ortho});
+    Camera top;
+    top.azimuth = 90;
+    top.elevation = 90;
+    c.push_back({"perspective from the top (-z)", top});
+    Camera side;
+    side.azimuth = 270;
+    side.elevation = 0;
+    side.fov = 50;
+    c.push_back({"perspective along +x", side});
+    Camera inside;
+    inside.azimuth = 200;
+    inside.elevation = -30;
+    inside.distance = 0.4;  // the eye inside the volume
+    inside.fov = 90;
+    c.push_back({"inside", inside});
+    if (testing::quick()) c = {c[0], c[2], c[5]};
+    return c;
+}
+
+std::string describe(const std::string& cam, std::size_t tf, const RenderOptions& o) {
+    return "camera " + cam + ", tf " + std::to_string(tf) + (o.shading ? ", shaded" : "") +
+           (o.transparent ? ", transparent" : "") + ", step " + std::to_string(o.step);
+}
+
+TEST(Render, IdenticalImagesOnProceduralVolumes) {
+    // Odd dims: integer centres, so axis-aligned rays run inside split planes.
+    Volume blobs = procedural::sparse_blobs({49, 41, 33}, 10, 7);
+    Volume aniso = procedural::sparse_blobs({40, 33, 24}, 8, 11);
+    aniso.set_spacing({1.0, 1.5, 2.25});
+    RenderOptions opt;
+    opt.width = 45;
+    opt.height = 39;
+    int frames = 0, visible_frames = 0;
+    for (const Volume* v : {&blobs, &aniso}) {
+        const auto tfs = test_tfs(0, 255);
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.shading = (t + name.size()) % 2 == 0;
+                opt.transparent = t == 1;
+                opt.step = t == 2 ? 1.0 : 0.5;
+                const auto f = render_all(*v, tfs[t], cam, opt);
+                expect_identical(f, describe(name, t, opt));
+                visible_frames += any_visible_pixel(f[0].image);
+                ++frames;
+            }
+    }
+    EXPECT_GT(visible_frames * 4, frames * 3);  // the test renders something
+}
+
+TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
+    // Finer trees (many small leaves, splits every cell) and steps that do
+    // not divide the cells put many samples on leaf faces.
+    const Volume v = procedural::sparse_blobs({37, 37, 37}, 16, 5);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 41;
+    opt.height = 41;
+    for (const TreeParams params : {TreeParams{1, 1000, 1000}, TreeParams{2, 200, 50}})
+        for (double step : {0.25, 0.7, 1.0, 3.0})
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.step = step;
+                expect_identical(render_all(v, tfs[1], cam, opt, params), describe(name, 1, opt));
+            }
+}
+
+TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
+    const Volume v = procedural::random({23, 19, 17}, ScalarType::Float32, 0.2, -5, 5, 0, 3, 0.02);
+    const auto tfs = test_tfs(-5, 5);
+    RenderOptions opt;
+    opt.width = 33;
+    opt.height = 27;
+    for (std::size_t t = 0; t < tfs.size(); ++t)
+        for (const auto& [name, cam] : test_cameras())
+            expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}), describe(name, t, opt));
+}
+
+TEST(Render, IdenticalImagesOnRealVolumes) {
+    const auto dir = testing::shared_data();
+    const std::vector<std::pair<std::string, std::array<double, 2>>> files = {
+        {"neghip_66x66x66_uint8.raw", {0, 255}},
+        {"fuel_cropped_64x33x32_uint8.raw", {0, 255}},
+        {"bolt_70x123x66_uint8.raw", {0, 255}},
+        {"tooth_103x94x161_uint16.raw", {200, 1400}},
+        {"engine_256x256x128_uint8.raw", {0, 255}},  // downsampled below
+    };
+    int tested = 0;
+    RenderOptions opt;
+    opt.width = 48;
+    opt.height = 48;
+    for (const auto& [file, range] : files) {
+        if (!std::filesystem::exists(dir / file) || (testing::quick() && tested == 2)) continue;
+        Volume v = load_volume(dir / file);
+        if (v.dims()[0] > 128) v = procedural::resample(v, {64, 64, 32}, 2);
+        const auto tfs = test_tfs(range[0], range[1]);
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.shading = t == 1;
+                expect_identical(render_all(v, tfs[t], cam, opt), file + ", " + describe(name, t, opt));
+            }
+        ++tested;
+    }
+    if (tested == 0) GTEST_SKIP() << "no real volumes in " << dir;
+    EXPECT_GE(tested, 2);
+}
+
+TEST(Render, SkippingTakesFewerSamples) {
+    const Volume v = procedural::sparse_blobs({96, 96, 96}, 6, 2);
+    const auto tf = TransferFunction::from_points({{60, 0}, {255, 0.3}});
+    RenderOptions opt;
+    opt.width = 64;
+    opt.height = 64;
+    const auto f = render_all(v, tf, Camera{}, opt, {4, 1000, 20});
+    expect_identical(f, "blobs");
+    EXPECT_GT(f[0].stats.rays, 1000);
+    EXPECT_LT(f[1].stats.samples * 4, f[0].stats.samples) << "kdtree";
+    EXPECT_LT(f[2].stats.samples * 4, f[0].stats.samples) << "grid";
+}
+
+TEST(Render, EmptyTfGivesBackgroundAndNoSamplesWithSkipping) {
+    const Volume v = procedural::sparse_blobs({20, 20, 20}, 3, 1);
+    RenderOptions opt;
+    opt.width = opt.height = 16;
+    const auto f = render_all(v, TransferFunction::alpha_range(300, 400), Camera{}, opt);
+    expect_identical(f, "invisible");
+    for (std::size_t i = 0; i < f[0].image.rgba.size(); i += 4) {
+        EXPECT_EQ(f[0].image.rgba[i], 0);
+        EXPECT_EQ(f[0].image.rgba[i + 3], 255);
+    }
+    EXPECT_EQ(f[1].stats.samples, 0);
+    EXPECT_EQ(f[2].stats.samples, 0);
+}
+
+TEST(Render, RejectsBadInput) {
+    const Volume flat = procedural::sparse_blobs({8, 8, 1}, 1, 1);
+    EXPECT_THROW(Renderer(flat, Skip::None), Error);
+    const Volume v = procedural::sparse_blobs({8, 8, 8}, 1, 1);
+    Renderer r(v, Skip::Grid);
+    EXPECT_THROW(r.render(Camera{}, RenderOptions{}), Error);  // no TF yet
+    r.set_transfer_function(TransferFunction::alpha_range(1, 2));
+    RenderOptions bad;
+    bad.step = 0;
+    EXPECT_THROW(r.render(Camera{}, bad), Error);
+    bad = RenderOptions{};
+    bad.width = 0;
+    EXPECT_THROW(r.render(Camera{}, bad), Error);
+    Camera cam;
+    cam.fov = 180;
+    EXPECT_THROW(r.render(cam, RenderOptions{}), Error);
+    cam = Camera{};
+    cam.elevation = 91;
+    EXPECT_THROW(r.render(cam, RenderOptions{}), Error);
+}
+
+class RenderFiles : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = std::filesystem::temp_directory_path() / ("kdskip_render_" + std::to_string(::getpid()));
+        std::filesystem::create_directories(dir_);
+        volume_ = (dir_ / "blobs_40x36x32_uint8.raw").string();
+        save_raw(procedural::sparse_blobs({40, 36, 32}, 6, 3), volume_);
+    }
+    void TearDown() override { std::filesystem::remove_all(dir_); }
+    std::filesystem::path dir_;
+    std::string volume_;
+};
+
+TEST_F(RenderFiles, PngRoundTripAndNoOverwrite) {
+    std::vector<std::uint8_t> px(5 * 3 * 4);
+    for (std::size_t i = 0; i < px.size(); ++i) px[i] = std::uint8_t(i * 7);
+    const auto path = dir_ / "t.png";
+    png::write_png(path, 5, 3, px.data());
+    const auto back = png::read_png(path);
+    EXPECT_EQ(back.width, 5);
+    EXPECT_EQ(back.height, 3);
+    EXPECT_EQ(back.rgba, px);
+    std::vector<std::uint8_t> other(px.size(), 1);
+    EXPECT_THROW(png::write_png(path, 5, 3, other.data()), Error);
+    EXPECT_EQ(png::read_png(path).rgba, px);
+    png::write_png(path, 5, 3, other.data(), true);
+    EXPECT_EQ(png::read_png(path).rgba, other);
+    EXPECT_THROW(png::write_png(dir_ / "no" / "such" / "dir.png", 5, 3, px.data()), Error);
+}
+
+TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
+    const std::string out = (dir_ / "a.png").string();
+    auto r = run_cli("render " + volume_ + " --alpha-range 60:255 --out " + out +
+                     " --size 40x30 --camera 10,20,4 --skip grid --threads 2 --repeat 2 --json --shading");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.err, "");
+    const auto j = nlohmann::json::parse(r.out);
+    for (const char* key : {"time_ms", "build_ms", "samples", "rays", "leaves"}) EXPECT_TRUE(j[key].is_number()) << key;
+    EXPECT_EQ(j["skip"], "grid");
+    const Volume v = load_volume(volume_);
+    Renderer lib(v, Skip::None, 1);
+    lib.set_transfer_function(TransferFunction::alpha_range(60, 255));
+    Camera cam;
+    cam.azimuth = 10;
+    cam.elevation = 20;
+    cam.distance = 4;
+    RenderOptions opt;
+    opt.width = 40;
+    opt.height = 30;
+    opt.shading = true;
+    RenderStats stats;
+    const Image img = lib.render(cam, opt, &stats);
+    const auto file = png::read_png(out);
+    EXPECT_EQ(file.width, 40);
+    EXPECT_EQ(file.height, 30);
+    EXPECT_EQ(file.rgba, img.rgba);
+    EXPECT_EQ(j["rays"], stats.rays);
+
+    // Boxes drawn over the image, human-readable summary.
+    const std::string boxed = (dir_ / "boxes.png").string();
+    r = run_cli("render " + volume_ + " --alpha-range 60:255 --out " + boxed + " --size 40x30 --draw-boxes --ortho");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("leaves"), std::string::npos) << r.out;
+    EXPECT_TRUE(std::filesystem::exists(boxed));
+}
+
+TEST_F(RenderFiles, CliBadInputGivesOneLineAndStatusTwo) {
+    const std::string v = volume_;
+    const std::string existing = (dir_ / "existing.png").string();
+    std::ofstream(existing) << "keep me";
+    const std::string o = " --out " + (dir_ / "x.png").string();
+    const std::vector<std::string> cases = {
+        "render " + v + " --alpha-range 1:2",                        // no --out
+        "render " + v + o,                                          // no TF
+        "render " + v + " --alpha-range 1:2" + o + " --size 0x10",
+        "render " + v + " --alpha-range 1:2" + o + " --size 10",
+        "render " + v + " --alpha-range 1:2" + o + " --size 10x-4",
+        "render " + v + " --alpha-range 1:2" + o + " --size axb",
+        "render " + v + " --alpha-range 1:2" + o + " --size 99999x10",
+        "render " + v + " --alpha-range 1:2" + o + " --camera 10",
+        "render " + v + " --alpha-range 1:2" + o + " --camera 1,2,3,4",
+        "render " + v + " --alpha-range 1:2" + o + " --camera a,b",
+        "render " + v + " --alpha-range 1:2" + o + " --camera 0,95",
+        "render " + v + " --alpha-range 1:2" + o + " --camera 0,0,-1",
+        "render " + v + " --alpha-range 1:2" + o + " --camera 0,0,0",
+        "render " + v + " --alpha-range 1:2" + o + " --step 0",
+        "render " + v + " --alpha-range 1:2" + o + " --step -1",
+        "render " + v + " --alpha-range 1:2" + o + " --step abc",
+        "render " + v + " --alpha-range 1:2" + o + " --step nan",
+        "render " + v + " --alpha-range 1:2" + o + " --fov 0",
+        "render " + v + " --alpha-range 1:2" + o + " --fov 180",
+        "render " + v + " --alpha-range 1:2" + o + " --fov 30 --ortho",
+        "render " + v + " --alpha-range 1:2" + o + " --skip octree",
+        "render " + v + " --alpha-range 1:2" + o + " --skip none --draw-boxes",
+        "render " + v + " --alpha-range 1:2" + o + " --builder fastest",
+        "render " + v + " --alpha-range 1:2" + o + " --threads 0",
+        "render " + v + " --alpha-range 1:2" + o + " --repeat 0",
+        "render " + v + " --alpha-range 1:2" + o + " --leaf-div 0",
+        "render " + (dir_ / "missing_4x4x4_uint8.raw").string() + " --alpha-range 1:2" + o,
+        "render " + v + " --alpha-range 1:2 --out " + existing,
+        "render " + v + " --alpha-range 1:2 --out " + (dir_ / "no" / "dir.png").string(),
+    };
+    for (const auto& args : cases) {
+        const auto r = run_cli(args);
+        EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+        EXPECT_EQ(r.out, "") << args;
+        EXPECT_EQ(r.err.rfind("kdskip: error: ", 0), 0u) << args << "\n" << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir_ / "x.png"));
+    std::ifstream in(existing);
+    std::string kept((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(kept, "keep me");
+    const auto err = run_cli("render " + v + " --alpha-range 1:2 --out " + existing).err;
+    EXPECT_NE(err.find("--force"), std::string::npos) << err;
+    // --force replaces it.
+    const auto forced = run_cli("render " + v + " --alpha-range 1:2 --size 8x8 --force --out " + existing);
+    EXPECT_EQ(forced.status, 0) << forced.err;
+    EXPECT_EQ(png::read_png(existing).width, 8);
+}
+
+}  // namespace
+}  // namespace kdskip

@@ -36,7 +36,7 @@ target_include_directories(kdskip PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(kdskip PUBLIC OpenMP::OpenMP_CXX PRIVATE ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
 
-add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp)
+add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp apps/bench_command.cpp apps/render_command.cpp)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
 target_include_directories(kdskip_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(kdskip_cli PRIVATE kdskip CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -44,6 +44,9 @@ target_link_libraries(kdskip_cli PRIVATE kdskip CLI11::CLI11 nlohmann_json::nloh
 if(KDSKIP_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SKBUILD)  # pip install . (pyproject.toml): the Python module
+  add_subdirectory(python)
 endif()
 if(KDSKIP_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)

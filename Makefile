@@ -3,7 +3,7 @@ BUILD      ?= build
 ASAN_BUILD ?= build-asan
 JOBS       ?= $(shell nproc)
 
-.PHONY: deps build demo test test-release test-asan clean
+.PHONY: deps build demo test test-release test-asan test-python clean bench
 
 deps:
 	@scripts/install-deps.sh
@@ -18,7 +18,7 @@ demo: build
 
 # Every test in the release build, then the unit tests again under
 # AddressSanitizer + UndefinedBehaviorSanitizer (largest cases trimmed).
-test: test-release test-asan
+test: test-release test-asan test-python
 
 test-release: build
 	ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure
@@ -28,5 +28,22 @@ test-asan: deps
 	@cmake --build $(ASAN_BUILD) -j$(JOBS)
 	KDSKIP_TEST_QUICK=1 ctest --test-dir $(ASAN_BUILD) -j$(JOBS) --output-on-failure
 
+# The Python package: `pip install .` into a virtual environment (made if
+# missing), then pytest, comparing with the release CLI. The CMake build dir
+# persists, so only changed files are rebuilt.
+PYTHON   ?= python3
+PY_VENV  ?= .venv-py
+PY_BUILD ?= build-python
+test-python: build
+	@python/setup-venv.sh $(PYTHON) $(PY_VENV)
+	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check . \
+		-C build-dir=$(abspath $(PY_BUILD))
+	KDSKIP_CLI=$(abspath $(BUILD))/kdskip $(PY_VENV)/bin/python -m pytest -q python/tests
+
+# The paper-style timing study on ../shared/data and synthetic large volumes:
+# regenerates docs/benchmarks.md and docs/images/bench/ (about 10-20 minutes).
+bench: build
+	BUILD=$(BUILD) bench/run_study.sh
+
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD)

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <limits>
 
+#include "builders/fast.hpp"
 #include "kdskip/procedural.hpp"
 #include "util/report.hpp"
 
@@ -87,9 +88,26 @@ int run_build(const BuildOptions& o) {
         runs.push_back(builder->last_times());
     }
     const PhaseTimes t = report::median_times(runs);
+    // The memory floor of the fast builder's classification, measured the
+    // same way (median over --repeat).
+    std::optional<double> read_pass;
+    std::int64_t classified = 0;
+    if (o.read_pass) {
+        const auto* fast = dynamic_cast<const detail::FastBuilder*>(builder.get());
+        if (!fast) throw Error("--read-pass is only for the fast builder");
+        std::vector<double> passes;
+        for (int r = 0; r < o.repeat; ++r) passes.push_back(fast->read_pass_ms());
+        read_pass = report::median(passes);
+        classified = fast->cells_classified();
+    }
 
     if (!o.json) {
         print_summary(tree, t, *builder, o.repeat);
+        if (read_pass)
+            std::printf("classified %lld cells voxel by voxel (%.1f %% of the grid); one plain read of their voxels: %.3f ms"
+                        " (classify / read = %.2f)\n",
+                        (long long)classified, 100.0 * double(classified) / double(std::max<std::int64_t>(1, tree.grid_dims[0] * tree.grid_dims[1] * tree.grid_dims[2])),
+                        *read_pass, t.classify / std::max(1e-9, *read_pass));
         return 0;
     }
     nlohmann::json out;
@@ -102,6 +120,10 @@ int run_build(const BuildOptions& o) {
     report::add_tree(out, tree);
     out["timings_ms"] = report::timings_json(t);
     out["memory_bytes"] = {{"aux", builder->aux_bytes()}};
+    if (read_pass) {
+        out["read_pass_ms"] = *read_pass;
+        out["cells_classified"] = classified;
+    }
     std::cout << out.dump() << '\n';
     return 0;
 }

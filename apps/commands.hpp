@@ -3,9 +3,14 @@
 // the user's input are thrown as kdskip::Error and printed by main().
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "kdskip/builder.hpp"
 #include "kdskip/io.hpp"
+
+namespace CLI {
+class App;
+}
 
 namespace kdskip::cli {
 
@@ -29,11 +34,52 @@ struct BuildOptions {
     std::optional<int> threads;  // all cores unless given
     int dl = 4, leaf_div = 10, gain_div = 20, repeat = 1;
     bool json = false;
+    bool read_pass = false;  // fast builder: also time a plain read of the voxels it classified
 };
 
 int run_build(const BuildOptions& options);
 int run_info(const InputOptions& options);
 int run_demo(std::optional<int> threads);
+
+// `kdskip bench` (apps/bench_command.cpp): every builder on every (volume,
+// TF) pair, or reports from the JSON of earlier runs (`merge`).
+struct BenchOptions {
+    std::vector<std::string> volumes;
+    std::vector<std::string> tfs;  // in command-line order: "file:PATH" or "range:LO:HI"
+    std::vector<std::string> merge;  // earlier `bench --json` outputs instead of volumes
+    std::string builders;            // comma-separated; empty: all
+    std::string mode = "voxel";
+    std::optional<int> threads;
+    int repeat = 5;
+    bool scaling = false, json = false, force = false;
+    std::string out;
+};
+int run_bench(const BenchOptions& options);
+
+// `kdskip resample IN OUT --dims X,Y,Z`: synthetic large volumes for benchmarks.
+struct ResampleOptions {
+    std::string in, out, dims;
+    std::optional<int> threads;
+};
+int run_resample(const ResampleOptions& options);
+
+// `kdskip render` (apps/render_command.cpp): a ray-cast PNG of a volume.
+struct RenderOptions {
+    InputOptions input;
+    std::string out, size = "512x512", camera, skip = "kdtree";
+    std::string builder = std::string(kDefaultBuilder);
+    std::optional<double> fov;
+    double step = 0.5;
+    std::optional<int> threads;
+    int repeat = 1;
+    // --dl, --leaf-div, --gain-div of the kdtree: the spec's defaults but a
+    // finer leaf divisor, which skips more (docs/rendering.md measures it).
+    TreeParams tree{4, 1000, 20};
+    bool ortho = false, shading = false, draw_boxes = false, transparent = false, force = false, json = false;
+};
+// Declares render's options (all but the input ones) on its subcommand.
+void add_render_options(CLI::App* cmd, RenderOptions& options);
+int run_render(const RenderOptions& options);
 
 // All cores unless the user asked for a number (which must be >= 1).
 int resolve_threads(std::optional<int> requested);

@@ -38,6 +38,8 @@ int main(int argc, char** argv) {
     b->add_option("--gain-div", build.gain_div, "gain divisor Dgain (default 20)");
     b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians");
     b->add_flag("--json", build.json, "print one JSON object");
+    b->add_flag("--read-pass", build.read_pass,
+                "fast builder: also time one plain read of the voxels it classified (the memory floor)");
 
     kdskip::cli::InputOptions info;
     auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume");
@@ -46,6 +48,41 @@ int main(int argc, char** argv) {
     std::optional<int> demo_threads;
     auto* d = app.add_subcommand("demo", "all builders on a built-in procedural sparse volume");
     d->add_option("--threads", demo_threads, "threads (default: all cores)");
+
+    kdskip::cli::RenderOptions render;
+    auto* r = app.add_subcommand("render", "ray-cast an image of a volume, with lossless empty-space skipping");
+    add_input_options(r, render.input, true);
+    kdskip::cli::add_render_options(r, render);
+
+    kdskip::cli::BenchOptions bench;
+    auto* bn = app.add_subcommand("bench", "time every builder on every (volume, TF) pair; tables, CSV, charts");
+    bn->add_option("volume", bench.volumes, "volume files");
+    // Repeatable, and kept in command-line order across both options.
+    bn->add_option_function<std::string>("--tf", [&](const std::string& v) { bench.tfs.push_back("file:" + v); },
+                                         "ParaView transfer function preset (JSON); repeatable")
+        ->trigger_on_parse()
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    bn->add_option_function<std::string>("--alpha-range", [&](const std::string& v) { bench.tfs.push_back("range:" + v); },
+                                         "opacity 1 for LO <= value <= HI; repeatable")
+        ->type_name("LO:HI")
+        ->trigger_on_parse()
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    bn->add_option("--builders", bench.builders, "comma-separated builders (default: all)");
+    bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell");
+    bn->add_option("--threads", bench.threads, "threads (default: all cores)");
+    bn->add_flag("--scaling", bench.scaling, "also run every builder on 1 thread");
+    bn->add_option("--repeat", bench.repeat, "prepare once, rebuild N times, report medians (default 5)");
+    bn->add_flag("--json", bench.json, "print {\"machine\", \"results\"} as JSON");
+    bn->add_option("--out", bench.out, "also write table.md, results.csv, bench.json and PNG charts here");
+    bn->add_flag("--force", bench.force, "overwrite existing files in --out");
+    bn->add_option("--merge", bench.merge, "report on earlier `bench --json` outputs instead of running");
+
+    kdskip::cli::ResampleOptions resample;
+    auto* rs = app.add_subcommand("resample", "trilinear resampling to new dims (synthetic volumes for benchmarks)");
+    rs->add_option("in", resample.in, "volume file")->required();
+    rs->add_option("out", resample.out, "raw file to write (never overwritten)")->required();
+    rs->add_option("--dims", resample.dims, "new dims X,Y,Z")->required();
+    rs->add_option("--threads", resample.threads, "threads (default: all cores)");
 
     try {
         app.parse(argc, argv);
@@ -63,6 +100,9 @@ int main(int argc, char** argv) {
         if (b->parsed()) return kdskip::cli::run_build(build);
         if (i->parsed()) return kdskip::cli::run_info(info);
         if (d->parsed()) return kdskip::cli::run_demo(demo_threads);
+        if (r->parsed()) return kdskip::cli::run_render(render);
+        if (bn->parsed()) return kdskip::cli::run_bench(bench);
+        if (rs->parsed()) return kdskip::cli::run_resample(resample);
     } catch (const kdskip::Error& e) {
         std::fprintf(stderr, "kdskip: error: %s\n", e.what());
         return 2;

@@ -1,0 +1,512 @@
+"""kdskip: rapid k-d trees for empty-space skipping in direct volume rendering.
+
+A volume is a 3-D numpy array indexed ``[z, y, x]`` (x varying fastest, as
+``np.fromfile(path, dtype).reshape(nz, ny, nx)`` gives it). Boxes are
+``[x0, y0, z0, x1, y1, z1]``, half-open, in grid index space: the same boxes
+the ``kdskip build --json`` CLI prints (see ../shared/spec/kdtree.md).
+
+    import kdskip
+    volume, spacing = kdskip.load("aneurism_256x256x256_uint8.raw")
+    tree = kdskip.build(volume, alpha_range=(40, 255))
+    tree.leaves                            # (n, 6) int64
+    tree = tree.rebuild(tf="preset.json")  # new TF, volume not prepared again
+
+Transfer functions (``tf=``), all turned into a :class:`TransferFunction`:
+
+- a path to a ParaView JSON preset file (the first preset);
+- a preset as a dict (``{"Points": [...], "RGBPoints": [...]}``) or a list of
+  them (the first);
+- ``(table, (lo, hi))``: an ``(N, 4)`` RGBA lookup table (floats in [0, 1],
+  or integers in [0, 255]) over the value range [lo, hi]: entry i is the
+  value ``lo + i * (hi - lo) / (N - 1)``, opacity and colour are linear
+  between entries and clamped outside the range;
+- a :class:`TransferFunction` (e.g. from :func:`transfer_function`);
+
+or instead ``alpha_range=(lo, hi)``: opacity 1 on [lo, hi], else 0.
+
+Builds release the GIL. Bad input raises ValueError (TypeError for a wrong
+type, OSError / FileNotFoundError for file problems) with the library's
+message.
+"""
+from __future__ import annotations
+
+import json
+import operator
+import os
+from typing import Any, Dict, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _kdskip
+from ._kdskip import TransferFunction
+
+__all__ = [
+    "BUILDERS",
+    "DEFAULT_BUILDER",
+    "DTYPES",
+    "HAVE_RENDER",
+    "NODE_DTYPE",
+    "Builder",
+    "Renderer",
+    "TransferFunction",
+    "Tree",
+    "build",
+    "load",
+    "render",
+    "transfer_function",
+]
+__version__ = "0.1.0"
+
+#: Builder names accepted by ``builder=`` (all return the same tree).
+BUILDERS: Tuple[str, ...] = tuple(_kdskip.builder_names())
+DEFAULT_BUILDER: str = _kdskip.default_builder
+#: The voxel dtypes the library reads (native byte order; others are converted).
+DTYPES: Tuple[np.dtype, ...] = tuple(
+    np.dtype(t) for t in ("uint8", "int8", "uint16", "int16", "int32", "float32", "float64")
+)
+#: One node of :attr:`Tree.nodes`. ``axis`` is -1 for a leaf (then ``split``
+#: is -1 too); ``children`` are indices into the nodes, -1 where absent.
+NODE_DTYPE = np.dtype(
+    [("box", np.int64, (6,)), ("axis", np.int64), ("split", np.int64), ("children", np.int64, (2,))]
+)
+
+_INT32_MAX = 2**31 - 1
+
+
+# --- argument checking and conversion -------------------------------------
+
+def _int_arg(name: str, value: Any) -> int:
+    """An int argument; the library checks its own bounds (e.g. dl >= 1), we
+    only keep it in the int32 range the C++ side takes."""
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}") from None
+    if not -_INT32_MAX - 1 <= v <= _INT32_MAX:
+        raise ValueError(f"{name} must fit in 32 bits, got {v}")
+    return v
+
+
+def _volume_array(volume: Any) -> np.ndarray:
+    """The array the library will view: `volume` itself when it is a
+    C-contiguous array of a supported dtype in native byte order (no copy),
+    else a converted copy."""
+    a = np.asarray(volume)
+    if a.ndim != 3:
+        raise ValueError(f"volume must be a 3-D array indexed [z, y, x], got shape {a.shape}")
+    native = a.dtype.newbyteorder("=")
+    if native not in DTYPES:
+        names = ", ".join(d.name for d in DTYPES)
+        raise TypeError(f"unsupported volume dtype {a.dtype} (kdskip reads {names})")
+    if a.dtype != native:  # byte-swapped: the library reads native order only
+        a = a.astype(native)
+    return np.ascontiguousarray(a)
+
+
+def _table_tf(table: Any, value_range: Any) -> TransferFunction:
+    """An (N, 4) RGBA lookup table over [lo, hi] as control points."""
+    t = np.asarray(table)
+    if t.ndim != 2 or t.shape[1] != 4 or t.shape[0] < 2:
+        raise ValueError(f"an RGBA lookup table must have shape (N, 4) with N >= 2, got {t.shape}")
+    if np.issubdtype(t.dtype, np.integer):
+        t = t / 255.0  # 8-bit tables, as image libraries store them
+    elif np.issubdtype(t.dtype, np.floating):
+        t = t.astype(np.float64)
+    else:
+        raise TypeError(f"an RGBA lookup table must hold numbers, got dtype {t.dtype}")
+    try:
+        lo, hi = (float(v) for v in value_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"a lookup table needs a value range (lo, hi), got {value_range!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise ValueError(f"lookup table value range: need finite lo < hi, got ({lo}, {hi})")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("an RGBA lookup table must hold finite numbers")
+    x = lo + np.arange(t.shape[0]) * ((hi - lo) / (t.shape[0] - 1))
+    x[-1] = hi  # exactly, whatever the rounding
+    opacity = np.column_stack([x, t[:, 3]]).tolist()
+    colors = np.column_stack([x, t[:, :3]]).tolist()
+    return TransferFunction.from_points(opacity, colors)
+
+
+def transfer_function(tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
+                      *, name: Optional[str] = None) -> TransferFunction:
+    """A :class:`TransferFunction` from exactly one of `tf` (a preset path, a
+    preset dict or list of presets, ``(table, (lo, hi))``, or a
+    TransferFunction) and `alpha_range` ``(lo, hi)``. `name` picks a preset by
+    name from a file or list of presets."""
+    if (tf is None) == (alpha_range is None):
+        raise ValueError("give exactly one of tf and alpha_range")
+    if alpha_range is not None:
+        try:
+            lo, hi = (float(v) for v in alpha_range)
+        except (TypeError, ValueError):
+            raise ValueError(f"alpha_range must be (lo, hi), got {alpha_range!r}") from None
+        return TransferFunction.alpha_range(lo, hi)
+    if isinstance(tf, TransferFunction):
+        return tf
+    if isinstance(tf, (str, os.PathLike)):
+        return TransferFunction.load_paraview(os.fspath(tf), name)
+    if isinstance(tf, (dict, list)):
+        try:
+            text = json.dumps(tf)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"preset: not JSON-serializable ({e})") from None
+        return TransferFunction.parse_paraview(text, name, "preset")
+    if isinstance(tf, tuple) and len(tf) == 2:
+        return _table_tf(*tf)
+    if isinstance(tf, np.ndarray):
+        raise ValueError("an RGBA lookup table needs its value range: pass tf=(table, (lo, hi))")
+    raise TypeError(
+        "tf must be a preset path, a preset dict, (table, (lo, hi)) or a TransferFunction, "
+        f"got {type(tf).__name__}"
+    )
+
+
+# --- trees and builders ----------------------------------------------------
+
+class Tree:
+    """A k-d tree of tight boxes around the visible cells (spec: kdtree.md).
+
+    Attributes:
+        leaves: ``(n, 6)`` int64 array of leaf boxes ``[x0, y0, z0, x1, y1, z1]``
+            (half-open), in pre-order: the CLI's ``leaves``.
+        nodes: structured array of :data:`NODE_DTYPE` in pre-order (``nodes[0]``
+            is the root): ``box``, ``axis`` (-1 for leaves), ``split``, ``children``.
+        root: the root box as a tuple, or None if nothing is visible.
+        occupied: number of occupied cells.
+        grid_dims: ``(gx, gy, gz)``: the volume's dims (voxel mode) or one less
+            (cell mode).
+        timings_ms: phase times of this build: prepare (once per volume),
+            classify, index, split, total.
+        aux_bytes: auxiliary memory the builder holds.
+        params: ``dict(dl=..., leaf_div=..., gain_div=...)``.
+        tf: the :class:`TransferFunction` it was built for.
+        builder: the :class:`Builder` that built it (see :meth:`rebuild`).
+    """
+
+    def __init__(self, raw: Dict[str, Any], builder: "Builder", tf: TransferFunction,
+                 params: Dict[str, int]):
+        self.leaves: np.ndarray = raw["leaves"]
+        self.nodes: np.ndarray = raw["nodes"].view(NODE_DTYPE).reshape(-1)  # no copy
+        self.root: Optional[Tuple[int, ...]] = (
+            tuple(int(v) for v in self.nodes[0]["box"]) if len(self.nodes) else None
+        )
+        self.occupied: int = raw["occupied"]
+        self.grid_dims: Tuple[int, int, int] = raw["grid_dims"]
+        self.timings_ms: Dict[str, float] = raw["timings_ms"]
+        self.aux_bytes: int = raw["aux_bytes"]
+        self.params = dict(params)
+        self.tf = tf
+        self.builder = builder
+
+    @property
+    def mode(self) -> str:
+        """``"voxel"`` or ``"cell"``."""
+        return self.builder.mode
+
+    @property
+    def leaf_volume(self) -> int:
+        """Cells inside the leaves."""
+        ext = self.leaves[:, 3:] - self.leaves[:, :3]
+        return int(np.prod(ext, axis=1).sum())
+
+    @property
+    def empty_space_removed(self) -> float:
+        """Share of the grid's cells outside every leaf, in [0, 1]."""
+        cells = int(np.prod(self.grid_dims))
+        return 1.0 - self.leaf_volume / cells if cells else 1.0
+
+    def rebuild(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
+                dl: Optional[int] = None, leaf_div: Optional[int] = None,
+                gain_div: Optional[int] = None) -> "Tree":
+        """The tree for a new transfer function over the same volume, without
+        preparing the volume again (the interactive use: one call per TF edit).
+        Parameters not given keep this tree's values."""
+        p = {k: (v if v is not None else self.params[k])
+             for k, v in (("dl", dl), ("leaf_div", leaf_div), ("gain_div", gain_div))}
+        return self.builder.build(tf, alpha_range, **p)
+
+    def as_dict(self) -> Dict[str, Any]:
+        """The tree as the CLI's ``--json`` prints it: grid_dims, occupied,
+        root, nodes (box, axis, split or None, children) and leaves."""
+        nodes = [
+            {
+                "box": [int(v) for v in n["box"]],
+                "axis": int(n["axis"]),
+                "split": int(n["split"]) if n["axis"] >= 0 else None,
+                "children": [int(c) for c in n["children"] if c >= 0],
+            }
+            for n in self.nodes
+        ]
+        return {
+            "grid_dims": list(self.grid_dims),
+            "occupied": self.occupied,
+            "root": list(self.root) if self.root is not None else None,
+            "nodes": nodes,
+            "leaves": self.leaves.tolist(),
+        }
+
+    def __eq__(self, other: object) -> bool:
+        """Same tree, node for node (timings and builders aside)."""
+        if not isinstance(other, Tree):
+            return NotImplemented
+        return (self.grid_dims == other.grid_dims and self.occupied == other.occupied
+                and np.array_equal(self.nodes, other.nodes) and np.array_equal(self.leaves, other.leaves))
+
+    __hash__ = None  # mutable arrays inside
+
+    def __repr__(self) -> str:
+        return (f"kdskip.Tree(grid_dims={self.grid_dims}, {self.mode} mode, {len(self.nodes)} nodes, "
+                f"{len(self.leaves)} leaves, occupied={self.occupied}, "
+                f"total={self.timings_ms['total']:.3f} ms)")
+
+
+class Builder:
+    """A builder prepared once for one volume, then rebuilt for each TF.
+
+    ``Builder(volume, mode="voxel", builder=None, threads=None)`` prepares the
+    volume (the GIL is released); :meth:`build` then takes milliseconds.
+
+    The volume is viewed, not copied, when it is a C-contiguous array of a
+    supported dtype in native byte order (check with :meth:`shares_memory`);
+    otherwise a contiguous copy is made once. The builder keeps a reference to
+    the array it views: do not change its values while the builder is in use
+    (prepared data would go stale); make a new Builder instead.
+
+    Args:
+        volume: 3-D array indexed ``[z, y, x]``, dtype one of :data:`DTYPES`.
+        mode: ``"voxel"`` (a cell per voxel) or ``"cell"`` (cells between
+            voxels, conservative for trilinear interpolation).
+        builder: one of :data:`BUILDERS` (default :data:`DEFAULT_BUILDER`).
+        threads: OpenMP threads (default: all processors).
+    """
+
+    def __init__(self, volume: Any, mode: str = "voxel", builder: Optional[str] = None,
+                 threads: Optional[int] = None):
+        array = _volume_array(volume)
+        threads = _kdskip.default_threads() if threads is None else _int_arg("threads", threads)
+        if not isinstance(mode, str):
+            raise TypeError(f"mode must be a string, got {type(mode).__name__}")
+        name = DEFAULT_BUILDER if builder is None else builder
+        if not isinstance(name, str):
+            raise TypeError(f"builder must be a string, got {type(name).__name__}")
+        self._native = _kdskip.Builder(array, mode, name, threads)
+
+    def build(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
+              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree:
+        """The tree for a transfer function (exactly one of `tf` and
+        `alpha_range`, as in :func:`build`) with the spec's parameters."""
+        t = transfer_function(tf, alpha_range)
+        params = {"dl": _int_arg("dl", dl), "leaf_div": _int_arg("leaf_div", leaf_div),
+                  "gain_div": _int_arg("gain_div", gain_div)}
+        raw = self._native.build(t, params["dl"], params["leaf_div"], params["gain_div"])
+        return Tree(raw, self, t, params)
+
+    @property
+    def array(self) -> np.ndarray:
+        """The array the builder reads: the caller's, or the copy made of it."""
+        return self._native.array
+
+    @property
+    def name(self) -> str:
+        """The builder's name (one of :data:`BUILDERS`)."""
+        return self._native.name
+
+    @property
+    def mode(self) -> str:
+        return self._native.mode
+
+    @property
+    def threads(self) -> int:
+        return self._native.threads
+
+    @property
+    def prepare_ms(self) -> float:
+        """Milliseconds spent preparing the volume."""
+        return self._native.prepare_ms
+
+    @property
+    def aux_bytes(self) -> int:
+        """Auxiliary memory the builder holds now (beyond the volume)."""
+        return self._native.aux_bytes
+
+    @property
+    def data_address(self) -> int:
+        """Address of the voxels the C++ side reads."""
+        return self._native.data_address
+
+    def shares_memory(self, array: np.ndarray) -> bool:
+        """True if the builder reads `array`'s own memory (no copy was made)."""
+        return self.data_address == np.asarray(array).__array_interface__["data"][0]
+
+    def __repr__(self) -> str:
+        shape = self.array.shape
+        return (f"kdskip.Builder({self.name}, {self.mode} mode, {self.threads} threads, "
+                f"volume {shape[2]}x{shape[1]}x{shape[0]} {self.array.dtype})")
+
+
+def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
+          mode: str = "voxel", builder: Optional[str] = None, threads: Optional[int] = None,
+          dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree:
+    """Build the k-d tree of `volume` under a transfer function.
+
+    Args:
+        volume: 3-D numpy array indexed ``[z, y, x]``, of a dtype in
+            :data:`DTYPES`; used without copying when C-contiguous.
+        tf: a ParaView preset path, a preset dict, ``(table, (lo, hi))`` for an
+            ``(N, 4)`` RGBA table over [lo, hi], or a TransferFunction.
+        alpha_range: ``(lo, hi)``: opacity 1 on [lo, hi] (instead of `tf`).
+        mode: ``"voxel"`` or ``"cell"``.
+        builder: one of :data:`BUILDERS` (default ``"par"``).
+        threads: OpenMP threads (default: all processors).
+        dl, leaf_div, gain_div: plane spacing, leaf and gain divisors (>= 1).
+
+    Returns:
+        The :class:`Tree`; ``tree.rebuild(tf=...)`` rebuilds it for a new TF
+        without preparing the volume again.
+
+    Raises:
+        ValueError: bad shape, parameters, mode, builder or transfer function.
+        TypeError: unsupported dtype or argument type.
+        OSError: a preset file that cannot be read (FileNotFoundError if missing).
+    """
+    t = transfer_function(tf, alpha_range)  # cheap checks before preparing
+    return Builder(volume, mode, builder, threads).build(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
+
+
+def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
+         dtype: Any = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
+    """Read a volume file: ``name_XxYxZ_type.raw`` (or ``.raw.gz``), NRRD
+    (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), or any raw file
+    with `dims` ``(nx, ny, nz)`` and `dtype` (both or neither).
+
+    Returns:
+        ``(array, spacing)``: the voxels as a new array of shape
+        ``(nz, ny, nx)`` and the spacing ``(sx, sy, sz)`` in x, y, z order
+        (reverse it for the array's axes).
+
+    Raises:
+        FileNotFoundError, IsADirectoryError, OSError: the file cannot be read.
+        ValueError: a malformed file or bad dims.
+    """
+    if (dims is None) != (dtype is None):
+        raise ValueError("load: dims and dtype go together: give both or neither")
+    type_name = None
+    if dtype is not None:
+        d = np.dtype(dtype)
+        if d.newbyteorder("=") not in DTYPES:
+            raise TypeError(f"load: unsupported dtype {d}")
+        type_name = d.name
+        dims = tuple(_int_arg("dims", v) for v in dims)
+        if len(dims) != 3:
+            raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")
+    return _kdskip.load(os.fspath(path), dims, type_name)
+
+
+# --- rendering (when the library has the renderer) --------------------------
+
+#: Whether this build of kdskip includes the ray caster (kdskip.render).
+HAVE_RENDER: bool = hasattr(_kdskip, "Renderer")
+
+
+def _camera(camera: Any) -> Tuple[float, float, Optional[float]]:
+    try:
+        c = tuple(float(v) for v in camera)
+    except (TypeError, ValueError):
+        raise ValueError(f"camera must be (azimuth, elevation[, distance]), got {camera!r}") from None
+    if len(c) not in (2, 3):
+        raise ValueError(f"camera must be (azimuth, elevation[, distance]), got {camera!r}")
+    return c[0], c[1], (c[2] if len(c) == 3 else None)
+
+
+class Renderer:
+    """A CPU ray caster (emission-absorption, trilinear, post-classified) with
+    lossless empty-space skipping, prepared once for one volume.
+
+    ``skip`` is ``"kdtree"`` (a cell-mode k-d tree, rebuilt per TF),
+    ``"grid"`` (macrocells) or ``"none"``; all three give the same image.
+    `spacing` is ``(sx, sy, sz)``. The volume is viewed without copying as in
+    :class:`Builder`.
+    """
+
+    def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = "kdtree",
+                 builder: Optional[str] = None, threads: Optional[int] = None):
+        if not HAVE_RENDER:
+            raise RuntimeError("this build of kdskip has no renderer")
+        array = _volume_array(volume)
+        sp = tuple(float(v) for v in spacing)
+        if len(sp) != 3:
+            raise ValueError(f"spacing must be (sx, sy, sz), got {spacing!r}")
+        threads = _kdskip.default_threads() if threads is None else _int_arg("threads", threads)
+        self._native = _kdskip.Renderer(array, sp, skip, threads, DEFAULT_BUILDER if builder is None else builder)
+        self.stats: Dict[str, Any] = {}
+        self.tf: Optional[TransferFunction] = None
+
+    def set_transfer_function(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
+                              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> None:
+        """Set the TF (exactly one of `tf` and `alpha_range`, as in
+        :func:`build`): rebuilds the k-d tree or the macrocells' visibility."""
+        t = transfer_function(tf, alpha_range)
+        self._native.set_transfer_function(t, _int_arg("dl", dl), _int_arg("leaf_div", leaf_div),
+                                           _int_arg("gain_div", gain_div))
+        self.tf = t
+
+    def render(self, size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
+               fov: float = 30.0, ortho: bool = False, step: float = 0.5, shading: bool = False,
+               transparent: bool = False, draw_boxes: bool = False) -> np.ndarray:
+        """One frame as an ``(H, W, 4)`` uint8 RGBA array (rows top to bottom).
+
+        `size` is ``(width, height)``; `camera` ``(azimuth, elevation[,
+        distance])`` in degrees and bounding-sphere radii (up is +z). The
+        frame's ``ms``, ``rays`` and ``samples`` go to :attr:`stats`.
+        """
+        w, h = (_int_arg("size", v) for v in size)
+        az, el, dist = _camera(camera)
+        image, self.stats = self._native.render(w, h, az, el, dist, float(fov), bool(ortho), float(step),
+                                                bool(shading), bool(transparent), bool(draw_boxes))
+        return image
+
+    @property
+    def skip(self) -> str:
+        return self._native.skip
+
+    @property
+    def threads(self) -> int:
+        return self._native.threads
+
+    @property
+    def prepare_ms(self) -> float:
+        return self._native.prepare_ms
+
+    @property
+    def build_ms(self) -> float:
+        """Milliseconds of the last set_transfer_function."""
+        return self._native.build_ms
+
+    @property
+    def boxes(self) -> int:
+        """Leaves of the tree (kdtree), visible macrocells (grid), 0 (none)."""
+        return self._native.boxes
+
+    @property
+    def data_address(self) -> int:
+        return self._native.data_address
+
+
+def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
+           size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
+           skip: str = "kdtree", spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
+           ortho: bool = False, step: float = 0.5, shading: bool = False, transparent: bool = False,
+           draw_boxes: bool = False, builder: Optional[str] = None,
+           threads: Optional[int] = None) -> np.ndarray:
+    """Ray-cast `volume` under a TF: an ``(H, W, 4)`` uint8 RGBA image.
+
+    For several frames or TFs, use a :class:`Renderer` (prepared once).
+    Arguments as in :class:`Renderer` and :meth:`Renderer.render`.
+    """
+    t = transfer_function(tf, alpha_range)
+    r = Renderer(volume, spacing=spacing, skip=skip, builder=builder, threads=threads)
+    r.set_transfer_function(t)
+    return r.render(size=size, camera=camera, fov=fov, ortho=ortho, step=step, shading=shading,
+                    transparent=transparent, draw_boxes=draw_boxes)

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Creates the virtual environment the Python tests run in (`make test-python`)
+# if it is missing, as on a fresh CI machine, with numpy and pytest in it.
+# Usage: python/setup-venv.sh PYTHON VENV
+set -euo pipefail
+python=${1:-python3}
+venv=${2:-.venv-py}
+
+apt_install() {  # Debian's python3 needs these for venv and for building extensions
+  command -v apt-get >/dev/null || return 1
+  echo "kdskip: installing $*" >&2
+  local sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq --no-install-recommends "$@" >/dev/null
+}
+
+if [ ! -x "$venv/bin/python" ]; then
+  if ! "$python" -m venv "$venv" >/dev/null 2>&1; then
+    rm -rf "$venv"
+    apt_install python3-venv python3-dev
+    "$python" -m venv "$venv"
+  fi
+fi
+# The extension module needs Python.h.
+if ! "$venv/bin/python" -c 'import os, sys, sysconfig
+sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
+  apt_install python3-dev
+fi
+"$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest

@@ -1,0 +1,391 @@
+// nanobind bindings of the kdskip library: the thin, typed layer under the
+// Pythonic API of python/kdskip/__init__.py (which checks and converts the
+// arguments, so this file stays close to the C++ API).
+//
+// What matters here:
+//  - zero copy: a C-contiguous numpy array is viewed by a kdskip::Volume, the
+//    Builder holding a reference to the array so its memory stays alive;
+//  - the GIL is released for prepare() and build() (a mutex serializes builds
+//    of one Builder, since builders are not reentrant);
+//  - kdskip::Error becomes ValueError, or an OSError subclass when the message
+//    says the problem is the file system.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/string_view.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+#include <omp.h>
+
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "kdskip/builder.hpp"
+#include "kdskip/error.hpp"
+#include "kdskip/io.hpp"
+#include "kdskip/transfer_function.hpp"
+#include "kdskip/tree.hpp"
+#include "kdskip/volume.hpp"
+#ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
+#include "kdskip/render.hpp"
+#endif
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+
+using kdskip::ScalarType;
+
+// Any dtype, 3-D, C order, on the CPU, read-only is fine (np.fromfile of a
+// read-only memmap, np.broadcast_to, ...): we never write to it.
+using VolumeArray = nb::ndarray<nb::ro, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+
+// The library's messages name the file and the problem ("x.raw: no such
+// file"); those about the file system become the matching OSError subclass.
+void translate_error(const std::exception_ptr& p, void*) {
+    try {
+        std::rethrow_exception(p);
+    } catch (const kdskip::Error& e) {
+        const std::string m = e.what();
+        auto says = [&](const char* what) { return m.find(what) != std::string::npos; };
+        PyObject* type = PyExc_ValueError;
+        if (says(": no such file"))
+            type = PyExc_FileNotFoundError;
+        else if (says(": is a directory"))
+            type = PyExc_IsADirectoryError;
+        else if (says(": cannot open") || says(": cannot access") || says(": cannot read") ||
+                 says(": not a regular file") || says(": read error"))
+            type = PyExc_OSError;
+        PyErr_SetString(type, m.c_str());
+    }
+}
+
+std::optional<ScalarType> scalar_type_of(nb::dlpack::dtype d) {
+    using C = nb::dlpack::dtype_code;
+    if (d.lanes != 1) return std::nullopt;
+    const auto code = static_cast<C>(d.code);
+    if (code == C::UInt && d.bits == 8) return ScalarType::UInt8;
+    if (code == C::Int && d.bits == 8) return ScalarType::Int8;
+    if (code == C::UInt && d.bits == 16) return ScalarType::UInt16;
+    if (code == C::Int && d.bits == 16) return ScalarType::Int16;
+    if (code == C::Int && d.bits == 32) return ScalarType::Int32;
+    if (code == C::Float && d.bits == 32) return ScalarType::Float32;
+    if (code == C::Float && d.bits == 64) return ScalarType::Float64;
+    return std::nullopt;
+}
+
+// A numpy int64 array of the given shape that owns `data`.
+nb::object int64_array(std::vector<std::int64_t>&& data, std::size_t rows, std::size_t cols) {
+    auto* heap = new std::vector<std::int64_t>(std::move(data));
+    nb::capsule owner(heap, [](void* p) noexcept { delete static_cast<std::vector<std::int64_t>*>(p); });
+    nb::ndarray<nb::numpy, std::int64_t, nb::ndim<2>> a(heap->data(), {rows, cols}, owner);
+    return nb::cast(a);
+}
+
+void push_box(std::vector<std::int64_t>& out, const kdskip::Box& b) {
+    for (int a = 0; a < 3; ++a) out.push_back(b.lo[a]);
+    for (int a = 0; a < 3; ++a) out.push_back(b.hi[a]);
+}
+
+// The tree as plain Python data: numpy arrays for the boxes (what renderers
+// upload), a dict for the rest. The Python layer wraps it in kdskip.Tree.
+nb::dict tree_dict(const kdskip::Tree& tree, const kdskip::PhaseTimes& t, std::size_t aux_bytes) {
+    std::vector<std::int64_t> nodes, leaves;
+    nodes.reserve(tree.nodes.size() * 10);
+    for (const auto& n : tree.nodes) {
+        push_box(nodes, n.box);
+        nodes.push_back(n.axis);
+        nodes.push_back(n.axis >= 0 ? n.split : -1);
+        nodes.push_back(n.child[0]);
+        nodes.push_back(n.child[1]);
+    }
+    leaves.reserve(tree.leaves.size() * 6);
+    for (const auto& b : tree.leaves) push_box(leaves, b);
+    nb::dict d;
+    d["grid_dims"] = nb::make_tuple(tree.grid_dims[0], tree.grid_dims[1], tree.grid_dims[2]);
+    d["occupied"] = tree.occupied;
+    d["nodes"] = int64_array(std::move(nodes), tree.nodes.size(), 10);
+    d["leaves"] = int64_array(std::move(leaves), tree.leaves.size(), 6);
+    nb::dict times;
+    times["prepare"] = t.prepare;
+    times["classify"] = t.classify;
+    times["index"] = t.index;
+    times["split"] = t.split;
+    times["total"] = t.total;
+    d["timings_ms"] = times;
+    d["aux_bytes"] = aux_bytes;
+    return d;
+}
+
+// A prepared builder over a volume that views a numpy array.
+class PyBuilder {
+public:
+    PyBuilder(VolumeArray array, const std::string& mode, const std::string& builder, int threads)
+        : array_(std::move(array)) {
+        const auto type = scalar_type_of(array_.dtype());
+        if (!type) throw nb::type_error("kdskip: unsupported volume dtype (use uint8, int8, uint16, int16, int32, "
+                                        "float32 or float64)");
+        const auto m = kdskip::parse_mode(mode);
+        if (!m) throw kdskip::Error("mode: unknown mode \"" + mode + "\" (voxel or cell)");
+        // numpy shape is (nz, ny, nx); kdskip dims are (nx, ny, nz).
+        const kdskip::Dims dims{std::int64_t(array_.shape(2)), std::int64_t(array_.shape(1)),
+                                std::int64_t(array_.shape(0))};
+        kdskip::check_dims(dims, "volume");
+        volume_ = kdskip::Volume::view(array_.data(), dims, *type);
+        builder_ = kdskip::make_builder(builder, threads);
+        nb::gil_scoped_release release;
+        builder_->prepare(volume_, *m);
+        prepare_ms_ = builder_->last_times().prepare;
+    }
+
+    nb::dict build(const kdskip::TransferFunction& tf, int dl, int leaf_div, int gain_div) {
+        const kdskip::TreeParams params{dl, leaf_div, gain_div};
+        kdskip::check_params(params);
+        kdskip::Tree tree;
+        kdskip::PhaseTimes times;
+        std::size_t aux = 0;
+        {
+            nb::gil_scoped_release release;
+            std::lock_guard<std::mutex> lock(mutex_);
+            tree = builder_->build(tf, params);
+            times = builder_->last_times();
+            aux = builder_->aux_bytes();
+        }
+        times.prepare = prepare_ms_;
+        return tree_dict(tree, times, aux);
+    }
+
+    std::string name() const { return std::string(builder_->name()); }
+    std::string mode() const { return std::string(kdskip::mode_name(builder_->mode())); }
+    int threads() const { return builder_->threads(); }
+    std::uintptr_t data_address() const { return reinterpret_cast<std::uintptr_t>(volume_.data()); }
+    std::size_t aux_bytes() const { return builder_->aux_bytes(); }
+    double prepare_ms() const { return prepare_ms_; }
+    // The array the volume views (the caller's, or the contiguous copy made of it).
+    nb::object array() const { return nb::cast(array_); }
+
+private:
+    VolumeArray array_;  // keeps the voxels alive; declared first, destroyed last
+    kdskip::Volume volume_;
+    std::unique_ptr<kdskip::Builder> builder_;
+    std::mutex mutex_;
+    double prepare_ms_ = 0;
+};
+
+#ifdef KDSKIP_HAVE_RENDER
+// A renderer over a volume that views a numpy array (as PyBuilder does).
+class PyRenderer {
+public:
+    PyRenderer(VolumeArray array, std::array<double, 3> spacing, const std::string& skip, int threads,
+               const std::string& builder)
+        : array_(std::move(array)) {
+        const auto type = scalar_type_of(array_.dtype());
+        if (!type) throw nb::type_error("kdskip: unsupported volume dtype");
+        const auto s = kdskip::parse_skip(skip);
+        if (!s) throw kdskip::Error("skip: unknown mode \"" + skip + "\" (none, kdtree or grid)");
+        const kdskip::Dims dims{std::int64_t(array_.shape(2)), std::int64_t(array_.shape(1)),
+                                std::int64_t(array_.shape(0))};
+        kdskip::check_dims(dims, "volume");
+        volume_ = kdskip::Volume::view(array_.data(), dims, *type, spacing);
+        nb::gil_scoped_release release;
+        renderer_ = std::make_unique<kdskip::Renderer>(volume_, *s, threads, builder);
+    }
+
+    void set_transfer_function(const kdskip::TransferFunction& tf, int dl, int leaf_div, int gain_div) {
+        const kdskip::TreeParams params{dl, leaf_div, gain_div};
+        kdskip::check_params(params);
+        nb::gil_scoped_release release;
+        std::lock_guard<std::mutex> lock(mutex_);
+        renderer_->set_transfer_function(tf, params);
+        has_tf_ = true;
+    }
+
+    // (H, W, 4) uint8 image and the frame's statistics.
+    nb::tuple render(int width, int height, double azimuth, double elevation, std::optional<double> distance,
+                     double fov, bool ortho, double step, bool shading, bool transparent, bool draw_boxes) {
+        kdskip::Camera camera;
+        camera.azimuth = azimuth;
+        camera.elevation = elevation;
+        camera.distance = distance;
+        camera.fov = fov;
+        camera.ortho = ortho;
+        kdskip::RenderOptions options;
+        options.width = width;
+        options.height = height;
+        options.step = step;
+        options.shading = shading;
+        options.transparent = transparent;
+        kdskip::check_render_input(camera, options);
+        if (!has_tf_) throw kdskip::Error("render: no transfer function set");
+        if (draw_boxes && renderer_->skip() == kdskip::Skip::None)
+            throw kdskip::Error("draw_boxes needs skip \"kdtree\" or \"grid\"");
+        auto* image = new kdskip::Image();
+        nb::capsule owner(image, [](void* p) noexcept { delete static_cast<kdskip::Image*>(p); });
+        kdskip::RenderStats stats;
+        {
+            nb::gil_scoped_release release;
+            std::lock_guard<std::mutex> lock(mutex_);
+            *image = renderer_->render(camera, options, &stats);
+            if (draw_boxes) renderer_->draw_boxes(*image, camera);
+        }
+        nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<3>> a(
+            image->rgba.data(), {std::size_t(image->height), std::size_t(image->width), std::size_t(4)}, owner);
+        nb::dict st;
+        st["ms"] = stats.ms;
+        st["rays"] = stats.rays;
+        st["samples"] = stats.samples;
+        return nb::make_tuple(nb::cast(a), st);
+    }
+
+    std::string skip() const { return std::string(kdskip::skip_name(renderer_->skip())); }
+    int threads() const { return renderer_->threads(); }
+    double prepare_ms() const { return renderer_->prepare_ms(); }
+    double build_ms() const { return renderer_->build_ms(); }
+    std::int64_t boxes() const { return renderer_->boxes(); }
+    std::uintptr_t data_address() const { return reinterpret_cast<std::uintptr_t>(volume_.data()); }
+
+private:
+    VolumeArray array_;  // keeps the voxels alive; declared first, destroyed last
+    kdskip::Volume volume_;
+    std::unique_ptr<kdskip::Renderer> renderer_;
+    std::mutex mutex_;
+    bool has_tf_ = false;
+};
+#endif
+
+// load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
+nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3>> dims,
+               std::optional<std::string> type) {
+    kdskip::LoadOptions opt;
+    if (dims.has_value() != type.has_value())
+        throw kdskip::Error("load: dims and dtype go together: give both or neither");
+    if (type) {
+        opt.type = kdskip::parse_scalar_type(*type);
+        if (!opt.type) throw kdskip::Error("load: unknown scalar type \"" + *type + "\"");
+        opt.dims = *dims;
+    }
+    auto* volume = new kdskip::Volume();
+    nb::capsule owner(volume, [](void* p) noexcept { delete static_cast<kdskip::Volume*>(p); });
+    {
+        nb::gil_scoped_release release;
+        *volume = kdskip::load_volume(path, opt);
+    }
+    const auto& d = volume->dims();
+    nb::object array = kdskip::dispatch_scalar(volume->type(), [&](auto t) -> nb::object {
+        using T = decltype(t);
+        nb::ndarray<nb::numpy, T, nb::ndim<3>> a(volume->mutable_as<T>(),
+                                                 {std::size_t(d[2]), std::size_t(d[1]), std::size_t(d[0])}, owner);
+        return nb::cast(a);
+    });
+    const auto& s = volume->spacing();
+    return nb::make_tuple(array, nb::make_tuple(s[0], s[1], s[2]));
+}
+
+}  // namespace
+
+NB_MODULE(_kdskip, m) {
+    m.doc() = "Native core of kdskip (use the kdskip package, not this module).";
+    nb::register_exception_translator(translate_error);
+
+    nb::class_<kdskip::TransferFunction>(m, "TransferFunction",
+                                         "A transfer function: opacity (and colour) as a function of the value.")
+        .def_static(
+            "from_points",
+            [](const std::vector<std::array<double, 2>>& opacity, const std::vector<std::array<double, 4>>& colors) {
+                std::vector<kdskip::OpacityPoint> o;
+                for (const auto& p : opacity) o.push_back({p[0], p[1]});
+                std::vector<kdskip::ColorPoint> c;
+                for (const auto& p : colors) c.push_back({p[0], p[1], p[2], p[3]});
+                return kdskip::TransferFunction::from_points(std::move(o), std::move(c));
+            },
+            "opacity"_a, "colors"_a = std::vector<std::array<double, 4>>{},
+            "Opacity points (x, alpha), piecewise linear and clamped; colour points (x, r, g, b).")
+        .def_static("alpha_range", &kdskip::TransferFunction::alpha_range, "lo"_a, "hi"_a,
+                    "Opacity 1 for lo <= value <= hi, else 0.")
+        .def_static(
+            "parse_paraview",
+            [](const std::string& json, std::optional<std::string> name, const std::string& source) {
+                return kdskip::TransferFunction::parse_paraview(json, name, source);
+            },
+            "json"_a, "name"_a = nb::none(), "source"_a = "transfer function",
+            "A ParaView JSON preset (array of presets or one preset object), the first unless `name` picks one.")
+        .def_static(
+            "load_paraview",
+            [](const std::string& path, std::optional<std::string> name) {
+                return kdskip::TransferFunction::load_paraview(path, name);
+            },
+            "path"_a, "name"_a = nb::none(), "A ParaView JSON preset file.")
+        .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
+        .def("color", &kdskip::TransferFunction::color, "value"_a, "RGB in [0, 1] at a value.")
+        .def("visible_at", &kdskip::TransferFunction::visible_at, "value"_a, "Is alpha(value) > 0?")
+        .def_prop_ro(
+            "visible",
+            [](const kdskip::TransferFunction& tf) {
+                std::vector<std::tuple<double, double, bool, bool>> out;
+                for (const auto& i : tf.visible()) out.emplace_back(i.lo, i.hi, i.lo_closed, i.hi_closed);
+                return out;
+            },
+            "The visible set {s : alpha(s) > 0}: sorted (lo, hi, lo_closed, hi_closed) intervals.")
+        .def_prop_ro(
+            "opacity_points",
+            [](const kdskip::TransferFunction& tf) {
+                std::vector<std::array<double, 2>> out;
+                for (const auto& p : tf.opacity_points()) out.push_back({p.x, p.alpha});
+                return out;
+            },
+            "The opacity points (x, alpha), sorted by x.")
+        .def_prop_ro(
+            "color_points",
+            [](const kdskip::TransferFunction& tf) {
+                std::vector<std::array<double, 4>> out;
+                for (const auto& p : tf.color_points()) out.push_back({p.x, p.r, p.g, p.b});
+                return out;
+            },
+            "The colour points (x, r, g, b).")
+        .def_prop_ro("name", [](const kdskip::TransferFunction& tf) { return tf.name(); }, "Preset name or label.")
+        .def("__repr__", [](const kdskip::TransferFunction& tf) {
+            return "kdskip.TransferFunction(" + (tf.name().empty() ? std::string("unnamed") : tf.name()) + ", " +
+                   std::to_string(tf.visible().size()) + " visible interval(s))";
+        });
+
+    nb::class_<PyBuilder>(m, "Builder", "A builder prepared for one volume (a numpy array it views).")
+        .def(nb::init<VolumeArray, const std::string&, const std::string&, int>(), "array"_a, "mode"_a,
+             "builder"_a, "threads"_a)
+        .def("build", &PyBuilder::build, "tf"_a, "dl"_a, "leaf_div"_a, "gain_div"_a,
+             "Build the tree for a TF; returns its arrays and timings as a dict.")
+        .def_prop_ro("name", &PyBuilder::name)
+        .def_prop_ro("mode", &PyBuilder::mode)
+        .def_prop_ro("threads", &PyBuilder::threads)
+        .def_prop_ro("data_address", &PyBuilder::data_address, "Address of the voxels the C++ side reads.")
+        .def_prop_ro("aux_bytes", &PyBuilder::aux_bytes)
+        .def_prop_ro("prepare_ms", &PyBuilder::prepare_ms)
+        .def_prop_ro("array", &PyBuilder::array);
+
+#ifdef KDSKIP_HAVE_RENDER
+    nb::class_<PyRenderer>(m, "Renderer", "A ray caster prepared for one volume (a numpy array it views).")
+        .def(nb::init<VolumeArray, std::array<double, 3>, const std::string&, int, const std::string&>(),
+             "array"_a, "spacing"_a, "skip"_a, "threads"_a, "builder"_a)
+        .def("set_transfer_function", &PyRenderer::set_transfer_function, "tf"_a, "dl"_a, "leaf_div"_a,
+             "gain_div"_a)
+        .def("render", &PyRenderer::render, "width"_a, "height"_a, "azimuth"_a, "elevation"_a, "distance"_a,
+             "fov"_a, "ortho"_a, "step"_a, "shading"_a, "transparent"_a, "draw_boxes"_a)
+        .def_prop_ro("skip", &PyRenderer::skip)
+        .def_prop_ro("threads", &PyRenderer::threads)
+        .def_prop_ro("prepare_ms", &PyRenderer::prepare_ms)
+        .def_prop_ro("build_ms", &PyRenderer::build_ms)
+        .def_prop_ro("boxes", &PyRenderer::boxes)
+        .def_prop_ro("data_address", &PyRenderer::data_address);
+#endif
+
+    m.def("load", &load, "path"_a, "dims"_a = nb::none(), "dtype"_a = nb::none(),
+          "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
+    m.def("builder_names", &kdskip::builder_names, "Names of the builders.");
+    m.attr("default_builder") = std::string(kdskip::kDefaultBuilder);
+    m.def("default_threads", [] { return omp_get_num_procs(); }, "Threads used when none are asked for.");
+}

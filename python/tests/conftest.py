@@ -1,0 +1,78 @@
+"""Shared fixtures: the C++ CLI to compare with, the real volumes, test volumes."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+# The release CLI `make build` makes; `make test-python` passes its path.
+CLI = Path(os.environ.get("KDSKIP_CLI", REPO / "build" / "kdskip"))
+DATA = REPO.parent / "shared" / "data"
+
+TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves")
+
+
+@pytest.fixture(scope="session")
+def cli():
+    """Runs `kdskip build ... --json` and returns the parsed output."""
+    if not CLI.is_file() or not os.access(CLI, os.X_OK):
+        pytest.skip(f"the C++ CLI {CLI} is not built (run `make build`, or set KDSKIP_CLI)")
+
+    def run(*args: str) -> dict:
+        out = subprocess.run([str(CLI), "build", *map(str, args), "--json"], check=True,
+                             capture_output=True, text=True)
+        return json.loads(out.stdout)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def data():
+    """The directory of the real volumes (../shared/data from the repository)."""
+    if not DATA.is_dir():
+        pytest.skip(f"real volumes not found at {DATA}")
+    return DATA
+
+
+def cli_tree(result: dict) -> dict:
+    """The tree part of the CLI's JSON, as Tree.as_dict() gives it."""
+    return {k: result[k] for k in TREE_KEYS}
+
+
+def blobs(shape=(37, 41, 45), seed=1, dtype=np.uint8, count=6) -> np.ndarray:
+    """A sparse procedural volume [z, y, x]: soft spheres on a zero
+    background with faint noise, values 0..255 scaled to `dtype`."""
+    rng = np.random.default_rng(seed)
+    z, y, x = np.meshgrid(*(np.arange(n, dtype=np.float64) for n in shape), indexing="ij")
+    v = rng.uniform(0, 6, size=shape)
+    for _ in range(count):
+        c = rng.uniform(0, 1, 3) * shape
+        r = rng.uniform(0.08, 0.2) * min(shape)
+        d2 = ((z - c[0]) ** 2 + (y - c[1]) ** 2 + (x - c[2]) ** 2) / r**2
+        v = np.maximum(v, rng.uniform(120, 255) * np.exp(-d2))
+    return scale(v, dtype)
+
+
+def scale(v: np.ndarray, dtype) -> np.ndarray:
+    """Values 0..255 mapped into `dtype`'s range (int8: -128..127)."""
+    dtype = np.dtype(dtype)
+    if dtype == np.int8:
+        v = v - 128
+    elif dtype in (np.uint16, np.int16, np.int32):
+        v = v * 100
+    if dtype.kind in "iu":
+        v = np.round(v)
+    return v.astype(dtype)
+
+
+def write_raw(directory: Path, volume: np.ndarray, stem: str = "vol") -> Path:
+    """The volume as `stem_XxYxZ_type.raw`, the naming the CLI reads."""
+    nz, ny, nx = volume.shape
+    path = directory / f"{stem}_{nx}x{ny}x{nz}_{volume.dtype.name}.raw"
+    np.ascontiguousarray(volume).astype(volume.dtype.newbyteorder("<")).tofile(path)
+    return path

@@ -1,0 +1,76 @@
+"""kdskip.load: raw (named, gzipped, explicit dims), NRRD spacing, real data."""
+from __future__ import annotations
+
+import gzip
+
+import numpy as np
+import pytest
+from conftest import blobs, write_raw
+
+import kdskip
+
+
+@pytest.mark.parametrize("dtype", [d.name for d in kdskip.DTYPES])
+def test_load_named_raw(tmp_path, dtype):
+    vol = blobs(shape=(7, 6, 5), dtype=dtype)
+    array, spacing = kdskip.load(write_raw(tmp_path, vol))
+    assert array.dtype == vol.dtype and array.shape == (7, 6, 5)
+    assert np.array_equal(array, vol, equal_nan=True)
+    assert spacing == (1.0, 1.0, 1.0)
+    assert array.flags.c_contiguous and array.flags.writeable
+    array[0, 0, 0] = 1  # the array owns its memory
+
+
+def test_load_gzip_and_explicit_dims(tmp_path):
+    vol = blobs(shape=(9, 8, 7), dtype=np.int16)
+    gz = tmp_path / "v_7x8x9_int16.raw.gz"
+    gz.write_bytes(gzip.compress(vol.tobytes()))
+    assert np.array_equal(kdskip.load(gz)[0], vol)
+    plain = tmp_path / "anything.bin"
+    plain.write_bytes(vol.tobytes())
+    array, _ = kdskip.load(plain, dims=(7, 8, 9), dtype=np.int16)
+    assert np.array_equal(array, vol)
+    assert np.array_equal(kdskip.load(str(plain), dims=[7, 8, 9], dtype="int16")[0], vol)
+
+
+def test_load_nrrd_spacing(tmp_path):
+    vol = blobs(shape=(4, 3, 5), dtype=np.float32)
+    path = tmp_path / "v.nrrd"
+    header = ("NRRD0004\ntype: float\ndimension: 3\nsizes: 5 3 4\nspacings: 0.5 1.5 2\n"
+              "endian: little\nencoding: raw\n\n")
+    path.write_bytes(header.encode() + vol.astype("<f4").tobytes())
+    array, spacing = kdskip.load(path)
+    assert np.array_equal(array, vol)
+    assert spacing == (0.5, 1.5, 2.0)  # x, y, z
+
+
+def test_load_real(data):
+    path = data / "head_mr_48x62x42_uint8.raw"
+    if not path.is_file():
+        pytest.skip(f"{path} is absent")
+    array, spacing = kdskip.load(path)
+    assert array.shape == (42, 62, 48)
+    assert np.array_equal(array, np.fromfile(path, np.uint8).reshape(42, 62, 48))
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        kdskip.load(tmp_path / "missing_4x4x4_uint8.raw")
+    with pytest.raises(IsADirectoryError):
+        kdskip.load(tmp_path)
+    short = tmp_path / "short_4x4x4_uint8.raw"
+    short.write_bytes(b"\0" * 10)
+    with pytest.raises(ValueError, match="truncated"):
+        kdskip.load(short)
+    noname = tmp_path / "noname.raw"
+    noname.write_bytes(b"\0" * 64)
+    with pytest.raises(ValueError, match="cannot tell the dims"):
+        kdskip.load(noname)
+    with pytest.raises(ValueError, match="both or neither"):
+        kdskip.load(noname, dims=(4, 4, 4))
+    with pytest.raises(ValueError, match="dims"):
+        kdskip.load(noname, dims=(4, 4), dtype=np.uint8)
+    with pytest.raises(TypeError, match="unsupported dtype"):
+        kdskip.load(noname, dims=(2, 2, 2), dtype=np.uint64)
+    with pytest.raises(ValueError):
+        kdskip.load(noname, dims=(0, 4, 4), dtype=np.uint8)

@@ -97,18 +97,23 @@ struct SimdBounds {
 template <class T>
 inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* row, int n) {
 #ifdef KDSKIP_SIMD_ROWS
-    if (n == 32) {
-        using V = Vec<T>;
-        std::uint32_t m = 0;
-        for (int j = 0; j < 32; j += V::lanes) {
-            const auto v = V::load(row + j);
-            m |= sb.overlap_bits(v, v) << j;
-        }
-        return m;
+    using V = Vec<T>;
+    T pad[32];
+    if (n < 32) {  // a row's last block: pad to 32 values, mask the result
+        for (int i = 0; i < 32; ++i) pad[i] = row[i < n ? i : n - 1];
+        row = pad;
     }
-#endif
+    std::uint32_t m = 0;
+    for (int j = 0; j < 32; j += V::lanes) {
+        const auto v = V::load(row + j);
+        m |= sb.overlap_bits(v, v) << j;
+    }
+    (void)b;
+    return n < 32 ? m & ((1u << n) - 1) : m;
+#else
     (void)sb;
     return classify_ranges_scalar(b, row, row, n);
+#endif
 }
 
 // Bits of 32 cells (n == 32) or the first n < 32: cell i spans voxels i and
@@ -118,23 +123,29 @@ inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SimdBound
                                       const T* r10, const T* r01, const T* r11, int n) {
     const T* rows[4] = {r00, r10, r01, r11};
 #ifdef KDSKIP_SIMD_ROWS
-    if (n == 32) {
-        using V = Vec<T>;
-        std::uint32_t m = 0;
-        for (int j = 0; j < 32; j += V::lanes) {
-            auto lo = V::splat(range_init_lo<T>()), hi = V::splat(range_init_hi<T>());
-            for (const T* r : rows)
-                for (int o = 0; o < 2; ++o) {
-                    const auto v = V::load(r + j + o);
-                    // Written so that a NaN v leaves lo and hi unchanged.
-                    lo = v < lo ? v : lo;
-                    hi = v > hi ? v : hi;
-                }
-            m |= sb.overlap_bits(lo, hi) << j;
+    using V = Vec<T>;
+    T pad[4][33];
+    if (n < 32) {  // a row's last block: pad the n + 1 voxels to 33, mask the result
+        for (int r = 0; r < 4; ++r) {
+            for (int i = 0; i < 33; ++i) pad[r][i] = rows[r][i <= n ? i : n];
+            rows[r] = pad[r];
         }
-        return m;
     }
-#endif
+    std::uint32_t m = 0;
+    for (int j = 0; j < 32; j += V::lanes) {
+        auto lo = V::splat(range_init_lo<T>()), hi = V::splat(range_init_hi<T>());
+        for (const T* r : rows)
+            for (int o = 0; o < 2; ++o) {
+                const auto v = V::load(r + j + o);
+                // Written so that a NaN v leaves lo and hi unchanged.
+                lo = v < lo ? v : lo;
+                hi = v > hi ? v : hi;
+            }
+        m |= sb.overlap_bits(lo, hi) << j;
+    }
+    (void)b;
+    return n < 32 ? m & ((1u << n) - 1) : m;
+#else
     (void)sb;
     T lo[32], hi[32];
     for (int i = 0; i < n; ++i) {
@@ -149,6 +160,7 @@ inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SimdBound
         hi[i] = h;
     }
     return classify_ranges_scalar(b, lo, hi, n);
+#endif
 }
 
 }  // namespace kdskip::detail

@@ -146,6 +146,5 @@ $(sed -n '/^Benchmark/,$p' "$micro" | grep -v '^-*$')
 \`\`\`
 
 EOF
-  cat bench/closing_note.md
 } > docs/benchmarks.md
 echo "run_study: wrote docs/benchmarks.md and $IMAGES/ in ${elapsed} s" >&2

@@ -19,24 +19,17 @@ namespace {
 using testing::run_cli;
 namespace fs = std::filesystem;
 
-class Bench : public ::testing::Test {
+class Bench : public testing::TempDirTest {
 protected:
     void SetUp() override {
-        dir_ = fs::temp_directory_path() /
-               ("kdskip_bench_" + std::to_string(::getpid()) + "_" +
-                ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::create_directories(dir_);
-        blobs_ = (dir_ / "blobs_40x36x32_uint8.raw").string();
-        save_raw(procedural::sparse_blobs({40, 36, 32}, 5, 7), blobs_);
+        TempDirTest::SetUp();
+        blobs_ = blobs({40, 36, 32}, 5, 7);
         noise_ = (dir_ / "noise_24x20x16_uint16.raw").string();
         save_raw(procedural::random({24, 20, 16}, ScalarType::UInt16, 0.05, 100, 4000, 0, 9), noise_);
-        preset_ = (dir_ / "ramp.json").string();
-        std::ofstream(preset_) << R"([{"Name": "ramp", "Points": [30, 0, 0.5, 0, 200, 1, 0.5, 0]}])";
+        preset_ = write("ramp.json", R"([{"Name": "ramp", "Points": [30, 0, 0.5, 0, 200, 1, 0.5, 0]}])");
     }
-    void TearDown() override { fs::remove_all(dir_); }
     std::string args() const { return blobs_ + " " + noise_ + " --alpha-range 40:255 --tf " + preset_; }
 
-    fs::path dir_;
     std::string blobs_, noise_, preset_;
 };
 

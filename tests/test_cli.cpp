@@ -20,21 +20,12 @@ namespace {
 using testing::CliRun;
 using testing::run_cli;
 
-class Cli : public ::testing::Test {
+class Cli : public testing::TempDirTest {
 protected:
     void SetUp() override {
-        dir_ = std::filesystem::temp_directory_path() / ("kdskip_cli_" + std::to_string(::getpid()));
-        std::filesystem::create_directories(dir_);
-        volume_ = (dir_ / "blobs_48x40x36_uint8.raw").string();
-        if (!std::filesystem::exists(volume_)) save_raw(procedural::sparse_blobs({48, 40, 36}, 6, 3), volume_);
+        TempDirTest::SetUp();
+        volume_ = blobs({48, 40, 36}, 6, 3);
     }
-    void TearDown() override { std::filesystem::remove_all(dir_); }
-    std::string write(const std::string& name, const std::string& text) {
-        auto p = dir_ / name;
-        std::ofstream(p, std::ios::binary) << text;
-        return p.string();
-    }
-    std::filesystem::path dir_;
     std::string volume_;
 };
 

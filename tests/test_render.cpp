@@ -243,16 +243,12 @@ TEST(Render, RejectsBadInput) {
     EXPECT_THROW(r.render(cam, RenderOptions{}), Error);
 }
 
-class RenderFiles : public ::testing::Test {
+class RenderFiles : public testing::TempDirTest {
 protected:
     void SetUp() override {
-        dir_ = std::filesystem::temp_directory_path() / ("kdskip_render_" + std::to_string(::getpid()));
-        std::filesystem::create_directories(dir_);
-        volume_ = (dir_ / "blobs_40x36x32_uint8.raw").string();
-        save_raw(procedural::sparse_blobs({40, 36, 32}, 6, 3), volume_);
+        TempDirTest::SetUp();
+        volume_ = blobs({40, 36, 32}, 6, 3);
     }
-    void TearDown() override { std::filesystem::remove_all(dir_); }
-    std::filesystem::path dir_;
     std::string volume_;
 };
 

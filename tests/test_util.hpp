@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "kdskip/builder.hpp"
+#include "kdskip/io.hpp"
+#include "kdskip/procedural.hpp"
 #include "kdskip/reference.hpp"
 
 namespace kdskip::testing {
@@ -149,5 +151,32 @@ inline void expect_invariants(const Tree& tree, const std::vector<std::uint8_t>&
     }
     EXPECT_EQ(leaf, tree.leaves.size());
 }
+
+// A test with a folder of its own (per process and test, removed after it)
+// and helpers to put inputs there.
+class TempDirTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = std::filesystem::temp_directory_path() /
+               ("kdskip_test_" + std::to_string(::getpid()) + "_" +
+                ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        std::filesystem::create_directories(dir_);
+    }
+    void TearDown() override { std::filesystem::remove_all(dir_); }
+    // Writes `text` to dir_/name; returns its path.
+    std::string write(const std::string& name, const std::string& text) const {
+        const auto p = dir_ / name;
+        std::ofstream(p, std::ios::binary) << text;
+        return p.string();
+    }
+    // Writes procedural::sparse_blobs as dir_/blobs_XxYxZ_uint8.raw; returns its path.
+    std::string blobs(const Dims& dims, int count, std::uint32_t seed) const {
+        const auto p = dir_ / ("blobs_" + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" +
+                               std::to_string(dims[2]) + "_uint8.raw");
+        save_raw(procedural::sparse_blobs(dims, count, seed), p);
+        return p.string();
+    }
+    std::filesystem::path dir_;
+};
 
 }  // namespace kdskip::testing

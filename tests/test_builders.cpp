@@ -66,9 +66,10 @@ TEST(Builders, MatchReferenceOnRandomVolumes) {
 }
 
 TEST(Builders, MatchReferenceOnWideAndTallVolumes) {
-    // Rows of many 32-cell words, and many blocks along y and z.
+    // Rows of many 32-cell words, many blocks along y and z, and one volume
+    // large enough (over 2^17 voxels) for fast to rebuild with all threads.
     std::mt19937 rng(77);
-    const Dims shapes[] = {{2100, 3, 5}, {3, 300, 20}, {40, 9, 130}};
+    const Dims shapes[] = {{2100, 3, 5}, {3, 300, 20}, {40, 9, 130}, {80, 60, 41}};
     for (std::size_t i = 0; i < std::size(shapes); ++i) {
         Volume vol = procedural::random(shapes[i], ScalarType::UInt8, 0.02, 0, 255, 0, 500 + std::uint32_t(i));
         const auto tf = TransferFunction::alpha_range(100, 255);

@@ -31,6 +31,9 @@ void FastBuilder::do_prepare() {
                (grid_[2] + kBlockZ - 1) / kBlockZ};
     const std::int64_t nblocks = blocks_[0] * blocks_[1] * blocks_[2];
     row_words_ = blocks_[0];
+    // Below about 2^17 voxels a rebuild takes tens of microseconds, and
+    // waking a second thread costs as much as it saves.
+    rebuild_threads_ = volume_->voxel_count() < (std::int64_t{1} << 17) ? 1 : threads_;
     const std::int64_t rows = grid_[1] * grid_[2];
     const std::size_t tsize = scalar_size(volume_->type());
     range_lo_.assign(std::size_t(nblocks) * tsize, std::byte{0});
@@ -97,7 +100,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
     const T* hi = reinterpret_cast<const T*>(range_hi_.data());
     const bool cell = mode_ == Mode::Cell;
     return par::parallel_reduce<Classified>(
-        0, blocks_[1] * blocks_[2], threads_, Classified{},
+        0, blocks_[1] * blocks_[2], rebuild_threads_, Classified{},
         [&](std::int64_t column) {
             const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
             const std::int64_t y0 = by * kBlockY, y1 = std::min(grid_[1], y0 + kBlockY);
@@ -163,7 +166,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
         [](const Classified& a, const Classified& b) {
             return Classified{a.occupied + b.occupied, box_union(a.root, b.root), a.mixed + b.mixed};
         },
-        par::grain_for(blocks_[1] * blocks_[2], threads_));
+        par::grain_for(blocks_[1] * blocks_[2], rebuild_threads_));
 }
 
 void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
@@ -416,7 +419,7 @@ void FastBuilder::split_node(TmpNode* n, const TreeParams& params, std::int64_t 
         if (!child) continue;
         // Subtrees over many rows are worth a task; small ones run inline.
         const bool big = std::int64_t(child->box.extent(1)) * child->box.extent(2) >= 4096;
-        if (threads_ > 1 && big) {
+        if (rebuild_threads_ > 1 && big) {
 #pragma omp task firstprivate(child) default(shared)
             split_node(child, params, v_root);
         } else {
@@ -455,7 +458,7 @@ void FastBuilder::choose_children(TmpNode* n, int a, Scratch& s, const TreeParam
 
 void FastBuilder::sweep_parallel(const Box& b, int a) {
     const std::int32_t first = b.lo[2] / kBlockZ, last = (b.hi[2] - 1) / kBlockZ + 1;
-    const int threads = int(std::min<std::int64_t>(threads_, last - first));
+    const int threads = int(std::min<std::int64_t>(rebuild_threads_, last - first));
 #pragma omp parallel num_threads(threads)
     {
         const int t = omp_get_thread_num(), nt = omp_get_num_threads();
@@ -499,7 +502,7 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
     for (auto& a : arenas_) a.clear();
     TmpNode* top = new_node(c.root);
     const std::int64_t v_root = c.root.volume();
-    if (threads_ == 1) {
+    if (rebuild_threads_ == 1) {
         split_node(top, params, v_root);
     } else {
         // The root is the largest node: its sweep is spread over the
@@ -510,7 +513,7 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
             choose_children(top, a, scratch_[0], params);
         }
         if (top->child[0] || top->child[1]) {
-#pragma omp parallel num_threads(threads_)
+#pragma omp parallel num_threads(rebuild_threads_)
 #pragma omp single
             for (TmpNode* child : top->child)
                 if (child) {
@@ -532,7 +535,7 @@ double FastBuilder::read_pass_ms() const {
         const T* v = volume_->as<T>();
         const Dims& d = volume_->dims();
         return par::parallel_reduce<std::int64_t>(
-            0, blocks_[1] * blocks_[2], threads_, 0,
+            0, blocks_[1] * blocks_[2], rebuild_threads_, 0,
             [&](std::int64_t column) {
                 const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
                 std::int64_t acc = 0;
@@ -549,7 +552,7 @@ double FastBuilder::read_pass_ms() const {
                 }
                 return acc;
             },
-            [](std::int64_t a, std::int64_t b) { return a + b; }, par::grain_for(blocks_[1] * blocks_[2], threads_));
+            [](std::int64_t a, std::int64_t b) { return a + b; }, par::grain_for(blocks_[1] * blocks_[2], rebuild_threads_));
     });
     // Use the result so the reads cannot be optimized away.
     volatile std::int64_t sink = sum;

@@ -111,6 +111,7 @@ private:
     std::int64_t column_words_ = 0;               // 64-bit words per block column mask
     std::vector<std::uint64_t> nonzero_;          // per block column (by, bz): bit bx = block not zero
     std::int64_t cells_classified_ = 0;
+    int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
     std::vector<Scratch> scratch_;
     std::vector<std::deque<TmpNode>> arenas_;
 };

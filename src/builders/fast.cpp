@@ -235,6 +235,30 @@ Box FastBuilder::summary_box(const BlockSummary& sum, std::int64_t bx, std::int6
                {std::int32_t(bx * kBlockX + hi(x)), std::int32_t(by * kBlockY + hi(y)), std::int32_t(bz * kBlockZ + hi(z))}};
 }
 
+// The OR-ed words of a block's rows into a node's (dst[i] |= src[i] & mask,
+// i < n <= 4): one SSE operation for a whole block.
+inline void or_words(std::uint32_t* dst, const std::uint32_t* src, std::int64_t n, std::uint32_t mask) {
+#if defined(__SSE4_1__) && defined(__BMI2__)
+    if (n == 4) {
+        const __m128i d = _mm_loadu_si128(reinterpret_cast<const __m128i*>(dst));
+        const __m128i v = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src)),
+                                        _mm_set1_epi32(static_cast<int>(mask)));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm_or_si128(d, v));
+        return;
+    }
+#endif
+    for (std::int64_t i = 0; i < n; ++i) dst[i] |= src[i] & mask;
+}
+
+// lo[i] / hi[i] widened to the first / last set bit (+ base) of rows[i].
+inline void widen(std::int32_t* lo, std::int32_t* hi, const std::uint8_t* rows, std::int64_t n, std::int32_t base) {
+    for (std::int64_t i = 0; i < n; ++i) {
+        if (!rows[i]) continue;
+        lo[i] = std::min(lo[i], base + std::countr_zero(std::uint32_t(rows[i])));
+        hi[i] = std::max(hi[i], base + 32 - std::countl_zero(std::uint32_t(rows[i])));
+    }
+}
+
 // The heart of the split: one pass over the blocks of box b gives, for
 // every slice along axis a, the rectangle of its occupied cells (an empty
 // Box if none) in s.slices[0 .. extent). Three steps, so that a large node
@@ -271,13 +295,14 @@ void FastBuilder::sweep_merge(const Scratch& from, Scratch& into, int a) {
 
 void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_begin, std::int32_t bz_end) const {
     const std::int64_t x0 = b.lo[0], x1 = b.hi[0];
-    const std::int64_t w0 = x0 >> 5, w1 = (x1 - 1) >> 5, nw = w1 - w0 + 1;
+    const std::int64_t w0 = x0 >> 5, w1 = (x1 - 1) >> 5;
     const std::uint32_t first_mask = ~0u << (x0 & 31), last_mask = ~0u >> (31 - ((x1 - 1) & 31));
     const bool need_y = a != 2, need_z = a != 1;
+    const std::int64_t ny = b.extent(1), nz = b.extent(2);
     // Row (y, z) of the node has occupied word `word` in block column w.
     auto add_row = [&](std::int32_t y, std::int32_t z, std::int64_t w, std::uint32_t word) {
-        if (need_y) s.by_y[std::size_t((y - b.lo[1]) * nw + w - w0)] |= word;
-        if (need_z) s.by_z[std::size_t((z - b.lo[2]) * nw + w - w0)] |= word;
+        if (need_y) s.by_y[std::size_t((w - w0) * ny + y - b.lo[1])] |= word;
+        if (need_z) s.by_z[std::size_t((w - w0) * nz + z - b.lo[2])] |= word;
         if (a == 1 && word) {
             const std::size_t i = std::size_t(y - b.lo[1]);
             s.lo_a[i] = std::min(s.lo_a[i], z);
@@ -300,29 +325,18 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                 std::uint32_t xmask = ~0u;
                 if (w == w0) xmask &= first_mask;
                 if (w == w1) xmask &= last_mask;
-                if (rows_inside && xmask == ~0u) {
-                    // Inside the node: the summary says it all.
+                // Inside the node the summary says it all; for an x split
+                // (which needs only the OR-ed words, and masking commutes
+                // with OR) it does so for blocks cut in x as well.
+                if (rows_inside && (xmask == ~0u || a == 0)) {
                     const BlockSummary& sum = summary_[column + std::size_t(w)];
-                    for (std::int32_t y = ylo; y < yhi; ++y) {
-                        const std::uint8_t zr = sum.z_rows[y - ylo];
-                        if (!zr) continue;
-                        if (need_y) s.by_y[std::size_t((y - b.lo[1]) * nw + w - w0)] |= sum.y_words[y - ylo];
-                        if (a == 1) {
-                            const std::size_t i = std::size_t(y - b.lo[1]);
-                            s.lo_a[i] = std::min(s.lo_a[i], zlo + std::countr_zero(zr));
-                            s.hi_a[i] = std::max(s.hi_a[i], zlo + 32 - std::countl_zero(std::uint32_t(zr)));
-                        }
-                    }
-                    for (std::int32_t z = zlo; z < zhi; ++z) {
-                        const std::uint8_t yr = sum.y_rows[z - zlo];
-                        if (!yr) continue;
-                        if (need_z) s.by_z[std::size_t((z - b.lo[2]) * nw + w - w0)] |= sum.z_words[z - zlo];
-                        if (a == 2) {
-                            const std::size_t i = std::size_t(z - b.lo[2]);
-                            s.lo_a[i] = std::min(s.lo_a[i], ylo + std::countr_zero(yr));
-                            s.hi_a[i] = std::max(s.hi_a[i], ylo + 32 - std::countl_zero(std::uint32_t(yr)));
-                        }
-                    }
+                    const std::int64_t wi = w - w0;
+                    if (need_y) or_words(s.by_y.data() + wi * ny + (ylo - b.lo[1]), sum.y_words, yhi - ylo, xmask);
+                    if (need_z) or_words(s.by_z.data() + wi * nz + (zlo - b.lo[2]), sum.z_words, zhi - zlo, xmask);
+                    if (a == 1)
+                        widen(s.lo_a.data() + (ylo - b.lo[1]), s.hi_a.data() + (ylo - b.lo[1]), sum.z_rows, yhi - ylo, zlo);
+                    else if (a == 2)
+                        widen(s.lo_a.data() + (zlo - b.lo[2]), s.hi_a.data() + (zlo - b.lo[2]), sum.y_rows, zhi - zlo, ylo);
                     return;
                 }
                 // Cut by a face of the node: read its rows.
@@ -342,15 +356,16 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
     const std::int32_t ny = b.extent(1), nz = b.extent(2);
     const std::int32_t len = b.extent(a);
     s.slices.assign(std::size_t(len), kEmptyBox);
-    // x extent of one OR-ed row of words, or false if empty.
-    auto x_extent = [&](const std::uint32_t* words, std::int32_t& xl, std::int32_t& xh) {
+    // x extent of one OR-ed row of words (word k at words[k * stride]), or
+    // false if empty.
+    auto x_extent = [&](const std::uint32_t* words, std::int64_t stride, std::int32_t& xl, std::int32_t& xh) {
         std::int64_t i = 0;
-        while (i < nw && !words[i]) ++i;
+        while (i < nw && !words[i * stride]) ++i;
         if (i == nw) return false;
         std::int64_t j = nw - 1;
-        while (!words[j]) --j;
-        xl = std::int32_t((w0 + i) * 32 + std::countr_zero(words[i]));
-        xh = std::int32_t((w0 + j) * 32 + 31 - std::countl_zero(words[j]) + 1);
+        while (!words[j * stride]) --j;
+        xl = std::int32_t((w0 + i) * 32 + std::countr_zero(words[i * stride]));
+        xh = std::int32_t((w0 + j) * 32 + 31 - std::countl_zero(words[j * stride]) + 1);
         return true;
     };
     if (a == 1 || a == 2) {
@@ -358,7 +373,7 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         const int other = a == 1 ? 2 : 1;  // the axis lo_a / hi_a describe
         for (std::int32_t i = 0; i < len; ++i) {
             std::int32_t xl, xh;
-            if (!x_extent(ors.data() + std::int64_t(i) * nw, xl, xh)) continue;
+            if (!x_extent(ors.data() + i, len, xl, xh)) continue;
             Box& sl = s.slices[std::size_t(i)];
             sl.lo[0] = xl;
             sl.hi[0] = xh;
@@ -375,7 +390,7 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         s.seen.assign(std::size_t(nw), 0);
         for (std::int32_t i = 0; i < n; ++i)
             for (std::int64_t w = 0; w < nw; ++w) {
-                std::uint32_t fresh = ors[std::size_t(i * nw + w)] & ~s.seen[std::size_t(w)];
+                std::uint32_t fresh = ors[std::size_t(w * n + i)] & ~s.seen[std::size_t(w)];
                 s.seen[std::size_t(w)] |= fresh;
                 while (fresh) {
                     const std::int64_t x = (w0 + w) * 32 + std::countr_zero(fresh) - x0;
@@ -386,7 +401,7 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         s.seen.assign(std::size_t(nw), 0);
         for (std::int32_t i = n - 1; i >= 0; --i)
             for (std::int64_t w = 0; w < nw; ++w) {
-                std::uint32_t fresh = ors[std::size_t(i * nw + w)] & ~s.seen[std::size_t(w)];
+                std::uint32_t fresh = ors[std::size_t(w * n + i)] & ~s.seen[std::size_t(w)];
                 s.seen[std::size_t(w)] |= fresh;
                 while (fresh) {
                     const std::int64_t x = (w0 + w) * 32 + std::countr_zero(fresh) - x0;

@@ -65,10 +65,9 @@ public:
 
     const std::vector<OpacityPoint>& opacity_points() const { return opacity_; }
     const std::vector<ColorPoint>& color_points() const { return colors_; }
+    // The preset name, or "alpha-range LO:HI"; reports use it.
     const std::string& name() const { return name_; }
     void set_name(std::string n) { name_ = std::move(n); }
-    // A short description for reports: the preset name or "alpha-range 40:255".
-    std::string label() const { return name_; }
 
 private:
     void derive_visible_set();

@@ -29,8 +29,18 @@ struct Box {
 
 // The empty box, canonical form (all zero).
 inline constexpr Box kEmptyBox{};
-// Smallest box containing both (empty boxes are ignored).
-Box box_union(const Box& a, const Box& b);
+// Smallest box containing both (empty boxes are ignored). Inline: the
+// builders call it per block and per slice.
+inline Box box_union(const Box& a, const Box& b) {
+    if (a.empty()) return b.empty() ? kEmptyBox : b;
+    if (b.empty()) return a;
+    Box u;
+    for (int i = 0; i < 3; ++i) {
+        u.lo[i] = a.lo[i] < b.lo[i] ? a.lo[i] : b.lo[i];
+        u.hi[i] = a.hi[i] > b.hi[i] ? a.hi[i] : b.hi[i];
+    }
+    return u;
+}
 Box box_intersection(const Box& a, const Box& b);
 
 // One node. Leaves have axis == -1 and no children.

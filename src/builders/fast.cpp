@@ -6,7 +6,7 @@
 #include <bit>
 #include <climits>
 
-#if defined(__SSE4_1__) && defined(__BMI2__)
+#if defined(__SSE4_1__)
 #include <immintrin.h>
 #endif
 
@@ -95,6 +95,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
     const VisibleBounds<T> bounds = make_bounds<T>(tf);
     const SimdBounds<T> simd(bounds);
     const T* v = volume_->as<T>();
+    const T* v_end = v + volume_->voxel_count();
     const Dims& d = volume_->dims();
     const T* lo = reinterpret_cast<const T*>(range_lo_.data());
     const T* hi = reinterpret_cast<const T*>(range_hi_.data());
@@ -148,9 +149,12 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                     for (const std::int32_t bx : mixed) {
                         const T* r00 = row + std::int64_t(bx) * kBlockX;
                         const int n = int(bx + 1 < blocks_[0] ? kBlockX : last_width);
-                        out[bx] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1],
-                                                          r00 + d[0] * d[1] + d[0], n)
-                                       : classify_voxels32(bounds, simd, r00, n);
+                        // A row's last block may read on into the next row
+                        // (its bits are masked), only not past the volume.
+                        const T* r11 = r00 + d[0] * d[1] + d[0];
+                        out[bx] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
+                                                          r11 + kBlockX + 1 <= v_end)
+                                       : classify_voxels32(bounds, simd, r00, n, r00 + kBlockX <= v_end);
                     }
                 }
             // 3. Their summaries, from the words just written.
@@ -188,7 +192,7 @@ FastBuilder::BlockSummary FastBuilder::summarize(std::int64_t bx, std::int64_t b
             words[zz][yy] = bits_[std::size_t(((z0 + zz) * grid_[1] + y0 + yy) * row_words_ + bx)];
     BlockSummary sum{};
     std::int64_t n = 0;
-#if defined(__SSE4_1__) && defined(__BMI2__)
+#if defined(__SSE4_1__)
     static_assert(kBlockY == 4 && kBlockZ == 4, "the SIMD summary is written for 4x4 rows");
     // Each z holds 4 rows (y) as one 128-bit vector.
     __m128i y_or = _mm_setzero_si128();
@@ -206,7 +210,13 @@ FastBuilder::BlockSummary FastBuilder::summarize(std::int64_t bx, std::int64_t b
              std::popcount(words[zz][3]);
     }
     _mm_storeu_si128(reinterpret_cast<__m128i*>(sum.y_words), y_or);
-    for (int yy = 0; yy < kBlockY; ++yy) sum.z_rows[yy] = std::uint8_t(_pext_u32(nonzero, 0x1111u << yy));
+    // Bits 4z + yy of `nonzero` gathered into z_rows[yy] (shifts, not PEXT,
+    // which is slow on AMD before Zen 3).
+    for (int yy = 0; yy < kBlockY; ++yy) {
+        std::uint32_t g = (nonzero >> yy) & 0x1111u;
+        g = (g | g >> 3) & 0x0303u;
+        sum.z_rows[yy] = std::uint8_t((g | g >> 6) & 0xfu);
+    }
 #else
     for (int zz = 0; zz < kBlockZ; ++zz)
         for (int yy = 0; yy < kBlockY; ++yy) {
@@ -238,7 +248,7 @@ Box FastBuilder::summary_box(const BlockSummary& sum, std::int64_t bx, std::int6
 // The OR-ed words of a block's rows into a node's (dst[i] |= src[i] & mask,
 // i < n <= 4): one SSE operation for a whole block.
 inline void or_words(std::uint32_t* dst, const std::uint32_t* src, std::int64_t n, std::uint32_t mask) {
-#if defined(__SSE4_1__) && defined(__BMI2__)
+#if defined(__SSE4_1__)
     if (n == 4) {
         const __m128i d = _mm_loadu_si128(reinterpret_cast<const __m128i*>(dst));
         const __m128i v = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src)),

@@ -4,17 +4,6 @@
 
 namespace kdskip {
 
-Box box_union(const Box& a, const Box& b) {
-    if (a.empty()) return b.empty() ? kEmptyBox : b;
-    if (b.empty()) return a;
-    Box u;
-    for (int i = 0; i < 3; ++i) {
-        u.lo[i] = std::min(a.lo[i], b.lo[i]);
-        u.hi[i] = std::max(a.hi[i], b.hi[i]);
-    }
-    return u;
-}
-
 Box box_intersection(const Box& a, const Box& b) {
     Box r;
     for (int i = 0; i < 3; ++i) {

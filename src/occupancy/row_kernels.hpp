@@ -1,6 +1,6 @@
 #pragma once
 // Classification of 32 consecutive cells into one 32-bit mask, for the fast
-// builder. With AVX2 + BMI2 (x86-64-v3) the 32 values are compared as
+// builder. With AVX2 (x86-64-v3) the 32 values are compared as
 // 256-bit vectors (GCC vector extensions) against the closed visible bounds;
 // otherwise a scalar loop does the same test.
 #include <cstdint>
@@ -10,7 +10,7 @@
 
 #include "occupancy/bounds.hpp"
 
-#if defined(__AVX2__) && defined(__BMI2__)
+#if defined(__AVX2__)
 #include <immintrin.h>
 #define KDSKIP_SIMD_ROWS 1
 #endif
@@ -55,11 +55,15 @@ struct Vec {
     // One bit per lane of a comparison mask (all-ones / zero lanes).
     template <class M>
     static std::uint32_t bits(M mask) {
-        const auto bytes = static_cast<std::uint32_t>(_mm256_movemask_epi8(reinterpret_cast<__m256i>(mask)));
-        if constexpr (sizeof(T) == 1) return bytes;
-        if constexpr (sizeof(T) == 2) return _pext_u32(bytes, 0x55555555u);
-        if constexpr (sizeof(T) == 4) return _pext_u32(bytes, 0x11111111u);
-        return _pext_u32(bytes, 0x01010101u);
+        // No PEXT: it is microcoded and slow on AMD before Zen 3.
+        const auto m = reinterpret_cast<__m256i>(mask);
+        if constexpr (sizeof(T) == 1) return static_cast<std::uint32_t>(_mm256_movemask_epi8(m));
+        if constexpr (sizeof(T) == 2) {  // 16 lanes of 0 / -1: pack to bytes, keep the order
+            const __m128i b = _mm_packs_epi16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+            return static_cast<std::uint32_t>(_mm_movemask_epi8(b));
+        }
+        if constexpr (sizeof(T) == 4) return static_cast<std::uint32_t>(_mm256_movemask_ps(_mm256_castsi256_ps(m)));
+        return static_cast<std::uint32_t>(_mm256_movemask_pd(_mm256_castsi256_pd(m)));
     }
 };
 
@@ -93,13 +97,16 @@ struct SimdBounds {
 
 #endif
 
-// Bits of 32 voxels row[0..31] (n == 32) or the first n < 32 of them.
+// Bits of 32 voxels row[0..31] (n == 32) or the first n < 32 of them. With
+// `readable`, all 32 values may be read even if n < 32 (the row's last block
+// runs on into the next row); the bits past n are masked off either way.
 template <class T>
-inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* row, int n) {
+inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* row, int n,
+                                       bool readable = false) {
 #ifdef KDSKIP_SIMD_ROWS
     using V = Vec<T>;
     T pad[32];
-    if (n < 32) {  // a row's last block: pad to 32 values, mask the result
+    if (n < 32 && !readable) {  // the volume's very end: pad to 32 values
         for (int i = 0; i < 32; ++i) pad[i] = row[i < n ? i : n - 1];
         row = pad;
     }
@@ -112,20 +119,22 @@ inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBoun
     return n < 32 ? m & ((1u << n) - 1) : m;
 #else
     (void)sb;
+    (void)readable;
     return classify_ranges_scalar(b, row, row, n);
 #endif
 }
 
 // Bits of 32 cells (n == 32) or the first n < 32: cell i spans voxels i and
 // i+1 of the four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1).
+// `readable`: 33 values of every row may be read even if n < 32.
 template <class T>
 inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* r00,
-                                      const T* r10, const T* r01, const T* r11, int n) {
+                                      const T* r10, const T* r01, const T* r11, int n, bool readable = false) {
     const T* rows[4] = {r00, r10, r01, r11};
 #ifdef KDSKIP_SIMD_ROWS
     using V = Vec<T>;
     T pad[4][33];
-    if (n < 32) {  // a row's last block: pad the n + 1 voxels to 33, mask the result
+    if (n < 32 && !readable) {  // the volume's very end: pad the n + 1 voxels to 33
         for (int r = 0; r < 4; ++r) {
             for (int i = 0; i < 33; ++i) pad[r][i] = rows[r][i <= n ? i : n];
             rows[r] = pad[r];
@@ -147,6 +156,7 @@ inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SimdBound
     return n < 32 ? m & ((1u << n) - 1) : m;
 #else
     (void)sb;
+    (void)readable;
     T lo[32], hi[32];
     for (int i = 0; i < n; ++i) {
         T l = range_init_lo<T>(), h = range_init_hi<T>();

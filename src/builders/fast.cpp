@@ -88,7 +88,7 @@ void FastBuilder::prepare_ranges() {
 }
 
 // TF -> bits. Blocks are decided from their ranges; only mixed ones read
-// voxels. Block columns (all bx of 8x8 rows) go to threads whole. Returns
+// voxels. Block columns (all bx of 4x4 rows) go to threads whole. Returns
 // the occupied cell count and the tight box of the grid (the root).
 template <class T>
 FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {

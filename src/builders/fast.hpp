@@ -1,7 +1,7 @@
 #pragma once
 // `fast`: the rebuild after a TF edit, done at memory speed or better.
 //
-//  - prepare: per block of 32x8x8 cells the value range of the voxels the
+//  - prepare: per block of 32x4x4 cells the value range of the voxels the
 //    block's cells touch (with the one-voxel overlap in cell mode);
 //  - classify: per block an O(1) decision from that range and the TF's
 //    closed visible bounds -- empty, full, or mixed -- and only mixed blocks
@@ -14,7 +14,7 @@
 //    node's faces from their rows; prefix and suffix unions of the slices
 //    give the tight children of every candidate plane at once. Subtrees are
 //    OpenMP tasks.
-// Auxiliary memory: 1 bit per cell and about 100 bytes per 2048-cell block.
+// Auxiliary memory: 1 bit per cell and about 50 bytes per 512-cell block.
 #include <bit>
 #include <deque>
 #include <vector>

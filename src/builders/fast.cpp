@@ -150,11 +150,12 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                         const T* r00 = row + std::int64_t(bx) * kBlockX;
                         const int n = int(bx + 1 < blocks_[0] ? kBlockX : last_width);
                         // A row's last block may read on into the next row
-                        // (its bits are masked), only not past the volume.
+                        // (its bits are masked), only not past the volume
+                        // (compared as distances: no pointer past its end).
                         const T* r11 = r00 + d[0] * d[1] + d[0];
                         out[bx] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
-                                                          r11 + kBlockX + 1 <= v_end)
-                                       : classify_voxels32(bounds, simd, r00, n, r00 + kBlockX <= v_end);
+                                                          v_end - r11 >= kBlockX + 1)
+                                       : classify_voxels32(bounds, simd, r00, n, v_end - r00 >= kBlockX);
                     }
                 }
             // 3. Their summaries, from the words just written.

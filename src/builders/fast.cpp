@@ -30,18 +30,15 @@ void FastBuilder::do_prepare() {
     blocks_ = {(grid_[0] + kBlockX - 1) / kBlockX, (grid_[1] + kBlockY - 1) / kBlockY,
                (grid_[2] + kBlockZ - 1) / kBlockZ};
     const std::int64_t nblocks = blocks_[0] * blocks_[1] * blocks_[2];
-    row_words_ = blocks_[0];
     // Below about 2^17 voxels a rebuild takes tens of microseconds, and
     // waking a second thread costs as much as it saves.
     rebuild_threads_ = volume_->voxel_count() < (std::int64_t{1} << 17) ? 1 : threads_;
-    const std::int64_t rows = grid_[1] * grid_[2];
     const std::size_t tsize = scalar_size(volume_->type());
     range_lo_.assign(std::size_t(nblocks) * tsize, std::byte{0});
     range_hi_.assign(std::size_t(nblocks) * tsize, std::byte{0});
     has_nan_.assign(std::size_t(nblocks), 0);
     state_.assign(std::size_t(nblocks), kZero);
-    bits_.assign(std::size_t(rows * row_words_), 0);
-    summary_.assign(std::size_t(nblocks), BlockSummary{});
+    bits_.assign(std::size_t(nblocks), BitBlock{});
     column_words_ = (blocks_[0] + 63) / 64;
     nonzero_.assign(std::size_t(blocks_[1] * blocks_[2] * column_words_), 0);
     dispatch_scalar(volume_->type(), [&](auto t) { prepare_ranges<decltype(t)>(); });
@@ -124,18 +121,19 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                     mixed.push_back(std::int32_t(bx));
                     continue;
                 }
+                const int n = int(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX));
                 if (next != state_[b]) {
-                    const int n = int(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX));
                     const std::uint32_t word = next == kFull ? (n == 32 ? ~0u : (1u << n) - 1) : 0u;
-                    for (std::int64_t z = z0; z < z1; ++z)
-                        for (std::int64_t y = y0; y < y1; ++y) bits_[std::size_t((z * grid_[1] + y) * row_words_ + bx)] = word;
-                    summary_[b] = summarize(bx, by, bz, nullptr);
+                    for (std::int64_t zz = 0; zz < kBlockZ; ++zz)
+                        for (std::int64_t yy = 0; yy < kBlockY; ++yy)
+                            bits_[b].rows[zz * kBlockY + yy] = zz < z1 - z0 && yy < y1 - y0 ? word : 0u;
                     state_[b] = next;
                     set_nonzero(column, bx, next != kZero);
                 }
                 if (next == kFull) {
-                    occupied += std::int64_t(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX)) * (y1 - y0) * (z1 - z0);
-                    box = box_union(box, summary_box(summary_[b], bx, by, bz));
+                    occupied += std::int64_t(n) * (y1 - y0) * (z1 - z0);
+                    box = box_union(box, Box{{std::int32_t(bx * kBlockX), std::int32_t(y0), std::int32_t(z0)},
+                                             {std::int32_t(bx * kBlockX + n), std::int32_t(y1), std::int32_t(z1)}});
                 }
             }
             if (mixed.empty()) return Classified{occupied, box, 0};
@@ -145,7 +143,8 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
             for (std::int64_t z = z0; z < z1; ++z)
                 for (std::int64_t y = y0; y < y1; ++y) {
                     const T* row = v + (z * d[1] + y) * d[0];
-                    std::uint32_t* out = bits_.data() + (z * grid_[1] + y) * row_words_;
+                    BitBlock* out = bits_.data() + column * blocks_[0];
+                    const std::int64_t row_in_block = (z - z0) * kBlockY + (y - y0);
                     for (const std::int32_t bx : mixed) {
                         const T* r00 = row + std::int64_t(bx) * kBlockX;
                         const int n = int(bx + 1 < blocks_[0] ? kBlockX : last_width);
@@ -153,18 +152,17 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                         // (its bits are masked), only not past the volume
                         // (compared as distances: no pointer past its end).
                         const T* r11 = r00 + d[0] * d[1] + d[0];
-                        out[bx] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
+                        out[bx].rows[row_in_block] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
                                                           v_end - r11 >= kBlockX + 1)
                                        : classify_voxels32(bounds, simd, r00, n, v_end - r00 >= kBlockX);
                     }
                 }
-            // 3. Their summaries, from the words just written.
+            // 3. Their counts and boxes, from the lines just written.
             for (const std::int32_t bx : mixed) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);
-                summary_[b] = summarize(bx, by, bz, &occupied);
                 state_[b] = kMixed;
                 set_nonzero(column, bx, true);
-                box = box_union(box, summary_box(summary_[b], bx, by, bz));
+                box = box_union(box, block_box(bits_[b], bx, by, bz, occupied));
             }
             return Classified{occupied, box, std::int64_t(mixed.size())};
         },
@@ -180,94 +178,22 @@ void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
     m = on ? (m | bit) : (m & ~bit);
 }
 
-// Summary of block (bx, by, bz) from its words in bits_; adds its occupied
-// cells to *count if given.
-FastBuilder::BlockSummary FastBuilder::summarize(std::int64_t bx, std::int64_t by, std::int64_t bz,
-                                                 std::int64_t* count) const {
-    const std::int64_t y0 = by * kBlockY, ny = std::min<std::int64_t>(kBlockY, grid_[1] - y0);
-    const std::int64_t z0 = bz * kBlockZ, nz = std::min<std::int64_t>(kBlockZ, grid_[2] - z0);
-    // words[z][y], zero beyond the grid, so the loops below have fixed trip counts.
-    std::uint32_t words[kBlockZ][kBlockY] = {};
-    for (std::int64_t zz = 0; zz < nz; ++zz)
-        for (std::int64_t yy = 0; yy < ny; ++yy)
-            words[zz][yy] = bits_[std::size_t(((z0 + zz) * grid_[1] + y0 + yy) * row_words_ + bx)];
-    BlockSummary sum{};
-    std::int64_t n = 0;
-#if defined(__SSE4_1__)
-    static_assert(kBlockY == 4 && kBlockZ == 4, "the SIMD summary is written for 4x4 rows");
-    // Each z holds 4 rows (y) as one 128-bit vector.
-    __m128i y_or = _mm_setzero_si128();
-    std::uint32_t nonzero = 0;  // bit 4*z + y: row (y, z) is non-empty
-    for (int zz = 0; zz < kBlockZ; ++zz) {
-        const __m128i w = _mm_loadu_si128(reinterpret_cast<const __m128i*>(words[zz]));
-        y_or = _mm_or_si128(y_or, w);
-        __m128i h = _mm_or_si128(w, _mm_shuffle_epi32(w, 0x4e));
-        h = _mm_or_si128(h, _mm_shuffle_epi32(h, 0xb1));
-        sum.z_words[zz] = std::uint32_t(_mm_cvtsi128_si32(h));
-        const int zero = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(w, _mm_setzero_si128())));
-        sum.y_rows[zz] = std::uint8_t(~zero & 0xf);
-        nonzero |= std::uint32_t(sum.y_rows[zz]) << (4 * zz);
-        n += std::popcount(words[zz][0]) + std::popcount(words[zz][1]) + std::popcount(words[zz][2]) +
-             std::popcount(words[zz][3]);
-    }
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(sum.y_words), y_or);
-    // Bits 4z + yy of `nonzero` gathered into z_rows[yy] (shifts, not PEXT,
-    // which is slow on AMD before Zen 3).
-    for (int yy = 0; yy < kBlockY; ++yy) {
-        std::uint32_t g = (nonzero >> yy) & 0x1111u;
-        g = (g | g >> 3) & 0x0303u;
-        sum.z_rows[yy] = std::uint8_t((g | g >> 6) & 0xfu);
-    }
-#else
+Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz,
+                           std::int64_t& count) {
+    std::uint32_t x = 0, y = 0, z = 0;
     for (int zz = 0; zz < kBlockZ; ++zz)
         for (int yy = 0; yy < kBlockY; ++yy) {
-            const std::uint32_t word = words[zz][yy];
-            n += std::popcount(word);
-            sum.y_words[yy] |= word;
-            sum.z_words[zz] |= word;
-            sum.z_rows[yy] = std::uint8_t(sum.z_rows[yy] | (word ? 1u << zz : 0u));
-            sum.y_rows[zz] = std::uint8_t(sum.y_rows[zz] | (word ? 1u << yy : 0u));
+            const std::uint32_t word = block.rows[zz * kBlockY + yy];
+            count += std::popcount(word);
+            x |= word;
+            y |= word ? 1u << yy : 0u;
+            z |= word ? 1u << zz : 0u;
         }
-#endif
-    if (count) *count += n;
-    return sum;
-}
-
-// Tight box of block (bx, by, bz) in grid coordinates, from its summary.
-Box FastBuilder::summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz) {
-    std::uint32_t x = 0, y = 0, z = 0;
-    for (int i = 0; i < kBlockY; ++i) x |= sum.y_words[i];
-    for (int i = 0; i < kBlockY; ++i) z |= sum.z_rows[i];  // z bits of non-empty rows
-    for (int i = 0; i < kBlockZ; ++i) y |= sum.y_rows[i];  // y bits
     if (!x) return kEmptyBox;
     auto lo = [](std::uint32_t m) { return std::countr_zero(m); };
     auto hi = [](std::uint32_t m) { return 32 - std::countl_zero(m); };
     return Box{{std::int32_t(bx * kBlockX + lo(x)), std::int32_t(by * kBlockY + lo(y)), std::int32_t(bz * kBlockZ + lo(z))},
                {std::int32_t(bx * kBlockX + hi(x)), std::int32_t(by * kBlockY + hi(y)), std::int32_t(bz * kBlockZ + hi(z))}};
-}
-
-// The OR-ed words of a block's rows into a node's (dst[i] |= src[i] & mask,
-// i < n <= 4): one SSE operation for a whole block.
-inline void or_words(std::uint32_t* dst, const std::uint32_t* src, std::int64_t n, std::uint32_t mask) {
-#if defined(__SSE4_1__)
-    if (n == 4) {
-        const __m128i d = _mm_loadu_si128(reinterpret_cast<const __m128i*>(dst));
-        const __m128i v = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src)),
-                                        _mm_set1_epi32(static_cast<int>(mask)));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm_or_si128(d, v));
-        return;
-    }
-#endif
-    for (std::int64_t i = 0; i < n; ++i) dst[i] |= src[i] & mask;
-}
-
-// lo[i] / hi[i] widened to the first / last set bit (+ base) of rows[i].
-inline void widen(std::int32_t* lo, std::int32_t* hi, const std::uint8_t* rows, std::int64_t n, std::int32_t base) {
-    for (std::int64_t i = 0; i < n; ++i) {
-        if (!rows[i]) continue;
-        lo[i] = std::min(lo[i], base + std::countr_zero(std::uint32_t(rows[i])));
-        hi[i] = std::max(hi[i], base + 32 - std::countl_zero(std::uint32_t(rows[i])));
-    }
 }
 
 // The heart of the split: one pass over the blocks of box b gives, for
@@ -283,7 +209,7 @@ void FastBuilder::sweep(const Box& b, int a, Scratch& s) const {
 
 void FastBuilder::sweep_init(const Box& b, int a, Scratch& s) const {
     const std::int64_t nw = ((b.hi[0] - 1) >> 5) - (b.lo[0] >> 5) + 1;
-    const std::int32_t ny = b.extent(1), nz = b.extent(2);
+    const std::int32_t ny = b.extent(1) + 2 * kPad, nz = b.extent(2) + 2 * kPad;
     if (a != 2) s.by_y.assign(std::size_t(ny * nw), 0);
     if (a != 1) s.by_z.assign(std::size_t(nz * nw), 0);
     if (a != 0) {
@@ -304,60 +230,120 @@ void FastBuilder::sweep_merge(const Scratch& from, Scratch& into, int a) {
         }
 }
 
+namespace {
+
+// A block's 16 row words masked to a node, reduced the ways a sweep needs:
+// OR over z per y, OR over y per z, and which rows are non-empty (bit 4z + y).
+struct BlockRows {
+    std::uint32_t per_y[4], per_z[4];
+    std::uint32_t nonempty;
+};
+
+#if defined(__AVX2__)
+// 16 lanes of all-ones / zero from the bits of a 16-bit mask.
+inline void lane_masks(std::uint32_t bits, __m256i& lo, __m256i& hi) {
+    const __m256i v = _mm256_set1_epi32(static_cast<int>(bits));
+    const __m256i b0 = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    const __m256i b1 = _mm256_slli_epi32(b0, 8);
+    lo = _mm256_cmpeq_epi32(_mm256_and_si256(v, b0), b0);
+    hi = _mm256_cmpeq_epi32(_mm256_and_si256(v, b1), b1);
+}
+#endif
+
+}  // namespace
+
 void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_begin, std::int32_t bz_end) const {
+    static_assert(kBlockY == 4 && kBlockZ == 4, "the sweep is written for blocks of 4x4 rows");
     const std::int64_t x0 = b.lo[0], x1 = b.hi[0];
     const std::int64_t w0 = x0 >> 5, w1 = (x1 - 1) >> 5;
     const std::uint32_t first_mask = ~0u << (x0 & 31), last_mask = ~0u >> (31 - ((x1 - 1) & 31));
     const bool need_y = a != 2, need_z = a != 1;
-    const std::int64_t ny = b.extent(1), nz = b.extent(2);
-    // Row (y, z) of the node has occupied word `word` in block column w.
-    auto add_row = [&](std::int32_t y, std::int32_t z, std::int64_t w, std::uint32_t word) {
-        if (need_y) s.by_y[std::size_t((w - w0) * ny + y - b.lo[1])] |= word;
-        if (need_z) s.by_z[std::size_t((w - w0) * nz + z - b.lo[2])] |= word;
-        if (a == 1 && word) {
-            const std::size_t i = std::size_t(y - b.lo[1]);
-            s.lo_a[i] = std::min(s.lo_a[i], z);
-            s.hi_a[i] = std::max(s.hi_a[i], z + 1);
-        } else if (a == 2 && word) {
-            const std::size_t i = std::size_t(z - b.lo[2]);
-            s.lo_a[i] = std::min(s.lo_a[i], y);
-            s.hi_a[i] = std::max(s.hi_a[i], y + 1);
-        }
-    };
+    const std::int64_t y_stride = b.extent(1) + 2 * kPad, z_stride = b.extent(2) + 2 * kPad;
     for (std::int32_t bz = bz_begin; bz < bz_end; ++bz)
         for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
-            const std::int32_t ylo = std::max(b.lo[1], by * kBlockY), yhi = std::min(b.hi[1], (by + 1) * kBlockY);
-            const std::int32_t zlo = std::max(b.lo[2], bz * kBlockZ), zhi = std::min(b.hi[2], (bz + 1) * kBlockZ);
-            const bool rows_inside = ylo == by * kBlockY && yhi == std::min<std::int64_t>(grid_[1], (by + 1) * kBlockY) &&
-                                     zlo == bz * kBlockZ && zhi == std::min<std::int64_t>(grid_[2], (bz + 1) * kBlockZ);
+            // The block's rows inside the node, bit 4 * zz + yy.
+            std::uint32_t rows_in = 0;
+            for (std::int32_t zz = 0; zz < kBlockZ; ++zz)
+                for (std::int32_t yy = 0; yy < kBlockY; ++yy) {
+                    const std::int32_t y = by * kBlockY + yy, z = bz * kBlockZ + zz;
+                    if (y >= b.lo[1] && y < b.hi[1] && z >= b.lo[2] && z < b.hi[2]) rows_in |= 1u << (zz * kBlockY + yy);
+                }
+            // Index of the block's first y (z) row in the scratch arrays; >= 1 thanks to the slack.
+            const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
             const std::int64_t column_index = std::int64_t(bz) * blocks_[1] + by;
-            const std::size_t column = std::size_t(column_index * blocks_[0]);
+            const BitBlock* column = bits_.data() + column_index * blocks_[0];
+            std::uint32_t column_rows = 0;  // non-empty rows of the column's blocks, masked
+#if defined(__AVX2__)
+            __m256i in_lo, in_hi;
+            lane_masks(rows_in, in_lo, in_hi);
+#endif
             for_each_nonzero(column_index, w0, w1, [&](std::int64_t w) {
                 std::uint32_t xmask = ~0u;
                 if (w == w0) xmask &= first_mask;
                 if (w == w1) xmask &= last_mask;
-                // Inside the node the summary says it all; for an x split
-                // (which needs only the OR-ed words, and masking commutes
-                // with OR) it does so for blocks cut in x as well.
-                if (rows_inside && (xmask == ~0u || a == 0)) {
-                    const BlockSummary& sum = summary_[column + std::size_t(w)];
-                    const std::int64_t wi = w - w0;
-                    if (need_y) or_words(s.by_y.data() + wi * ny + (ylo - b.lo[1]), sum.y_words, yhi - ylo, xmask);
-                    if (need_z) or_words(s.by_z.data() + wi * nz + (zlo - b.lo[2]), sum.z_words, zhi - zlo, xmask);
-                    if (a == 1)
-                        widen(s.lo_a.data() + (ylo - b.lo[1]), s.hi_a.data() + (ylo - b.lo[1]), sum.z_rows, yhi - ylo, zlo);
-                    else if (a == 2)
-                        widen(s.lo_a.data() + (zlo - b.lo[2]), s.hi_a.data() + (zlo - b.lo[2]), sum.y_rows, zhi - zlo, ylo);
-                    return;
+                const std::int64_t wi = w - w0;
+#if defined(__AVX2__)
+                const __m256i xm = _mm256_set1_epi32(static_cast<int>(xmask));
+                const auto* line = reinterpret_cast<const __m256i*>(column[w].rows);
+                const __m256i r0 = _mm256_and_si256(_mm256_load_si256(line), _mm256_and_si256(in_lo, xm));      // z 0, 1
+                const __m256i r1 = _mm256_and_si256(_mm256_load_si256(line + 1), _mm256_and_si256(in_hi, xm));  // z 2, 3
+                if (need_y) {
+                    const __m256i v = _mm256_or_si256(r0, r1);
+                    const __m128i y4 = _mm_or_si128(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+                    auto* dst = reinterpret_cast<__m128i*>(s.by_y.data() + wi * y_stride + y_at);
+                    _mm_storeu_si128(dst, _mm_or_si128(_mm_loadu_si128(dst), y4));
                 }
-                // Cut by a face of the node: read its rows.
-                for (std::int32_t z = zlo; z < zhi; ++z)
-                    for (std::int32_t y = ylo; y < yhi; ++y) {
-                        const std::uint32_t word =
-                            bits_[std::size_t((std::int64_t(z) * grid_[1] + y) * row_words_ + w)] & xmask;
-                        if (word) add_row(y, z, w, word);
+                if (need_z) {
+                    // OR of each group of 4 words into all four, then z0 z1 z2 z3 gathered.
+                    __m256i h0 = _mm256_or_si256(r0, _mm256_shuffle_epi32(r0, 0x4e));
+                    h0 = _mm256_or_si256(h0, _mm256_shuffle_epi32(h0, 0xb1));
+                    __m256i h1 = _mm256_or_si256(r1, _mm256_shuffle_epi32(r1, 0x4e));
+                    h1 = _mm256_or_si256(h1, _mm256_shuffle_epi32(h1, 0xb1));
+                    const __m256i mixed = _mm256_blend_epi32(h0, h1, 0xcc);  // z0 z0 z2 z2 | z1 z1 z3 z3
+                    const __m128i z4 = _mm256_castsi256_si128(
+                        _mm256_permutevar8x32_epi32(mixed, _mm256_setr_epi32(0, 4, 2, 6, 0, 0, 0, 0)));
+                    auto* dst = reinterpret_cast<__m128i*>(s.by_z.data() + wi * z_stride + z_at);
+                    _mm_storeu_si128(dst, _mm_or_si128(_mm_loadu_si128(dst), z4));
+                }
+                if (a != 0) {
+                    const __m256i zero = _mm256_setzero_si256();
+                    const std::uint32_t empty =
+                        std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r0, zero)))) |
+                        std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r1, zero)))) << 8;
+                    column_rows |= ~empty & 0xffffu;
+                }
+#else
+                for (std::int32_t zz = 0; zz < kBlockZ; ++zz)
+                    for (std::int32_t yy = 0; yy < kBlockY; ++yy) {
+                        const int r = zz * kBlockY + yy;
+                        const std::uint32_t word = (rows_in >> r & 1u) ? column[w].rows[r] & xmask : 0u;
+                        if (need_y) s.by_y[std::size_t(wi * y_stride + y_at + yy)] |= word;
+                        if (need_z) s.by_z[std::size_t(wi * z_stride + z_at + zz)] |= word;
+                        column_rows |= word ? 1u << r : 0u;
                     }
+#endif
             });
+            // Ranges of the other axis per slice: independent of x, so once per column.
+            if (a == 1) {
+                for (std::int32_t yy = 0; yy < kBlockY; ++yy) {
+                    // z bits of the non-empty rows (yy, *): bits yy, yy + 4, yy + 8, yy + 12.
+                    std::uint32_t g = (column_rows >> yy) & 0x1111u;
+                    g = (g | g >> 3) & 0x0303u;
+                    g = (g | g >> 6) & 0xfu;
+                    if (!g) continue;
+                    const std::size_t i = std::size_t(y_at + yy);
+                    s.lo_a[i] = std::min(s.lo_a[i], bz * kBlockZ + std::countr_zero(g));
+                    s.hi_a[i] = std::max(s.hi_a[i], bz * kBlockZ + 32 - std::countl_zero(g));
+                }
+            } else if (a == 2) {
+                for (std::int32_t zz = 0; zz < kBlockZ; ++zz) {
+                    const std::uint32_t g = (column_rows >> (zz * kBlockY)) & 0xfu;
+                    if (!g) continue;
+                    const std::size_t i = std::size_t(z_at + zz);
+                    s.lo_a[i] = std::min(s.lo_a[i], by * kBlockY + std::countr_zero(g));
+                    s.hi_a[i] = std::max(s.hi_a[i], by * kBlockY + 32 - std::countl_zero(g));
+                }
+            }
         }
 }
 
@@ -384,14 +370,14 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         const int other = a == 1 ? 2 : 1;  // the axis lo_a / hi_a describe
         for (std::int32_t i = 0; i < len; ++i) {
             std::int32_t xl, xh;
-            if (!x_extent(ors.data() + i, len, xl, xh)) continue;
+            if (!x_extent(ors.data() + kPad + i, len + 2 * kPad, xl, xh)) continue;
             Box& sl = s.slices[std::size_t(i)];
             sl.lo[0] = xl;
             sl.hi[0] = xh;
             sl.lo[a] = b.lo[a] + i;
             sl.hi[a] = b.lo[a] + i + 1;
-            sl.lo[other] = s.lo_a[std::size_t(i)];
-            sl.hi[other] = s.hi_a[std::size_t(i)];
+            sl.lo[other] = s.lo_a[std::size_t(kPad + i)];
+            sl.hi[other] = s.hi_a[std::size_t(kPad + i)];
         }
         return;
     }
@@ -401,7 +387,7 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         s.seen.assign(std::size_t(nw), 0);
         for (std::int32_t i = 0; i < n; ++i)
             for (std::int64_t w = 0; w < nw; ++w) {
-                std::uint32_t fresh = ors[std::size_t(w * n + i)] & ~s.seen[std::size_t(w)];
+                std::uint32_t fresh = ors[std::size_t(w * (n + 2 * kPad) + kPad + i)] & ~s.seen[std::size_t(w)];
                 s.seen[std::size_t(w)] |= fresh;
                 while (fresh) {
                     const std::int64_t x = (w0 + w) * 32 + std::countr_zero(fresh) - x0;
@@ -412,7 +398,7 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         s.seen.assign(std::size_t(nw), 0);
         for (std::int32_t i = n - 1; i >= 0; --i)
             for (std::int64_t w = 0; w < nw; ++w) {
-                std::uint32_t fresh = ors[std::size_t(w * n + i)] & ~s.seen[std::size_t(w)];
+                std::uint32_t fresh = ors[std::size_t(w * (n + 2 * kPad) + kPad + i)] & ~s.seen[std::size_t(w)];
                 s.seen[std::size_t(w)] |= fresh;
                 while (fresh) {
                     const std::int64_t x = (w0 + w) * 32 + std::countr_zero(fresh) - x0;
@@ -588,8 +574,7 @@ double FastBuilder::read_pass_ms() const {
 
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
-           bits_.capacity() * sizeof(std::uint32_t) + summary_.capacity() * sizeof(BlockSummary) +
-           nonzero_.capacity() * sizeof(std::uint64_t);
+           bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t);
 }
 
 }  // namespace kdskip::detail

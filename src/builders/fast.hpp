@@ -6,15 +6,14 @@
 //  - classify: per block an O(1) decision from that range and the TF's
 //    closed visible bounds -- empty, full, or mixed -- and only mixed blocks
 //    read voxels, 32 cells at a time with SIMD, into a 1-bit-per-cell grid
-//    (rows of 32-bit words, one word per block row) and a per-block summary
-//    (OR of its rows per y and per z, which rows are non-empty);
-//  - split: for each node one sweep over its blocks gives the occupied
-//    rectangle of every slice along the split axis -- zero blocks skipped,
-//    blocks inside the node from their summaries, only blocks cut by the
-//    node's faces from their rows; prefix and suffix unions of the slices
-//    give the tight children of every candidate plane at once. Subtrees are
-//    OpenMP tasks.
-// Auxiliary memory: 1 bit per cell and about 50 bytes per 512-cell block.
+//    stored block by block: the 16 rows of 32 cells of a block are one
+//    64-byte cache line;
+//  - split: for each node one sweep over its non-empty blocks gives the
+//    occupied rectangle of every slice along the split axis -- each block's
+//    line is masked to the node and OR-reduced per y and per z in a few
+//    SIMD operations; prefix and suffix unions of the slices give the tight
+//    children of every candidate plane at once. Subtrees are OpenMP tasks.
+// Auxiliary memory: 1 bit per cell and about 10 bytes per 512-cell block.
 #include <bit>
 #include <deque>
 #include <vector>
@@ -39,19 +38,23 @@ public:
     static constexpr std::int32_t kBlockX = 32, kBlockY = 4, kBlockZ = 4;
 
 private:
-    // What the split needs of a block without reading its rows.
-    struct BlockSummary {
-        std::uint32_t y_words[kBlockY];  // OR over z of the word of row (y, z)
-        std::uint32_t z_words[kBlockZ];  // OR over y
-        std::uint8_t z_rows[kBlockY];    // bit z: row (y, z) is non-empty
-        std::uint8_t y_rows[kBlockZ];    // bit y: row (y, z) is non-empty
+    // The bits of one block: row (yy, zz) of its 32x4x4 cells is the 32-bit
+    // word rows[4 * zz + yy] (rows beyond the grid stay zero). One block is
+    // one 64-byte cache line, so the split reads a block cut by a node's
+    // faces as cheaply as one inside it.
+    struct alignas(64) BitBlock {
+        std::uint32_t rows[kBlockY * kBlockZ];
     };
+    static constexpr std::int32_t kPad = 4;  // slack entries on both sides of the sweep's per-y / per-z arrays
     struct TmpNode {
         Box box;
         std::int32_t axis = -1, split = 0;
         TmpNode* child[2] = {nullptr, nullptr};
     };
     // Per-thread buffers of the split sweep, reused across nodes and builds.
+    // The per-y and per-z arrays have kPad slack entries before and after
+    // each run, so a whole block's 4 rows can be OR-ed in at once even where
+    // the node's face cuts the block.
     struct Scratch {
         std::vector<std::uint32_t> by_y, by_z, seen;  // OR of rows per y / per z, words
         std::vector<std::int32_t> lo_a, hi_a;         // per y (or z): range of the other axis
@@ -84,8 +87,8 @@ private:
             }
         }
     }
-    BlockSummary summarize(std::int64_t bx, std::int64_t by, std::int64_t bz, std::int64_t* count) const;
-    static Box summary_box(const BlockSummary& sum, std::int64_t bx, std::int64_t by, std::int64_t bz);
+    // Tight box of block (bx, by, bz) in grid coordinates; adds its occupied cells to count.
+    static Box block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz, std::int64_t& count);
     void choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params);
 
     // Occupied rectangle of every slice of b along axis a, into s.slices.
@@ -102,12 +105,10 @@ private:
 
     std::array<std::int64_t, 3> grid_{0, 0, 0};
     std::array<std::int64_t, 3> blocks_{0, 0, 0};
-    std::int64_t row_words_ = 0;  // 32-bit words per row (one per block along x)
     std::vector<std::byte> range_lo_, range_hi_;  // per block, the volume's type
     std::vector<std::uint8_t> has_nan_;           // per block
     std::vector<std::uint8_t> state_;             // per block: what its bits hold now
-    std::vector<std::uint32_t> bits_;             // 1 bit per cell, rows (y, z) of row_words_
-    std::vector<BlockSummary> summary_;           // per block, valid unless its state is zero
+    std::vector<BitBlock> bits_;                  // 1 bit per cell, per block (index column * blocks_[0] + bx)
     std::int64_t column_words_ = 0;               // 64-bit words per block column mask
     std::vector<std::uint64_t> nonzero_;          // per block column (by, bz): bit bx = block not zero
     std::int64_t cells_classified_ = 0;

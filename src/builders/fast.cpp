@@ -23,7 +23,7 @@ enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
 
 }  // namespace
 
-FastBuilder::FastBuilder(int threads) : Builder(threads), scratch_(std::size_t(threads)), arenas_(std::size_t(threads)) {}
+FastBuilder::FastBuilder(int threads) : Builder(threads), arenas_(std::size_t(threads)) {}
 
 void FastBuilder::do_prepare() {
     grid_ = grid_dims(volume_->dims(), mode_);
@@ -200,13 +200,7 @@ Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t 
 // every slice along axis a, the rectangle of its occupied cells (an empty
 // Box if none) in s.slices[0 .. extent). Three steps, so that a large node
 // can spread the middle one over threads: init, accumulate over block
-// layers [bz_begin, bz_end), slices.
-void FastBuilder::sweep(const Box& b, int a, Scratch& s) const {
-    sweep_init(b, a, s);
-    sweep_blocks(b, a, s, b.lo[2] / kBlockZ, (b.hi[2] - 1) / kBlockZ + 1);
-    sweep_slices(b, a, s);
-}
-
+// layers [bz_begin, bz_end) (into one scratch per share, merged), slices.
 void FastBuilder::sweep_init(const Box& b, int a, Scratch& s) const {
     const std::int64_t nw = ((b.hi[0] - 1) >> 5) - (b.lo[0] >> 5) + 1;
     const std::int32_t ny = b.extent(1) + 2 * kPad, nz = b.extent(2) + 2 * kPad;
@@ -259,18 +253,23 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
     const std::uint32_t first_mask = ~0u << (x0 & 31), last_mask = ~0u >> (31 - ((x1 - 1) & 31));
     const bool need_y = a != 2, need_z = a != 1;
     const std::int64_t y_stride = b.extent(1) + 2 * kPad, z_stride = b.extent(2) + 2 * kPad;
-    for (std::int32_t bz = bz_begin; bz < bz_end; ++bz)
+    // Which of a block's rows (bit 4 * zz + yy) lie inside the node: the
+    // product of its y rows and its z rows inside.
+    auto rows_inside = [](std::int32_t first, std::int32_t lo, std::int32_t hi) {  // bits of rows first + 0..3 in [lo, hi)
+        std::uint32_t m = 0;
+        for (std::int32_t i = 0; i < 4; ++i) m |= (first + i >= lo && first + i < hi) ? 1u << i : 0u;
+        return m;
+    };
+    for (std::int32_t bz = bz_begin; bz < bz_end; ++bz) {
+        const std::uint32_t z_in = rows_inside(bz * kBlockZ, b.lo[2], b.hi[2]);
+        std::uint32_t z_spread = 0;  // z_in with each bit widened to a nibble
+        for (std::int32_t zz = 0; zz < kBlockZ; ++zz) z_spread |= (z_in >> zz & 1u) ? 0xfu << (4 * zz) : 0u;
         for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
-            // The block's rows inside the node, bit 4 * zz + yy.
-            std::uint32_t rows_in = 0;
-            for (std::int32_t zz = 0; zz < kBlockZ; ++zz)
-                for (std::int32_t yy = 0; yy < kBlockY; ++yy) {
-                    const std::int32_t y = by * kBlockY + yy, z = bz * kBlockZ + zz;
-                    if (y >= b.lo[1] && y < b.hi[1] && z >= b.lo[2] && z < b.hi[2]) rows_in |= 1u << (zz * kBlockY + yy);
-                }
+            const std::int64_t column_index = std::int64_t(bz) * blocks_[1] + by;
+            if (!any_nonzero(column_index, w0, w1)) continue;  // most columns of a sparse volume
+            const std::uint32_t rows_in = z_spread & (rows_inside(by * kBlockY, b.lo[1], b.hi[1]) * 0x1111u);
             // Index of the block's first y (z) row in the scratch arrays; >= 1 thanks to the slack.
             const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
-            const std::int64_t column_index = std::int64_t(bz) * blocks_[1] + by;
             const BitBlock* column = bits_.data() + column_index * blocks_[0];
             std::uint32_t column_rows = 0;  // non-empty rows of the column's blocks, masked
 #if defined(__AVX2__)
@@ -345,6 +344,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                 }
             }
         }
+    }
 }
 
 void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
@@ -421,21 +421,55 @@ FastBuilder::TmpNode* FastBuilder::new_node(const Box& b) {
     return &arena.back();
 }
 
-void FastBuilder::split_node(TmpNode* n, const TreeParams& params, std::int64_t v_root) {
-    const int a = split_axis(n->box);
-    if (leaf_before_planes(n->box, a, v_root, params)) return;
-    Scratch& s = scratch_[std::size_t(omp_get_thread_num())];
-    sweep(n->box, a, s);
-    choose_children(n, a, s, params);
-    for (TmpNode* child : n->child) {
-        if (!child) continue;
-        // Subtrees over many rows are worth a task; small ones run inline.
-        const bool big = std::int64_t(child->box.extent(1)) * child->box.extent(2) >= 4096;
-        if (rebuild_threads_ > 1 && big) {
-#pragma omp task firstprivate(child) default(shared)
-            split_node(child, params, v_root);
-        } else {
-            split_node(child, params, v_root);
+// The tree level by level: every node of a level is swept at once, large
+// nodes cut into shares of block layers, so that both threads stay busy
+// whether a level holds one large node or many small ones. Within one
+// parallel region: three barriers a level, no fork or join.
+void FastBuilder::split_levels(TmpNode* root, const TreeParams& params, std::int64_t v_root) {
+    const int threads = rebuild_threads_;
+    level_.assign(1, root);
+#pragma omp parallel num_threads(threads) if (threads > 1)
+    while (true) {
+#pragma omp single
+        {
+            // The sweeps of this level and their shares.
+            sweeps_.clear();
+            shares_.clear();
+            for (TmpNode* n : level_) {
+                const int a = split_axis(n->box);
+                if (leaf_before_planes(n->box, a, v_root, params)) continue;
+                const std::int32_t bz0 = n->box.lo[2] / kBlockZ, bz1 = (n->box.hi[2] - 1) / kBlockZ + 1;
+                const std::int64_t columns = std::int64_t(bz1 - bz0) * ((n->box.hi[1] - 1) / kBlockY - n->box.lo[1] / kBlockY + 1);
+                const std::int64_t cut = threads == 1 ? 1 : std::clamp<std::int64_t>(columns / kColumnsPerShare, 1, std::min<std::int64_t>(bz1 - bz0, 4 * threads));
+                sweeps_.push_back(Sweep{n, a, std::int32_t(shares_.size()), std::int32_t(cut)});
+                for (std::int64_t k = 0; k < cut; ++k)
+                    shares_.push_back(Share{std::int32_t(sweeps_.size() - 1), std::int32_t(bz0 + (bz1 - bz0) * k / cut),
+                                            std::int32_t(bz0 + (bz1 - bz0) * (k + 1) / cut)});
+            }
+            if (scratch_.size() < shares_.size()) scratch_.resize(shares_.size());
+        }
+        if (sweeps_.empty()) break;  // every thread sees the same (after the single's barrier)
+#pragma omp for schedule(dynamic, 1)
+        for (std::size_t i = 0; i < shares_.size(); ++i) {
+            const Share& sh = shares_[i];
+            const Sweep& sw = sweeps_[std::size_t(sh.sweep)];
+            sweep_init(sw.node->box, sw.axis, scratch_[i]);
+            sweep_blocks(sw.node->box, sw.axis, scratch_[i], sh.bz_begin, sh.bz_end);
+        }
+#pragma omp for schedule(dynamic, 1)
+        for (std::size_t i = 0; i < sweeps_.size(); ++i) {
+            const Sweep& sw = sweeps_[i];
+            Scratch& s = scratch_[std::size_t(sw.first_share)];
+            for (std::int32_t k = 1; k < sw.shares; ++k) sweep_merge(scratch_[std::size_t(sw.first_share + k)], s, sw.axis);
+            sweep_slices(sw.node->box, sw.axis, s);
+            choose_children(sw.node, sw.axis, s, params);
+        }
+#pragma omp single
+        {
+            level_.clear();
+            for (const Sweep& sw : sweeps_)
+                for (TmpNode* child : sw.node->child)
+                    if (child) level_.push_back(child);
         }
     }
 }
@@ -468,20 +502,6 @@ void FastBuilder::choose_children(TmpNode* n, int a, Scratch& s, const TreeParam
     if (!choice.upper.empty()) n->child[1] = new_node(choice.upper);
 }
 
-void FastBuilder::sweep_parallel(const Box& b, int a) {
-    const std::int32_t first = b.lo[2] / kBlockZ, last = (b.hi[2] - 1) / kBlockZ + 1;
-    const int threads = int(std::min<std::int64_t>(rebuild_threads_, last - first));
-#pragma omp parallel num_threads(threads)
-    {
-        const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-        Scratch& s = scratch_[std::size_t(t)];
-        sweep_init(b, a, s);
-        sweep_blocks(b, a, s, first + (last - first) * t / nt, first + (last - first) * (t + 1) / nt);
-    }
-    for (int t = 1; t < threads; ++t) sweep_merge(scratch_[std::size_t(t)], scratch_[0], a);
-    sweep_slices(b, a, scratch_[0]);
-}
-
 std::int32_t FastBuilder::emit(const TmpNode* n, Tree& tree) const {
     const auto index = std::int32_t(tree.nodes.size());
     tree.nodes.push_back(Node{n->box, n->axis, n->split});
@@ -506,34 +526,14 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
     tree.occupied = c.occupied;
     cells_classified_ = c.mixed * kBlockX * kBlockY * kBlockZ;  // an upper bound at the grid's far border
     times_.classify = watch.lap();
-    times_.index = watch.lap();  // the bit grid and the block summaries are the index
+    times_.index = watch.lap();  // the bit grid is the index: nothing more to build
     if (tree.occupied == 0) {
         times_.split = watch.lap();
         return tree;
     }
     for (auto& a : arenas_) a.clear();
     TmpNode* top = new_node(c.root);
-    const std::int64_t v_root = c.root.volume();
-    if (rebuild_threads_ == 1) {
-        split_node(top, params, v_root);
-    } else {
-        // The root is the largest node: its sweep is spread over the
-        // threads; below it, subtrees are tasks.
-        const int a = split_axis(c.root);
-        if (!leaf_before_planes(c.root, a, v_root, params)) {
-            sweep_parallel(c.root, a);
-            choose_children(top, a, scratch_[0], params);
-        }
-        if (top->child[0] || top->child[1]) {
-#pragma omp parallel num_threads(rebuild_threads_)
-#pragma omp single
-            for (TmpNode* child : top->child)
-                if (child) {
-#pragma omp task firstprivate(child) default(shared)
-                    split_node(child, params, v_root);
-                }
-        }
-    }
+    split_levels(top, params, c.root.volume());
     emit(top, tree);
     times_.split = watch.lap();
     return tree;

@@ -73,6 +73,17 @@ private:
     template <class T>
     Classified classify(const TransferFunction& tf);
     void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
+    // Has block column `column` a non-zero block bx in [w0, w1]?
+    bool any_nonzero(std::int64_t column, std::int64_t w0, std::int64_t w1) const {
+        const std::uint64_t* mask = nonzero_.data() + column * column_words_;
+        for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
+            std::uint64_t bits = mask[m];
+            if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
+            if (m == (w1 >> 6)) bits &= ~std::uint64_t{0} >> (63 - (w1 & 63));
+            if (bits) return true;
+        }
+        return false;
+    }
     // fn(bx) for the non-zero blocks bx in [w0, w1] of a block column.
     template <class Fn>
     void for_each_nonzero(std::int64_t column, std::int64_t w0, std::int64_t w1, Fn&& fn) const {
@@ -92,14 +103,11 @@ private:
     void choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params);
 
     // Occupied rectangle of every slice of b along axis a, into s.slices.
-    void sweep(const Box& b, int a, Scratch& s) const;
     void sweep_init(const Box& b, int a, Scratch& s) const;
     void sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_begin, std::int32_t bz_end) const;
     void sweep_slices(const Box& b, int a, Scratch& s) const;
     static void sweep_merge(const Scratch& from, Scratch& into, int a);
-    // The root's sweep, spread over all threads (it is the largest node).
-    void sweep_parallel(const Box& b, int a);
-    void split_node(TmpNode* n, const TreeParams& params, std::int64_t v_root);
+    void split_levels(TmpNode* root, const TreeParams& params, std::int64_t v_root);
     TmpNode* new_node(const Box& b);
     std::int32_t emit(const TmpNode* n, Tree& tree) const;
 
@@ -113,6 +121,22 @@ private:
     std::vector<std::uint64_t> nonzero_;          // per block column (by, bz): bit bx = block not zero
     std::int64_t cells_classified_ = 0;
     int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
+    // The split's bookkeeping, level by level: the nodes of a level, the
+    // sweeps among them, and the shares (block layers) they are cut into;
+    // one scratch per share. Kept across builds, so a rebuild allocates
+    // little once warm.
+    struct Sweep {
+        TmpNode* node;
+        int axis;
+        std::int32_t first_share, shares;
+    };
+    struct Share {
+        std::int32_t sweep, bz_begin, bz_end;
+    };
+    static constexpr std::int64_t kColumnsPerShare = 256;  // block columns (4x4 rows) per share, about 10-30 us
+    std::vector<TmpNode*> level_;
+    std::vector<Sweep> sweeps_;
+    std::vector<Share> shares_;
     std::vector<Scratch> scratch_;
     std::vector<std::deque<TmpNode>> arenas_;
 };

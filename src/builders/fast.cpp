@@ -30,9 +30,9 @@ void FastBuilder::do_prepare() {
     blocks_ = {(grid_[0] + kBlockX - 1) / kBlockX, (grid_[1] + kBlockY - 1) / kBlockY,
                (grid_[2] + kBlockZ - 1) / kBlockZ};
     const std::int64_t nblocks = blocks_[0] * blocks_[1] * blocks_[2];
-    // Below about 2^17 voxels a rebuild takes tens of microseconds, and
-    // waking a second thread costs as much as it saves.
-    rebuild_threads_ = volume_->voxel_count() < (std::int64_t{1} << 17) ? 1 : threads_;
+    // Below about 2^18 voxels a classification takes tens of microseconds,
+    // and waking a second thread costs as much as it saves (measured).
+    rebuild_threads_ = volume_->voxel_count() < (std::int64_t{1} << 18) ? 1 : threads_;
     const std::size_t tsize = scalar_size(volume_->type());
     range_lo_.assign(std::size_t(nblocks) * tsize, std::byte{0});
     range_hi_.assign(std::size_t(nblocks) * tsize, std::byte{0});
@@ -426,7 +426,9 @@ FastBuilder::TmpNode* FastBuilder::new_node(const Box& b) {
 // whether a level holds one large node or many small ones. Within one
 // parallel region: three barriers a level, no fork or join.
 void FastBuilder::split_levels(TmpNode* root, const TreeParams& params, std::int64_t v_root) {
-    const int threads = rebuild_threads_;
+    // Levels of a small tree hold a few microseconds of work each, less than
+    // the barriers between them cost: below 2^20 cells in the root, one thread.
+    const int threads = v_root < (std::int64_t{1} << 20) ? 1 : rebuild_threads_;
     level_.assign(1, root);
 #pragma omp parallel num_threads(threads) if (threads > 1)
     while (true) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <bit>
 #include <climits>
+#include <cstring>
 
 #if defined(__SSE4_1__)
 #include <immintrin.h>
@@ -180,16 +181,37 @@ void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
 
 Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz,
                            std::int64_t& count) {
-    std::uint32_t x = 0, y = 0, z = 0;
-    for (int zz = 0; zz < kBlockZ; ++zz)
-        for (int yy = 0; yy < kBlockY; ++yy) {
-            const std::uint32_t word = block.rows[zz * kBlockY + yy];
-            count += std::popcount(word);
-            x |= word;
-            y |= word ? 1u << yy : 0u;
-            z |= word ? 1u << zz : 0u;
-        }
+    std::uint32_t x = 0, rows = 0;  // OR of the rows; bit 4 * zz + yy: row (yy, zz) non-empty
+#if defined(__AVX2__)
+    const auto* line = reinterpret_cast<const __m256i*>(block.rows);
+    const __m256i r0 = _mm256_load_si256(line), r1 = _mm256_load_si256(line + 1), zero = _mm256_setzero_si256();
+    const std::uint32_t empty = std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r0, zero)))) |
+                                std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r1, zero)))) << 8;
+    rows = ~empty & 0xffffu;
+    if (!rows) return kEmptyBox;
+    const __m256i v = _mm256_or_si256(r0, r1);
+    __m128i h = _mm_or_si128(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+    h = _mm_or_si128(h, _mm_shuffle_epi32(h, 0x4e));
+    h = _mm_or_si128(h, _mm_shuffle_epi32(h, 0xb1));
+    x = std::uint32_t(_mm_cvtsi128_si32(h));
+    std::uint64_t pairs[8];
+    std::memcpy(pairs, block.rows, sizeof pairs);
+    for (const std::uint64_t p : pairs) count += std::popcount(p);
+#else
+    for (int r = 0; r < kBlockY * kBlockZ; ++r) {
+        const std::uint32_t word = block.rows[r];
+        count += std::popcount(word);
+        x |= word;
+        rows |= word ? 1u << r : 0u;
+    }
     if (!x) return kEmptyBox;
+#endif
+    // y: the union of the four nibbles; z: which nibbles are non-zero.
+    const std::uint32_t y = (rows | rows >> 4 | rows >> 8 | rows >> 12) & 0xfu;
+    std::uint32_t z = rows | rows >> 1;
+    z = (z | z >> 2) & 0x1111u;
+    z = (z | z >> 3) & 0x0303u;
+    z = (z | z >> 6) & 0xfu;
     auto lo = [](std::uint32_t m) { return std::countr_zero(m); };
     auto hi = [](std::uint32_t m) { return 32 - std::countl_zero(m); };
     return Box{{std::int32_t(bx * kBlockX + lo(x)), std::int32_t(by * kBlockY + lo(y)), std::int32_t(bz * kBlockZ + lo(z))},

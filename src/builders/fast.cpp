@@ -141,23 +141,30 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = grid_[0] - (blocks_[0] - 1) * kBlockX;  // of the last block
-            for (std::int64_t z = z0; z < z1; ++z)
-                for (std::int64_t y = y0; y < y1; ++y) {
-                    const T* row = v + (z * d[1] + y) * d[0];
-                    BitBlock* out = bits_.data() + column * blocks_[0];
-                    const std::int64_t row_in_block = (z - z0) * kBlockY + (y - y0);
-                    for (const std::int32_t bx : mixed) {
-                        const T* r00 = row + std::int64_t(bx) * kBlockX;
-                        const int n = int(bx + 1 < blocks_[0] ? kBlockX : last_width);
-                        // A row's last block may read on into the next row
-                        // (its bits are masked), only not past the volume
-                        // (compared as distances: no pointer past its end).
-                        const T* r11 = r00 + d[0] * d[1] + d[0];
-                        out[bx].rows[row_in_block] = cell ? classify_cells32(bounds, simd, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
-                                                          v_end - r11 >= kBlockX + 1)
-                                       : classify_voxels32(bounds, simd, r00, n, v_end - r00 >= kBlockX);
+            BitBlock* out = bits_.data() + column * blocks_[0];
+            auto rows = [&](const auto& sb) {
+                for (std::int64_t z = z0; z < z1; ++z)
+                    for (std::int64_t y = y0; y < y1; ++y) {
+                        const T* row = v + (z * d[1] + y) * d[0];
+                        const std::int64_t row_in_block = (z - z0) * kBlockY + (y - y0);
+                        for (const std::int32_t bx : mixed) {
+                            const T* r00 = row + std::int64_t(bx) * kBlockX;
+                            const int n = int(bx + 1 < blocks_[0] ? kBlockX : last_width);
+                            // A row's last block may read on into the next row
+                            // (its bits are masked), only not past the volume
+                            // (compared as distances: no pointer past its end).
+                            const T* r11 = r00 + d[0] * d[1] + d[0];
+                            out[bx].rows[row_in_block] =
+                                cell ? classify_cells32(bounds, sb, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
+                                                        v_end - r11 >= kBlockX + 1)
+                                     : classify_voxels32(bounds, sb, r00, n, v_end - r00 >= kBlockX);
+                        }
                     }
-                }
+            };
+            if (bounds.lo.size() == 1)
+                rows(OneSimdBound<T>(simd));
+            else
+                rows(simd);
             // 3. Their counts and boxes, from the lines just written.
             for (const std::int32_t bx : mixed) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);

@@ -87,6 +87,16 @@ struct SimdBounds {
     }
 };
 
+// The usual case, one bound, held in registers: no loop, no size test, no
+// reload through the vectors of SimdBounds in the inner loops.
+template <class T>
+struct OneSimdBound {
+    using V = typename Vec<T>::type;
+    V lo, hi;
+    explicit OneSimdBound(const SimdBounds<T>& sb) : lo(sb.lo[0]), hi(sb.hi[0]) {}
+    std::uint32_t overlap_bits(V l, V h) const { return Vec<T>::bits((l <= hi) & (h >= lo)); }
+};
+
 #else
 
 // Without SIMD the scalar bounds serve as they are.
@@ -94,14 +104,18 @@ template <class T>
 struct SimdBounds {
     explicit SimdBounds(const VisibleBounds<T>&) {}
 };
+template <class T>
+struct OneSimdBound {
+    explicit OneSimdBound(const SimdBounds<T>&) {}
+};
 
 #endif
 
 // Bits of 32 voxels row[0..31] (n == 32) or the first n < 32 of them. With
 // `readable`, all 32 values may be read even if n < 32 (the row's last block
 // runs on into the next row); the bits past n are masked off either way.
-template <class T>
-inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* row, int n,
+template <class T, class SB>
+inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SB& sb, const T* row, int n,
                                        bool readable = false) {
 #ifdef KDSKIP_SIMD_ROWS
     using V = Vec<T>;
@@ -127,8 +141,8 @@ inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SimdBoun
 // Bits of 32 cells (n == 32) or the first n < 32: cell i spans voxels i and
 // i+1 of the four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1).
 // `readable`: 33 values of every row may be read even if n < 32.
-template <class T>
-inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SimdBounds<T>& sb, const T* r00,
+template <class T, class SB>
+inline std::uint32_t classify_cells32(const VisibleBounds<T>& b, const SB& sb, const T* r00,
                                       const T* r10, const T* r01, const T* r11, int n, bool readable = false) {
     const T* rows[4] = {r00, r10, r01, r11};
 #ifdef KDSKIP_SIMD_ROWS

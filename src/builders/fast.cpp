@@ -282,6 +282,16 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
     const std::uint32_t first_mask = ~0u << (x0 & 31), last_mask = ~0u >> (31 - ((x1 - 1) & 31));
     const bool need_y = a != 2, need_z = a != 1;
     const std::int64_t y_stride = b.extent(1) + 2 * kPad, z_stride = b.extent(2) + 2 * kPad;
+    // Everything the loops touch, in locals: the SIMD stores below may alias
+    // any memory, members and vector internals included, which would
+    // otherwise be reloaded after each one.
+    const std::uint64_t* const nonzero = nonzero_.data();
+    const std::int64_t column_words = column_words_, blocks_x = blocks_[0], blocks_y = blocks_[1];
+    const BitBlock* const bits = bits_.data();
+    std::uint32_t* const by_y = s.by_y.data();
+    std::uint32_t* const by_z = s.by_z.data();
+    std::int32_t* const lo_a = s.lo_a.data();
+    std::int32_t* const hi_a = s.hi_a.data();
     // Which of a block's rows (bit 4 * zz + yy) lie inside the node: the
     // product of its y rows and its z rows inside.
     auto rows_inside = [](std::int32_t first, std::int32_t lo, std::int32_t hi) {  // bits of rows first + 0..3 in [lo, hi)
@@ -294,18 +304,19 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
         std::uint32_t z_spread = 0;  // z_in with each bit widened to a nibble
         for (std::int32_t zz = 0; zz < kBlockZ; ++zz) z_spread |= (z_in >> zz & 1u) ? 0xfu << (4 * zz) : 0u;
         for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
-            const std::int64_t column_index = std::int64_t(bz) * blocks_[1] + by;
-            if (!any_nonzero(column_index, w0, w1)) continue;  // most columns of a sparse volume
+            const std::int64_t column_index = std::int64_t(bz) * blocks_y + by;
+            const std::uint64_t* const mask = nonzero + column_index * column_words;
+            if (!any_nonzero(mask, w0, w1)) continue;  // most columns of a sparse volume
             const std::uint32_t rows_in = z_spread & (rows_inside(by * kBlockY, b.lo[1], b.hi[1]) * 0x1111u);
             // Index of the block's first y (z) row in the scratch arrays; >= 1 thanks to the slack.
             const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
-            const BitBlock* column = bits_.data() + column_index * blocks_[0];
+            const BitBlock* column = bits + column_index * blocks_x;
             std::uint32_t column_rows = 0;  // non-empty rows of the column's blocks, masked
 #if defined(__AVX2__)
             __m256i in_lo, in_hi;
             lane_masks(rows_in, in_lo, in_hi);
 #endif
-            for_each_nonzero(column_index, w0, w1, [&](std::int64_t w) {
+            for_each_nonzero(mask, w0, w1, [&](std::int64_t w) {
                 std::uint32_t xmask = ~0u;
                 if (w == w0) xmask &= first_mask;
                 if (w == w1) xmask &= last_mask;
@@ -318,7 +329,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                 if (need_y) {
                     const __m256i v = _mm256_or_si256(r0, r1);
                     const __m128i y4 = _mm_or_si128(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-                    auto* dst = reinterpret_cast<__m128i*>(s.by_y.data() + wi * y_stride + y_at);
+                    auto* dst = reinterpret_cast<__m128i*>(by_y + wi * y_stride + y_at);
                     _mm_storeu_si128(dst, _mm_or_si128(_mm_loadu_si128(dst), y4));
                 }
                 if (need_z) {
@@ -330,7 +341,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                     const __m256i mixed = _mm256_blend_epi32(h0, h1, 0xcc);  // z0 z0 z2 z2 | z1 z1 z3 z3
                     const __m128i z4 = _mm256_castsi256_si128(
                         _mm256_permutevar8x32_epi32(mixed, _mm256_setr_epi32(0, 4, 2, 6, 0, 0, 0, 0)));
-                    auto* dst = reinterpret_cast<__m128i*>(s.by_z.data() + wi * z_stride + z_at);
+                    auto* dst = reinterpret_cast<__m128i*>(by_z + wi * z_stride + z_at);
                     _mm_storeu_si128(dst, _mm_or_si128(_mm_loadu_si128(dst), z4));
                 }
                 if (a != 0) {
@@ -345,8 +356,8 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                     for (std::int32_t yy = 0; yy < kBlockY; ++yy) {
                         const int r = zz * kBlockY + yy;
                         const std::uint32_t word = (rows_in >> r & 1u) ? column[w].rows[r] & xmask : 0u;
-                        if (need_y) s.by_y[std::size_t(wi * y_stride + y_at + yy)] |= word;
-                        if (need_z) s.by_z[std::size_t(wi * z_stride + z_at + zz)] |= word;
+                        if (need_y) by_y[std::size_t(wi * y_stride + y_at + yy)] |= word;
+                        if (need_z) by_z[std::size_t(wi * z_stride + z_at + zz)] |= word;
                         column_rows |= word ? 1u << r : 0u;
                     }
 #endif
@@ -360,16 +371,16 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                     g = (g | g >> 6) & 0xfu;
                     if (!g) continue;
                     const std::size_t i = std::size_t(y_at + yy);
-                    s.lo_a[i] = std::min(s.lo_a[i], bz * kBlockZ + std::countr_zero(g));
-                    s.hi_a[i] = std::max(s.hi_a[i], bz * kBlockZ + 32 - std::countl_zero(g));
+                    lo_a[i] = std::min(lo_a[i], bz * kBlockZ + std::countr_zero(g));
+                    hi_a[i] = std::max(hi_a[i], bz * kBlockZ + 32 - std::countl_zero(g));
                 }
             } else if (a == 2) {
                 for (std::int32_t zz = 0; zz < kBlockZ; ++zz) {
                     const std::uint32_t g = (column_rows >> (zz * kBlockY)) & 0xfu;
                     if (!g) continue;
                     const std::size_t i = std::size_t(z_at + zz);
-                    s.lo_a[i] = std::min(s.lo_a[i], by * kBlockY + std::countr_zero(g));
-                    s.hi_a[i] = std::max(s.hi_a[i], by * kBlockY + 32 - std::countl_zero(g));
+                    lo_a[i] = std::min(lo_a[i], by * kBlockY + std::countr_zero(g));
+                    hi_a[i] = std::max(hi_a[i], by * kBlockY + 32 - std::countl_zero(g));
                 }
             }
         }

@@ -73,9 +73,8 @@ private:
     template <class T>
     Classified classify(const TransferFunction& tf);
     void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
-    // Has block column `column` a non-zero block bx in [w0, w1]?
-    bool any_nonzero(std::int64_t column, std::int64_t w0, std::int64_t w1) const {
-        const std::uint64_t* mask = nonzero_.data() + column * column_words_;
+    // Has a block column with non-zero mask `mask` a non-zero block bx in [w0, w1]?
+    static bool any_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1) {
         for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
             std::uint64_t bits = mask[m];
             if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
@@ -86,8 +85,7 @@ private:
     }
     // fn(bx) for the non-zero blocks bx in [w0, w1] of a block column.
     template <class Fn>
-    void for_each_nonzero(std::int64_t column, std::int64_t w0, std::int64_t w1, Fn&& fn) const {
-        const std::uint64_t* mask = nonzero_.data() + column * column_words_;
+    static void for_each_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1, Fn&& fn) {
         for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
             std::uint64_t bits = mask[m];
             if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <atomic>
 #include <climits>
 #include <cstring>
 
@@ -42,6 +43,8 @@ void FastBuilder::do_prepare() {
     bits_.assign(std::size_t(nblocks), BitBlock{});
     column_words_ = (blocks_[0] + 63) / 64;
     nonzero_.assign(std::size_t(blocks_[1] * blocks_[2] * column_words_), 0);
+    layer_words_ = (blocks_[1] + 63) / 64;
+    live_columns_.assign(std::size_t(blocks_[2] * layer_words_), 0);
     dispatch_scalar(volume_->type(), [&](auto t) { prepare_ranges<decltype(t)>(); });
 }
 
@@ -137,7 +140,10 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                                              {std::int32_t(bx * kBlockX + n), std::int32_t(y1), std::int32_t(z1)}});
                 }
             }
-            if (mixed.empty()) return Classified{occupied, box, 0};
+            if (mixed.empty()) {
+                update_live(column);
+                return Classified{occupied, box, 0};
+            }
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = grid_[0] - (blocks_[0] - 1) * kBlockX;  // of the last block
@@ -172,6 +178,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                 set_nonzero(column, bx, true);
                 box = box_union(box, block_box(bits_[b], bx, by, bz, occupied));
             }
+            update_live(column);
             return Classified{occupied, box, std::int64_t(mixed.size())};
         },
         [](const Classified& a, const Classified& b) {
@@ -184,6 +191,24 @@ void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
     std::uint64_t& m = nonzero_[std::size_t(column * column_words_ + (bx >> 6))];
     const std::uint64_t bit = std::uint64_t{1} << (bx & 63);
     m = on ? (m | bit) : (m & ~bit);
+}
+
+// The column's bit in its layer's live mask, after its blocks were decided.
+// Columns of one layer go to different threads, so the shared word is
+// changed atomically (and only when the bit changes, which is rare once the
+// TF settles).
+void FastBuilder::update_live(std::int64_t column) {
+    const std::uint64_t* mask = nonzero_.data() + column * column_words_;
+    bool live = false;
+    for (std::int64_t m = 0; m < column_words_; ++m) live |= mask[m] != 0;
+    const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
+    std::atomic_ref<std::uint64_t> word(live_columns_[std::size_t(bz * layer_words_ + (by >> 6))]);
+    const std::uint64_t bit = std::uint64_t{1} << (by & 63);
+    if (((word.load(std::memory_order_relaxed) & bit) != 0) == live) return;
+    if (live)
+        word.fetch_or(bit, std::memory_order_relaxed);
+    else
+        word.fetch_and(~bit, std::memory_order_relaxed);
 }
 
 Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz,
@@ -286,7 +311,9 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
     // any memory, members and vector internals included, which would
     // otherwise be reloaded after each one.
     const std::uint64_t* const nonzero = nonzero_.data();
+    const std::uint64_t* const live = live_columns_.data();
     const std::int64_t column_words = column_words_, blocks_x = blocks_[0], blocks_y = blocks_[1];
+    const std::int64_t layer_words = layer_words_;
     const BitBlock* const bits = bits_.data();
     std::uint32_t* const by_y = s.by_y.data();
     std::uint32_t* const by_z = s.by_z.data();
@@ -303,10 +330,12 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
         const std::uint32_t z_in = rows_inside(bz * kBlockZ, b.lo[2], b.hi[2]);
         std::uint32_t z_spread = 0;  // z_in with each bit widened to a nibble
         for (std::int32_t zz = 0; zz < kBlockZ; ++zz) z_spread |= (z_in >> zz & 1u) ? 0xfu << (4 * zz) : 0u;
-        for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
+        // Only the layer's live columns (most columns of a sparse volume are not).
+        for_each_nonzero(live + std::int64_t(bz) * layer_words, b.lo[1] / kBlockY, (b.hi[1] - 1) / kBlockY, [&](std::int64_t by64) {
+            const auto by = std::int32_t(by64);
             const std::int64_t column_index = std::int64_t(bz) * blocks_y + by;
             const std::uint64_t* const mask = nonzero + column_index * column_words;
-            if (!any_nonzero(mask, w0, w1)) continue;  // most columns of a sparse volume
+            if (!any_nonzero(mask, w0, w1)) return;
             const std::uint32_t rows_in = z_spread & (rows_inside(by * kBlockY, b.lo[1], b.hi[1]) * 0x1111u);
             // Index of the block's first y (z) row in the scratch arrays; >= 1 thanks to the slack.
             const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
@@ -383,7 +412,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                     hi_a[i] = std::max(hi_a[i], by * kBlockY + 32 - std::countl_zero(g));
                 }
             }
-        }
+        });
     }
 }
 
@@ -616,7 +645,8 @@ double FastBuilder::read_pass_ms() const {
 
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
-           bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t);
+           bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t) +
+           live_columns_.capacity() * sizeof(std::uint64_t);
 }
 
 }  // namespace kdskip::detail

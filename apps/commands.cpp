@@ -80,13 +80,23 @@ int run_build(const BuildOptions& o) {
     const TransferFunction tf = o.input.transfer_function();
     const Volume volume = o.input.load();
 
+    std::optional<TransferFunction> other;
+    if (!o.alternate.empty()) {
+        const auto r = report::parse_alpha_range(o.alternate, "--alternate");
+        other = TransferFunction::alpha_range(r[0], r[1]);
+    }
+
     builder->prepare(volume, mode);
     Tree tree;
     std::vector<PhaseTimes> runs;
+    // With --alternate the rebuilds go other, tf, other, tf, ...: each one
+    // under a TF that differs from the one before it.
     for (int r = 0; r < o.repeat; ++r) {
-        tree = builder->build(tf, params);
+        const bool use_other = other && r % 2 == 0;
+        tree = builder->build(use_other ? *other : tf, params);
         runs.push_back(builder->last_times());
     }
+    if (other && o.repeat % 2 == 1) tree = builder->build(tf, params);  // the TF's tree, untimed
     const PhaseTimes t = report::median_times(runs);
     // The memory floor of the fast builder's classification, measured the
     // same way (median over --repeat).
@@ -120,6 +130,7 @@ int run_build(const BuildOptions& o) {
     report::add_tree(out, tree);
     out["timings_ms"] = report::timings_json(t);
     out["memory_bytes"] = {{"aux", builder->aux_bytes()}};
+    if (other) out["alternate"] = o.alternate;
     if (read_pass) {
         out["read_pass_ms"] = *read_pass;
         out["cells_classified"] = classified;

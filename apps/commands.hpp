@@ -35,6 +35,7 @@ struct BuildOptions {
     int dl = 4, leaf_div = 10, gain_div = 20, repeat = 1;
     bool json = false;
     bool read_pass = false;  // fast builder: also time a plain read of the voxels it classified
+    std::string alternate;   // --alternate LO:HI: every other rebuild under this alpha range
 };
 
 int run_build(const BuildOptions& options);

@@ -38,6 +38,10 @@ int main(int argc, char** argv) {
     b->add_option("--gain-div", build.gain_div, "gain divisor Dgain (default 20)");
     b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians");
     b->add_flag("--json", build.json, "print one JSON object");
+    b->add_option("--alternate", build.alternate,
+                  "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF change "
+                  "(a TF being dragged); the tree reported is the TF's")
+        ->type_name("LO:HI");
     b->add_flag("--read-pass", build.read_pass,
                 "fast builder: also time one plain read of the voxels it classified (the memory floor)");
 

@@ -81,6 +81,41 @@ TEST(Builders, MatchReferenceOnWideAndTallVolumes) {
     }
 }
 
+// The fast builder keeps its bits and block states from one build to the
+// next: prepared once, it must follow a TF dragged back and forth -- blocks
+// turning empty, full and mixed again -- on volumes large enough for its
+// parallel classification and its level-parallel split (over 2^20 cells in
+// the root), and agree with the reference after every step.
+TEST(Builders, FastFollowsAChangingTransferFunction) {
+    std::mt19937 rng(314);
+    struct Case {
+        Volume vol;
+        double lo, hi;
+    };
+    std::vector<Case> cases;
+    cases.push_back({procedural::sparse_blobs({150, 120, 90}, 12, 5), 0, 255});
+    cases.push_back({procedural::random({136, 100, 88}, ScalarType::Int16, 0.2, -1000, 1000, 0, 77), -1000, 1000});
+    if (!quick()) cases.push_back({procedural::random({70, 64, 60}, ScalarType::Float32, 0.3, 0, 1, 0, 78, 0.01), 0, 1});
+    for (const Case& c : cases)
+        for (Mode mode : {Mode::Voxel, Mode::Cell})
+            for (int threads : {1, 2}) {
+                auto fast = make_builder("fast", threads);
+                fast->prepare(c.vol, mode);
+                const double span = c.hi - c.lo;
+                std::vector<TransferFunction> tfs = {
+                    TransferFunction::alpha_range(c.lo + 0.3 * span, c.hi), TransferFunction::alpha_range(c.lo + 0.32 * span, c.hi),
+                    TransferFunction::alpha_range(c.hi + 1, c.hi + 2),  // nothing visible
+                    TransferFunction::alpha_range(c.lo - 1, c.hi + 1),  // everything
+                    TransferFunction::alpha_range(c.lo + 0.3 * span, c.hi), TransferFunction::alpha_range(c.lo, c.lo + 0.1 * span)};
+                for (int k = 0; k < (quick() ? 2 : 4); ++k) tfs.push_back(testing::random_tf(rng, c.lo, c.hi));
+                for (std::size_t i = 0; i < tfs.size(); ++i) {
+                    const Tree expected = reference::build(c.vol, tfs[i], mode, TreeParams{});
+                    ASSERT_EQ(fast->build(tfs[i], TreeParams{}), expected)
+                        << scalar_name(c.vol.type()) << " " << mode_name(mode) << ", " << threads << " threads, TF step " << i;
+                }
+            }
+}
+
 // Issue 3's memory bound: at most 0.25 bytes per voxel plus a small
 // per-block overhead, for every scalar type and both modes.
 TEST(Builders, FastAuxiliaryMemoryStaysUnderAQuarterBytePerVoxel) {

@@ -71,6 +71,28 @@ TEST_F(Cli, BuildJsonFollowsTheContractAndEqualsTheReference) {
         }
 }
 
+// --alternate: rebuilds alternate between two TFs (each one after a TF
+// change), and the tree printed is still the TF's own.
+TEST_F(Cli, BuildAlternateReportsTheTfsTree) {
+    for (const char* repeat : {"4", "5"}) {
+        CliRun plain = run_cli("build " + volume_ + " --alpha-range 40:255 --json --repeat 1");
+        CliRun alt = run_cli("build " + volume_ + " --alpha-range 40:255 --alternate 90:255 --json --repeat " + repeat);
+        ASSERT_EQ(plain.status, 0) << plain.err;
+        ASSERT_EQ(alt.status, 0) << alt.err;
+        const auto p = nlohmann::json::parse(plain.out), a = nlohmann::json::parse(alt.out);
+        EXPECT_EQ(a["nodes"], p["nodes"]) << "repeat " << repeat;
+        EXPECT_EQ(a["occupied"], p["occupied"]);
+        EXPECT_EQ(a["alternate"], "90:255");
+        const auto other = load_volume(volume_);
+        EXPECT_NE(reference::build(other, TransferFunction::alpha_range(90, 255), Mode::Voxel, {}).occupied,
+                  p["occupied"].get<std::int64_t>())
+            << "the alternate TF must see another set for this test to mean anything";
+    }
+    CliRun bad = run_cli("build " + volume_ + " --alpha-range 40:255 --alternate 9:x");
+    EXPECT_EQ(bad.status, 2);
+    EXPECT_NE(bad.err.find("--alternate"), std::string::npos) << bad.err;
+}
+
 TEST_F(Cli, BuildWithParaViewPresetAndHumanSummary) {
     auto tf = write("ramp.json", R"([{"Name": "ramp", "Points": [30, 0, 0.5, 0, 200, 1, 0.5, 0]}])");
     CliRun r = run_cli("build " + volume_ + " --tf " + tf);

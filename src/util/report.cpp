@@ -64,12 +64,12 @@ double parse_number(const std::string& s, const std::string& what) {
 
 }  // namespace
 
-std::array<double, 2> parse_alpha_range(const std::string& text) {
+std::array<double, 2> parse_alpha_range(const std::string& text, const std::string& option) {
     auto colon = text.find(':');
-    if (colon == std::string::npos) throw Error("--alpha-range: expected LO:HI, got \"" + text + "\"");
-    double lo = parse_number(text.substr(0, colon), "--alpha-range");
-    double hi = parse_number(text.substr(colon + 1), "--alpha-range");
-    if (lo > hi) throw Error("--alpha-range: LO must not exceed HI in \"" + text + "\"");
+    if (colon == std::string::npos) throw Error(option + ": expected LO:HI, got \"" + text + "\"");
+    double lo = parse_number(text.substr(0, colon), option);
+    double hi = parse_number(text.substr(colon + 1), option);
+    if (lo > hi) throw Error(option + ": LO must not exceed HI in \"" + text + "\"");
     return {lo, hi};
 }
 

@@ -19,7 +19,7 @@ double median(std::vector<double> v);
 PhaseTimes median_times(const std::vector<PhaseTimes>& runs);
 
 // "LO:HI" -> {lo, hi}; throws kdskip::Error with a clear message.
-std::array<double, 2> parse_alpha_range(const std::string& text);
+std::array<double, 2> parse_alpha_range(const std::string& text, const std::string& option = "--alpha-range");
 // "X,Y,Z" -> dims; throws kdskip::Error.
 Dims parse_dims(const std::string& text);
 

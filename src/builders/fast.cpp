@@ -499,7 +499,18 @@ void FastBuilder::split_levels(TmpNode* root, const TreeParams& params, std::int
     // the barriers between them cost: below 2^20 cells in the root, one thread.
     const int threads = v_root < (std::int64_t{1} << 20) ? 1 : rebuild_threads_;
     level_.assign(1, root);
-#pragma omp parallel num_threads(threads) if (threads > 1)
+    // One thread runs the same code outside any parallel region (its
+    // worksharing constructs then bind to a team of one): a parallel region
+    // of one thread still costs a futex call or two in libgomp.
+    if (threads > 1) {
+#pragma omp parallel num_threads(threads)
+        split_level_loop(threads, params, v_root);
+    } else {
+        split_level_loop(1, params, v_root);
+    }
+}
+
+void FastBuilder::split_level_loop(int threads, const TreeParams& params, std::int64_t v_root) {
     while (true) {
 #pragma omp single
         {

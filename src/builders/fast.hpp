@@ -107,6 +107,7 @@ private:
     void sweep_slices(const Box& b, int a, Scratch& s) const;
     static void sweep_merge(const Scratch& from, Scratch& into, int a);
     void split_levels(TmpNode* root, const TreeParams& params, std::int64_t v_root);
+    void split_level_loop(int threads, const TreeParams& params, std::int64_t v_root);  // run by each thread
     TmpNode* new_node(const Box& b);
     std::int32_t emit(const TmpNode* n, Tree& tree) const;
 

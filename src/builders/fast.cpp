@@ -21,6 +21,10 @@ namespace kdskip::detail {
 
 namespace {
 
+// The empty box of the sweep: the identity of min / max unions (empty() is
+// true for it, its volume 0, as for kEmptyBox).
+constexpr Box kNoCells{{INT_MAX, INT_MAX, INT_MAX}, {INT_MIN, INT_MIN, INT_MIN}};
+
 enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
 
 }  // namespace
@@ -421,7 +425,7 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
     const std::int64_t w0 = x0 >> 5, nw = ((b.hi[0] - 1) >> 5) - w0 + 1;
     const std::int32_t ny = b.extent(1), nz = b.extent(2);
     const std::int32_t len = b.extent(a);
-    s.slices.assign(std::size_t(len), kEmptyBox);
+    s.slices.assign(std::size_t(len), kNoCells);
     // x extent of one OR-ed row of words (word k at words[k * stride]), or
     // false if empty.
     auto x_extent = [&](const std::uint32_t* words, std::int64_t stride, std::int32_t& xl, std::int32_t& xh) {
@@ -561,17 +565,24 @@ void FastBuilder::split_level_loop(int threads, const TreeParams& params, std::i
 void FastBuilder::choose_children(TmpNode* n, int a, Scratch& s, const TreeParams& params) {
     const Box& b = n->box;
     const std::int32_t len = b.extent(a), planes = len / params.dl;
-    s.lower.assign(std::size_t(std::max(planes, 1)), kEmptyBox);
-    s.upper.assign(std::size_t(std::max(planes, 1)), kEmptyBox);
-    Box acc = kEmptyBox;
+    s.lower.assign(std::size_t(std::max(planes, 1)), kNoCells);
+    s.upper.assign(std::size_t(std::max(planes, 1)), kNoCells);
+    // Empty slices are kNoCells, so a union is six min/max, no tests.
+    auto grow = [](Box& acc, const Box& x) {
+        for (int i = 0; i < 3; ++i) {
+            acc.lo[i] = std::min(acc.lo[i], x.lo[i]);
+            acc.hi[i] = std::max(acc.hi[i], x.hi[i]);
+        }
+    };
+    Box acc = kNoCells;
     for (std::int32_t k = 1; k < planes; ++k) {
-        for (std::int32_t i = (k - 1) * params.dl; i < k * params.dl; ++i) acc = box_union(acc, s.slices[std::size_t(i)]);
+        for (std::int32_t i = (k - 1) * params.dl; i < k * params.dl; ++i) grow(acc, s.slices[std::size_t(i)]);
         s.lower[std::size_t(k)] = acc;
     }
-    acc = kEmptyBox;
+    acc = kNoCells;
     std::int32_t i = len - 1;
     for (std::int32_t k = planes - 1; k >= 1; --k) {
-        for (; i >= k * params.dl; --i) acc = box_union(acc, s.slices[std::size_t(i)]);
+        for (; i >= k * params.dl; --i) grow(acc, s.slices[std::size_t(i)]);
         s.upper[std::size_t(k)] = acc;
     }
     const PlaneChoice choice = choose_plane(b, a, params, [&](std::int32_t k, std::int32_t) {

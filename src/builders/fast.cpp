@@ -632,6 +632,30 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
     return tree;
 }
 
+namespace {
+
+// The read pass's work per row segment: the least a pass over those values
+// can do (their maximum, compared once), with the classification's loads.
+template <class T>
+std::int64_t read_max(const T* p, int n) {
+#ifdef KDSKIP_SIMD_ROWS
+    if (n >= 32) {
+        using V = Vec<T>;
+        auto m = V::load(p);
+        for (int j = V::lanes; j < 32; j += V::lanes) {
+            const auto x = V::load(p + j);
+            m = x > m ? x : m;
+        }
+        return std::int64_t(V::bits(m != V::splat(T(0))) != 0 || p[n - 1] != T(0));
+    }
+#endif
+    T r = p[0];
+    for (int i = 1; i < n; ++i) r = p[i] > r ? p[i] : r;
+    return std::int64_t(r != T(0));
+}
+
+}  // namespace
+
 double FastBuilder::read_pass_ms() const {
     Stopwatch watch;
     const std::int64_t overlap = mode_ == Mode::Cell ? 1 : 0;
@@ -644,17 +668,21 @@ double FastBuilder::read_pass_ms() const {
             [&](std::int64_t column) {
                 const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
                 std::int64_t acc = 0;
-                for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
-                    if (state_[std::size_t(column * blocks_[0] + bx)] != kMixed) continue;
-                    const std::int64_t x0 = bx * kBlockX, x1 = std::min(d[0], x0 + kBlockX + overlap);
-                    for (std::int64_t z = bz * kBlockZ; z < std::min(d[2], (bz + 1) * kBlockZ + overlap); ++z)
-                        for (std::int64_t y = by * kBlockY; y < std::min(d[1], (by + 1) * kBlockY + overlap); ++y) {
-                            const T* row = v + (z * d[1] + y) * d[0];
-                            T m = row[x0];
-                            for (std::int64_t x = x0 + 1; x < x1; ++x) m = row[x] > m ? row[x] : m;
-                            acc += std::int64_t(m != T(0));
+                // The classification's order: rows, then the mixed blocks of a row.
+                thread_local std::vector<std::int32_t> mixed_list;
+                auto& mixed = mixed_list;
+                mixed.clear();
+                for (std::int64_t bx = 0; bx < blocks_[0]; ++bx)
+                    if (state_[std::size_t(column * blocks_[0] + bx)] == kMixed) mixed.push_back(std::int32_t(bx));
+                if (mixed.empty()) return acc;
+                for (std::int64_t z = bz * kBlockZ; z < std::min(d[2], (bz + 1) * kBlockZ + overlap); ++z)
+                    for (std::int64_t y = by * kBlockY; y < std::min(d[1], (by + 1) * kBlockY + overlap); ++y) {
+                        const T* row = v + (z * d[1] + y) * d[0];
+                        for (const std::int32_t bx : mixed) {
+                            const std::int64_t x0 = bx * kBlockX, x1 = std::min(d[0], x0 + kBlockX + overlap);
+                            acc += read_max(row + x0, int(x1 - x0));
                         }
-                }
+                    }
                 return acc;
             },
             [](std::int64_t a, std::int64_t b) { return a + b; }, par::grain_for(blocks_[1] * blocks_[2], rebuild_threads_));

@@ -43,6 +43,8 @@ void FastBuilder::do_prepare() {
     range_lo_.assign(std::size_t(nblocks) * tsize, std::byte{0});
     range_hi_.assign(std::size_t(nblocks) * tsize, std::byte{0});
     has_nan_.assign(std::size_t(nblocks), 0);
+    column_lo_.assign(std::size_t(blocks_[1] * blocks_[2]) * tsize, std::byte{0});
+    column_hi_.assign(std::size_t(blocks_[1] * blocks_[2]) * tsize, std::byte{0});
     state_.assign(std::size_t(nblocks), kZero);
     bits_.assign(std::size_t(nblocks), BitBlock{});
     column_words_ = (blocks_[0] + 63) / 64;
@@ -88,6 +90,13 @@ void FastBuilder::prepare_ranges() {
                     has_nan_[std::size_t(first + bx)] |= nan;
                 }
             }
+        T cl = range_init_lo<T>(), ch = range_init_hi<T>();
+        for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
+            cl = std::min(cl, lo[first + bx]);
+            ch = std::max(ch, hi[first + bx]);
+        }
+        reinterpret_cast<T*>(column_lo_.data())[column] = cl;
+        reinterpret_cast<T*>(column_hi_.data())[column] = ch;
         },
         par::grain_for(blocks_[1] * blocks_[2], threads_));
 }
@@ -104,6 +113,8 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
     const Dims& d = volume_->dims();
     const T* lo = reinterpret_cast<const T*>(range_lo_.data());
     const T* hi = reinterpret_cast<const T*>(range_hi_.data());
+    const T* column_lo = reinterpret_cast<const T*>(column_lo_.data());
+    const T* column_hi = reinterpret_cast<const T*>(column_hi_.data());
     const bool cell = mode_ == Mode::Cell;
     return par::parallel_reduce<Classified>(
         0, blocks_[1] * blocks_[2], rebuild_threads_, Classified{},
@@ -111,6 +122,9 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
             const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
             const std::int64_t y0 = by * kBlockY, y1 = std::min(grid_[1], y0 + kBlockY);
             const std::int64_t z0 = bz * kBlockZ, z1 = std::min(grid_[2], z0 + kBlockZ);
+            // A column none of whose values is visible, and whose blocks are
+            // all zero already: nothing to read or write.
+            if (!bounds.overlaps(column_lo[column], column_hi[column]) && !is_live(column)) return Classified{};
             std::int64_t occupied = 0;
             Box box = kEmptyBox;
             // 1. Decide every block of the column; zero and full blocks are
@@ -695,6 +709,7 @@ double FastBuilder::read_pass_ms() const {
 
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
+           column_lo_.capacity() + column_hi_.capacity() +
            bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t) +
            live_columns_.capacity() * sizeof(std::uint64_t);
 }

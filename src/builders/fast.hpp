@@ -74,6 +74,10 @@ private:
     Classified classify(const TransferFunction& tf);
     void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
     void update_live(std::int64_t column);
+    bool is_live(std::int64_t column) const {
+        const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
+        return live_columns_[std::size_t(bz * layer_words_ + (by >> 6))] >> (by & 63) & 1u;
+    }
     // Has a block column with non-zero mask `mask` a non-zero block bx in [w0, w1]?
     static bool any_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1) {
         for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
@@ -115,6 +119,7 @@ private:
     std::array<std::int64_t, 3> blocks_{0, 0, 0};
     std::vector<std::byte> range_lo_, range_hi_;  // per block, the volume's type
     std::vector<std::uint8_t> has_nan_;           // per block
+    std::vector<std::byte> column_lo_, column_hi_;  // per block column, the volume's type: its blocks' range
     std::vector<std::uint8_t> state_;             // per block: what its bits hold now
     std::vector<BitBlock> bits_;                  // 1 bit per cell, per block (index column * blocks_[0] + bx)
     std::int64_t column_words_ = 0;               // 64-bit words per block column mask

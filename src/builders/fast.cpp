@@ -29,7 +29,8 @@ enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
 
 }  // namespace
 
-FastBuilder::FastBuilder(int threads) : Builder(threads), arenas_(std::size_t(threads)) {}
+FastBuilder::FastBuilder(int threads)
+    : Builder(threads), mixed_lists_(std::size_t(threads)), arenas_(std::size_t(threads)) {}
 
 void FastBuilder::do_prepare() {
     grid_ = grid_dims(volume_->dims(), mode_);
@@ -47,6 +48,7 @@ void FastBuilder::do_prepare() {
     column_hi_.assign(std::size_t(blocks_[1] * blocks_[2]) * tsize, std::byte{0});
     state_.assign(std::size_t(nblocks), kZero);
     bits_.assign(std::size_t(nblocks), BitBlock{});
+    for (auto& list : mixed_lists_) list.reserve(std::size_t(blocks_[0]));
     column_words_ = (blocks_[0] + 63) / 64;
     nonzero_.assign(std::size_t(blocks_[1] * blocks_[2] * column_words_), 0);
     layer_words_ = (blocks_[1] + 63) / 64;
@@ -129,8 +131,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
             Box box = kEmptyBox;
             // 1. Decide every block of the column; zero and full blocks are
             //    written at once (unless their bits are right already).
-            thread_local std::vector<std::int32_t> mixed_list;
-            auto& mixed = mixed_list;
+            auto& mixed = mixed_lists_[std::size_t(omp_get_thread_num())];
             mixed.clear();
             for (std::int64_t bx = 0; bx < blocks_[0]; ++bx) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);
@@ -192,8 +193,10 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
             // 3. Their counts and boxes, from the lines just written.
             for (const std::int32_t bx : mixed) {
                 const std::size_t b = std::size_t(column * blocks_[0] + bx);
-                state_[b] = kMixed;
-                set_nonzero(column, bx, true);
+                if (state_[b] != kMixed) {
+                    state_[b] = kMixed;
+                    set_nonzero(column, bx, true);
+                }
                 box = box_union(box, block_box(bits_[b], bx, by, bz, occupied));
             }
             update_live(column);
@@ -683,8 +686,7 @@ double FastBuilder::read_pass_ms() const {
                 const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
                 std::int64_t acc = 0;
                 // The classification's order: rows, then the mixed blocks of a row.
-                thread_local std::vector<std::int32_t> mixed_list;
-                auto& mixed = mixed_list;
+                auto& mixed = mixed_lists_[std::size_t(omp_get_thread_num())];
                 mixed.clear();
                 for (std::int64_t bx = 0; bx < blocks_[0]; ++bx)
                     if (state_[std::size_t(column * blocks_[0] + bx)] == kMixed) mixed.push_back(std::int32_t(bx));

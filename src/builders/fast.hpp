@@ -145,6 +145,7 @@ private:
     std::vector<Sweep> sweeps_;
     std::vector<Share> shares_;
     std::vector<Scratch> scratch_;
+    mutable std::vector<std::vector<std::int32_t>> mixed_lists_;  // per thread: a column's mixed blocks (scratch)
     std::vector<std::deque<TmpNode>> arenas_;
 };
 

@@ -544,28 +544,43 @@ void FastBuilder::split_level_loop(int threads, const TreeParams& params, std::i
                 const std::int32_t bz0 = n->box.lo[2] / kBlockZ, bz1 = (n->box.hi[2] - 1) / kBlockZ + 1;
                 const std::int64_t columns = std::int64_t(bz1 - bz0) * ((n->box.hi[1] - 1) / kBlockY - n->box.lo[1] / kBlockY + 1);
                 const std::int64_t cut = threads == 1 ? 1 : std::clamp<std::int64_t>(columns / kColumnsPerShare, 1, std::min<std::int64_t>(bz1 - bz0, 4 * threads));
-                sweeps_.push_back(Sweep{n, a, std::int32_t(shares_.size()), std::int32_t(cut)});
+                sweeps_.push_back(Sweep{n, a});
                 for (std::int64_t k = 0; k < cut; ++k)
                     shares_.push_back(Share{std::int32_t(sweeps_.size() - 1), std::int32_t(bz0 + (bz1 - bz0) * k / cut),
                                             std::int32_t(bz0 + (bz1 - bz0) * (k + 1) / cut)});
             }
-            if (scratch_.size() < shares_.size()) scratch_.resize(shares_.size());
+            // One scratch per (sweep, thread): a thread accumulates all its
+            // shares of a sweep into one, so a sweep merges at most `threads`.
+            const std::size_t slots = sweeps_.size() * std::size_t(threads);
+            if (scratch_.size() < slots) scratch_.resize(slots);
+            scratch_used_.assign(slots, 0);
         }
         if (sweeps_.empty()) break;  // every thread sees the same (after the single's barrier)
 #pragma omp for schedule(dynamic, 1)
         for (std::size_t i = 0; i < shares_.size(); ++i) {
             const Share& sh = shares_[i];
             const Sweep& sw = sweeps_[std::size_t(sh.sweep)];
-            sweep_init(sw.node->box, sw.axis, scratch_[i]);
-            sweep_blocks(sw.node->box, sw.axis, scratch_[i], sh.bz_begin, sh.bz_end);
+            const std::size_t slot = std::size_t(sh.sweep) * std::size_t(threads) + std::size_t(omp_get_thread_num());
+            if (!scratch_used_[slot]) {
+                sweep_init(sw.node->box, sw.axis, scratch_[slot]);
+                scratch_used_[slot] = 1;
+            }
+            sweep_blocks(sw.node->box, sw.axis, scratch_[slot], sh.bz_begin, sh.bz_end);
         }
 #pragma omp for schedule(dynamic, 1)
         for (std::size_t i = 0; i < sweeps_.size(); ++i) {
             const Sweep& sw = sweeps_[i];
-            Scratch& s = scratch_[std::size_t(sw.first_share)];
-            for (std::int32_t k = 1; k < sw.shares; ++k) sweep_merge(scratch_[std::size_t(sw.first_share + k)], s, sw.axis);
-            sweep_slices(sw.node->box, sw.axis, s);
-            choose_children(sw.node, sw.axis, s, params);
+            Scratch* s = nullptr;  // the first slot used; the others merged into it
+            for (std::size_t t = 0; t < std::size_t(threads); ++t) {
+                const std::size_t slot = i * std::size_t(threads) + t;
+                if (!scratch_used_[slot]) continue;
+                if (s)
+                    sweep_merge(scratch_[slot], *s, sw.axis);
+                else
+                    s = &scratch_[slot];
+            }
+            sweep_slices(sw.node->box, sw.axis, *s);
+            choose_children(sw.node, sw.axis, *s, params);
         }
 #pragma omp single
         {

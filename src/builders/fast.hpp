@@ -129,13 +129,11 @@ private:
     std::int64_t cells_classified_ = 0;
     int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
     // The split's bookkeeping, level by level: the nodes of a level, the
-    // sweeps among them, and the shares (block layers) they are cut into;
-    // one scratch per share. Kept across builds, so a rebuild allocates
+    // sweeps among them, and the shares (block layers) they are cut into. Kept across builds, so a rebuild allocates
     // little once warm.
     struct Sweep {
         TmpNode* node;
         int axis;
-        std::int32_t first_share, shares;
     };
     struct Share {
         std::int32_t sweep, bz_begin, bz_end;
@@ -144,7 +142,8 @@ private:
     std::vector<TmpNode*> level_;
     std::vector<Sweep> sweeps_;
     std::vector<Share> shares_;
-    std::vector<Scratch> scratch_;
+    std::vector<Scratch> scratch_;          // per (sweep, thread) of a level
+    std::vector<std::uint8_t> scratch_used_;  // which of them a thread began this level
     mutable std::vector<std::vector<std::int32_t>> mixed_lists_;  // per thread: a column's mixed blocks (scratch)
     std::vector<std::deque<TmpNode>> arenas_;
 };

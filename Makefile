@@ -1,9 +1,10 @@
 # kdskip: the two commands of the README, and the steps they are made of.
 BUILD      ?= build
 ASAN_BUILD ?= build-asan
+PORTABLE_BUILD ?= build-portable
 JOBS       ?= $(shell nproc)
 
-.PHONY: deps build demo test test-release test-asan test-python clean bench
+.PHONY: deps build demo test test-release test-asan test-portable test-python clean bench
 
 deps:
 	@scripts/install-deps.sh
@@ -17,8 +18,10 @@ demo: build
 	$(BUILD)/kdskip demo
 
 # Every test in the release build, then the unit tests again under
-# AddressSanitizer + UndefinedBehaviorSanitizer (largest cases trimmed).
-test: test-release test-asan test-python
+# AddressSanitizer + UndefinedBehaviorSanitizer (largest cases trimmed), and
+# once more built for plain x86-64 (no AVX2), so that the scalar fallbacks of
+# the SIMD kernels are tested too.
+test: test-release test-asan test-portable test-python
 
 test-release: build
 	ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure
@@ -27,6 +30,11 @@ test-asan: deps
 	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKDSKIP_SANITIZE=ON -DKDSKIP_BENCH=OFF >/dev/null
 	@cmake --build $(ASAN_BUILD) -j$(JOBS)
 	KDSKIP_TEST_QUICK=1 ctest --test-dir $(ASAN_BUILD) -j$(JOBS) --output-on-failure
+
+test-portable: deps
+	@cmake -S . -B $(PORTABLE_BUILD) -DCMAKE_BUILD_TYPE=Release -DKDSKIP_ARCH= -DKDSKIP_BENCH=OFF >/dev/null
+	@cmake --build $(PORTABLE_BUILD) -j$(JOBS)
+	KDSKIP_TEST_QUICK=1 ctest --test-dir $(PORTABLE_BUILD) -j$(JOBS) --output-on-failure
 
 # The Python package: `pip install .` into a virtual environment (made if
 # missing), then pytest, comparing with the release CLI. The CMake build dir
@@ -46,4 +54,4 @@ bench: build
 	BUILD=$(BUILD) bench/run_study.sh
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(PORTABLE_BUILD) $(PY_BUILD)

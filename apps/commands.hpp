@@ -64,6 +64,14 @@ struct ResampleOptions {
 };
 int run_resample(const ResampleOptions& options);
 
+// `kdskip chart SPEC.json --out PNG`: a stacked-bar chart from a JSON
+// description, for scripts that make their own reports (bench/fast_targets.sh).
+struct ChartOptions {
+    std::string spec, out;
+    bool force = false;
+};
+int run_chart(const ChartOptions& options);
+
 // `kdskip render` (apps/render_command.cpp): a ray-cast PNG of a volume.
 struct RenderOptions {
     InputOptions input;

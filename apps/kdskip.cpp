@@ -81,6 +81,13 @@ int main(int argc, char** argv) {
     bn->add_flag("--force", bench.force, "overwrite existing files in --out");
     bn->add_option("--merge", bench.merge, "report on earlier `bench --json` outputs instead of running");
 
+    kdskip::cli::ChartOptions chart;
+    auto* ch = app.add_subcommand("chart", "draw a stacked-bar PNG from a JSON description (for report scripts)");
+    ch->add_option("spec", chart.spec, "JSON: title, y_label, series, groups of bars with one segment per series")
+        ->required();
+    ch->add_option("--out", chart.out, "PNG to write")->required();
+    ch->add_flag("--force", chart.force, "overwrite --out if it exists");
+
     kdskip::cli::ResampleOptions resample;
     auto* rs = app.add_subcommand("resample", "trilinear resampling to new dims (synthetic volumes for benchmarks)");
     rs->add_option("in", resample.in, "volume file")->required();
@@ -107,6 +114,7 @@ int main(int argc, char** argv) {
         if (r->parsed()) return kdskip::cli::run_render(render);
         if (bn->parsed()) return kdskip::cli::run_bench(bench);
         if (rs->parsed()) return kdskip::cli::run_resample(resample);
+        if (ch->parsed()) return kdskip::cli::run_chart(chart);
     } catch (const kdskip::Error& e) {
         std::fprintf(stderr, "kdskip: error: %s\n", e.what());
         return 2;

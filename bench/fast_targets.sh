@@ -40,9 +40,9 @@ big="$CACHE/synthetic-bonsai_1024x1024x1024_uint8.raw"
 "$KD" build "$big" --alpha-range 40:255 --repeat 11 --read-pass --json > "$tmp/big_fast.json"
 "$KD" build "$big" --alpha-range 40:255 --builder ser --repeat 3 --json > "$tmp/big_ser.json"
 
-python3 - "$tmp" "$OUT" <<'PY'
+python3 - "$tmp" "$OUT" "$KD" <<'PY'
 import glob, json, os, platform, subprocess, sys
-tmp, out = sys.argv[1], sys.argv[2]
+tmp, out, kd = sys.argv[1], sys.argv[2], sys.argv[3]
 rows = []
 for path in sorted(glob.glob(os.path.join(tmp, "*.json"))):
     if os.path.basename(path).startswith("big_"):
@@ -72,6 +72,22 @@ with open(out, "w") as f:
         voxels = dims[0] * dims[1] * dims[2]
         f.write(f"| {name} | {tf} | {leaves} | {t['ser']:.2f} | {t['par']:.2f} | {t['fast']:.3f} | "
                 f"{t['ser'] / t['fast']:.1f}x | {t['par'] / t['fast']:.1f}x | {drag_ms:.3f} ({other}) | {mf / voxels:.3f} | {mp / voxels:.2f} |\n")
+    # The speed-ups as a picture, the targets' 10x and 30x marked in the legend.
+    def short(name):
+        base = name.split("_")[:-2]
+        return base[0] if len(base) == 1 or len(base[0]) > 4 else base[0] + "_" + base[1]
+    spec = {"title": "fast: speed-up over ser and par per volume (targets: 30x ser, 10x par)",
+            "y_label": "speed-up (x)", "series": ["ser / fast", "par / fast"],
+            "groups": [{"label": short(name), "bars": [
+                {"label": "ser", "segments": [t["ser"] / t["fast"], 0], "top": f"{t['ser'] / t['fast']:.0f}"},
+                {"label": "par", "segments": [0, t["par"] / t["fast"]], "top": f"{t['par'] / t['fast']:.0f}"}]}
+                for name, tf, leaves, t, drag_ms, other, mf, mp in rows]}
+    spec_path = os.path.join(tmp, "speedups.json")
+    json.dump(spec, open(spec_path, "w"))
+    png = os.path.join(os.path.dirname(out), "images", "fast-targets.png")
+    os.makedirs(os.path.dirname(png), exist_ok=True)
+    subprocess.run([kd, "chart", spec_path, "--out", png, "--force"], check=True, stdout=subprocess.DEVNULL)
+    f.write("\n![speed-up of fast over ser and par per volume](images/fast-targets.png)\n")
     ft = fast["timings_ms"]
     f.write("\n## 1024³ (synthetic: bonsai resampled to 1024³ by `kdskip resample`)\n\n")
     f.write("| builder | classify ms | split ms | total ms | cells classified | one read pass of their voxels, ms | classify / read |\n")

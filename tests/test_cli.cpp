@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -91,6 +92,28 @@ TEST_F(Cli, BuildAlternateReportsTheTfsTree) {
     CliRun bad = run_cli("build " + volume_ + " --alpha-range 40:255 --alternate 9:x");
     EXPECT_EQ(bad.status, 2);
     EXPECT_NE(bad.err.find("--alternate"), std::string::npos) << bad.err;
+}
+
+TEST_F(Cli, ChartDrawsASpecAndRefusesBadOnes) {
+    const auto spec = write("spec.json", R"({"title": "t", "y_label": "x", "series": ["a", "b"],
+        "groups": [{"label": "g", "bars": [{"label": "p", "segments": [3, 0]}, {"label": "q", "segments": [0, 5], "top": "5x"}]}]})");
+    const std::string png = (dir_ / "c.png").string();
+    CliRun r = run_cli("chart " + spec + " --out " + png);
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::ifstream in(png, std::ios::binary);
+    char magic[8] = {};
+    in.read(magic, 8);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG");
+    EXPECT_EQ(run_cli("chart " + spec + " --out " + png).status, 2) << "an existing file is not overwritten";
+    EXPECT_EQ(run_cli("chart " + spec + " --out " + png + " --force").status, 0);
+    for (const char* bad : {R"({"series": 1})", R"({"series": ["a"], "groups": [{"label": "g", "bars": [{"label": "p", "segments": [1, 2]}]}]})",
+                            R"({"series": ["a"], "groups": [{"label": "g", "bars": [{"label": "p", "segments": [-1]}]}]})", "{not json"}) {
+        const auto f = write("bad.json", bad);
+        CliRun b = run_cli("chart " + f + " --out " + (dir_ / "bad.png").string());
+        EXPECT_EQ(b.status, 2) << bad;
+        EXPECT_EQ(std::count(b.err.begin(), b.err.end(), '\n'), 1) << b.err;
+        EXPECT_EQ(b.err.rfind("kdskip: error: ", 0), 0u) << b.err;
+    }
 }
 
 TEST_F(Cli, BuildWithParaViewPresetAndHumanSummary) {

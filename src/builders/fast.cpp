@@ -146,10 +146,16 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                 }
                 const int n = int(std::min<std::int64_t>(kBlockX, grid_[0] - bx * kBlockX));
                 if (next != state_[b]) {
-                    const std::uint32_t word = next == kFull ? (n == 32 ? ~0u : (1u << n) - 1) : 0u;
-                    for (std::int64_t zz = 0; zz < kBlockZ; ++zz)
-                        for (std::int64_t yy = 0; yy < kBlockY; ++yy)
-                            bits_[b].rows[zz * kBlockY + yy] = zz < z1 - z0 && yy < y1 - y0 ? word : 0u;
+                    // A zero block's line is never read (the non-zero masks
+                    // skip it), and turning full or mixed rewrites every row
+                    // inside the grid (rows beyond it stay zero): only full
+                    // blocks need their line written.
+                    if (next == kFull) {
+                        const std::uint32_t word = n == 32 ? ~0u : (1u << n) - 1;
+                        for (std::int64_t zz = 0; zz < kBlockZ; ++zz)
+                            for (std::int64_t yy = 0; yy < kBlockY; ++yy)
+                                bits_[b].rows[zz * kBlockY + yy] = zz < z1 - z0 && yy < y1 - y0 ? word : 0u;
+                    }
                     state_[b] = next;
                     set_nonzero(column, bx, next != kZero);
                 }

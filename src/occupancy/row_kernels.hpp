@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "occupancy/bounds.hpp"
@@ -79,6 +80,7 @@ struct SimdBounds {
         }
     }
     // Mask of the lanes whose range [l, h] overlaps a bound.
+    std::uint32_t voxel_bits(V v) const { return overlap_bits(v, v); }
     std::uint32_t overlap_bits(V l, V h) const {
         if (lo.size() == 1) return Vec<T>::bits((l <= hi[0]) & (h >= lo[0]));  // the usual case
         decltype(l < h) any = {};
@@ -93,8 +95,31 @@ template <class T>
 struct OneSimdBound {
     using V = typename Vec<T>::type;
     V lo, hi;
-    explicit OneSimdBound(const SimdBounds<T>& sb) : lo(sb.lo[0]), hi(sb.hi[0]) {}
+    explicit OneSimdBound(const SimdBounds<T>& sb) : lo(sb.lo[0]), hi(sb.hi[0]) {
+        if constexpr (std::is_integral_v<T>) {
+            crossing = sb.lo[0][0] > sb.hi[0][0];
+            offset = reinterpret_cast<UV>(lo);
+            span = reinterpret_cast<UV>(hi) - offset;
+        }
+    }
     std::uint32_t overlap_bits(V l, V h) const { return Vec<T>::bits((l <= hi) & (h >= lo)); }
+    // Voxels: for integers lo <= v <= hi is one unsigned compare,
+    // v - lo <= hi - lo (wrapping), instead of two and an and. A crossing
+    // bound (a sliver between two integers) holds no voxel.
+    std::uint32_t voxel_bits(V v) const {
+        if constexpr (std::is_integral_v<T>) {
+            if (crossing) return 0;
+            return Vec<T>::bits(reinterpret_cast<UV>(v) - offset <= span);
+        } else {
+            return overlap_bits(v, v);
+        }
+    }
+
+private:
+    using U = std::make_unsigned_t<std::conditional_t<std::is_integral_v<T>, T, int>>;
+    typedef U UV __attribute__((vector_size(32)));
+    UV offset{}, span{};
+    bool crossing = false;
 };
 
 #else
@@ -127,7 +152,7 @@ inline std::uint32_t classify_voxels32(const VisibleBounds<T>& b, const SB& sb, 
     std::uint32_t m = 0;
     for (int j = 0; j < 32; j += V::lanes) {
         const auto v = V::load(row + j);
-        m |= sb.overlap_bits(v, v) << j;
+        m |= sb.voxel_bits(v) << j;
     }
     (void)b;
     return n < 32 ? m & ((1u << n) - 1) : m;

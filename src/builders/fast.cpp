@@ -478,33 +478,31 @@ void FastBuilder::sweep_slices(const Box& b, int a, Scratch& s) const {
         return;
     }
     // a == 0: per x slice, the first and last y (and z) whose OR-ed row has
-    // bit x: walk the rows in order and note bits not seen before.
+    // bit x. Per word of x, walk its rows from either end and note bits not
+    // seen before, stopping once every bit the word has at all is found.
     auto first_last = [&](const std::vector<std::uint32_t>& ors, std::int32_t n, std::int32_t base, int axis) {
-        s.seen.assign(std::size_t(nw), 0);
-        for (std::int32_t i = 0; i < n; ++i)
-            for (std::int64_t w = 0; w < nw; ++w) {
-                std::uint32_t fresh = ors[std::size_t(w * (n + 2 * kPad) + kPad + i)] & ~s.seen[std::size_t(w)];
-                s.seen[std::size_t(w)] |= fresh;
-                while (fresh) {
+        for (std::int64_t w = 0; w < nw; ++w) {
+            const std::uint32_t* run = ors.data() + w * (n + 2 * kPad) + kPad;
+            std::uint32_t all = 0;
+            for (std::int32_t i = 0; i < n; ++i) all |= run[i];
+            std::uint32_t seen = 0;
+            for (std::int32_t i = 0; seen != all; ++i)
+                for (std::uint32_t fresh = run[i] & ~seen; fresh; fresh &= fresh - 1) {
+                    seen |= fresh & -fresh;
                     const std::int64_t x = (w0 + w) * 32 + std::countr_zero(fresh) - x0;
                     s.slices[std::size_t(x)].lo[axis] = base + i;
-                    fresh &= fresh - 1;
                 }
-            }
-        s.seen.assign(std::size_t(nw), 0);
-        for (std::int32_t i = n - 1; i >= 0; --i)
-            for (std::int64_t w = 0; w < nw; ++w) {
-                std::uint32_t fresh = ors[std::size_t(w * (n + 2 * kPad) + kPad + i)] & ~s.seen[std::size_t(w)];
-                s.seen[std::size_t(w)] |= fresh;
-                while (fresh) {
+            seen = 0;
+            for (std::int32_t i = n - 1; seen != all; --i)
+                for (std::uint32_t fresh = run[i] & ~seen; fresh; fresh &= fresh - 1) {
+                    seen |= fresh & -fresh;
                     const std::int64_t x = (w0 + w) * 32 + std::countr_zero(fresh) - x0;
                     Box& sl = s.slices[std::size_t(x)];
                     sl.hi[axis] = base + i + 1;
                     sl.lo[0] = std::int32_t(x0 + x);
                     sl.hi[0] = std::int32_t(x0 + x + 1);
-                    fresh &= fresh - 1;
                 }
-            }
+        }
     };
     first_last(s.by_y, ny, b.lo[1], 1);
     first_last(s.by_z, nz, b.lo[2], 2);

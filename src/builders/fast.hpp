@@ -56,7 +56,7 @@ private:
     // each run, so a whole block's 4 rows can be OR-ed in at once even where
     // the node's face cuts the block.
     struct Scratch {
-        std::vector<std::uint32_t> by_y, by_z, seen;  // OR of rows per y / per z, words
+        std::vector<std::uint32_t> by_y, by_z;  // OR of rows per y / per z, a run per word of x
         std::vector<std::int32_t> lo_a, hi_a;         // per y (or z): range of the other axis
         std::vector<Box> slices, lower, upper;        // per slice; per plane
     };

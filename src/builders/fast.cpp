@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <atomic>
 #include <climits>
 #include <cstring>
 
@@ -51,8 +50,7 @@ void FastBuilder::do_prepare() {
     for (auto& list : mixed_lists_) list.reserve(std::size_t(blocks_[0]));
     column_words_ = (blocks_[0] + 63) / 64;
     nonzero_.assign(std::size_t(blocks_[1] * blocks_[2] * column_words_), 0);
-    layer_words_ = (blocks_[1] + 63) / 64;
-    live_columns_.assign(std::size_t(blocks_[2] * layer_words_), 0);
+    column_live_.assign(std::size_t(blocks_[1] * blocks_[2]), 0);
     dispatch_scalar(volume_->type(), [&](auto t) { prepare_ranges<decltype(t)>(); });
 }
 
@@ -220,22 +218,13 @@ void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
     m = on ? (m | bit) : (m & ~bit);
 }
 
-// The column's bit in its layer's live mask, after its blocks were decided.
-// Columns of one layer go to different threads, so the shared word is
-// changed atomically (and only when the bit changes, which is rare once the
-// TF settles).
+// Whether the column has a non-zero block, after its blocks were decided.
+// One byte per column, written by the thread that owns the column.
 void FastBuilder::update_live(std::int64_t column) {
     const std::uint64_t* mask = nonzero_.data() + column * column_words_;
     bool live = false;
     for (std::int64_t m = 0; m < column_words_; ++m) live |= mask[m] != 0;
-    const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
-    std::atomic_ref<std::uint64_t> word(live_columns_[std::size_t(bz * layer_words_ + (by >> 6))]);
-    const std::uint64_t bit = std::uint64_t{1} << (by & 63);
-    if (((word.load(std::memory_order_relaxed) & bit) != 0) == live) return;
-    if (live)
-        word.fetch_or(bit, std::memory_order_relaxed);
-    else
-        word.fetch_and(~bit, std::memory_order_relaxed);
+    column_live_[std::size_t(column)] = live;
 }
 
 Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz,
@@ -338,9 +327,8 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
     // any memory, members and vector internals included, which would
     // otherwise be reloaded after each one.
     const std::uint64_t* const nonzero = nonzero_.data();
-    const std::uint64_t* const live = live_columns_.data();
+    const std::uint8_t* const live = column_live_.data();
     const std::int64_t column_words = column_words_, blocks_x = blocks_[0], blocks_y = blocks_[1];
-    const std::int64_t layer_words = layer_words_;
     const BitBlock* const bits = bits_.data();
     std::uint32_t* const by_y = s.by_y.data();
     std::uint32_t* const by_z = s.by_z.data();
@@ -358,11 +346,11 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
         std::uint32_t z_spread = 0;  // z_in with each bit widened to a nibble
         for (std::int32_t zz = 0; zz < kBlockZ; ++zz) z_spread |= (z_in >> zz & 1u) ? 0xfu << (4 * zz) : 0u;
         // Only the layer's live columns (most columns of a sparse volume are not).
-        for_each_nonzero(live + std::int64_t(bz) * layer_words, b.lo[1] / kBlockY, (b.hi[1] - 1) / kBlockY, [&](std::int64_t by64) {
-            const auto by = std::int32_t(by64);
+        for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
             const std::int64_t column_index = std::int64_t(bz) * blocks_y + by;
+            if (!live[column_index]) continue;
             const std::uint64_t* const mask = nonzero + column_index * column_words;
-            if (!any_nonzero(mask, w0, w1)) return;
+            if (!any_nonzero(mask, w0, w1)) continue;
             const std::uint32_t rows_in = z_spread & (rows_inside(by * kBlockY, b.lo[1], b.hi[1]) * 0x1111u);
             // Index of the block's first y (z) row in the scratch arrays; >= 1 thanks to the slack.
             const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
@@ -439,7 +427,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                     hi_a[i] = std::max(hi_a[i], by * kBlockY + 32 - std::countl_zero(g));
                 }
             }
-        });
+        }
     }
 }
 
@@ -732,7 +720,7 @@ std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
            column_lo_.capacity() + column_hi_.capacity() +
            bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t) +
-           live_columns_.capacity() * sizeof(std::uint64_t);
+           column_live_.capacity();
 }
 
 }  // namespace kdskip::detail

@@ -74,10 +74,7 @@ private:
     Classified classify(const TransferFunction& tf);
     void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
     void update_live(std::int64_t column);
-    bool is_live(std::int64_t column) const {
-        const std::int64_t by = column % blocks_[1], bz = column / blocks_[1];
-        return live_columns_[std::size_t(bz * layer_words_ + (by >> 6))] >> (by & 63) & 1u;
-    }
+    bool is_live(std::int64_t column) const { return column_live_[std::size_t(column)] != 0; }
     // Has a block column with non-zero mask `mask` a non-zero block bx in [w0, w1]?
     static bool any_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1) {
         for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
@@ -124,8 +121,7 @@ private:
     std::vector<BitBlock> bits_;                  // 1 bit per cell, per block (index column * blocks_[0] + bx)
     std::int64_t column_words_ = 0;               // 64-bit words per block column mask
     std::vector<std::uint64_t> nonzero_;          // per block column (by, bz): bit bx = block not zero
-    std::int64_t layer_words_ = 0;                // 64-bit words per layer's live mask
-    std::vector<std::uint64_t> live_columns_;     // per block layer bz: bit by = column has a non-zero block
+    std::vector<std::uint8_t> column_live_;       // per block column: has a non-zero block
     std::int64_t cells_classified_ = 0;
     int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
     // The split's bookkeeping, level by level: the nodes of a level, the

@@ -51,14 +51,14 @@ private:
         std::int32_t axis = -1, split = 0;
         TmpNode* child[2] = {nullptr, nullptr};
     };
-    // Per-thread buffers of the split sweep, reused across nodes and builds.
-    // The per-y and per-z arrays have kPad slack entries before and after
+    // Buffers of the split sweep, one per (node of a level, thread), reused
+    // across levels and builds. The per-y and per-z arrays have kPad slack entries before and after
     // each run, so a whole block's 4 rows can be OR-ed in at once even where
     // the node's face cuts the block.
     struct Scratch {
         std::vector<std::uint32_t> by_y, by_z;  // OR of rows per y / per z, a run per word of x
-        std::vector<std::int32_t> lo_a, hi_a;         // per y (or z): range of the other axis
-        std::vector<Box> slices, lower, upper;        // per slice; per plane
+        std::vector<std::int32_t> lo_a, hi_a;   // per y (or z): range of the other axis
+        std::vector<Box> slices, lower, upper;  // per slice; per plane
     };
 
     void do_prepare() override;
@@ -75,28 +75,24 @@ private:
     void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
     void update_live(std::int64_t column);
     bool is_live(std::int64_t column) const { return column_live_[std::size_t(column)] != 0; }
-    // Has a block column with non-zero mask `mask` a non-zero block bx in [w0, w1]?
+    // Word m of a block column's non-zero mask, only its bits bx in [w0, w1].
+    static std::uint64_t mask_word(const std::uint64_t* mask, std::int64_t m, std::int64_t w0, std::int64_t w1) {
+        std::uint64_t bits = mask[m];
+        if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
+        if (m == (w1 >> 6)) bits &= ~std::uint64_t{0} >> (63 - (w1 & 63));
+        return bits;
+    }
+    // Has the block column with non-zero mask `mask` a non-zero block bx in [w0, w1]?
     static bool any_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1) {
-        for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
-            std::uint64_t bits = mask[m];
-            if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
-            if (m == (w1 >> 6)) bits &= ~std::uint64_t{0} >> (63 - (w1 & 63));
-            if (bits) return true;
-        }
+        for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m)
+            if (mask_word(mask, m, w0, w1)) return true;
         return false;
     }
     // fn(bx) for the non-zero blocks bx in [w0, w1] of a block column.
     template <class Fn>
     static void for_each_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1, Fn&& fn) {
-        for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m) {
-            std::uint64_t bits = mask[m];
-            if (m == (w0 >> 6)) bits &= ~std::uint64_t{0} << (w0 & 63);
-            if (m == (w1 >> 6)) bits &= ~std::uint64_t{0} >> (63 - (w1 & 63));
-            while (bits) {
-                fn(m * 64 + std::countr_zero(bits));
-                bits &= bits - 1;
-            }
-        }
+        for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m)
+            for (std::uint64_t bits = mask_word(mask, m, w0, w1); bits; bits &= bits - 1) fn(m * 64 + std::countr_zero(bits));
     }
     // Tight box of block (bx, by, bz) in grid coordinates; adds its occupied cells to count.
     static Box block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz, std::int64_t& count);
@@ -125,8 +121,8 @@ private:
     std::int64_t cells_classified_ = 0;
     int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
     // The split's bookkeeping, level by level: the nodes of a level, the
-    // sweeps among them, and the shares (block layers) they are cut into. Kept across builds, so a rebuild allocates
-    // little once warm.
+    // sweeps among them, and the shares (block layers) they are cut into.
+    // Kept across builds, so a rebuild allocates little once warm.
     struct Sweep {
         TmpNode* node;
         int axis;

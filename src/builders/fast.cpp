@@ -50,7 +50,6 @@ void FastBuilder::do_prepare() {
     for (auto& list : mixed_lists_) list.reserve(std::size_t(blocks_[0]));
     column_words_ = (blocks_[0] + 63) / 64;
     nonzero_.assign(std::size_t(blocks_[1] * blocks_[2] * column_words_), 0);
-    column_live_.assign(std::size_t(blocks_[1] * blocks_[2]), 0);
     dispatch_scalar(volume_->type(), [&](auto t) { prepare_ranges<decltype(t)>(); });
 }
 
@@ -163,10 +162,7 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                                              {std::int32_t(bx * kBlockX + n), std::int32_t(y1), std::int32_t(z1)}});
                 }
             }
-            if (mixed.empty()) {
-                update_live(column);
-                return Classified{occupied, box, 0};
-            }
+            if (mixed.empty()) return Classified{occupied, box, 0};
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = grid_[0] - (blocks_[0] - 1) * kBlockX;  // of the last block
@@ -203,7 +199,6 @@ FastBuilder::Classified FastBuilder::classify(const TransferFunction& tf) {
                 }
                 box = box_union(box, block_box(bits_[b], bx, by, bz, occupied));
             }
-            update_live(column);
             return Classified{occupied, box, std::int64_t(mixed.size())};
         },
         [](const Classified& a, const Classified& b) {
@@ -218,24 +213,28 @@ void FastBuilder::set_nonzero(std::int64_t column, std::int64_t bx, bool on) {
     m = on ? (m | bit) : (m & ~bit);
 }
 
-// Whether the column has a non-zero block, after its blocks were decided.
-// One byte per column, written by the thread that owns the column.
-void FastBuilder::update_live(std::int64_t column) {
-    const std::uint64_t* mask = nonzero_.data() + column * column_words_;
-    bool live = false;
-    for (std::int64_t m = 0; m < column_words_; ++m) live |= mask[m] != 0;
-    column_live_[std::size_t(column)] = live;
+#if defined(__AVX2__)
+namespace {
+
+// Bit 4 * zz + yy: row (yy, zz) of a block's line, held as r0 (z 0, 1) and
+// r1 (z 2, 3), is non-empty.
+inline std::uint32_t nonempty_rows(__m256i r0, __m256i r1) {
+    const __m256i zero = _mm256_setzero_si256();
+    const std::uint32_t empty = std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r0, zero)))) |
+                                std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r1, zero)))) << 8;
+    return ~empty & 0xffffu;
 }
+
+}  // namespace
+#endif
 
 Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t by, std::int64_t bz,
                            std::int64_t& count) {
     std::uint32_t x = 0, rows = 0;  // OR of the rows; bit 4 * zz + yy: row (yy, zz) non-empty
 #if defined(__AVX2__)
     const auto* line = reinterpret_cast<const __m256i*>(block.rows);
-    const __m256i r0 = _mm256_load_si256(line), r1 = _mm256_load_si256(line + 1), zero = _mm256_setzero_si256();
-    const std::uint32_t empty = std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r0, zero)))) |
-                                std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r1, zero)))) << 8;
-    rows = ~empty & 0xffffu;
+    const __m256i r0 = _mm256_load_si256(line), r1 = _mm256_load_si256(line + 1);
+    rows = nonempty_rows(r0, r1);
     if (!rows) return kEmptyBox;
     const __m256i v = _mm256_or_si256(r0, r1);
     __m128i h = _mm_or_si128(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
@@ -270,7 +269,7 @@ Box FastBuilder::block_box(const BitBlock& block, std::int64_t bx, std::int64_t 
 // every slice along axis a, the rectangle of its occupied cells (an empty
 // Box if none) in s.slices[0 .. extent). Three steps, so that a large node
 // can spread the middle one over threads: init, accumulate over block
-// layers [bz_begin, bz_end) (into one scratch per share, merged), slices.
+// layers [bz_begin, bz_end) (one scratch per node and thread, merged), slices.
 void FastBuilder::sweep_init(const Box& b, int a, Scratch& s) const {
     const std::int64_t nw = ((b.hi[0] - 1) >> 5) - (b.lo[0] >> 5) + 1;
     const std::int32_t ny = b.extent(1) + 2 * kPad, nz = b.extent(2) + 2 * kPad;
@@ -296,13 +295,6 @@ void FastBuilder::sweep_merge(const Scratch& from, Scratch& into, int a) {
 
 namespace {
 
-// A block's 16 row words masked to a node, reduced the ways a sweep needs:
-// OR over z per y, OR over y per z, and which rows are non-empty (bit 4z + y).
-struct BlockRows {
-    std::uint32_t per_y[4], per_z[4];
-    std::uint32_t nonempty;
-};
-
 #if defined(__AVX2__)
 // 16 lanes of all-ones / zero from the bits of a 16-bit mask.
 inline void lane_masks(std::uint32_t bits, __m256i& lo, __m256i& hi) {
@@ -327,7 +319,6 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
     // any memory, members and vector internals included, which would
     // otherwise be reloaded after each one.
     const std::uint64_t* const nonzero = nonzero_.data();
-    const std::uint8_t* const live = column_live_.data();
     const std::int64_t column_words = column_words_, blocks_x = blocks_[0], blocks_y = blocks_[1];
     const BitBlock* const bits = bits_.data();
     std::uint32_t* const by_y = s.by_y.data();
@@ -345,12 +336,10 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
         const std::uint32_t z_in = rows_inside(bz * kBlockZ, b.lo[2], b.hi[2]);
         std::uint32_t z_spread = 0;  // z_in with each bit widened to a nibble
         for (std::int32_t zz = 0; zz < kBlockZ; ++zz) z_spread |= (z_in >> zz & 1u) ? 0xfu << (4 * zz) : 0u;
-        // Only the layer's live columns (most columns of a sparse volume are not).
         for (std::int32_t by = b.lo[1] / kBlockY; by <= (b.hi[1] - 1) / kBlockY; ++by) {
             const std::int64_t column_index = std::int64_t(bz) * blocks_y + by;
-            if (!live[column_index]) continue;
             const std::uint64_t* const mask = nonzero + column_index * column_words;
-            if (!any_nonzero(mask, w0, w1)) continue;
+            if (!any_nonzero(mask, w0, w1)) continue;  // most columns of a sparse volume
             const std::uint32_t rows_in = z_spread & (rows_inside(by * kBlockY, b.lo[1], b.hi[1]) * 0x1111u);
             // Index of the block's first y (z) row in the scratch arrays; >= 1 thanks to the slack.
             const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
@@ -388,13 +377,7 @@ void FastBuilder::sweep_blocks(const Box& b, int a, Scratch& s, std::int32_t bz_
                     auto* dst = reinterpret_cast<__m128i*>(by_z + wi * z_stride + z_at);
                     _mm_storeu_si128(dst, _mm_or_si128(_mm_loadu_si128(dst), z4));
                 }
-                if (a != 0) {
-                    const __m256i zero = _mm256_setzero_si256();
-                    const std::uint32_t empty =
-                        std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r0, zero)))) |
-                        std::uint32_t(_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(r1, zero)))) << 8;
-                    column_rows |= ~empty & 0xffffu;
-                }
+                if (a != 0) column_rows |= nonempty_rows(r0, r1);
 #else
                 for (std::int32_t zz = 0; zz < kBlockZ; ++zz)
                     for (std::int32_t yy = 0; yy < kBlockY; ++yy) {
@@ -719,8 +702,7 @@ double FastBuilder::read_pass_ms() const {
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
            column_lo_.capacity() + column_hi_.capacity() +
-           bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t) +
-           column_live_.capacity();
+           bits_.capacity() * sizeof(BitBlock) + nonzero_.capacity() * sizeof(std::uint64_t);
 }
 
 }  // namespace kdskip::detail

@@ -12,7 +12,8 @@
 //    occupied rectangle of every slice along the split axis -- each block's
 //    line is masked to the node and OR-reduced per y and per z in a few
 //    SIMD operations; prefix and suffix unions of the slices give the tight
-//    children of every candidate plane at once. Subtrees are OpenMP tasks.
+//    children of every candidate plane at once. The tree is built level by
+//    level, the nodes of a level swept together by all threads.
 // Auxiliary memory: 1 bit per cell and about 10 bytes per 512-cell block.
 #include <bit>
 #include <deque>
@@ -52,9 +53,9 @@ private:
         TmpNode* child[2] = {nullptr, nullptr};
     };
     // Buffers of the split sweep, one per (node of a level, thread), reused
-    // across levels and builds. The per-y and per-z arrays have kPad slack entries before and after
-    // each run, so a whole block's 4 rows can be OR-ed in at once even where
-    // the node's face cuts the block.
+    // across levels and builds. The per-y and per-z arrays have kPad slack
+    // entries before and after each run, so a whole block's 4 rows can be
+    // OR-ed in at once even where the node's face cuts the block.
     struct Scratch {
         std::vector<std::uint32_t> by_y, by_z;  // OR of rows per y / per z, a run per word of x
         std::vector<std::int32_t> lo_a, hi_a;   // per y (or z): range of the other axis
@@ -73,8 +74,10 @@ private:
     template <class T>
     Classified classify(const TransferFunction& tf);
     void set_nonzero(std::int64_t column, std::int64_t bx, bool on);
-    void update_live(std::int64_t column);
-    bool is_live(std::int64_t column) const { return column_live_[std::size_t(column)] != 0; }
+    // Has the block column a non-zero block at all?
+    bool is_live(std::int64_t column) const {
+        return any_nonzero(nonzero_.data() + column * column_words_, 0, blocks_[0] - 1);
+    }
     // Word m of a block column's non-zero mask, only its bits bx in [w0, w1].
     static std::uint64_t mask_word(const std::uint64_t* mask, std::int64_t m, std::int64_t w0, std::int64_t w1) {
         std::uint64_t bits = mask[m];
@@ -117,7 +120,6 @@ private:
     std::vector<BitBlock> bits_;                  // 1 bit per cell, per block (index column * blocks_[0] + bx)
     std::int64_t column_words_ = 0;               // 64-bit words per block column mask
     std::vector<std::uint64_t> nonzero_;          // per block column (by, bz): bit bx = block not zero
-    std::vector<std::uint8_t> column_live_;       // per block column: has a non-zero block
     std::int64_t cells_classified_ = 0;
     int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
     // The split's bookkeeping, level by level: the nodes of a level, the

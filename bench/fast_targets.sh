@@ -12,7 +12,7 @@ CACHE=${KDSKIP_BENCH_DATA:-$BUILD/bench-data}
 OUT=docs/fast-targets.md
 REPEAT=${REPEAT:-51}
 # Whole runs per volume: the shared machine has slow and fast spells that
-# last seconds, longer than one run, so each figure is the median over RUNS
+# last seconds to minutes, longer than one run, so each figure is the median over RUNS
 # separate runs, spread over the whole script, of the median of --repeat
 # rebuilds (every builder alike).
 RUNS=${RUNS:-5}
@@ -88,7 +88,7 @@ with open(out, "w") as f:
         voxels = dims[0] * dims[1] * dims[2]
         f.write(f"| {name} | {tf} | {leaves} | {t['ser']:.2f} | {t['par']:.2f} | {t['fast']:.3f} | "
                 f"{t['ser'] / t['fast']:.1f}x | {t['par'] / t['fast']:.1f}x | {drag_ms:.3f} ({other}) | {mf / voxels:.3f} | {mp / voxels:.2f} |\n")
-    # The speed-ups as a picture, the targets' 10x and 30x marked in the legend.
+    # The speed-ups as a picture, the targets' 10x and 30x named in the title.
     def short(name):
         base = name.split("_")[:-2]
         return base[0] if len(base) == 1 or len(base[0]) > 4 else base[0] + "_" + base[1]

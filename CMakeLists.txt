@@ -20,6 +20,7 @@ find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(hwy REQUIRED)  # Google Highway: SIMD with runtime dispatch (src/util/simd.hpp)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(KDSKIP_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
@@ -34,7 +35,7 @@ file(GLOB_RECURSE KDSKIP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(kdskip STATIC ${KDSKIP_SOURCES})
 target_include_directories(kdskip PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(kdskip PUBLIC OpenMP::OpenMP_CXX PRIVATE ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+target_link_libraries(kdskip PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
 
 add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp apps/bench_command.cpp apps/render_command.cpp)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages kdskip builds with, if any is missing.
 set -euo pipefail
-packages=(cmake make g++ libgomp1 zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev)
+packages=(cmake make g++ libgomp1 zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

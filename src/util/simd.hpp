@@ -1,0 +1,26 @@
+#pragma once
+// One SIMD layer for every kernel: Google Highway with dynamic dispatch.
+//
+// A kernel is written once, in a translation unit that Highway's
+// foreach_target.h compiles for every target kdskip ships (the portable
+// baseline and x86's AVX2 and AVX-512 where the compiler can), and called
+// through HWY_DYNAMIC_DISPATCH, which picks the best target the CPU has at
+// run time. So the default build runs on any x86-64 and uses AVX2 /
+// AVX-512 where present.
+//
+// KDSKIP_SIMD=baseline in the environment forces the portable baseline
+// (tests run the whole suite that way, so the fallbacks are tested in the
+// default build); KDSKIP_SIMD=best (or unset) lets the CPU decide.
+#include <string>
+
+namespace kdskip::simd {
+
+// Applies KDSKIP_SIMD once per process; cheap after the first call. Every
+// function that dispatches calls it before HWY_DYNAMIC_DISPATCH. Throws
+// kdskip::Error for a value other than "", "best" or "baseline".
+void init();
+
+// The target dispatch uses now, as Highway names it ("AVX2", "SCALAR", ...).
+std::string target_name();
+
+}  // namespace kdskip::simd

@@ -699,6 +699,18 @@ double FastBuilder::read_pass_ms() const {
     return watch.ms();
 }
 
+CellBitsView FastBuilder::cell_bits() const {
+    static_assert(sizeof(BitBlock) == 16 * sizeof(std::uint32_t) && kBlockX == CellBitsView::kBlockX &&
+                  kBlockY == CellBitsView::kBlockY && kBlockZ == CellBitsView::kBlockZ);
+    CellBitsView v;
+    v.grid = grid_;
+    v.blocks = blocks_;
+    v.rows = bits_.empty() ? nullptr : bits_.data()->rows;
+    v.nonzero = nonzero_.data();
+    v.column_words = column_words_;
+    return v;
+}
+
 std::size_t FastBuilder::aux_bytes() const {
     return range_lo_.capacity() + range_hi_.capacity() + has_nan_.capacity() + state_.capacity() +
            column_lo_.capacity() + column_hi_.capacity() +

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "kdskip/builder.hpp"
+#include "occupancy/cell_bits.hpp"
 
 namespace kdskip::detail {
 
@@ -37,6 +38,10 @@ public:
     double read_pass_ms() const;
 
     static constexpr std::int32_t kBlockX = 32, kBlockY = 4, kBlockZ = 4;
+
+    // The occupancy of the last build, one bit per cell (valid until the
+    // next build or prepare; in cell mode: the cells of the renderer).
+    CellBitsView cell_bits() const;
 
 private:
     // The bits of one block: row (yy, zz) of its 32x4x4 cells is the 32-bit

@@ -50,8 +50,16 @@ test-python: build
 
 # The paper-style timing study on ../shared/data and synthetic large volumes:
 # regenerates docs/benchmarks.md and docs/images/bench/ (about 10-20 minutes).
-bench: build
+bench: build bench-render
 	BUILD=$(BUILD) bench/run_study.sh
+
+# The render benchmark (issue 11): VTK's CPU ray caster against every kdskip
+# --skip mode, side by side in one run; installs VTK (Debian packages) if
+# missing and regenerates the render-study section of docs/rendering.md and
+# docs/images/render-study/ (about 5 minutes on a quiet 2-core machine).
+.PHONY: bench-render
+bench-render: build
+	BUILD=$(BUILD) bench/render_study.sh
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(PORTABLE_BUILD) $(PY_BUILD)

@@ -14,9 +14,10 @@ Run it through bench/render_study.sh (installs VTK and starts Xvfb), e.g.
   bench/render_study.sh                 # every row, writes the docs (make bench-render)
   bench/render_study.sh --quick         # the aneurism rows only, docs untouched
   ROWS=engine,1024 bench/render_study.sh
-Fields of `render --json` that are missing (older renderer) show as "-" (an
-em dash); a mode the CLI rejects (`--skip hybrid` before it exists) shows as
-"-" too and is left out of the later rows.
+Fields of `render --json` that are missing (older renderer) show as "—"; a
+mode the CLI rejects (`--skip hybrid` before it exists) shows as "—" too
+and is left out of the later rows. What to adjust when the renderer changes
+(mode names, the default mode, JSON field names) is at the top of this file.
 """
 import argparse
 import csv
@@ -80,7 +81,7 @@ class Row:
             self.box = False
             self.tf_label = "docs/tf/" + tf
             tag = "tf"
-        self.short = (short or name[:5]) + " " + tag + ("" if size == "512x512" else " " + size.split("x")[0])
+        self.short = (short or name) + " " + tag + ("" if size == "512x512" else " " + size.split("x")[0])
         self.id = "%s %s %s" % (name, self.tf_label, size)
 
 
@@ -349,7 +350,33 @@ def tables(results, modes):
             k = r["kdskip"].get(m)
             cells.append(DASH if not k or k.get("samples") is None else "%.0f" % (k["samples"] / k["time_ms"] / 1e3))
         speed.append("| %s | %s | %s | %s |" % (r["row"].split()[0], r["tf"], r["size"], " | ".join(cells)))
-    return "\n".join(out + samples + speed), ran
+    steps = []
+    if any(k.get("steps") is not None for r in results for k in r["kdskip"].values()):
+        steps = ["", "Traversal steps (M, `steps` of `render --json`):", "",
+                 "| volume | TF | size | " + " | ".join(cols) + " |", "|---|---|---|" + "---:|" * len(cols)]
+        for r in results:
+            steps.append("| %s | %s | %s | %s |" % (r["row"].split()[0], r["tf"], r["size"], " | ".join(
+                fmt_m(r["kdskip"].get(m, {}).get("steps")) for m in cols)))
+    return "\n".join(out + samples + speed + steps), ran
+
+
+def targets(results, default):
+    """The issue's targets for the default mode, counted over the rows (None: it did not run)."""
+    rows = [r for r in results if default in r["kdskip"]]
+    if not rows:
+        return None
+    d = {r["row"]: r["kdskip"][default] for r in rows}
+    out = ["4x faster than VTK: %d of %d rows" % (sum(r["vtk"]["time_ms"] >= 4 * d[r["row"]]["time_ms"] for r in rows),
+                                                  len(rows))]
+    for other in ("kdtree", "grid"):
+        if other != default and all(other in r["kdskip"] for r in rows):
+            out.append("as fast as %s: %d of %d" % (other, sum(
+                d[r["row"]]["time_ms"] <= r["kdskip"][other]["time_ms"] for r in rows), len(rows)))
+    with_occ = [r for r in rows if r["samples_occupied"] and d[r["row"]].get("samples") is not None]
+    if with_occ:
+        out.append("samples at most 1.25x samples_occupied: %d of %d" % (sum(
+            d[r["row"]]["samples"] <= 1.25 * r["samples_occupied"] for r in with_occ), len(with_occ)))
+    return out
 
 
 def chart(args, results, modes, png):
@@ -363,7 +390,7 @@ def chart(args, results, modes, png):
             x = r["vtk"]["time_ms"] / k["time_ms"] if k else 0.0
             seg = [0.0] * len(series)
             seg[i] = x
-            bars.append({"label": m[:4], "segments": seg, "top": "%.1f" % x if k else DASH})
+            bars.append({"label": m, "segments": seg, "top": "%.1f" % x if k else DASH})
         groups.append({"label": next(row.short for row in ROWS if row.id == r["row"]), "bars": bars})
     spec = {"title": "kdskip render: speed-up over VTK's fixed-point ray caster (frame ms ratio; target 4x)",
             "y_label": "VTK ms / kdskip ms", "series": series, "groups": groups}
@@ -408,7 +435,7 @@ def section(args, results, modes, unsupported, seconds, mach, load, chart_rel):
              "- VTK %s `vtkFixedPointVolumeRayCastMapper` (via `%s/vtk_render.py`, %d threads: "
              "multi-threaded, 4³ min/max space leaping, early ray termination, 15-bit fixed point) "
              "against `kdskip render --skip MODE --threads %d`; same camera (%g, %g), view angle 30, "
-             "step %g voxel, trilinear, no shading, opacity corrected per step, ray termination at 0.99."
+             "step %g voxel, trilinear, no shading, opacity corrected per step."
              % (vtk["version"], os.path.relpath(args.vtk_peer, ROOT), vtk["threads"], args.threads,
                 CAMERA[0], CAMERA[1], STEP),
              "- Frame ms: VTK the median of %d frames after %d untimed ones; kdskip %s." % (
@@ -429,6 +456,9 @@ def section(args, results, modes, unsupported, seconds, mach, load, chart_rel):
                  " (`%s` not accepted by this renderer, so today's default stands in)" % args.default_mode,
                  default, "max %.2f, limit %g" % (max(box_mads), MAD_LIMIT) if box_mads else "none ran"),
              ]
+    met = targets(results, args.default_mode)
+    if met:
+        lines.append("- Targets of issue 11 for `%s` in this run: %s." % (args.default_mode, "; ".join(met)))
     if unsupported:
         lines.append("- Not accepted by this renderer, shown as %s: `--skip %s`." % (DASH, "`, `--skip ".join(unsupported)))
     missing = [f for f in (SAMPLES_FIELD, OCCUPIED_FIELD) if all(
@@ -461,7 +491,8 @@ def write_doc(text):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--kdskip", default="build/kdskip")
+    ap.add_argument("--kdskip", default="build/kdskip", help="the kdskip CLI (render_study.sh passes BUILD/kdskip)")
+    ap.add_argument("--list", action="store_true", help="print the rows' ids and exit")
     ap.add_argument("--rows", default=os.environ.get("ROWS", ""),
                     help="comma list: run only rows whose id (e.g. 'engine 64:255 A=1 512x512', "
                          "'bonsai docs/tf/bonsai.json 512x512') contains one of these; env ROWS")
@@ -485,6 +516,9 @@ def main():
     args.vtk_threads = args.threads
     if args.work is None:
         args.work = os.path.join(os.path.dirname(args.kdskip), "render-study")
+    if args.list:
+        print("\n".join(r.id for r in ROWS))
+        return
     modes = [m for m in args.modes.split(",") if m]
     patterns = [p for p in (QUICK_ROWS if args.quick else args.rows).split(",") if p]
     rows = [r for r in ROWS if not patterns or any(p in r.id for p in patterns)]
@@ -508,7 +542,10 @@ def main():
     doc = {"machine": mach, "load_average": load, "seconds": seconds, "threads": args.threads,
            "frames": args.frames, "warmup": WARMUP, "step": STEP, "camera": CAMERA, "modes": modes,
            "unsupported_modes": unsupported, "results": results}
-    # Image paths point into the work folder, which is not published.
+    # Image paths point into the work folder, which is not published: relative to the repository.
+    for r in results:
+        for k in [r["vtk"]] + list(r["kdskip"].values()):
+            k["png"] = os.path.relpath(k["png"], ROOT)
     with open(os.path.join(out_dir, "results.json"), "w") as f:
         json.dump(doc, f, indent=1)
     write_csv(os.path.join(out_dir, "results.csv"), results)
@@ -519,7 +556,8 @@ def main():
         log("wrote %s and %s" % (os.path.relpath(DOC, ROOT), os.path.relpath(out_dir, ROOT)))
     else:
         print(text)
-        log("wrote %s (docs untouched: a subset of rows; --docs to write them anyway)" % out_dir)
+        log("wrote %s; docs untouched (%s)" % (out_dir, "--no-docs" if len(rows) == len(ROWS) else
+                                                "a subset of rows; --docs writes them anyway"))
     log("the study took %.0f s" % seconds)
 
     bad_mad = [r for r in results if r["box"] and r["mad_to_vtk"] >= MAD_LIMIT]

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 cmake_minimum_required(VERSION 3.20)
 project(kdskip VERSION 0.1.0 LANGUAGES CXX)
 
@@ -12,8 +13,21 @@ endif()
 option(KDSKIP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(KDSKIP_TESTS "Build the tests" ON)
 option(KDSKIP_BENCH "Build the Google Benchmark micro-benchmarks" ON)
-# x86-64-v3 = AVX2, BMI2, POPCNT, FMA: every x86 server of the last decade.
-set(KDSKIP_ARCH "x86-64-v3" CACHE STRING "-march value (empty for the compiler default)")
+# The default build runs on any x86-64: Highway picks AVX2 / AVX-512 at run
+# time (src/util/simd.hpp). A -march value here tunes everything to one CPU
+# and the binary may then die with SIGILL elsewhere.
+set(KDSKIP_ARCH "" CACHE STRING "-march value for a build tuned to one CPU (empty: any x86-64)")
+# Real volumes for the data-dependent tests (env KDSKIP_DATA_DIR overrides it
+# when the tests run).
+set(KDSKIP_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the real volumes the tests use")
+# pip install . builds only the Python module; everything else installs the
+# C++ package (libraries, headers, CMake and pkg-config files, the CLI).
+if(SKBUILD)
+  set(kdskip_install_default OFF)
+else()
+  set(kdskip_install_default ON)
+endif()
+option(KDSKIP_INSTALL "Install rules for the C++ package" ${kdskip_install_default})
 
 find_package(OpenMP REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -31,16 +45,60 @@ if(KDSKIP_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-file(GLOB_RECURSE KDSKIP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(kdskip STATIC ${KDSKIP_SOURCES})
-target_include_directories(kdskip PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(kdskip PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+include(GNUInstallDirs)
+include(cmake/kdskipLayers.cmake)
+kdskip_check_layer_dirs()
 
-add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp apps/bench_command.cpp apps/render_command.cpp)
+# --- the libraries, one per layer (cmake/kdskipLayers.cmake says which file
+# is in which). Each links only the ones below it, so that an upward call
+# does not link (see kdskip_layer_links_alone below) and check_layers.cmake
+# rejects an upward #include.
+function(kdskip_add_layer target layer export_name)
+  kdskip_layer_sources(${layer} sources)
+  add_library(${target} STATIC ${sources})
+  add_library(kdskip::${export_name} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${export_name})
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+endfunction()
+
+# kdskip::core: volumes, TFs, occupancy, the builders (and the helpers of
+# src/util they use: parallel, timer, simd, procedural volumes).
+kdskip_add_layer(kdskip_core core core)
+target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
+target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# nlohmann_json is header-only and used inside only: not part of the package.
+target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX
+                                  PRIVATE hwy::hwy ZLIB::ZLIB $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+
+# kdskip::render: the CPU ray caster (include/kdskip/render.hpp).
+kdskip_add_layer(kdskip_render render render)
+target_link_libraries(kdskip_render PUBLIC kdskip_core)
+
+# kdskip::tools: reports (JSON), charts and PNG, shared by the CLI, the tests
+# and the benchmarks; headers in src/util, not installed.
+kdskip_add_layer(kdskip_tools tools tools)
+target_include_directories(kdskip_tools PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
+target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render nlohmann_json::nlohmann_json PRIVATE PNG::PNG)
+
+# The linker's half of the layering: each library, all of its objects, links
+# with only the layers below it. An undefined reference here is a call to a
+# layer above.
+file(GENERATE OUTPUT ${PROJECT_BINARY_DIR}/layer_links_alone.cpp CONTENT "int main() { return 0; }\n")
+foreach(layer core render)
+  add_executable(kdskip_${layer}_links_alone ${PROJECT_BINARY_DIR}/layer_links_alone.cpp)
+  if(CMAKE_VERSION VERSION_GREATER_EQUAL 3.24)
+    target_link_libraries(kdskip_${layer}_links_alone PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,kdskip_${layer}>")
+  else()
+    target_link_libraries(kdskip_${layer}_links_alone PRIVATE -Wl,--whole-archive kdskip_${layer} -Wl,--no-whole-archive)
+  endif()
+endforeach()
+
+# --- the CLI: public headers and the tools only (cmake/check_layers.cmake).
+file(GLOB KDSKIP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
+add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES})
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
-target_include_directories(kdskip_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(kdskip_cli PRIVATE kdskip CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 if(KDSKIP_TESTS)
   enable_testing()
@@ -49,6 +107,33 @@ endif()
 if(SKBUILD)  # pip install . (pyproject.toml): the Python module
   add_subdirectory(python)
 endif()
-if(KDSKIP_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+if(KDSKIP_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
+endif()
+
+# --- cmake --install: find_package(kdskip) gives kdskip::core and
+# kdskip::render; pkg-config --cflags --libs kdskip gives both.
+if(KDSKIP_INSTALL)
+  include(CMakePackageConfigHelpers)
+  set(KDSKIP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/kdskip)
+  install(TARGETS kdskip_core kdskip_render EXPORT kdskipTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(TARGETS kdskip_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(DIRECTORY include/kdskip DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.h")
+  install(EXPORT kdskipTargets NAMESPACE kdskip:: DESTINATION ${KDSKIP_CMAKE_DIR})
+  configure_package_config_file(cmake/kdskipConfig.cmake.in ${PROJECT_BINARY_DIR}/kdskipConfig.cmake
+                                INSTALL_DESTINATION ${KDSKIP_CMAKE_DIR})
+  # 0.x: a new minor version may change the API.
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/kdskipConfigVersion.cmake
+                                   COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/kdskipConfig.cmake ${PROJECT_BINARY_DIR}/kdskipConfigVersion.cmake
+          DESTINATION ${KDSKIP_CMAKE_DIR})
+  # kdskip.pc finds its prefix from where it lies, so the package stays
+  # valid wherever cmake --install --prefix puts it.
+  file(RELATIVE_PATH KDSKIP_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+  string(REGEX REPLACE "/$" "" KDSKIP_PC_TO_PREFIX "${KDSKIP_PC_TO_PREFIX}")
+  configure_file(cmake/kdskip.pc.in ${PROJECT_BINARY_DIR}/kdskip.pc @ONLY)
+  install(FILES ${PROJECT_BINARY_DIR}/kdskip.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+  install(FILES LICENSE README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 endif()

@@ -1,40 +1,48 @@
+# SPDX-License-Identifier: Apache-2.0
 # kdskip: the two commands of the README, and the steps they are made of.
 BUILD      ?= build
 ASAN_BUILD ?= build-asan
-PORTABLE_BUILD ?= build-portable
 JOBS       ?= $(shell nproc)
+# The real volumes of the data-dependent tests (C++ and Python). Without them
+# those tests are skipped and counted; KDSKIP_REQUIRE_DATA=1 makes them fail.
+KDSKIP_DATA_DIR ?= $(abspath ../shared/data)
+export KDSKIP_DATA_DIR
 
-.PHONY: deps build demo test test-release test-asan test-portable test-python clean bench
+.PHONY: deps build demo test test-release test-asan test-baseline test-python clean bench
 
 deps:
 	@scripts/install-deps.sh
 
 build: deps
-	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release >/dev/null
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DKDSKIP_DATA_DIR=$(KDSKIP_DATA_DIR) >/dev/null
 	@cmake --build $(BUILD) -j$(JOBS)
 
 # The main job on a built-in input: every builder on a procedural sparse volume.
 demo: build
 	$(BUILD)/kdskip demo
 
-# Every test in the release build, then the unit tests again under
-# AddressSanitizer + UndefinedBehaviorSanitizer (largest cases trimmed), and
-# once more built for plain x86-64 (no AVX2), so that the scalar fallbacks of
-# the SIMD kernels are tested too.
-test: test-release test-asan test-portable test-python
+# Every test in the release build (including the example built against the
+# installed package), then the unit tests again under AddressSanitizer +
+# UndefinedBehaviorSanitizer (largest cases trimmed), then the release build's
+# tests once more with SIMD dispatch forced to the portable baseline, so that
+# the fallbacks of the SIMD kernels are tested too, then the Python package.
+test: test-release test-asan test-baseline test-python
 
 test-release: build
 	ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure
+	@cmake/missing_data.sh $(BUILD)
 
 test-asan: deps
-	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKDSKIP_SANITIZE=ON -DKDSKIP_BENCH=OFF >/dev/null
+	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKDSKIP_SANITIZE=ON -DKDSKIP_BENCH=OFF \
+		-DKDSKIP_DATA_DIR=$(KDSKIP_DATA_DIR) >/dev/null
 	@cmake --build $(ASAN_BUILD) -j$(JOBS)
 	KDSKIP_TEST_QUICK=1 ctest --test-dir $(ASAN_BUILD) -j$(JOBS) --output-on-failure
+	@cmake/missing_data.sh $(ASAN_BUILD)
 
-test-portable: deps
-	@cmake -S . -B $(PORTABLE_BUILD) -DCMAKE_BUILD_TYPE=Release -DKDSKIP_ARCH= -DKDSKIP_BENCH=OFF >/dev/null
-	@cmake --build $(PORTABLE_BUILD) -j$(JOBS)
-	KDSKIP_TEST_QUICK=1 ctest --test-dir $(PORTABLE_BUILD) -j$(JOBS) --output-on-failure
+# The same binaries as test-release (quick subset, without the package checks).
+test-baseline: build
+	KDSKIP_SIMD=baseline KDSKIP_TEST_QUICK=1 ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure -LE package
+	@cmake/missing_data.sh $(BUILD)
 
 # The Python package: `pip install .` into a virtual environment (made if
 # missing), then pytest, comparing with the release CLI. The CMake build dir
@@ -48,10 +56,10 @@ test-python: build
 		-C build-dir=$(abspath $(PY_BUILD))
 	KDSKIP_CLI=$(abspath $(BUILD))/kdskip $(PY_VENV)/bin/python -m pytest -q python/tests
 
-# The paper-style timing study on ../shared/data and synthetic large volumes:
+# The paper-style timing study on the real volumes and synthetic large ones:
 # regenerates docs/benchmarks.md and docs/images/bench/ (about 10-20 minutes).
 bench: build
 	BUILD=$(BUILD) bench/run_study.sh
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(PORTABLE_BUILD) $(PY_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD)

@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 KD=$BUILD/kdskip
-DATA=../shared/data
+DATA=${KDSKIP_DATA_DIR:-../shared/data}
 CACHE=${KDSKIP_BENCH_DATA:-$BUILD/bench-data}
 OUT=docs/fast-targets.md
 REPEAT=${REPEAT:-51}

@@ -3,7 +3,7 @@
 # of bench/tfs/study.tsv, then docs/benchmarks.md with its table and charts
 # (docs/images/bench/) and the Google Benchmark micro-benchmarks.
 #
-# Environment: BUILD (build folder with kdskip, default build), KDSKIP_SHARED_DATA
+# Environment: BUILD (build folder with kdskip, default build), KDSKIP_DATA_DIR
 # (real volumes, default ../shared/data), KDSKIP_BENCH_DATA (cache for the
 # synthetic volumes and raw results, default $BUILD/bench-data), BUILDERS
 # (comma list, default all), REPORT_ONLY=1 (remake the docs from the cached
@@ -11,7 +11,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
-DATA=${KDSKIP_SHARED_DATA:-../shared/data}
+DATA=${KDSKIP_DATA_DIR:-../shared/data}
 CACHE=${KDSKIP_BENCH_DATA:-$BUILD/bench-data}
 IMAGES=docs/images/bench
 KDSKIP=$BUILD/kdskip

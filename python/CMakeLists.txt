@@ -1,5 +1,5 @@
 # The Python extension module kdskip._kdskip, built by scikit-build-core
-# (`pip install .`, see ../pyproject.toml) over the static kdskip library.
+# (`pip install .`, see ../pyproject.toml) over the static kdskip libraries.
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
 # nanobind comes from the build environment (pyproject's build requirements);
 # ask it where its CMake package is in case CMAKE_PREFIX_PATH does not say.
@@ -10,10 +10,9 @@ endif()
 find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_kdskip NB_STATIC src/bindings.cpp)
-target_link_libraries(_kdskip PRIVATE kdskip)
+# Public headers only (cmake/check_layers.cmake): the module uses the
+# library as any other program would.
+target_link_libraries(_kdskip PRIVATE kdskip::core kdskip::render)
 install(TARGETS _kdskip LIBRARY DESTINATION kdskip)
-# kdskip.render binds the renderer (include/kdskip/render.hpp) when its
-# sources are part of the library.
-if(EXISTS ${PROJECT_SOURCE_DIR}/src/render/renderer.cpp)
-  target_compile_definitions(_kdskip PRIVATE KDSKIP_HAVE_RENDER=1)
-endif()
+# kdskip.render binds the renderer (include/kdskip/render.hpp, kdskip::render).
+target_compile_definitions(_kdskip PRIVATE KDSKIP_HAVE_RENDER=1)

@@ -263,7 +263,7 @@ std::vector<TransferFunction> tfs_for(const Volume& vol) {
 
 TEST_P(RealVolume, BuildersMatchReference) {
     const auto path = testing::shared_data() / GetParam();
-    if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is absent (../shared/data not laid out)";
+    KDSKIP_NEED_DATA(path);
     const Volume vol = load_volume(path);
     if (quick() && vol.voxel_count() > (1 << 22)) GTEST_SKIP() << "large volume skipped in the quick (sanitizer) run";
     std::mt19937 rng(std::hash<std::string>{}(GetParam()) & 0xffff);

@@ -21,6 +21,7 @@
 
 #include "kdskip/io.hpp"
 #include "kdskip/volume.hpp"
+#include "real_data.hpp"
 
 namespace fs = std::filesystem;
 using kdskip::Dims;
@@ -796,14 +797,13 @@ TEST(Io, NiftiBadInputs) {
 // ---------------------------------------------------------------- real data
 
 TEST(Io, RealDataLoadsWithTheDimsOfItsName) {
-    const fs::path folder = KDSKIP_SHARED_DATA;
-    if (!fs::is_directory(folder))
-        GTEST_SKIP() << "shared data folder " << folder << " is absent; real-volume checks skipped";
+    const fs::path folder = kdskip::testing::shared_data();
+    KDSKIP_NEED_DATA(folder);
     std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(folder))
         if (entry.path().extension() == ".raw") files.push_back(entry.path());
     std::sort(files.begin(), files.end());
-    if (files.empty()) GTEST_SKIP() << "no .raw files in " << folder;
+    if (files.empty()) KDSKIP_SKIP_NO_DATA("no .raw files in " << folder);
     for (const fs::path& f : files) {
         SCOPED_TRACE(f.string());
         const auto named = kdskip::parse_raw_name(f.filename().string());
@@ -817,8 +817,8 @@ TEST(Io, RealDataLoadsWithTheDimsOfItsName) {
 }
 
 TEST(Io, RealDataGzipRoundTrip) {
-    const fs::path file = fs::path(KDSKIP_SHARED_DATA) / "headsq_ct_64x64x93_int16.raw";
-    if (!fs::exists(file)) GTEST_SKIP() << file << " is absent (shared data folder missing); skipped";
+    const fs::path file = kdskip::testing::shared_data() / "headsq_ct_64x64x93_int16.raw";
+    KDSKIP_NEED_DATA(file);
     TempDir tmp;
     const Volume v = kdskip::load_volume(file);
     const fs::path packed = tmp / "headsq_ct_64x64x93_int16.raw.gz";

@@ -191,7 +191,7 @@ TEST(Render, IdenticalImagesOnRealVolumes) {
             }
         ++tested;
     }
-    if (tested == 0) GTEST_SKIP() << "no real volumes in " << dir;
+    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << dir);
     EXPECT_GE(tested, 2);
 }
 

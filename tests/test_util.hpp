@@ -18,10 +18,9 @@
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
 #include "kdskip/reference.hpp"
+#include "real_data.hpp"
 
 namespace kdskip::testing {
-
-inline std::filesystem::path shared_data() { return KDSKIP_SHARED_DATA; }
 
 // KDSKIP_TEST_QUICK=1 (the sanitizer run) asks tests to trim their largest cases.
 inline bool quick() { return std::getenv("KDSKIP_TEST_QUICK") != nullptr; }
@@ -51,7 +50,7 @@ inline CliRun run_cli(const std::string& args) {
     return r;
 }
 
-// Real volumes of ../shared/data (sorted), or empty if the folder is absent.
+// Real volumes of shared_data() (sorted), or empty if the folder is absent.
 inline std::vector<std::filesystem::path> real_volumes() {
     std::vector<std::filesystem::path> out;
     std::error_code ec;

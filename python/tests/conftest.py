@@ -12,7 +12,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 # The release CLI `make build` makes; `make test-python` passes its path.
 CLI = Path(os.environ.get("KDSKIP_CLI", REPO / "build" / "kdskip"))
-DATA = REPO.parent / "shared" / "data"
+# The real volumes: $KDSKIP_DATA_DIR, else ../shared/data next to the repository
+# (the C++ tests read the same variable, tests/real_data.hpp).
+DATA = Path(os.environ.get("KDSKIP_DATA_DIR") or REPO.parent / "shared" / "data")
+# In the reason of every test skipped for want of real data; the summary counts them.
+NO_DATA = "real-volume test without its data"
 
 TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves")
 
@@ -31,12 +35,29 @@ def cli():
     return run
 
 
+def need_data(path: Path) -> Path:
+    """`path` (a real volume or its folder), or the end of the test: skipped
+    without the data, failed if KDSKIP_REQUIRE_DATA=1 (CI) asks for it."""
+    if not path.exists():
+        if os.environ.get("KDSKIP_REQUIRE_DATA", "") not in ("", "0"):
+            pytest.fail(f"{path} is absent (KDSKIP_REQUIRE_DATA is set)", pytrace=False)
+        pytest.skip(f"{NO_DATA}: {path} is absent (set KDSKIP_DATA_DIR)")
+    return path
+
+
 @pytest.fixture(scope="session")
 def data():
-    """The directory of the real volumes (../shared/data from the repository)."""
-    if not DATA.is_dir():
-        pytest.skip(f"real volumes not found at {DATA}")
-    return DATA
+    """The directory of the real volumes (KDSKIP_DATA_DIR)."""
+    return need_data(DATA)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Says how many real-volume tests did not run, so that a run without the
+    data cannot pass for a full one."""
+    missing = sum(NO_DATA in str(r.longrepr) for r in terminalreporter.stats.get("skipped", []))
+    if missing:
+        terminalreporter.write_line(f"kdskip: {missing} real-volume tests did not run: no data at {DATA} "
+                                    "(set KDSKIP_DATA_DIR)", yellow=True, bold=True)
 
 
 def cli_tree(result: dict) -> dict:

@@ -7,7 +7,7 @@ import threading
 
 import numpy as np
 import pytest
-from conftest import blobs, cli_tree, write_raw
+from conftest import blobs, cli_tree, need_data, write_raw
 
 import kdskip
 
@@ -58,9 +58,7 @@ REAL = [("tooth_103x94x161_uint16.raw", np.uint16, "600:2000"),
 @pytest.mark.parametrize("name,dtype,alpha", REAL)
 @pytest.mark.parametrize("mode", MODES)
 def test_real_volume_equals_cli(data, cli, name, dtype, alpha, mode):
-    path = data / name
-    if not path.is_file():
-        pytest.skip(f"{path} is absent")
+    path = need_data(data / name)
     nx, ny, nz = (int(v) for v in name.split("_")[-2].split("x"))
     vol = np.fromfile(path, dtype=dtype).reshape(nz, ny, nx)  # the documented layout
     # One thread: the tree does not depend on it, and it keeps the test fast on a busy machine.
@@ -72,9 +70,7 @@ def test_real_volume_equals_cli(data, cli, name, dtype, alpha, mode):
 
 
 def test_real_volume_preset_equals_cli(data, cli, tmp_path):
-    path = data / "aneurism_256x256x256_uint8.raw"
-    if not path.is_file():
-        pytest.skip(f"{path} is absent")
+    path = need_data(data / "aneurism_256x256x256_uint8.raw")
     preset = [{"Name": "vessels", "Points": [0, 0, 0.5, 0, 60, 0, 0.5, 0, 120, 0.6, 0.5, 0, 255, 1, 0.5, 0],
                "RGBPoints": [0, 1, 0, 0, 255, 1, 1, 1]}]
     tf_file = tmp_path / "preset.json"

@@ -5,7 +5,7 @@ import gzip
 
 import numpy as np
 import pytest
-from conftest import blobs, write_raw
+from conftest import blobs, need_data, write_raw
 
 import kdskip
 
@@ -45,9 +45,7 @@ def test_load_nrrd_spacing(tmp_path):
 
 
 def test_load_real(data):
-    path = data / "head_mr_48x62x42_uint8.raw"
-    if not path.is_file():
-        pytest.skip(f"{path} is absent")
+    path = need_data(data / "head_mr_48x62x42_uint8.raw")
     array, spacing = kdskip.load(path)
     assert array.shape == (42, 62, 48)
     assert np.array_equal(array, np.fromfile(path, np.uint8).reshape(42, 62, 48))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, REPO, blobs
+from conftest import REPO, blobs, need_data
 
 import kdskip
 
@@ -73,8 +73,8 @@ def readme_python_example() -> str:
 
 def test_readme_example(monkeypatch, capsys):
     code = readme_python_example()
-    if "../shared/data" in code and not DATA.is_dir():
-        pytest.skip(f"the README example reads {DATA}")
+    if "../shared/data" in code:
+        need_data(REPO.parent / "shared" / "data")  # the README's path, whatever KDSKIP_DATA_DIR says
     monkeypatch.chdir(REPO)  # the example's paths are relative to the repository
     exec(compile(code, "README.md", "exec"), {"__name__": "__readme__"})
     assert capsys.readouterr().out  # it prints something

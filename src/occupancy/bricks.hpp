@@ -8,8 +8,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "kdskip/builder.hpp"
 #include "kdskip/tree.hpp"
+#include "kdskip/volume.hpp"
 #include "util/parallel.hpp"
 
 namespace kdskip::detail {

@@ -50,13 +50,11 @@ inline CliRun run_cli(const std::string& args) {
     return r;
 }
 
-// Real volumes of shared_data() (sorted), or empty if the folder is absent.
+// The real volumes the tests were built for, in shared_data() (sorted; some
+// may be absent at run time), or empty if there were none.
 inline std::vector<std::filesystem::path> real_volumes() {
     std::vector<std::filesystem::path> out;
-    std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(shared_data(), ec))
-        if (e.path().extension() == ".raw") out.push_back(e.path());
-    std::sort(out.begin(), out.end());
+    for (const auto& name : real_volumes_at_build()) out.push_back(shared_data() / name);
     return out;
 }
 

@@ -67,9 +67,13 @@ kdskip_add_layer(kdskip_core core core)
 target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-# nlohmann_json is header-only and used inside only: not part of the package.
-target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX
-                                  PRIVATE hwy::hwy ZLIB::ZLIB $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB)
+# nlohmann_json is header-only and used inside only: its headers, not a link
+# dependency of the installed package.
+target_include_directories(kdskip_core SYSTEM PRIVATE
+                           $<TARGET_PROPERTY:nlohmann_json::nlohmann_json,INTERFACE_INCLUDE_DIRECTORIES>)
+target_compile_definitions(kdskip_core PRIVATE
+                           $<TARGET_PROPERTY:nlohmann_json::nlohmann_json,INTERFACE_COMPILE_DEFINITIONS>)
 
 # kdskip::render: the CPU ray caster (include/kdskip/render.hpp).
 kdskip_add_layer(kdskip_render render render)

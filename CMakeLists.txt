@@ -19,7 +19,8 @@ option(KDSKIP_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 set(KDSKIP_ARCH "" CACHE STRING "-march value for a build tuned to one CPU (empty: any x86-64)")
 # Real volumes for the data-dependent tests (env KDSKIP_DATA_DIR overrides it
 # when the tests run).
-set(KDSKIP_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the real volumes the tests use")
+get_filename_component(kdskip_default_data_dir "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+set(KDSKIP_DATA_DIR "${kdskip_default_data_dir}" CACHE PATH "Folder of the real volumes the tests use")
 # pip install . builds only the Python module; everything else installs the
 # C++ package (libraries, headers, CMake and pkg-config files, the CLI).
 if(SKBUILD)

@@ -36,8 +36,12 @@ add_library(kdskip STATIC ${KDSKIP_SOURCES})
 target_include_directories(kdskip PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(kdskip PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+# kdskip/version.hpp, generated from project(VERSION): the one place the version is set.
+configure_file(include/kdskip/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/kdskip/version.hpp @ONLY)
+target_include_directories(kdskip PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/include)
 
-add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp apps/bench_command.cpp apps/render_command.cpp)
+add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp apps/bench_command.cpp apps/render_command.cpp
+                          apps/bench_result.cpp apps/bench_report.cpp apps/resample_command.cpp apps/chart_command.cpp)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
 target_include_directories(kdskip_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(kdskip_cli PRIVATE kdskip CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -120,17 +120,18 @@ int run_build(const BuildOptions& o) {
                         *read_pass, t.classify / std::max(1e-9, *read_pass));
         return 0;
     }
+    namespace field = report::field;
     nlohmann::json out;
-    out["volume_dims"] = volume.dims();
-    out["grid_dims"] = tree.grid_dims;
-    out["type"] = scalar_name(volume.type());
-    out["mode"] = mode_name(mode);
-    out["builder"] = builder->name();
-    out["threads"] = threads;
+    out[field::volume_dims] = volume.dims();
+    out[field::type] = scalar_name(volume.type());
+    out[field::mode] = mode_name(mode);
+    out[field::builder] = builder->name();
+    out[field::threads] = threads;
+    out[field::repeat] = o.repeat;
     report::add_tree(out, tree);
-    out["timings_ms"] = report::timings_json(t);
-    out["memory_bytes"] = {{"aux", builder->aux_bytes()}};
-    if (other) out["alternate"] = o.alternate;
+    out[field::timings_ms] = report::timings_json(t);
+    report::add_memory(out, builder->aux_bytes());
+    if (other) out[field::alternate] = o.alternate;
     if (read_pass) {
         out["read_pass_ms"] = *read_pass;
         out["cells_classified"] = classified;

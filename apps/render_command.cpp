@@ -121,19 +121,19 @@ int run_render(const RenderOptions& o) {
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
 
     if (o.json) {
-        nlohmann::json out;
-        out["time_ms"] = median_ms;
-        out["build_ms"] = renderer.build_ms();
-        out["prepare_ms"] = renderer.prepare_ms();
-        out["samples"] = stats.samples;
-        out["rays"] = stats.rays;
-        out["leaves"] = renderer.boxes();
-        out["skip"] = skip_name(*skip);
-        out["width"] = width;
-        out["height"] = height;
-        out["threads"] = threads;
-        out["repeat"] = o.repeat;
-        out["out"] = o.out;
+        namespace field = report::field;
+        RenderStats median_frame = stats;
+        median_frame.ms = median_ms;
+        nlohmann::json out = report::render_stats_json(median_frame);
+        out[field::build_ms] = renderer.build_ms();
+        out[field::prepare_ms] = renderer.prepare_ms();
+        out[field::boxes] = renderer.boxes();
+        out[field::skip] = skip_name(*skip);
+        out[field::width] = width;
+        out[field::height] = height;
+        out[field::threads] = threads;
+        out[field::repeat] = o.repeat;
+        out[field::out] = o.out;
         std::cout << out.dump() << '\n';
         return 0;
     }

@@ -67,8 +67,8 @@ for name in names:
     by = per_run[0]
     t = {b: statistics.median(run[b]["timings_ms"]["total"] for run in per_run) for b in ("ser", "par", "fast")}
     drag_ms = statistics.median(d["timings_ms"]["total"] for d in drags)
-    rows.append((name, by["fast"]["tf"], by["fast"]["leaves"], t, drag_ms, drags[0]["alternate"],
-                 by["fast"]["memory_bytes"]["aux"], by["par"]["memory_bytes"]["aux"]))
+    rows.append((name, by["fast"]["tf"], by["fast"]["leaf_count"], t, drag_ms, drags[0]["alternate"],
+                 by["fast"]["aux_bytes"], by["par"]["aux_bytes"]))
 runs_count = len(runs)
 fast = json.load(open(os.path.join(tmp, "big_fast.json")))
 ser = json.load(open(os.path.join(tmp, "big_ser.json")))
@@ -113,6 +113,6 @@ with open(out, "w") as f:
     st = ser["timings_ms"]
     f.write(f"| ser (median of 3) | {st['classify']:.1f} | {st['split']:.1f} | {st['total']:.1f} | 100 % | | |\n")
     f.write(f"\nfast's prepare on 1024³: {ft['prepare']:.0f} ms; its auxiliary memory "
-            f"{fast['memory_bytes']['aux'] / 2**30:.3f} bytes per voxel.\n")
+            f"{fast['aux_bytes'] / 2**30:.3f} bytes per voxel.\n")
 print(open(out).read())
 PY

@@ -37,7 +37,7 @@ TEST_F(Bench, JsonHasEveryCombinationAndTheLeavesOfBuild) {
     auto r = run_cli("bench " + args() + " --repeat 2 --threads 2 --json");
     ASSERT_EQ(r.status, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
-    for (const char* key : {"cpu", "cores", "memory_bytes", "compiler", "date"})
+    for (const char* key : {"cpu", "cores", "memory_bytes", "compiler", "date", "version"})
         EXPECT_TRUE(j["machine"].contains(key)) << key;
     EXPECT_GE(int(j["machine"]["cores"]), 1);
     EXPECT_EQ(j["builders_agree"], true);
@@ -45,12 +45,12 @@ TEST_F(Bench, JsonHasEveryCombinationAndTheLeavesOfBuild) {
     ASSERT_EQ(results.size(), 2 * 2 * builder_names().size());
     std::set<std::tuple<std::string, std::string, std::string>> seen;
     for (const auto& x : results) {
-        for (const char* key : {"volume", "tf", "builder", "threads", "leaves", "timings_ms", "memory_bytes"})
+        for (const char* key : {"volume", "volume_dims", "tf", "builder", "threads", "leaf_count", "node_count", "timings_ms", "aux_bytes"})
             ASSERT_TRUE(x.contains(key)) << key;
         EXPECT_EQ(x["threads"], 2);
         EXPECT_EQ(x["repeat"], 2);
         for (const char* p : {"prepare", "classify", "index", "split", "total"}) EXPECT_GE(double(x["timings_ms"][p]), 0);
-        EXPECT_GT(std::int64_t(x["memory_bytes"]["aux"]), 0);
+        EXPECT_GT(std::int64_t(x["aux_bytes"]), 0);
         seen.emplace(x["volume"], x["tf"], x["builder"]);
     }
     EXPECT_EQ(seen.size(), results.size());
@@ -67,7 +67,7 @@ TEST_F(Bench, JsonHasEveryCombinationAndTheLeavesOfBuild) {
             const auto built = nlohmann::json::parse(b.out);
             for (const auto& x : results)
                 if (x["volume"] == name && x["tf"] == tf) {
-                    EXPECT_EQ(x["leaves"], built["leaves"].size()) << name << " " << tf << " " << x["builder"];
+                    EXPECT_EQ(x["leaf_count"], built["leaves"].size()) << name << " " << tf << " " << x["builder"];
                     EXPECT_EQ(x["occupied"], built["occupied"]);
                 }
         }

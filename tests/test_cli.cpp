@@ -68,7 +68,10 @@ TEST_F(Cli, BuildJsonFollowsTheContractAndEqualsTheReference) {
             EXPECT_EQ(j["root"], j["nodes"][0]["box"]);
             for (const char* phase : {"prepare", "classify", "index", "split", "total"})
                 EXPECT_TRUE(j["timings_ms"][phase].is_number()) << phase;
-            EXPECT_GT(j["memory_bytes"]["aux"].get<double>(), 0);
+            EXPECT_GT(j["aux_bytes"].get<double>(), 0);
+            EXPECT_EQ(j["node_count"], t.nodes.size());
+            EXPECT_EQ(j["leaf_count"], t.leaves.size());
+            EXPECT_EQ(j["repeat"], 3);
         }
 }
 

@@ -276,7 +276,7 @@ TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(r.err, "");
     const auto j = nlohmann::json::parse(r.out);
-    for (const char* key : {"time_ms", "build_ms", "samples", "rays", "leaves"}) EXPECT_TRUE(j[key].is_number()) << key;
+    for (const char* key : {"frame_ms", "build_ms", "samples", "rays", "boxes"}) EXPECT_TRUE(j[key].is_number()) << key;
     EXPECT_EQ(j["skip"], "grid");
     const Volume v = load_volume(volume_);
     Renderer lib(v, Skip::None, 1);

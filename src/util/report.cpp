@@ -1,8 +1,17 @@
 #include "util/report.hpp"
 
+#include <omp.h>
+#include <sys/utsname.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <ctime>
+#include <fstream>
+
+#include "kdskip/render.hpp"
+#include "kdskip/version.hpp"
 
 namespace kdskip::report {
 
@@ -11,27 +20,81 @@ nlohmann::json box_json(const Box& b) {
 }
 
 void add_tree(nlohmann::json& out, const Tree& tree) {
-    out["grid_dims"] = tree.grid_dims;
-    out["occupied"] = tree.occupied;
-    out["root"] = tree.nodes.empty() ? nlohmann::json(nullptr) : box_json(tree.nodes[0].box);
+    out[field::grid_dims] = tree.grid_dims;
+    out[field::root] = tree.nodes.empty() ? nlohmann::json(nullptr) : box_json(tree.nodes[0].box);
     auto nodes = nlohmann::json::array();
     for (const Node& n : tree.nodes) {
         auto children = nlohmann::json::array();
         for (int c : n.child)
             if (c >= 0) children.push_back(c);
-        nodes.push_back({{"box", box_json(n.box)},
-                         {"axis", n.axis},
-                         {"split", n.axis >= 0 ? nlohmann::json(n.split) : nlohmann::json(nullptr)},
-                         {"children", children}});
+        nodes.push_back({{field::box, box_json(n.box)},
+                         {field::axis, n.axis},
+                         {field::split, n.axis >= 0 ? nlohmann::json(n.split) : nlohmann::json(nullptr)},
+                         {field::children, children}});
     }
-    out["nodes"] = std::move(nodes);
+    out[field::nodes] = std::move(nodes);
     auto leaves = nlohmann::json::array();
     for (const Box& b : tree.leaves) leaves.push_back(box_json(b));
-    out["leaves"] = std::move(leaves);
+    out[field::leaves] = std::move(leaves);
+    add_tree_summary(out, TreeSummary::of(tree));
+}
+
+TreeSummary TreeSummary::of(const Tree& tree) {
+    return {std::int64_t(tree.nodes.size()), std::int64_t(tree.leaves.size()), tree.occupied,
+            empty_space_removed(tree)};
+}
+
+void add_tree_summary(nlohmann::json& out, const TreeSummary& s) {
+    out[field::node_count] = s.node_count;
+    out[field::leaf_count] = s.leaf_count;
+    out[field::occupied] = s.occupied;
+    out[field::empty_removed] = s.empty_removed;
+}
+
+TreeSummary tree_summary_from(const nlohmann::json& in) {
+    return {in.at(field::node_count).get<std::int64_t>(), in.at(field::leaf_count).get<std::int64_t>(),
+            in.at(field::occupied).get<std::int64_t>(), in.at(field::empty_removed).get<double>()};
 }
 
 nlohmann::json timings_json(const PhaseTimes& t) {
-    return {{"prepare", t.prepare}, {"classify", t.classify}, {"index", t.index}, {"split", t.split}, {"total", t.total}};
+    const double values[] = {t.prepare, t.classify, t.index, t.split, t.total};
+    nlohmann::json out = nlohmann::json::object();
+    for (std::size_t i = 0; i < std::size(field::phases); ++i) out[field::phases[i]] = values[i];
+    return out;
+}
+
+PhaseTimes timings_from(const nlohmann::json& in) {
+    double v[std::size(field::phases)];
+    for (std::size_t i = 0; i < std::size(field::phases); ++i) v[i] = in.at(field::phases[i]).get<double>();
+    return {v[0], v[1], v[2], v[3], v[4]};
+}
+
+void add_memory(nlohmann::json& out, std::size_t aux_bytes) { out[field::aux_bytes] = aux_bytes; }
+
+nlohmann::json machine_json() {
+    std::string cpu = "unknown";
+    std::ifstream info("/proc/cpuinfo");
+    for (std::string line; std::getline(info, line);)
+        if (line.starts_with("model name")) {
+            cpu = line.substr(line.find(':') + 2);
+            break;
+        }
+    utsname u{};
+    ::uname(&u);
+    char date[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    return {{field::cpu, cpu},
+            {field::cores, omp_get_num_procs()},
+            {field::memory_bytes, std::int64_t(::sysconf(_SC_PHYS_PAGES)) * ::sysconf(_SC_PAGE_SIZE)},
+            {field::compiler, std::string("g++ ") + __VERSION__},
+            {field::os, std::string(u.sysname) + " " + u.release},
+            {field::date, date},
+            {field::version, kVersion}};
+}
+
+nlohmann::json render_stats_json(const RenderStats& stats) {
+    return {{field::frame_ms, stats.ms}, {field::rays, stats.rays}, {field::samples, stats.samples}};
 }
 
 double median(std::vector<double> v) {

@@ -1,18 +1,106 @@
 #pragma once
-// The small shared layer for the CLI, tests and benchmarks: JSON of trees and
-// timings, medians, option parsing helpers with the project's error messages.
+// The small shared layer for the CLI, tests, benchmarks and Python bindings:
+// the JSON of every result type (one serialiser each, field names in
+// report::field), medians, option parsing helpers with the project's error
+// messages.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "kdskip/builder.hpp"
 
+namespace kdskip {
+struct RenderStats;
+}
+
 namespace kdskip::report {
 
+// The names of the fields of every JSON output (build/bench/render --json,
+// bench.json, results.csv) and of the Python dicts: defined here only.
+namespace field {
+// a volume
+inline constexpr const char* volume = "volume";            // bench: name of the data set
+inline constexpr const char* path = "path";                // bench: the file
+inline constexpr const char* volume_dims = "volume_dims";  // [x, y, z] voxels
+inline constexpr const char* type = "type";                // scalar type
+// how a tree was built
+inline constexpr const char* mode = "mode";
+inline constexpr const char* builder = "builder";
+inline constexpr const char* threads = "threads";
+inline constexpr const char* repeat = "repeat";
+inline constexpr const char* tf = "tf";
+// a tree
+inline constexpr const char* grid_dims = "grid_dims";
+inline constexpr const char* occupied = "occupied";
+inline constexpr const char* root = "root";
+inline constexpr const char* nodes = "nodes";    // the node list
+inline constexpr const char* leaves = "leaves";  // the leaf boxes
+inline constexpr const char* node_count = "node_count";
+inline constexpr const char* leaf_count = "leaf_count";
+inline constexpr const char* empty_removed = "empty_removed";  // share of the grid, 0..1
+// a node
+inline constexpr const char* box = "box";
+inline constexpr const char* axis = "axis";
+inline constexpr const char* split = "split";
+inline constexpr const char* children = "children";
+// phase times and memory
+inline constexpr const char* timings_ms = "timings_ms";
+inline constexpr const char* phases[] = {"prepare", "classify", "index", "split", "total"};
+inline constexpr const char* aux_bytes = "aux_bytes";
+// the machine
+inline constexpr const char* machine = "machine";
+inline constexpr const char* cpu = "cpu";
+inline constexpr const char* cores = "cores";
+inline constexpr const char* memory_bytes = "memory_bytes";
+inline constexpr const char* compiler = "compiler";
+inline constexpr const char* os = "os";
+inline constexpr const char* date = "date";
+inline constexpr const char* version = "version";  // of kdskip
+// a bench run
+inline constexpr const char* results = "results";
+inline constexpr const char* builders_agree = "builders_agree";
+// a rendered frame, and the renderer
+inline constexpr const char* frame_ms = "frame_ms";
+inline constexpr const char* rays = "rays";
+inline constexpr const char* samples = "samples";
+inline constexpr const char* skip = "skip";
+inline constexpr const char* boxes = "boxes";  // leaves (kdtree) or visible macrocells (grid)
+inline constexpr const char* build_ms = "build_ms";
+inline constexpr const char* prepare_ms = "prepare_ms";
+inline constexpr const char* width = "width";
+inline constexpr const char* height = "height";
+inline constexpr const char* out = "out";  // the file written
+// build --alternate
+inline constexpr const char* alternate = "alternate";
+}  // namespace field
+
 nlohmann::json box_json(const Box& b);
-// "root", "nodes", "leaves", "occupied", "grid_dims" of the CLI contract.
+// The whole tree: grid_dims, occupied, root, nodes, leaves (the CLI
+// contract of `build --json`), and its summary.
 void add_tree(nlohmann::json& out, const Tree& tree);
+
+// What reports need of a tree: counts and the empty space removed.
+struct TreeSummary {
+    std::int64_t node_count = 0, leaf_count = 0, occupied = 0;
+    double empty_removed = 0;
+    static TreeSummary of(const Tree& tree);
+};
+void add_tree_summary(nlohmann::json& out, const TreeSummary& s);
+// Throws nlohmann::json::exception if a field is missing or of the wrong type.
+TreeSummary tree_summary_from(const nlohmann::json& in);
+
 nlohmann::json timings_json(const PhaseTimes& t);
+PhaseTimes timings_from(const nlohmann::json& in);  // throws nlohmann::json::exception
+
+// The builder's auxiliary memory, as `aux_bytes`.
+void add_memory(nlohmann::json& out, std::size_t aux_bytes);
+
+// The machine a run was made on: cpu, cores, memory_bytes, compiler, os,
+// date (UTC) and kdskip's version.
+nlohmann::json machine_json();
+
+// A frame: frame_ms, rays, samples.
+nlohmann::json render_stats_json(const RenderStats& stats);
 
 double median(std::vector<double> v);
 // Median of each phase over repeated builds.

@@ -49,11 +49,8 @@ std::vector<std::string> parse_builders(const std::string& list) {
     std::vector<std::string> out;
     std::stringstream ss(list);
     for (std::string name; std::getline(ss, name, ',');) {
-        if (std::find(known.begin(), known.end(), name) == known.end()) {
-            std::string all;
-            for (const auto& k : known) all += (all.empty() ? "" : ", ") + k;
-            throw Error("--builders: unknown builder \"" + name + "\" (known: " + all + ")");
-        }
+        if (std::find(known.begin(), known.end(), name) == known.end())
+            throw Error("--builders: unknown builder \"" + name + "\" (known: " + builder_list() + ")");
         if (std::find(out.begin(), out.end(), name) != out.end())
             throw Error("--builders: \"" + name + "\" is listed twice");
         out.push_back(name);
@@ -69,7 +66,7 @@ std::string volume_name(const std::string& path) {
     return p.stem().string();
 }
 
-void report(const BenchOptions& o, const std::optional<bench::OutPlan>& plan, const bench::Run& run) {
+void emit(const BenchOptions& o, const std::optional<bench::OutPlan>& plan, const bench::Run& run) {
     if (plan) bench::write_reports(*plan, run);
     if (o.json)
         std::cout << bench::to_json(run).dump() << '\n';
@@ -87,7 +84,7 @@ int run_merge(const BenchOptions& o) {
         for (const auto& v : s.volumes) scaling.push_back(s.scaling(v));
         plan = bench::prepare_out(o.out, o.force, bench::planned_files(s.volumes, scaling));
     }
-    report(o, plan, run);
+    emit(o, plan, run);
     return 0;
 }
 
@@ -173,7 +170,7 @@ int run_bench(const BenchOptions& o) {
             }
         for (auto& r : slots) run.results.push_back(std::move(r));
     }
-    report(o, plan, run);
+    emit(o, plan, run);
     return *run.builders_agree ? 0 : 1;
 }
 

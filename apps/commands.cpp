@@ -1,7 +1,5 @@
 #include "commands.hpp"
 
-#include <omp.h>
-
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -35,9 +33,15 @@ TransferFunction InputOptions::transfer_function() const {
 }
 
 int resolve_threads(std::optional<int> requested) {
-    if (!requested) return omp_get_num_procs();
+    if (!requested) return default_threads();
     if (*requested < 1) throw Error("--threads must be at least 1, got " + std::to_string(*requested));
     return *requested;
+}
+
+std::string builder_list() {
+    std::string all;
+    for (const auto& n : builder_names()) all += (all.empty() ? "" : ", ") + n;
+    return all;
 }
 
 Mode resolve_mode(const std::string& name) {
@@ -70,12 +74,12 @@ void print_summary(const Tree& tree, const PhaseTimes& t, const Builder& b, int 
 int run_build(const BuildOptions& o) {
     const Mode mode = resolve_mode(o.mode);
     const int threads = resolve_threads(o.threads);
-    check_positive(o.dl, "--dl");
-    check_positive(o.leaf_div, "--leaf-div");
-    check_positive(o.gain_div, "--gain-div");
+    check_positive(o.tree.dl, "--dl");
+    check_positive(o.tree.leaf_div, "--leaf-div");
+    check_positive(o.tree.gain_div, "--gain-div");
     check_positive(o.repeat, "--repeat");
     auto builder = make_builder(o.builder, threads);
-    const TreeParams params{o.dl, o.leaf_div, o.gain_div};
+    const TreeParams params = o.tree;
     // The TF first: its errors are cheaper to find than a volume's.
     const TransferFunction tf = o.input.transfer_function();
     const Volume volume = o.input.load();

@@ -7,12 +7,17 @@
 
 #include "kdskip/builder.hpp"
 #include "kdskip/io.hpp"
+#include "kdskip/render.hpp"
 
 namespace CLI {
 class App;
 }
 
 namespace kdskip::cli {
+
+// The options' initial values are the library's defaults (kDefaultMode,
+// kDefaultBuilder, TreeParams, kRenderTreeParams, kDefaultSkip, Camera,
+// kdskip::RenderOptions), which --help shows (apps/kdskip.cpp captures them).
 
 // Options every command that reads a volume and a TF shares.
 struct InputOptions {
@@ -29,10 +34,11 @@ struct InputOptions {
 
 struct BuildOptions {
     InputOptions input;
-    std::string mode = "voxel";
+    std::string mode = std::string(mode_name(kDefaultMode));
     std::string builder = std::string(kDefaultBuilder);
     std::optional<int> threads;  // all cores unless given
-    int dl = 4, leaf_div = 10, gain_div = 20, repeat = 1;
+    TreeParams tree;             // --dl, --leaf-div, --gain-div
+    int repeat = 1;
     bool json = false;
     bool read_pass = false;  // fast builder: also time a plain read of the voxels it classified
     std::string alternate;   // --alternate LO:HI: every other rebuild under this alpha range
@@ -49,7 +55,7 @@ struct BenchOptions {
     std::vector<std::string> tfs;  // in command-line order: "file:PATH" or "range:LO:HI"
     std::vector<std::string> merge;  // earlier `bench --json` outputs instead of volumes
     std::string builders;            // comma-separated; empty: all
-    std::string mode = "voxel";
+    std::string mode = std::string(mode_name(kDefaultMode));
     std::optional<int> threads;
     int repeat = 5;
     bool scaling = false, json = false, force = false;
@@ -75,15 +81,18 @@ int run_chart(const ChartOptions& options);
 // `kdskip render` (apps/render_command.cpp): a ray-cast PNG of a volume.
 struct RenderOptions {
     InputOptions input;
-    std::string out, size = "512x512", camera, skip = "kdtree";
+    std::string out, size = default_size(), camera, skip = std::string(skip_name(kDefaultSkip));
     std::string builder = std::string(kDefaultBuilder);
     std::optional<double> fov;
-    double step = 0.5;
+    double step = kdskip::RenderOptions{}.step;
     std::optional<int> threads;
     int repeat = 1;
-    // --dl, --leaf-div, --gain-div of the kdtree: the spec's defaults but a
-    // finer leaf divisor, which skips more (docs/rendering.md measures it).
-    TreeParams tree{4, 1000, 20};
+    TreeParams tree = kRenderTreeParams;  // --dl, --leaf-div, --gain-div of the kdtree
+
+    // "512x512": kdskip::RenderOptions' width and height as --size takes them.
+    static std::string default_size();
+    // "30,20": Camera's azimuth and elevation as --camera takes them.
+    static std::string default_camera();
     bool ortho = false, shading = false, draw_boxes = false, transparent = false, force = false, json = false;
 };
 // Declares render's options (all but the input ones) on its subcommand.
@@ -93,5 +102,7 @@ int run_render(const RenderOptions& options);
 // All cores unless the user asked for a number (which must be >= 1).
 int resolve_threads(std::optional<int> requested);
 Mode resolve_mode(const std::string& name);
+// "ser, ser-split, par, fast": the builders, for help texts and messages.
+std::string builder_list();
 
 }  // namespace kdskip::cli

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "kdskip/version.hpp"
 
 namespace {
 
@@ -25,18 +26,20 @@ void add_input_options(CLI::App* cmd, kdskip::cli::InputOptions& in, bool with_t
 int main(int argc, char** argv) {
     CLI::App app{"kdskip: rapid k-d tree construction for empty-space skipping in sparse volumes"};
     app.require_subcommand(1);
-    app.set_version_flag("--version", "kdskip 0.1.0");
+    app.set_version_flag("--version", std::string("kdskip ") + kdskip::kVersion);
 
     kdskip::cli::BuildOptions build;
     auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
     add_input_options(b, build.input, true);
-    b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)");
-    b->add_option("--builder", build.builder, "ser, ser-split, par, fast (default)");
+    // [defaults] in --help are the options' initial values (commands.hpp).
+    b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)")
+        ->capture_default_str();
+    b->add_option("--builder", build.builder, kdskip::cli::builder_list())->capture_default_str();
     b->add_option("--threads", build.threads, "threads (default: all cores)");
-    b->add_option("--dl", build.dl, "candidate plane spacing (default 4)");
-    b->add_option("--leaf-div", build.leaf_div, "leaf divisor Dleaf (default 10)");
-    b->add_option("--gain-div", build.gain_div, "gain divisor Dgain (default 20)");
-    b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians");
+    b->add_option("--dl", build.tree.dl, "candidate plane spacing")->capture_default_str();
+    b->add_option("--leaf-div", build.tree.leaf_div, "leaf divisor Dleaf")->capture_default_str();
+    b->add_option("--gain-div", build.tree.gain_div, "gain divisor Dgain")->capture_default_str();
+    b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
     b->add_flag("--json", build.json, "print one JSON object");
     b->add_option("--alternate", build.alternate,
                   "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF change "
@@ -71,11 +74,11 @@ int main(int argc, char** argv) {
         ->type_name("LO:HI")
         ->trigger_on_parse()
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-    bn->add_option("--builders", bench.builders, "comma-separated builders (default: all)");
-    bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell");
+    bn->add_option("--builders", bench.builders, "comma-separated builders: " + kdskip::cli::builder_list() + " (default: all)");
+    bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell")->capture_default_str();
     bn->add_option("--threads", bench.threads, "threads (default: all cores)");
     bn->add_flag("--scaling", bench.scaling, "also run every builder on 1 thread");
-    bn->add_option("--repeat", bench.repeat, "prepare once, rebuild N times, report medians (default 5)");
+    bn->add_option("--repeat", bench.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
     bn->add_flag("--json", bench.json, "print {\"machine\", \"results\"} as JSON");
     bn->add_option("--out", bench.out, "also write table.md, results.csv, bench.json and PNG charts here");
     bn->add_flag("--force", bench.force, "overwrite existing files in --out");

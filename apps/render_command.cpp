@@ -14,26 +14,43 @@
 
 namespace kdskip::cli {
 
+std::string RenderOptions::default_size() {
+    const kdskip::RenderOptions o;
+    return std::to_string(o.width) + "x" + std::to_string(o.height);
+}
+
+std::string RenderOptions::default_camera() {
+    const Camera c;
+    return CLI::detail::to_string(c.azimuth) + "," + CLI::detail::to_string(c.elevation);
+}
+
+// [defaults] in --help are the options' initial values, from the library's
+// constants (commands.hpp).
 void add_render_options(CLI::App* r, RenderOptions& o) {
     r->add_option("--out", o.out, "PNG file to write (RGBA)")->required();
-    r->add_option("--size", o.size, "image size (default 512x512)")->type_name("WxH");
+    r->add_option("--size", o.size, "image size")->type_name("WxH")->capture_default_str();
     r->add_option("--camera", o.camera,
                   "orbit camera: azimuth and elevation in degrees, distance in bounding-sphere radii"
-                  " (default 30,20 and a distance that frames the volume)")
-        ->type_name("AZ,EL[,DIST]");
-    auto* fov = r->add_option("--fov", o.fov, "perspective field of view in degrees (default 30)");
+                  " (default: a distance that frames the volume)")
+        ->type_name("AZ,EL[,DIST]")
+        ->default_str(RenderOptions::default_camera());
+    auto* fov = r->add_option("--fov", o.fov, "perspective field of view in degrees")
+                    ->default_str(CLI::detail::to_string(Camera{}.fov));
     auto* ortho = r->add_flag("--ortho", o.ortho, "orthographic projection");
     fov->excludes(ortho);
     ortho->excludes(fov);
-    r->add_option("--step", o.step, "sample spacing in voxels (default 0.5)");
+    r->add_option("--step", o.step, "sample spacing in voxels")->capture_default_str();
     r->add_flag("--shading", o.shading, "Blinn-Phong shading with central-difference gradients");
-    r->add_option("--skip", o.skip, "empty-space skipping: none, kdtree (default), grid");
-    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree: ser, ser-split, par");
-    r->add_option("--dl", o.tree.dl, "kdtree: candidate plane spacing (default 4)");
-    r->add_option("--leaf-div", o.tree.leaf_div, "kdtree: leaf divisor Dleaf (default 1000 here, finer than build's 10)");
-    r->add_option("--gain-div", o.tree.gain_div, "kdtree: gain divisor Dgain (default 20)");
+    r->add_option("--skip", o.skip, "empty-space skipping: none, kdtree, grid")->capture_default_str();
+    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree: " + builder_list())->capture_default_str();
+    r->add_option("--dl", o.tree.dl, "kdtree (cell mode): candidate plane spacing")->capture_default_str();
+    r->add_option("--leaf-div", o.tree.leaf_div,
+                  "kdtree (cell mode): leaf divisor Dleaf (finer than build's " +
+                      std::to_string(TreeParams{}.leaf_div) + ": skips more)")
+        ->capture_default_str();
+    r->add_option("--gain-div", o.tree.gain_div, "kdtree (cell mode): gain divisor Dgain")->capture_default_str();
     r->add_option("--threads", o.threads, "threads (default: all cores)");
-    r->add_option("--repeat", o.repeat, "render N frames, report the median frame time");
+    r->add_option("--repeat", o.repeat, "render N frames, report the median frame time")->capture_default_str();
     r->add_flag("--draw-boxes", o.draw_boxes, "draw the leaf boxes (kdtree) or visible macrocells (grid) over the image");
     r->add_flag("--transparent", o.transparent, "transparent background (default: black)");
     r->add_flag("--force", o.force, "overwrite --out if it exists");

@@ -10,7 +10,9 @@ endif()
 find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_kdskip NB_STATIC src/bindings.cpp)
-target_link_libraries(_kdskip PRIVATE kdskip)
+target_link_libraries(_kdskip PRIVATE kdskip nlohmann_json::nlohmann_json)
+# The report serialisers (src/util/report.hpp) give the dicts their field names.
+target_include_directories(_kdskip PRIVATE ${PROJECT_SOURCE_DIR}/src)
 install(TARGETS _kdskip LIBRARY DESTINATION kdskip)
 # kdskip.render binds the renderer (include/kdskip/render.hpp) when its
 # sources are part of the library.

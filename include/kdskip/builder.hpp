@@ -61,6 +61,11 @@ protected:
 // Names accepted by make_builder, in the order reports list them.
 const std::vector<std::string>& builder_names();
 inline constexpr std::string_view kDefaultBuilder = "fast";
+// The mode of `kdskip build`, `bench` and kdskip.build unless one is asked
+// for: the paper's (the renderer always uses Mode::Cell).
+inline constexpr Mode kDefaultMode = Mode::Voxel;
+// Threads used unless a number is asked for: all processors.
+int default_threads();
 // Throws kdskip::Error for an unknown name or threads < 1.
 std::unique_ptr<Builder> make_builder(std::string_view name, int threads);
 

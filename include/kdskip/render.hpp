@@ -54,6 +54,15 @@ enum class Skip : std::uint8_t { None, KdTree, Grid };
 std::string_view skip_name(Skip s);  // "none", "kdtree", "grid"
 std::optional<Skip> parse_skip(std::string_view name);
 
+// The defaults of `kdskip render`, kdskip.render and Renderer (with
+// Camera's and RenderOptions' member initialisers): k-d tree skipping, over a
+// tree with the spec's parameters but a finer leaf divisor, which skips more
+// (docs/rendering.md measures it).
+inline constexpr Skip kDefaultSkip = Skip::KdTree;
+// The mode of the renderer's trees, always: conservative for trilinear sampling.
+inline constexpr Mode kRenderMode = Mode::Cell;
+inline constexpr TreeParams kRenderTreeParams{.dl = 4, .leaf_div = 1000, .gain_div = 20};
+
 struct RenderOptions {
     int width = 512, height = 512;
     double step = 0.5;          // sample spacing in voxels (of the smallest spacing)
@@ -89,7 +98,7 @@ public:
 
     // Per TF: the cell-mode tree (KdTree) or the macrocells' visibility
     // (Grid). Required before render().
-    void set_transfer_function(const TransferFunction& tf, const TreeParams& params = {});
+    void set_transfer_function(const TransferFunction& tf, const TreeParams& params = kRenderTreeParams);
 
     Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats = nullptr) const;
 

@@ -57,6 +57,9 @@ enum class Mode : std::uint8_t { Voxel, Cell };
 std::string_view mode_name(Mode m);
 std::optional<Mode> parse_mode(std::string_view name);
 
+// The member initialisers are the defaults of `kdskip build`, `bench` and
+// kdskip.build (the paper's); rendering has its own (kRenderTreeParams,
+// kdskip/render.hpp).
 struct TreeParams {
     std::int32_t dl = 4;         // plane spacing
     std::int32_t leaf_div = 10;  // Dleaf: a node is a leaf if V(B) * Dleaf < V(root)

@@ -47,6 +47,7 @@ from ._kdskip import TransferFunction, UnsupportedError
 
 __all__ = [
     "BUILDERS",
+    "DEFAULTS",
     "DEFAULT_BUILDER",
     "DTYPES",
     "HAVE_RENDER",
@@ -61,11 +62,19 @@ __all__ = [
     "render",
     "transfer_function",
 ]
-__version__ = "0.1.0"
+#: The version of the native library (CMakeLists.txt's project(VERSION)).
+__version__: str = _kdskip.__version__
 
 #: Builder names accepted by ``builder=`` (all return the same tree).
 BUILDERS: Tuple[str, ...] = tuple(_kdskip.builder_names())
 DEFAULT_BUILDER: str = _kdskip.default_builder
+#: The library's defaults, which the signatures below take (the CLI's too):
+#: ``{"builder": ..., "build": {"mode", "dl", "leaf_div", "gain_div"},
+#: "render": {"skip", "mode", "dl", "leaf_div", "gain_div", "size", "camera",
+#: "fov", "ortho", "step", "shading", "transparent"}}``.
+DEFAULTS: Dict[str, Any] = _kdskip.defaults
+_BUILD = DEFAULTS["build"]
+_RENDER = DEFAULTS.get("render", {})
 #: The voxel dtypes the library reads (native byte order; others are converted).
 DTYPES: Tuple[np.dtype, ...] = tuple(
     np.dtype(t) for t in ("uint8", "int8", "uint16", "int16", "int32", "float32", "float64")
@@ -271,7 +280,7 @@ class Tree:
 class Builder:
     """A builder prepared once for one volume, then rebuilt for each TF.
 
-    ``Builder(volume, mode="voxel", builder=None, threads=None)`` prepares the
+    ``Builder(volume, mode=..., builder=None, threads=None)`` prepares the
     volume (the GIL is released); :meth:`build` then takes milliseconds.
 
     The volume is viewed, not copied, when it is a C-contiguous array of a
@@ -288,7 +297,7 @@ class Builder:
         threads: OpenMP threads (default: all processors).
     """
 
-    def __init__(self, volume: Any, mode: str = "voxel", builder: Optional[str] = None,
+    def __init__(self, volume: Any, mode: str = _BUILD["mode"], builder: Optional[str] = None,
                  threads: Optional[int] = None):
         array = _volume_array(volume)
         threads = _kdskip.default_threads() if threads is None else _int_arg("threads", threads)
@@ -300,7 +309,8 @@ class Builder:
         self._native = _kdskip.Builder(array, mode, name, threads)
 
     def build(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree:
+              dl: int = _BUILD["dl"], leaf_div: int = _BUILD["leaf_div"],
+              gain_div: int = _BUILD["gain_div"]) -> Tree:
         """The tree for a transfer function (exactly one of `tf` and
         `alpha_range`, as in :func:`build`) with the spec's parameters."""
         t = transfer_function(tf, alpha_range)
@@ -353,8 +363,8 @@ class Builder:
 
 
 def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-          mode: str = "voxel", builder: Optional[str] = None, threads: Optional[int] = None,
-          dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree:
+          mode: str = _BUILD["mode"], builder: Optional[str] = None, threads: Optional[int] = None,
+          dl: int = _BUILD["dl"], leaf_div: int = _BUILD["leaf_div"], gain_div: int = _BUILD["gain_div"]) -> Tree:
     """Build the k-d tree of `volume` under a transfer function.
 
     Args:
@@ -364,9 +374,10 @@ def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = 
             ``(N, 4)`` RGBA table over [lo, hi], or a TransferFunction.
         alpha_range: ``(lo, hi)``: opacity 1 on [lo, hi] (instead of `tf`).
         mode: ``"voxel"`` or ``"cell"``.
-        builder: one of :data:`BUILDERS` (default ``"par"``).
+        builder: one of :data:`BUILDERS` (default :data:`DEFAULT_BUILDER`).
         threads: OpenMP threads (default: all processors).
-        dl, leaf_div, gain_div: plane spacing, leaf and gain divisors (>= 1).
+        dl, leaf_div, gain_div: plane spacing, leaf and gain divisors (>= 1;
+            defaults: ``DEFAULTS["build"]``).
 
     Returns:
         The :class:`Tree`; ``tree.rebuild(tf=...)`` rebuilds it for a new TF
@@ -376,6 +387,7 @@ def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = 
         ValueError: bad shape, parameters, mode, builder or transfer function.
         TypeError: unsupported dtype or argument type.
         OSError: a preset file that cannot be read (FileNotFoundError if missing).
+        UnsupportedError: a file kdskip cannot read (a ValueError).
     """
     t = transfer_function(tf, alpha_range)  # cheap checks before preparing
     return Builder(volume, mode, builder, threads).build(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
@@ -436,7 +448,7 @@ class Renderer:
     :class:`Builder`.
     """
 
-    def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = "kdtree",
+    def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = _RENDER.get("skip"),
                  builder: Optional[str] = None, threads: Optional[int] = None):
         if not HAVE_RENDER:
             raise RuntimeError("this build of kdskip has no renderer")
@@ -450,22 +462,26 @@ class Renderer:
         self.tf: Optional[TransferFunction] = None
 
     def set_transfer_function(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> None:
+                              dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
+                              gain_div: int = _RENDER.get("gain_div")) -> None:
         """Set the TF (exactly one of `tf` and `alpha_range`, as in
-        :func:`build`): rebuilds the k-d tree or the macrocells' visibility."""
+        :func:`build`): rebuilds the k-d tree (cell mode; its parameters
+        default to ``DEFAULTS["render"]``, as ``kdskip render``'s) or the
+        macrocells' visibility."""
         t = transfer_function(tf, alpha_range)
         self._native.set_transfer_function(t, _int_arg("dl", dl), _int_arg("leaf_div", leaf_div),
                                            _int_arg("gain_div", gain_div))
         self.tf = t
 
-    def render(self, size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
-               fov: float = 30.0, ortho: bool = False, step: float = 0.5, shading: bool = False,
-               transparent: bool = False, draw_boxes: bool = False) -> np.ndarray:
+    def render(self, size: Sequence[int] = _RENDER.get("size"), camera: Sequence[float] = _RENDER.get("camera"),
+               fov: float = _RENDER.get("fov"), ortho: bool = _RENDER.get("ortho"), step: float = _RENDER.get("step"),
+               shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
+               draw_boxes: bool = False) -> np.ndarray:
         """One frame as an ``(H, W, 4)`` uint8 RGBA array (rows top to bottom).
 
         `size` is ``(width, height)``; `camera` ``(azimuth, elevation[,
         distance])`` in degrees and bounding-sphere radii (up is +z). The
-        frame's ``ms``, ``rays`` and ``samples`` go to :attr:`stats`.
+        frame's ``frame_ms``, ``rays`` and ``samples`` go to :attr:`stats`.
         """
         w, h = (_int_arg("size", v) for v in size)
         az, el, dist = _camera(camera)
@@ -501,18 +517,23 @@ class Renderer:
 
 
 def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-           size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
-           skip: str = "kdtree", spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
-           ortho: bool = False, step: float = 0.5, shading: bool = False, transparent: bool = False,
-           draw_boxes: bool = False, builder: Optional[str] = None,
-           threads: Optional[int] = None) -> np.ndarray:
-    """Ray-cast `volume` under a TF: an ``(H, W, 4)`` uint8 RGBA image.
+           size: Sequence[int] = _RENDER.get("size"), camera: Sequence[float] = _RENDER.get("camera"),
+           skip: str = _RENDER.get("skip"), spacing: Sequence[float] = (1.0, 1.0, 1.0),
+           fov: float = _RENDER.get("fov"), ortho: bool = _RENDER.get("ortho"), step: float = _RENDER.get("step"),
+           shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
+           draw_boxes: bool = False, builder: Optional[str] = None, threads: Optional[int] = None,
+           dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
+           gain_div: int = _RENDER.get("gain_div")) -> np.ndarray:
+    """Ray-cast `volume` under a TF: an ``(H, W, 4)`` uint8 RGBA image, as
+    ``kdskip render`` writes it for the same arguments (same defaults:
+    ``DEFAULTS["render"]``).
 
     For several frames or TFs, use a :class:`Renderer` (prepared once).
-    Arguments as in :class:`Renderer` and :meth:`Renderer.render`.
+    Arguments as in :class:`Renderer`, :meth:`Renderer.set_transfer_function`
+    and :meth:`Renderer.render`.
     """
     t = transfer_function(tf, alpha_range)
     r = Renderer(volume, spacing=spacing, skip=skip, builder=builder, threads=threads)
-    r.set_transfer_function(t)
+    r.set_transfer_function(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
     return r.render(size=size, camera=camera, fov=fov, ortho=ortho, step=step, shading=shading,
                     transparent=transparent, draw_boxes=draw_boxes)

@@ -5,11 +5,12 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BUILDERS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "Builder", "Renderer",
+__all__ = ["BUILDERS", "DEFAULTS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "Builder", "Renderer",
            "TransferFunction", "Tree", "UnsupportedError", "build", "load", "render", "transfer_function"]
 __version__: str
 BUILDERS: Tuple[str, ...]
 DEFAULT_BUILDER: str
+DEFAULTS: Dict[str, Any]
 DTYPES: Tuple[np.dtype[Any], ...]
 NODE_DTYPE: np.dtype[np.void]
 HAVE_RENDER: bool
@@ -75,10 +76,10 @@ class Tree:
     def __eq__(self, other: object) -> bool: ...
 
 class Builder:
-    def __init__(self, volume: npt.ArrayLike, mode: str = "voxel", builder: Optional[str] = None,
+    def __init__(self, volume: npt.ArrayLike, mode: str = ..., builder: Optional[str] = None,
                  threads: Optional[int] = None) -> None: ...
     def build(self, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree: ...
+              dl: int = ..., leaf_div: int = ..., gain_div: int = ...) -> Tree: ...
     @property
     def array(self) -> npt.NDArray[Any]: ...
     @property
@@ -96,8 +97,8 @@ class Builder:
     def shares_memory(self, array: npt.NDArray[Any]) -> bool: ...
 
 def build(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-          mode: str = "voxel", builder: Optional[str] = None, threads: Optional[int] = None,
-          dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree: ...
+          mode: str = ..., builder: Optional[str] = None, threads: Optional[int] = None,
+          dl: int = ..., leaf_div: int = ..., gain_div: int = ...) -> Tree: ...
 
 def load(path: _Path, dims: Optional[Sequence[int]] = None,
          dtype: Any = None) -> Tuple[npt.NDArray[Any], Tuple[float, float, float]]: ...
@@ -106,13 +107,13 @@ class Renderer:
     stats: Dict[str, Any]
     tf: Optional[TransferFunction]
     def __init__(self, volume: npt.ArrayLike, spacing: Sequence[float] = (1.0, 1.0, 1.0),
-                 skip: str = "kdtree", builder: Optional[str] = None,
+                 skip: str = ..., builder: Optional[str] = None,
                  threads: Optional[int] = None) -> None: ...
     def set_transfer_function(self, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> None: ...
-    def render(self, size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
-               fov: float = 30.0, ortho: bool = False, step: float = 0.5, shading: bool = False,
-               transparent: bool = False, draw_boxes: bool = False) -> npt.NDArray[np.uint8]: ...
+                              dl: int = ..., leaf_div: int = ..., gain_div: int = ...) -> None: ...
+    def render(self, size: Sequence[int] = ..., camera: Sequence[float] = ...,
+               fov: float = ..., ortho: bool = ..., step: float = ..., shading: bool = ...,
+               transparent: bool = ..., draw_boxes: bool = False) -> npt.NDArray[np.uint8]: ...
     @property
     def skip(self) -> str: ...
     @property
@@ -127,8 +128,9 @@ class Renderer:
     def data_address(self) -> int: ...
 
 def render(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-           size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
-           skip: str = "kdtree", spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
-           ortho: bool = False, step: float = 0.5, shading: bool = False, transparent: bool = False,
+           size: Sequence[int] = ..., camera: Sequence[float] = ...,
+           skip: str = ..., spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = ...,
+           ortho: bool = ..., step: float = ..., shading: bool = ..., transparent: bool = ...,
            draw_boxes: bool = False, builder: Optional[str] = None,
-           threads: Optional[int] = None) -> npt.NDArray[np.uint8]: ...
+           threads: Optional[int] = None, dl: int = ..., leaf_div: int = ...,
+           gain_div: int = ...) -> npt.NDArray[np.uint8]: ...

@@ -17,7 +17,6 @@
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
-#include <omp.h>
 
 #include <cstdint>
 #include <cstring>
@@ -30,7 +29,9 @@
 #include "kdskip/io.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "kdskip/tree.hpp"
+#include "kdskip/version.hpp"
 #include "kdskip/volume.hpp"
+#include "util/report.hpp"
 #ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
 #include "kdskip/render.hpp"
 #endif
@@ -96,6 +97,31 @@ std::optional<ScalarType> scalar_type_of(nb::dlpack::dtype d) {
     return std::nullopt;
 }
 
+namespace field = kdskip::report::field;
+
+// A JSON value of the report serialisers (src/util/report.hpp) as Python
+// data, so that the dicts Python gets have the CLI's field names and values.
+nb::object to_python(const nlohmann::json& j) {
+    switch (j.type()) {
+        case nlohmann::json::value_t::object: {
+            nb::dict d;
+            for (const auto& [key, value] : j.items()) d[key.c_str()] = to_python(value);
+            return d;
+        }
+        case nlohmann::json::value_t::array: {
+            nb::list l;
+            for (const auto& value : j) l.append(to_python(value));
+            return l;
+        }
+        case nlohmann::json::value_t::string: return nb::str(j.get<std::string>().c_str());
+        case nlohmann::json::value_t::boolean: return nb::bool_(j.get<bool>());
+        case nlohmann::json::value_t::number_integer: return nb::int_(j.get<std::int64_t>());
+        case nlohmann::json::value_t::number_unsigned: return nb::int_(j.get<std::uint64_t>());
+        case nlohmann::json::value_t::number_float: return nb::float_(j.get<double>());
+        default: return nb::none();
+    }
+}
+
 // A numpy int64 array of the given shape that owns `data`.
 nb::object int64_array(std::vector<std::int64_t>&& data, std::size_t rows, std::size_t cols) {
     auto* heap = new std::vector<std::int64_t>(std::move(data));
@@ -124,18 +150,14 @@ nb::dict tree_dict(const kdskip::Tree& tree, const kdskip::PhaseTimes& t, std::s
     leaves.reserve(tree.leaves.size() * 6);
     for (const auto& b : tree.leaves) push_box(leaves, b);
     nb::dict d;
-    d["grid_dims"] = nb::make_tuple(tree.grid_dims[0], tree.grid_dims[1], tree.grid_dims[2]);
-    d["occupied"] = tree.occupied;
-    d["nodes"] = int64_array(std::move(nodes), tree.nodes.size(), 10);
-    d["leaves"] = int64_array(std::move(leaves), tree.leaves.size(), 6);
-    nb::dict times;
-    times["prepare"] = t.prepare;
-    times["classify"] = t.classify;
-    times["index"] = t.index;
-    times["split"] = t.split;
-    times["total"] = t.total;
-    d["timings_ms"] = times;
-    d["aux_bytes"] = aux_bytes;
+    d[field::grid_dims] = nb::make_tuple(tree.grid_dims[0], tree.grid_dims[1], tree.grid_dims[2]);
+    d[field::occupied] = tree.occupied;
+    d[field::nodes] = int64_array(std::move(nodes), tree.nodes.size(), 10);
+    d[field::leaves] = int64_array(std::move(leaves), tree.leaves.size(), 6);
+    d[field::timings_ms] = to_python(kdskip::report::timings_json(t));
+    nlohmann::json memory;
+    kdskip::report::add_memory(memory, aux_bytes);
+    d[field::aux_bytes] = to_python(memory[field::aux_bytes]);
     return d;
 }
 
@@ -252,11 +274,7 @@ public:
         }
         nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<3>> a(
             image->rgba.data(), {std::size_t(image->height), std::size_t(image->width), std::size_t(4)}, owner);
-        nb::dict st;
-        st["ms"] = stats.ms;
-        st["rays"] = stats.rays;
-        st["samples"] = stats.samples;
-        return nb::make_tuple(nb::cast(a), st);
+        return nb::make_tuple(nb::cast(a), to_python(kdskip::report::render_stats_json(stats)));
     }
 
     std::string skip() const { return std::string(kdskip::skip_name(renderer_->skip())); }
@@ -301,6 +319,39 @@ nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3
     });
     const auto& s = volume->spacing();
     return nb::make_tuple(array, nb::make_tuple(s[0], s[1], s[2]));
+}
+
+// The library's defaults (kdskip/builder.hpp, tree.hpp, render.hpp), which
+// the Python API's signatures take: {"builder", "build": {...}, "render": {...}}.
+nb::dict defaults() {
+    auto tree = [](nb::dict& d, const kdskip::TreeParams& p) {
+        d["dl"] = p.dl;
+        d["leaf_div"] = p.leaf_div;
+        d["gain_div"] = p.gain_div;
+    };
+    nb::dict build;
+    build["mode"] = std::string(kdskip::mode_name(kdskip::kDefaultMode));
+    tree(build, kdskip::TreeParams{});
+    nb::dict d;
+    d["builder"] = std::string(kdskip::kDefaultBuilder);
+    d["build"] = build;
+#ifdef KDSKIP_HAVE_RENDER
+    const kdskip::Camera camera;
+    const kdskip::RenderOptions options;
+    nb::dict render;
+    render["skip"] = std::string(kdskip::skip_name(kdskip::kDefaultSkip));
+    render["mode"] = std::string(kdskip::mode_name(kdskip::kRenderMode));  // of its trees, always
+    tree(render, kdskip::kRenderTreeParams);
+    render["size"] = nb::make_tuple(options.width, options.height);
+    render["camera"] = nb::make_tuple(camera.azimuth, camera.elevation);
+    render["fov"] = camera.fov;
+    render["ortho"] = camera.ortho;
+    render["step"] = options.step;
+    render["shading"] = options.shading;
+    render["transparent"] = options.transparent;
+    d["render"] = render;
+#endif
+    return d;
 }
 
 }  // namespace
@@ -416,5 +467,7 @@ NB_MODULE(_kdskip, m) {
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
     m.def("builder_names", &kdskip::builder_names, "Names of the builders.");
     m.attr("default_builder") = std::string(kdskip::kDefaultBuilder);
-    m.def("default_threads", [] { return omp_get_num_procs(); }, "Threads used when none are asked for.");
+    m.def("default_threads", &kdskip::default_threads, "Threads used when none are asked for.");
+    m.attr("__version__") = kdskip::kVersion;
+    m.attr("defaults") = defaults();
 }

@@ -1,5 +1,7 @@
 #include "kdskip/builder.hpp"
 
+#include <omp.h>
+
 #include "builders/registry.hpp"
 #include "util/timer.hpp"
 
@@ -34,6 +36,8 @@ void check_params(const TreeParams& p) {
     if (p.leaf_div < 1) throw Error("parameter leaf-div must be at least 1");
     if (p.gain_div < 1) throw Error("parameter gain-div must be at least 1");
 }
+
+int default_threads() { return omp_get_num_procs(); }
 
 std::array<std::int64_t, 3> grid_dims(const Dims& d, Mode mode) {
     if (mode == Mode::Voxel) return {d[0], d[1], d[2]};

@@ -58,7 +58,7 @@ Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_vie
     Stopwatch clock;
     if (skip == Skip::KdTree) {
         builder_ = make_builder(builder, threads);
-        builder_->prepare(volume, Mode::Cell);
+        builder_->prepare(volume, kRenderMode);
     } else if (skip == Skip::Grid) {
         grid_ = std::make_unique<detail::Macrocells>(volume, threads);
     }

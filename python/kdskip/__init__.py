@@ -243,8 +243,9 @@ class Tree:
         return self.builder.build(tf, alpha_range, **p)
 
     def as_dict(self) -> Dict[str, Any]:
-        """The tree as the CLI's ``--json`` prints it: grid_dims, occupied,
-        root, nodes (box, axis, split or None, children) and leaves."""
+        """The tree as the CLI's ``--json`` prints it (the same field names):
+        grid_dims, occupied, root, nodes (box, axis, split or None,
+        children), leaves, node_count, leaf_count and empty_removed."""
         nodes = [
             {
                 "box": [int(v) for v in n["box"]],
@@ -260,6 +261,9 @@ class Tree:
             "root": list(self.root) if self.root is not None else None,
             "nodes": nodes,
             "leaves": self.leaves.tolist(),
+            "node_count": len(self.nodes),
+            "leaf_count": len(self.leaves),
+            "empty_removed": self.empty_space_removed,
         }
 
     def __eq__(self, other: object) -> bool:

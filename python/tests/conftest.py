@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[2]
 CLI = Path(os.environ.get("KDSKIP_CLI", REPO / "build" / "kdskip"))
 DATA = REPO.parent / "shared" / "data"
 
-TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves")
+TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves", "node_count", "leaf_count", "empty_removed")
 
 
 @pytest.fixture(scope="session")

@@ -75,6 +75,9 @@ target_include_directories(kdskip_core SYSTEM PRIVATE
                            $<TARGET_PROPERTY:nlohmann_json::nlohmann_json,INTERFACE_INCLUDE_DIRECTORIES>)
 target_compile_definitions(kdskip_core PRIVATE
                            $<TARGET_PROPERTY:nlohmann_json::nlohmann_json,INTERFACE_COMPILE_DEFINITIONS>)
+# kdskip/version.hpp, generated from project(VERSION): the one place the version is set.
+configure_file(include/kdskip/version.hpp.in ${PROJECT_BINARY_DIR}/include/kdskip/version.hpp @ONLY)
+target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
 
 # kdskip::render: the CPU ray caster (include/kdskip/render.hpp).
 kdskip_add_layer(kdskip_render render render)
@@ -126,6 +129,7 @@ if(KDSKIP_INSTALL)
   install(TARGETS kdskip_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/kdskip DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           FILES_MATCHING PATTERN "*.hpp" PATTERN "*.h")
+  install(FILES ${PROJECT_BINARY_DIR}/include/kdskip/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kdskip)
   install(EXPORT kdskipTargets NAMESPACE kdskip:: DESTINATION ${KDSKIP_CMAKE_DIR})
   configure_package_config_file(cmake/kdskipConfig.cmake.in ${PROJECT_BINARY_DIR}/kdskipConfig.cmake
                                 INSTALL_DESTINATION ${KDSKIP_CMAKE_DIR})

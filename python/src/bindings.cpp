@@ -7,8 +7,8 @@
 //    Builder holding a reference to the array so its memory stays alive;
 //  - the GIL is released for prepare() and build() (a mutex serializes builds
 //    of one Builder, since builders are not reentrant);
-//  - kdskip::Error becomes ValueError, or an OSError subclass when the message
-//    says the problem is the file system.
+//  - kdskip::Error becomes the Python exception of its code (exception_type),
+//    with the code's name as the exception's `code` attribute.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
@@ -17,7 +17,6 @@
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
-#include <omp.h>
 
 #include <cstdint>
 #include <cstring>
@@ -30,7 +29,9 @@
 #include "kdskip/io.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "kdskip/tree.hpp"
+#include "kdskip/version.hpp"
 #include "kdskip/volume.hpp"
+#include "util/report.hpp"
 #ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
 #include "kdskip/render.hpp"
 #endif
@@ -46,23 +47,39 @@ using kdskip::ScalarType;
 // read-only memmap, np.broadcast_to, ...): we never write to it.
 using VolumeArray = nb::ndarray<nb::ro, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
 
-// The library's messages name the file and the problem ("x.raw: no such
-// file"); those about the file system become the matching OSError subclass.
+// kdskip.UnsupportedError: both a ValueError (the input is not usable, as
+// before codes existed) and a NotImplementedError (what it is: a feature the
+// library lacks). Created once in NB_MODULE.
+PyObject* unsupported_error = nullptr;
+
+// The Python exception type of each kdskip::ErrorCode; the message is the
+// library's, and the exception's `code` attribute the code's name.
+PyObject* exception_type(kdskip::ErrorCode code) {
+    switch (code) {
+        case kdskip::ErrorCode::NotFound: return PyExc_FileNotFoundError;
+        case kdskip::ErrorCode::Argument:
+        case kdskip::ErrorCode::Format: return PyExc_ValueError;
+        case kdskip::ErrorCode::Unsupported: return unsupported_error;
+        case kdskip::ErrorCode::OutOfMemory: return PyExc_MemoryError;
+        case kdskip::ErrorCode::Io: return PyExc_OSError;
+        case kdskip::ErrorCode::Internal: return PyExc_RuntimeError;
+    }
+    return PyExc_RuntimeError;
+}
+
 void translate_error(const std::exception_ptr& p, void*) {
     try {
         std::rethrow_exception(p);
     } catch (const kdskip::Error& e) {
-        const std::string m = e.what();
-        auto says = [&](const char* what) { return m.find(what) != std::string::npos; };
-        PyObject* type = PyExc_ValueError;
-        if (says(": no such file"))
-            type = PyExc_FileNotFoundError;
-        else if (says(": is a directory"))
-            type = PyExc_IsADirectoryError;
-        else if (says(": cannot open") || says(": cannot access") || says(": cannot read") ||
-                 says(": not a regular file") || says(": read error"))
-            type = PyExc_OSError;
-        PyErr_SetString(type, m.c_str());
+        PyObject* type = exception_type(e.code());
+        PyObject* value = PyObject_CallFunction(type, "s", e.what());
+        if (!value) return;  // the constructor's own error is set
+        const std::string_view name = kdskip::error_code_name(e.code());
+        PyObject* code = PyUnicode_FromStringAndSize(name.data(), Py_ssize_t(name.size()));
+        if (code) PyObject_SetAttrString(value, "code", code);
+        Py_XDECREF(code);
+        PyErr_SetObject(type, value);
+        Py_DECREF(value);
     }
 }
 
@@ -78,6 +95,31 @@ std::optional<ScalarType> scalar_type_of(nb::dlpack::dtype d) {
     if (code == C::Float && d.bits == 32) return ScalarType::Float32;
     if (code == C::Float && d.bits == 64) return ScalarType::Float64;
     return std::nullopt;
+}
+
+namespace field = kdskip::report::field;
+
+// A JSON value of the report serialisers (src/util/report.hpp) as Python
+// data, so that the dicts Python gets have the CLI's field names and values.
+nb::object to_python(const nlohmann::json& j) {
+    switch (j.type()) {
+        case nlohmann::json::value_t::object: {
+            nb::dict d;
+            for (const auto& [key, value] : j.items()) d[key.c_str()] = to_python(value);
+            return d;
+        }
+        case nlohmann::json::value_t::array: {
+            nb::list l;
+            for (const auto& value : j) l.append(to_python(value));
+            return l;
+        }
+        case nlohmann::json::value_t::string: return nb::str(j.get<std::string>().c_str());
+        case nlohmann::json::value_t::boolean: return nb::bool_(j.get<bool>());
+        case nlohmann::json::value_t::number_integer: return nb::int_(j.get<std::int64_t>());
+        case nlohmann::json::value_t::number_unsigned: return nb::int_(j.get<std::uint64_t>());
+        case nlohmann::json::value_t::number_float: return nb::float_(j.get<double>());
+        default: return nb::none();
+    }
 }
 
 // A numpy int64 array of the given shape that owns `data`.
@@ -108,18 +150,14 @@ nb::dict tree_dict(const kdskip::Tree& tree, const kdskip::PhaseTimes& t, std::s
     leaves.reserve(tree.leaves.size() * 6);
     for (const auto& b : tree.leaves) push_box(leaves, b);
     nb::dict d;
-    d["grid_dims"] = nb::make_tuple(tree.grid_dims[0], tree.grid_dims[1], tree.grid_dims[2]);
-    d["occupied"] = tree.occupied;
-    d["nodes"] = int64_array(std::move(nodes), tree.nodes.size(), 10);
-    d["leaves"] = int64_array(std::move(leaves), tree.leaves.size(), 6);
-    nb::dict times;
-    times["prepare"] = t.prepare;
-    times["classify"] = t.classify;
-    times["index"] = t.index;
-    times["split"] = t.split;
-    times["total"] = t.total;
-    d["timings_ms"] = times;
-    d["aux_bytes"] = aux_bytes;
+    d[field::grid_dims] = nb::make_tuple(tree.grid_dims[0], tree.grid_dims[1], tree.grid_dims[2]);
+    d[field::occupied] = tree.occupied;
+    d[field::nodes] = int64_array(std::move(nodes), tree.nodes.size(), 10);
+    d[field::leaves] = int64_array(std::move(leaves), tree.leaves.size(), 6);
+    d[field::timings_ms] = to_python(kdskip::report::timings_json(t));
+    nlohmann::json memory;
+    kdskip::report::add_memory(memory, aux_bytes);
+    d[field::aux_bytes] = to_python(memory[field::aux_bytes]);
     return d;
 }
 
@@ -236,11 +274,7 @@ public:
         }
         nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<3>> a(
             image->rgba.data(), {std::size_t(image->height), std::size_t(image->width), std::size_t(4)}, owner);
-        nb::dict st;
-        st["ms"] = stats.ms;
-        st["rays"] = stats.rays;
-        st["samples"] = stats.samples;
-        return nb::make_tuple(nb::cast(a), st);
+        return nb::make_tuple(nb::cast(a), to_python(kdskip::report::render_stats_json(stats)));
     }
 
     std::string skip() const { return std::string(kdskip::skip_name(renderer_->skip())); }
@@ -287,11 +321,57 @@ nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3
     return nb::make_tuple(array, nb::make_tuple(s[0], s[1], s[2]));
 }
 
+// The library's defaults (kdskip/builder.hpp, tree.hpp, render.hpp), which
+// the Python API's signatures take: {"builder", "build": {...}, "render": {...}}.
+nb::dict defaults() {
+    auto tree = [](nb::dict& d, const kdskip::TreeParams& p) {
+        d["dl"] = p.dl;
+        d["leaf_div"] = p.leaf_div;
+        d["gain_div"] = p.gain_div;
+    };
+    nb::dict build;
+    build["mode"] = std::string(kdskip::mode_name(kdskip::kDefaultMode));
+    tree(build, kdskip::TreeParams{});
+    nb::dict d;
+    d["builder"] = std::string(kdskip::kDefaultBuilder);
+    d["build"] = build;
+#ifdef KDSKIP_HAVE_RENDER
+    const kdskip::Camera camera;
+    const kdskip::RenderOptions options;
+    nb::dict render;
+    render["skip"] = std::string(kdskip::skip_name(kdskip::kDefaultSkip));
+    render["mode"] = std::string(kdskip::mode_name(kdskip::kRenderMode));  // of its trees, always
+    tree(render, kdskip::kRenderTreeParams);
+    render["size"] = nb::make_tuple(options.width, options.height);
+    render["camera"] = nb::make_tuple(camera.azimuth, camera.elevation);
+    render["fov"] = camera.fov;
+    render["ortho"] = camera.ortho;
+    render["step"] = options.step;
+    render["shading"] = options.shading;
+    render["transparent"] = options.transparent;
+    d["render"] = render;
+#endif
+    return d;
+}
+
 }  // namespace
 
 NB_MODULE(_kdskip, m) {
     m.doc() = "Native core of kdskip (use the kdskip package, not this module).";
+    unsupported_error = PyErr_NewExceptionWithDoc(
+        "kdskip.UnsupportedError",
+        "Valid input that kdskip does not handle (a file type, encoding or version): a ValueError and a "
+        "NotImplementedError.",
+        nb::make_tuple(nb::handle(PyExc_ValueError), nb::handle(PyExc_NotImplementedError)).ptr(), nullptr);
+    m.attr("UnsupportedError") = nb::handle(unsupported_error);
     nb::register_exception_translator(translate_error);
+    // For the tests of the mapping: raises the exception a kdskip::Error of
+    // this code (its name, as kdskip::error_code_name gives it) becomes.
+    m.def("_raise_error", [](const std::string& code, const std::string& message) {
+        for (auto c : kdskip::kErrorCodes)
+            if (kdskip::error_code_name(c) == code) throw kdskip::Error(c, message);
+        throw kdskip::Error(kdskip::ErrorCode::Internal, "_raise_error: unknown code \"" + code + "\"");
+    }, "code"_a, "message"_a);
 
     nb::class_<kdskip::TransferFunction>(m, "TransferFunction",
                                          "A transfer function: opacity (and colour) as a function of the value.")
@@ -387,5 +467,7 @@ NB_MODULE(_kdskip, m) {
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
     m.def("builder_names", &kdskip::builder_names, "Names of the builders.");
     m.attr("default_builder") = std::string(kdskip::kDefaultBuilder);
-    m.def("default_threads", [] { return omp_get_num_procs(); }, "Threads used when none are asked for.");
+    m.def("default_threads", &kdskip::default_threads, "Threads used when none are asked for.");
+    m.attr("__version__") = kdskip::kVersion;
+    m.attr("defaults") = defaults();
 }

@@ -18,7 +18,7 @@ DATA = Path(os.environ.get("KDSKIP_DATA_DIR") or REPO.parent / "shared" / "data"
 # In the reason of every test skipped for want of real data; the summary counts them.
 NO_DATA = "real-volume test without its data"
 
-TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves")
+TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves", "node_count", "leaf_count", "empty_removed")
 
 
 @pytest.fixture(scope="session")

@@ -7,6 +7,7 @@
 // control points, so that classification is exact for every scalar type
 // (including float values between integers, and ranges in `cell` mode).
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -58,6 +59,12 @@ public:
     bool visible_at(double value) const;
     // Is alpha(s) > 0 for some s in [lo, hi]? (lo <= hi; NaN gives false.)
     bool visible_in(double lo, double hi) const;
+
+    // A 64-bit FNV-1a hash of the visible set, the only part of a TF a tree
+    // depends on: two TFs with the same visible set give the same tree (and
+    // hash), a colour or nonzero-opacity edit changes neither. Never 0 (tree
+    // files use 0 for "unknown"); docs/tree-format.md gives the algorithm.
+    std::uint64_t visible_set_hash() const;
 
     // Values where alpha may bend or jump (control points, range ends); alpha
     // is linear between consecutive ones. Sorted.

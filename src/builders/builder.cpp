@@ -26,6 +26,8 @@ Tree Builder::build(const TransferFunction& tf, const TreeParams& params) {
     Stopwatch watch;
     Tree tree = do_build(tf, params);
     times_.total = watch.ms();
+    // Here, so that every builder's tree says what it was built from.
+    tree.built_with = {mode_, params, tf.visible_set_hash(), volume_->dims(), volume_->type()};
     return tree;
 }
 

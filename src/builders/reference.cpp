@@ -81,11 +81,14 @@ Tree build(const std::vector<std::uint8_t>& occ, const std::array<std::int64_t, 
     Tree tree;
     detail::split_tree(tight, g, params, tree);
     for (auto o : occ) tree.occupied += o;
+    tree.built_with.params = params;  // the mode and the volume are not known here
     return tree;
 }
 
 Tree build(const Volume& volume, const TransferFunction& tf, Mode mode, const TreeParams& params) {
-    return build(occupancy(volume, tf, mode), grid_dims(volume.dims(), mode), params);
+    Tree tree = build(occupancy(volume, tf, mode), grid_dims(volume.dims(), mode), params);
+    tree.built_with = {mode, params, tf.visible_set_hash(), volume.dims(), volume.type()};
+    return tree;
 }
 
 }  // namespace kdskip::reference

@@ -84,7 +84,7 @@ private:
                 return std::pair<Box, Box>{tight_(lower), tight_(upper)};
             });
         }
-        if (!choice.found) {
+        if (!choice.found) {  // a leaf: axis -1, no children (Node's defaults)
             tree_.leaves.push_back(b);
             return index;
         }

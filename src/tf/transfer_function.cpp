@@ -1,6 +1,7 @@
 #include "kdskip/transfer_function.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -111,6 +112,24 @@ std::vector<double> TransferFunction::breakpoints() const {
     std::vector<double> b;
     for (const auto& p : opacity_) b.push_back(p.x);
     return b;
+}
+
+// FNV-1a over 17 bytes per interval: lo and hi as IEEE-754 bit patterns,
+// little-endian (-0 as +0, so equal sets hash equal), then a byte with bit 0
+// for lo_closed and bit 1 for hi_closed.
+std::uint64_t TransferFunction::visible_set_hash() const {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    auto eat = [&](std::uint8_t byte) { h = (h ^ byte) * 0x100000001b3ull; };
+    auto eat_double = [&](double d) {
+        const auto bits = std::bit_cast<std::uint64_t>(d == 0 ? 0.0 : d);
+        for (int i = 0; i < 8; ++i) eat(std::uint8_t(bits >> (8 * i)));
+    };
+    for (const Interval& i : visible_) {
+        eat_double(i.lo);
+        eat_double(i.hi);
+        eat(std::uint8_t((i.lo_closed ? 1 : 0) | (i.hi_closed ? 2 : 0)));
+    }
+    return h == 0 ? 1 : h;
 }
 
 bool TransferFunction::visible_at(double v) const { return visible_in(v, v); }

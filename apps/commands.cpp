@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 
@@ -65,6 +66,66 @@ void print_summary(const Tree& tree, const PhaseTimes& t, const Builder& b, int 
     std::printf("auxiliary memory %.2f MiB\n", double(b.aux_bytes()) / (1024.0 * 1024.0));
 }
 
+// Fails before any work is done when --save could not write its file.
+void check_save_target(const std::string& path, bool force) {
+    std::error_code ec;
+    const auto st = std::filesystem::status(path, ec);
+    if (std::filesystem::is_directory(st)) throw Error("--save: " + path + " is a directory");
+    if (std::filesystem::exists(st) && !force)
+        throw Error("--save: " + path + " already exists; pass --force to overwrite it");
+}
+
+std::string hex64(std::uint64_t v) {
+    char buf[19];
+    std::snprintf(buf, sizeof buf, "0x%016llx", (unsigned long long)v);
+    return buf;
+}
+
+int print_tree_info(const std::string& path, bool json) {
+    const Tree tree = Tree::load(path);
+    const BuiltWith& w = tree.built_with;
+    const bool volume_known = w.volume_dims != Dims{0, 0, 0};
+    const std::size_t bytes = sizeof(TreeFileHeader) + tree.nodes.size() * sizeof(Node);
+    if (json) {
+        nlohmann::json out;
+        out["file"] = path;
+        out["format_version"] = kTreeFormatVersion;
+        out["bytes"] = bytes;
+        out["mode"] = mode_name(w.mode);
+        out["grid_dims"] = tree.grid_dims;
+        out["params"] = {{"dl", w.params.dl}, {"leaf_div", w.params.leaf_div}, {"gain_div", w.params.gain_div}};
+        out["volume_dims"] = volume_known ? nlohmann::json(w.volume_dims) : nlohmann::json(nullptr);
+        out["type"] = w.volume_type ? nlohmann::json(scalar_name(*w.volume_type)) : nlohmann::json(nullptr);
+        out["tf_hash"] = w.tf_hash ? nlohmann::json(hex64(w.tf_hash)) : nlohmann::json(nullptr);
+        out["node_count"] = tree.nodes.size();
+        out["leaf_count"] = tree.leaves.size();
+        out["depth"] = tree.depth();
+        out["occupied"] = tree.occupied;
+        out["leaf_volume"] = tree.leaf_volume();
+        out["empty_removed"] = report::empty_space_removed(tree);
+        std::cout << out.dump() << '\n';
+        return 0;
+    }
+    const auto& g = tree.grid_dims;
+    std::printf("%s: kdskip tree file, format version %u, %zu bytes\n", path.c_str(), kTreeFormatVersion, bytes);
+    std::printf("%s mode, grid %lld x %lld x %lld, built with dl %d, leaf-div %d, gain-div %d\n",
+                std::string(mode_name(w.mode)).c_str(), (long long)g[0], (long long)g[1], (long long)g[2],
+                w.params.dl, w.params.leaf_div, w.params.gain_div);
+    std::string type;
+    if (w.volume_type) type.append(" ").append(scalar_name(*w.volume_type));
+    if (volume_known)
+        std::printf("volume %lld x %lld x %lld%s\n", (long long)w.volume_dims[0], (long long)w.volume_dims[1],
+                    (long long)w.volume_dims[2], type.c_str());
+    else
+        std::printf("volume unknown%s\n", type.c_str());
+    std::printf("transfer function: %s%s\n", w.tf_hash ? "visible-set hash " : "unknown",
+                w.tf_hash ? hex64(w.tf_hash).c_str() : "");
+    std::printf("%zu nodes, %zu leaves, depth %d\n", tree.nodes.size(), tree.leaves.size(), tree.depth());
+    std::printf("%lld occupied cells, %lld cells in the leaves, %.2f %% of the grid removed as empty space\n",
+                (long long)tree.occupied, (long long)tree.leaf_volume(), 100.0 * report::empty_space_removed(tree));
+    return 0;
+}
+
 }  // namespace
 
 int run_build(const BuildOptions& o) {
@@ -85,6 +146,8 @@ int run_build(const BuildOptions& o) {
         const auto r = report::parse_alpha_range(o.alternate, "--alternate");
         other = TransferFunction::alpha_range(r[0], r[1]);
     }
+
+    if (!o.save.empty()) check_save_target(o.save, o.force);
 
     builder->prepare(volume, mode);
     Tree tree;
@@ -111,8 +174,12 @@ int run_build(const BuildOptions& o) {
         classified = fast->cells_classified();
     }
 
+    if (!o.save.empty()) tree.save(o.save, o.force);
     if (!o.json) {
         print_summary(tree, t, *builder, o.repeat);
+        if (!o.save.empty())
+            std::printf("tree saved to %s (%zu bytes)\n", o.save.c_str(),
+                        sizeof(TreeFileHeader) + tree.nodes.size() * sizeof(Node));
         if (read_pass)
             std::printf("classified %lld cells voxel by voxel (%.1f %% of the grid); one plain read of their voxels: %.3f ms"
                         " (classify / read = %.2f)\n",
@@ -139,7 +206,13 @@ int run_build(const BuildOptions& o) {
     return 0;
 }
 
-int run_info(const InputOptions& in) {
+int run_info(const InfoOptions& o) {
+    const InputOptions& in = o.input;
+    if (is_tree_file(in.volume)) {
+        if (!in.dims.empty() || !in.type.empty()) throw Error("--dims and --type are for raw volumes, not tree files");
+        return print_tree_info(in.volume, o.json);
+    }
+    if (o.json) throw Error("info --json is for tree files; " + in.volume + " is not one");
     const Volume v = in.load();
     const auto& d = v.dims();
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;

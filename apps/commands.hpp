@@ -36,10 +36,19 @@ struct BuildOptions {
     bool json = false;
     bool read_pass = false;  // fast builder: also time a plain read of the voxels it classified
     std::string alternate;   // --alternate LO:HI: every other rebuild under this alpha range
+    std::string save;        // --save FILE: write the tree file (docs/tree-format.md)
+    bool force = false;      // --force: let --save replace an existing file
+};
+
+// `kdskip info FILE`: a volume's dims, type, range and histogram, or, for a
+// tree file (known by its magic), its header and counts.
+struct InfoOptions {
+    InputOptions input;
+    bool json = false;  // tree files only
 };
 
 int run_build(const BuildOptions& options);
-int run_info(const InputOptions& options);
+int run_info(const InfoOptions& options);
 int run_demo(std::optional<int> threads);
 
 // `kdskip bench` (apps/bench_command.cpp): every builder on every (volume,

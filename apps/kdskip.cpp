@@ -42,12 +42,17 @@ int main(int argc, char** argv) {
                   "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF change "
                   "(a TF being dragged); the tree reported is the TF's")
         ->type_name("LO:HI");
+    auto* save = b->add_option("--save", build.save, "write the tree to a kdskip tree file (docs/tree-format.md)")
+                     ->type_name("FILE");
+    b->add_flag("--force", build.force, "let --save replace an existing file")->needs(save);
     b->add_flag("--read-pass", build.read_pass,
                 "fast builder: also time one plain read of the voxels it classified (the memory floor)");
 
-    kdskip::cli::InputOptions info;
-    auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume");
-    add_input_options(i, info, false);
+    kdskip::cli::InfoOptions info;
+    auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume, or the header "
+                                         "and counts of a tree file");
+    add_input_options(i, info.input, false);
+    i->add_flag("--json", info.json, "print one JSON object (tree files)");
 
     std::optional<int> demo_threads;
     auto* d = app.add_subcommand("demo", "all builders on a built-in procedural sparse volume");

@@ -62,8 +62,12 @@ namespace {
 
 std::string box_text(const Box& b) {
     std::string s = "[";
-    for (int i = 0; i < 6; ++i) s += (i ? "," : "") + std::to_string(i < 3 ? b.lo[std::size_t(i)] : b.hi[std::size_t(i - 3)]);
-    return s + ")";
+    for (int i = 0; i < 6; ++i) {
+        if (i) s += ',';
+        s += std::to_string(i < 3 ? b.lo[std::size_t(i)] : b.hi[std::size_t(i - 3)]);
+    }
+    s += ')';
+    return s;
 }
 
 bool inside(const Box& inner, const Box& outer) {

@@ -65,13 +65,13 @@ TreeFileHeader read_header(std::span<const std::byte> prefix, std::uint64_t tota
                         std::to_string(kHeaderSize));
     };
     if (total == 0) fail(where, "empty, not a kdskip tree file");
-    if (prefix.size() < kTreeFileMagic.size() ||
-        std::memcmp(prefix.data(), kTreeFileMagic.data(), kTreeFileMagic.size()) != 0)
+    const std::size_t magic_seen = std::min(prefix.size(), kTreeFileMagic.size());
+    if (std::memcmp(prefix.data(), kTreeFileMagic.data(), magic_seen) != 0)
         fail(where, "not a kdskip tree file (it does not start with \"KDSKTREE\")");
     TreeFileHeader h{};
     std::memcpy(&h, prefix.data(), std::min(prefix.size(), kHeaderSize));
     swap_header(h);
-    if (prefix.size() < offsetof(TreeFileHeader, node_size)) truncated();
+    if (prefix.size() < offsetof(TreeFileHeader, node_size)) truncated();  // also a part of the magic
     if (h.version != kTreeFormatVersion)
         fail(where, "tree format version " + std::to_string(h.version) + " is not supported (this kdskip reads version " +
                         std::to_string(kTreeFormatVersion) + ")");
@@ -135,8 +135,10 @@ Tree finish(const TreeFileHeader& h, std::vector<Node>&& nodes, std::string_view
 // A file name beside `path` that no other writer uses.
 fs::path temporary_beside(const fs::path& path) {
     static std::atomic<unsigned> counter{0};
-    return path.parent_path() / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                                 std::to_string(counter++));
+    std::string name = ".";
+    name += path.filename().string();
+    name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+    return path.parent_path() / name;
 }
 
 void write_all(int fd, const std::byte* data, std::size_t size, const std::string& where) {

@@ -46,12 +46,14 @@ __all__ = [
     "DTYPES",
     "HAVE_RENDER",
     "NODE_DTYPE",
+    "NODE_RECORD_DTYPE",
     "Builder",
     "Renderer",
     "TransferFunction",
     "Tree",
     "build",
     "load",
+    "load_tree",
     "render",
     "transfer_function",
 ]
@@ -69,6 +71,16 @@ DTYPES: Tuple[np.dtype, ...] = tuple(
 NODE_DTYPE = np.dtype(
     [("box", np.int64, (6,)), ("axis", np.int64), ("split", np.int64), ("children", np.int64, (2,))]
 )
+
+#: One node as the C++ library, a GPU buffer and a tree file hold it
+#: (docs/tree-format.md): 40 bytes of little-endian int32, ``lo`` and ``hi``
+#: the half-open box, ``axis`` -1 for a leaf (then ``split`` is 0 and
+#: ``child`` is ``[-1, -1]``), ``child`` indices into the nodes, -1 where
+#: absent. :attr:`Tree.nodes_array` views the node buffer with it.
+NODE_RECORD_DTYPE = np.dtype(
+    [("lo", "<i4", (3,)), ("hi", "<i4", (3,)), ("axis", "<i4"), ("split", "<i4"), ("child", "<i4", (2,))]
+)
+assert NODE_RECORD_DTYPE.itemsize == 40
 
 _INT32_MAX = 2**31 - 1
 
@@ -178,15 +190,22 @@ class Tree:
         grid_dims: ``(gx, gy, gz)``: the volume's dims (voxel mode) or one less
             (cell mode).
         timings_ms: phase times of this build: prepare (once per volume),
-            classify, index, split, total.
-        aux_bytes: auxiliary memory the builder holds.
+            classify, index, split, total (None for a tree loaded from a file).
+        aux_bytes: auxiliary memory the builder holds (None if loaded).
         params: ``dict(dl=..., leaf_div=..., gain_div=...)``.
-        tf: the :class:`TransferFunction` it was built for.
-        builder: the :class:`Builder` that built it (see :meth:`rebuild`).
+        tf: the :class:`TransferFunction` it was built for (None if loaded:
+            see :attr:`tf_hash`).
+        builder: the :class:`Builder` that built it (see :meth:`rebuild`;
+            None if loaded).
+
+    A tree is saved with :meth:`save` and read back with :meth:`Tree.load`
+    (or :func:`load_tree`) as a kdskip tree file, the format of
+    docs/tree-format.md that ``kdskip build --save`` writes too.
     """
 
-    def __init__(self, raw: Dict[str, Any], builder: "Builder", tf: TransferFunction,
+    def __init__(self, raw: Dict[str, Any], builder: Optional["Builder"], tf: Optional[TransferFunction],
                  params: Dict[str, int]):
+        self._native = raw["native"]
         self.leaves: np.ndarray = raw["leaves"]
         self.nodes: np.ndarray = raw["nodes"].view(NODE_DTYPE).reshape(-1)  # no copy
         self.root: Optional[Tuple[int, ...]] = (
@@ -194,16 +213,84 @@ class Tree:
         )
         self.occupied: int = raw["occupied"]
         self.grid_dims: Tuple[int, int, int] = raw["grid_dims"]
-        self.timings_ms: Dict[str, float] = raw["timings_ms"]
-        self.aux_bytes: int = raw["aux_bytes"]
+        self.timings_ms: Optional[Dict[str, float]] = raw.get("timings_ms")
+        self.aux_bytes: Optional[int] = raw.get("aux_bytes")
         self.params = dict(params)
         self.tf = tf
         self.builder = builder
 
+    # --- tree files
+
+    @classmethod
+    def load(cls, path: "str | os.PathLike[str]") -> "Tree":
+        """Read a tree file (``kdskip build --save``, :meth:`save`). Every
+        rule of the format is checked.
+
+        Raises:
+            FileNotFoundError, IsADirectoryError, OSError: the file cannot be read.
+            ValueError: not a tree file, or a truncated or corrupt one (the
+                message names the file and the problem).
+        """
+        return cls._from_native(_kdskip.Tree.load(os.fspath(path)))
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> "Tree":
+        """A tree from the bytes of a tree file (as :meth:`to_bytes` gives)."""
+        return cls._from_native(_kdskip.Tree.from_bytes(bytes(data)))
+
+    @classmethod
+    def _from_native(cls, native: Any) -> "Tree":
+        raw = dict(_kdskip.tree_arrays(native), native=native)
+        return cls(raw, None, None, native.params)
+
+    def save(self, path: "str | os.PathLike[str]", overwrite: bool = False) -> None:
+        """Write the tree file: to a temporary file beside `path`, then
+        renamed (readers never see half a file). An existing file is
+        replaced only if `overwrite` (else FileExistsError)."""
+        self._native.save(os.fspath(path), bool(overwrite))
+
+    def to_bytes(self) -> bytes:
+        """The bytes of the tree file: the 160-byte header, then the nodes."""
+        return self._native.to_bytes()
+
+    @property
+    def nodes_array(self) -> np.ndarray:
+        """The node buffer itself, without a copy, as a read-only array of
+        :data:`NODE_RECORD_DTYPE`: the bytes a GPU buffer takes (e.g.
+        ``tree.nodes_array.tobytes()``) and a tree file holds after its
+        header. It keeps the tree's memory alive."""
+        if not len(self.nodes):
+            return np.zeros(0, dtype=NODE_RECORD_DTYPE)
+        return self._native.node_words.view(NODE_RECORD_DTYPE).reshape(-1)
+
     @property
     def mode(self) -> str:
         """``"voxel"`` or ``"cell"``."""
-        return self.builder.mode
+        return self._native.mode
+
+    @property
+    def tf_hash(self) -> int:
+        """64-bit hash of the visible set of the TF the tree was built for
+        (``TransferFunction.visible_set_hash``); 0 if unknown."""
+        return self._native.tf_hash
+
+    @property
+    def volume_dims(self) -> Optional[Tuple[int, int, int]]:
+        """``(nx, ny, nz)`` of the volume it was built from, None if unknown."""
+        d = tuple(self._native.volume_dims)
+        return d if any(d) else None
+
+    @property
+    def volume_dtype(self) -> Optional[np.dtype]:
+        """The volume's dtype, None if unknown."""
+        t = self._native.volume_type
+        return None if t is None else np.dtype(t)
+
+    @property
+    def depth(self) -> int:
+        """Nodes on the longest root-to-leaf path (0 if empty): the stack a
+        traversal needs."""
+        return self._native.depth
 
     @property
     def leaf_volume(self) -> int:
@@ -223,6 +310,9 @@ class Tree:
         """The tree for a new transfer function over the same volume, without
         preparing the volume again (the interactive use: one call per TF edit).
         Parameters not given keep this tree's values."""
+        if self.builder is None:
+            raise ValueError("this tree was loaded from a file: it has no builder to rebuild with "
+                             "(use kdskip.Builder(volume).build(...))")
         p = {k: (v if v is not None else self.params[k])
              for k, v in (("dl", dl), ("leaf_div", leaf_div), ("gain_div", gain_div))}
         return self.builder.build(tf, alpha_range, **p)
@@ -248,7 +338,8 @@ class Tree:
         }
 
     def __eq__(self, other: object) -> bool:
-        """Same tree, node for node (timings and builders aside)."""
+        """Same tree, node for node (timings, builders and how it was built
+        aside: compare :attr:`mode`, :attr:`params`, :attr:`tf_hash` apart)."""
         if not isinstance(other, Tree):
             return NotImplemented
         return (self.grid_dims == other.grid_dims and self.occupied == other.occupied
@@ -257,9 +348,9 @@ class Tree:
     __hash__ = None  # mutable arrays inside
 
     def __repr__(self) -> str:
+        how = f"total={self.timings_ms['total']:.3f} ms" if self.timings_ms else "loaded"
         return (f"kdskip.Tree(grid_dims={self.grid_dims}, {self.mode} mode, {len(self.nodes)} nodes, "
-                f"{len(self.leaves)} leaves, occupied={self.occupied}, "
-                f"total={self.timings_ms['total']:.3f} ms)")
+                f"{len(self.leaves)} leaves, occupied={self.occupied}, {how})")
 
 
 class Builder:
@@ -373,6 +464,11 @@ def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = 
     """
     t = transfer_function(tf, alpha_range)  # cheap checks before preparing
     return Builder(volume, mode, builder, threads).build(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
+
+
+def load_tree(path: "str | os.PathLike[str]") -> Tree:
+    """Read a tree file: the same as :meth:`Tree.load`."""
+    return Tree.load(path)
 
 
 def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,

@@ -5,13 +5,14 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BUILDERS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "Builder", "Renderer",
-           "TransferFunction", "Tree", "build", "load", "render", "transfer_function"]
+__all__ = ["BUILDERS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "NODE_RECORD_DTYPE", "Builder",
+           "Renderer", "TransferFunction", "Tree", "build", "load", "load_tree", "render", "transfer_function"]
 __version__: str
 BUILDERS: Tuple[str, ...]
 DEFAULT_BUILDER: str
 DTYPES: Tuple[np.dtype[Any], ...]
 NODE_DTYPE: np.dtype[np.void]
+NODE_RECORD_DTYPE: np.dtype[np.void]
 HAVE_RENDER: bool
 
 _Path = Union[str, "os.PathLike[str]"]
@@ -34,6 +35,7 @@ class TransferFunction:
     def alpha(self, value: float) -> float: ...
     def color(self, value: float) -> List[float]: ...
     def visible_at(self, value: float) -> bool: ...
+    def visible_set_hash(self) -> int: ...
     @property
     def visible(self) -> List[Tuple[float, float, bool, bool]]: ...
     @property
@@ -52,15 +54,31 @@ class Tree:
     root: Optional[Tuple[int, int, int, int, int, int]]
     occupied: int
     grid_dims: Tuple[int, int, int]
-    timings_ms: Dict[str, float]
-    aux_bytes: int
+    timings_ms: Optional[Dict[str, float]]
+    aux_bytes: Optional[int]
     params: Dict[str, int]
-    tf: TransferFunction
-    builder: Builder
-    def __init__(self, raw: Dict[str, Any], builder: Builder, tf: TransferFunction,
-                 params: Dict[str, int]) -> None: ...  # made by Builder.build
+    tf: Optional[TransferFunction]
+    builder: Optional[Builder]
+    def __init__(self, raw: Dict[str, Any], builder: Optional[Builder], tf: Optional[TransferFunction],
+                 params: Dict[str, int]) -> None: ...  # made by Builder.build and Tree.load
+    @classmethod
+    def load(cls, path: _Path) -> Tree: ...
+    @classmethod
+    def from_bytes(cls, data: bytes) -> Tree: ...
+    def save(self, path: _Path, overwrite: bool = False) -> None: ...
+    def to_bytes(self) -> bytes: ...
+    @property
+    def nodes_array(self) -> npt.NDArray[np.void]: ...
     @property
     def mode(self) -> str: ...
+    @property
+    def tf_hash(self) -> int: ...
+    @property
+    def volume_dims(self) -> Optional[Tuple[int, int, int]]: ...
+    @property
+    def volume_dtype(self) -> Optional[np.dtype[Any]]: ...
+    @property
+    def depth(self) -> int: ...
     @property
     def leaf_volume(self) -> int: ...
     @property
@@ -95,6 +113,8 @@ class Builder:
 def build(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
           mode: str = "voxel", builder: Optional[str] = None, threads: Optional[int] = None,
           dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> Tree: ...
+
+def load_tree(path: _Path) -> Tree: ...
 
 def load(path: _Path, dims: Optional[Sequence[int]] = None,
          dtype: Any = None) -> Tuple[npt.NDArray[Any], Tuple[float, float, float]]: ...

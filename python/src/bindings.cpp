@@ -57,6 +57,8 @@ void translate_error(const std::exception_ptr& p, void*) {
         PyObject* type = PyExc_ValueError;
         if (says(": no such file"))
             type = PyExc_FileNotFoundError;
+        else if (says(": already exists"))
+            type = PyExc_FileExistsError;
         else if (says(": is a directory"))
             type = PyExc_IsADirectoryError;
         else if (says(": cannot open") || says(": cannot access") || says(": cannot read") ||
@@ -94,8 +96,9 @@ void push_box(std::vector<std::int64_t>& out, const kdskip::Box& b) {
 }
 
 // The tree as plain Python data: numpy arrays for the boxes (what renderers
-// upload), a dict for the rest. The Python layer wraps it in kdskip.Tree.
-nb::dict tree_dict(const kdskip::Tree& tree, const kdskip::PhaseTimes& t, std::size_t aux_bytes) {
+// upload), a dict for the rest. The Python layer wraps it, with the C++ tree
+// (its node buffer, save, header fields), in kdskip.Tree.
+nb::dict tree_dict(const kdskip::Tree& tree) {
     std::vector<std::int64_t> nodes, leaves;
     nodes.reserve(tree.nodes.size() * 10);
     for (const auto& n : tree.nodes) {
@@ -112,6 +115,13 @@ nb::dict tree_dict(const kdskip::Tree& tree, const kdskip::PhaseTimes& t, std::s
     d["occupied"] = tree.occupied;
     d["nodes"] = int64_array(std::move(nodes), tree.nodes.size(), 10);
     d["leaves"] = int64_array(std::move(leaves), tree.leaves.size(), 6);
+    return d;
+}
+
+// A built tree: its arrays, the C++ tree under "native", timings and memory.
+nb::dict tree_dict(kdskip::Tree&& tree, const kdskip::PhaseTimes& t, std::size_t aux_bytes) {
+    nb::dict d = tree_dict(tree);
+    d["native"] = nb::cast(std::move(tree));
     nb::dict times;
     times["prepare"] = t.prepare;
     times["classify"] = t.classify;
@@ -158,7 +168,7 @@ public:
             aux = builder_->aux_bytes();
         }
         times.prepare = prepare_ms_;
-        return tree_dict(tree, times, aux);
+        return tree_dict(std::move(tree), times, aux);
     }
 
     std::string name() const { return std::string(builder_->name()); }
@@ -324,6 +334,8 @@ NB_MODULE(_kdskip, m) {
         .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
         .def("color", &kdskip::TransferFunction::color, "value"_a, "RGB in [0, 1] at a value.")
         .def("visible_at", &kdskip::TransferFunction::visible_at, "value"_a, "Is alpha(value) > 0?")
+        .def("visible_set_hash", &kdskip::TransferFunction::visible_set_hash,
+             "64-bit FNV-1a hash of the visible set (docs/tree-format.md); what a tree file records.")
         .def_prop_ro(
             "visible",
             [](const kdskip::TransferFunction& tf) {
@@ -354,6 +366,66 @@ NB_MODULE(_kdskip, m) {
                    std::to_string(tf.visible().size()) + " visible interval(s))";
         });
 
+    nb::class_<kdskip::Tree>(m, "Tree", "A k-d tree as the C++ library holds it (kdskip.Tree wraps it).")
+        .def_static(
+            "load",
+            [](const std::string& path) {
+                nb::gil_scoped_release release;
+                return kdskip::Tree::load(path);
+            },
+            "path"_a, "Read a tree file (docs/tree-format.md); every check of the format applies.")
+        .def_static(
+            "from_bytes",
+            [](nb::bytes data, const std::string& where) {
+                const auto* p = static_cast<const std::byte*>(static_cast<const void*>(data.c_str()));
+                return kdskip::Tree::from_bytes({p, data.size()}, where);
+            },
+            "data"_a, "where"_a = "tree bytes", "A tree from the bytes of a tree file.")
+        .def(
+            "save",
+            [](const kdskip::Tree& t, const std::string& path, bool overwrite) {
+                nb::gil_scoped_release release;
+                t.save(path, overwrite);
+            },
+            "path"_a, "overwrite"_a = false, "Write a tree file (atomically; never replaces a file unless overwrite).")
+        .def(
+            "to_bytes",
+            [](const kdskip::Tree& t) {
+                const auto b = t.to_bytes();
+                return nb::bytes(reinterpret_cast<const char*>(b.data()), b.size());
+            },
+            "The bytes of the tree file.")
+        // The node buffer itself, (n, 10) int32, read-only, kept alive by
+        // the tree: kdskip.Tree.nodes_array views it as NODE_RECORD_DTYPE.
+        .def_prop_ro(
+            "node_words",
+            [](nb::handle self) {
+                const auto& t = nb::cast<const kdskip::Tree&>(self);
+                static_assert(sizeof(kdskip::Node) == 10 * sizeof(std::int32_t));
+                return nb::ndarray<nb::numpy, const std::int32_t, nb::ndim<2>>(
+                    reinterpret_cast<const std::int32_t*>(t.nodes.data()), {t.nodes.size(), std::size_t(10)}, self);
+            })
+        .def_prop_ro("node_address", [](const kdskip::Tree& t) { return reinterpret_cast<std::uintptr_t>(t.nodes.data()); },
+                     "Address of the node buffer.")
+        .def_prop_ro("mode", [](const kdskip::Tree& t) { return std::string(kdskip::mode_name(t.built_with.mode)); })
+        .def_prop_ro("params",
+                     [](const kdskip::Tree& t) {
+                         const auto& p = t.built_with.params;
+                         nb::dict d;
+                         d["dl"] = p.dl;
+                         d["leaf_div"] = p.leaf_div;
+                         d["gain_div"] = p.gain_div;
+                         return d;
+                     })
+        .def_prop_ro("tf_hash", [](const kdskip::Tree& t) { return t.built_with.tf_hash; })
+        .def_prop_ro("volume_dims", [](const kdskip::Tree& t) { return t.built_with.volume_dims; })
+        .def_prop_ro("volume_type",
+                     [](const kdskip::Tree& t) -> std::optional<std::string> {
+                         if (!t.built_with.volume_type) return std::nullopt;
+                         return std::string(kdskip::scalar_name(*t.built_with.volume_type));
+                     })
+        .def_prop_ro("depth", &kdskip::Tree::depth);
+
     nb::class_<PyBuilder>(m, "Builder", "A builder prepared for one volume (a numpy array it views).")
         .def(nb::init<VolumeArray, const std::string&, const std::string&, int>(), "array"_a, "mode"_a,
              "builder"_a, "threads"_a)
@@ -383,6 +455,9 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("data_address", &PyRenderer::data_address);
 #endif
 
+    m.def(
+        "tree_arrays", [](const kdskip::Tree& t) { return tree_dict(t); }, "tree"_a,
+        "The arrays and counts of a tree from elsewhere (a file), as Builder.build gives them.");
     m.def("load", &load, "path"_a, "dims"_a = nb::none(), "dtype"_a = nb::none(),
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
     m.def("builder_names", &kdskip::builder_names, "Names of the builders.");

@@ -57,8 +57,6 @@ void translate_error(const std::exception_ptr& p, void*) {
         PyObject* type = PyExc_ValueError;
         if (says(": no such file"))
             type = PyExc_FileNotFoundError;
-        else if (says(": already exists"))
-            type = PyExc_FileExistsError;
         else if (says(": is a directory"))
             type = PyExc_IsADirectoryError;
         else if (says(": cannot open") || says(": cannot access") || says(": cannot read") ||

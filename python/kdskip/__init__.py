@@ -24,9 +24,14 @@ Transfer functions (``tf=``), all turned into a :class:`TransferFunction`:
 
 or instead ``alpha_range=(lo, hi)``: opacity 1 on [lo, hi], else 0.
 
-Builds release the GIL. Bad input raises ValueError (TypeError for a wrong
-type, OSError / FileNotFoundError for file problems) with the library's
-message.
+Builds release the GIL. Bad input raises an exception carrying the library's
+message, its type chosen by the library's error code (also in the exception's
+``code`` attribute): ValueError for a bad argument ("argument") or a
+malformed file ("format"), FileNotFoundError ("not_found"), OSError for
+other file-system problems ("io"), :class:`UnsupportedError` (a ValueError
+and a NotImplementedError) for valid input kdskip does not handle
+("unsupported"), MemoryError ("out_of_memory"); TypeError for a wrong
+argument type.
 """
 from __future__ import annotations
 
@@ -38,7 +43,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _kdskip
-from ._kdskip import TransferFunction
+from ._kdskip import TransferFunction, UnsupportedError
 
 __all__ = [
     "BUILDERS",
@@ -51,6 +56,7 @@ __all__ = [
     "Renderer",
     "TransferFunction",
     "Tree",
+    "UnsupportedError",
     "build",
     "load",
     "load_tree",

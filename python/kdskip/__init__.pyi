@@ -6,7 +6,8 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = ["BUILDERS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "NODE_RECORD_DTYPE", "Builder",
-           "Renderer", "TransferFunction", "Tree", "build", "load", "load_tree", "render", "transfer_function"]
+           "Renderer", "TransferFunction", "Tree", "UnsupportedError", "build", "load", "load_tree", "render",
+           "transfer_function"]
 __version__: str
 BUILDERS: Tuple[str, ...]
 DEFAULT_BUILDER: str
@@ -14,6 +15,9 @@ DTYPES: Tuple[np.dtype[Any], ...]
 NODE_DTYPE: np.dtype[np.void]
 NODE_RECORD_DTYPE: np.dtype[np.void]
 HAVE_RENDER: bool
+
+class UnsupportedError(ValueError, NotImplementedError):
+    """Valid input that kdskip does not handle (a file type, encoding or version)."""
 
 _Path = Union[str, "os.PathLike[str]"]
 _Preset = Union[Dict[str, Any], List[Dict[str, Any]]]

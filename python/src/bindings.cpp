@@ -7,8 +7,8 @@
 //    Builder holding a reference to the array so its memory stays alive;
 //  - the GIL is released for prepare() and build() (a mutex serializes builds
 //    of one Builder, since builders are not reentrant);
-//  - kdskip::Error becomes ValueError, or an OSError subclass when the message
-//    says the problem is the file system.
+//  - kdskip::Error becomes the Python exception of its code (exception_type),
+//    with the code's name as the exception's `code` attribute.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
@@ -46,23 +46,39 @@ using kdskip::ScalarType;
 // read-only memmap, np.broadcast_to, ...): we never write to it.
 using VolumeArray = nb::ndarray<nb::ro, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
 
-// The library's messages name the file and the problem ("x.raw: no such
-// file"); those about the file system become the matching OSError subclass.
+// kdskip.UnsupportedError: both a ValueError (the input is not usable, as
+// before codes existed) and a NotImplementedError (what it is: a feature the
+// library lacks). Created once in NB_MODULE.
+PyObject* unsupported_error = nullptr;
+
+// The Python exception type of each kdskip::ErrorCode; the message is the
+// library's, and the exception's `code` attribute the code's name.
+PyObject* exception_type(kdskip::ErrorCode code) {
+    switch (code) {
+        case kdskip::ErrorCode::NotFound: return PyExc_FileNotFoundError;
+        case kdskip::ErrorCode::Argument:
+        case kdskip::ErrorCode::Format: return PyExc_ValueError;
+        case kdskip::ErrorCode::Unsupported: return unsupported_error;
+        case kdskip::ErrorCode::OutOfMemory: return PyExc_MemoryError;
+        case kdskip::ErrorCode::Io: return PyExc_OSError;
+        case kdskip::ErrorCode::Internal: return PyExc_RuntimeError;
+    }
+    return PyExc_RuntimeError;
+}
+
 void translate_error(const std::exception_ptr& p, void*) {
     try {
         std::rethrow_exception(p);
     } catch (const kdskip::Error& e) {
-        const std::string m = e.what();
-        auto says = [&](const char* what) { return m.find(what) != std::string::npos; };
-        PyObject* type = PyExc_ValueError;
-        if (says(": no such file"))
-            type = PyExc_FileNotFoundError;
-        else if (says(": is a directory"))
-            type = PyExc_IsADirectoryError;
-        else if (says(": cannot open") || says(": cannot access") || says(": cannot read") ||
-                 says(": not a regular file") || says(": read error"))
-            type = PyExc_OSError;
-        PyErr_SetString(type, m.c_str());
+        PyObject* type = exception_type(e.code());
+        PyObject* value = PyObject_CallFunction(type, "s", e.what());
+        if (!value) return;  // the constructor's own error is set
+        const std::string_view name = kdskip::error_code_name(e.code());
+        PyObject* code = PyUnicode_FromStringAndSize(name.data(), Py_ssize_t(name.size()));
+        if (code) PyObject_SetAttrString(value, "code", code);
+        Py_XDECREF(code);
+        PyErr_SetObject(type, value);
+        Py_DECREF(value);
     }
 }
 
@@ -299,7 +315,20 @@ nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3
 
 NB_MODULE(_kdskip, m) {
     m.doc() = "Native core of kdskip (use the kdskip package, not this module).";
+    unsupported_error = PyErr_NewExceptionWithDoc(
+        "kdskip.UnsupportedError",
+        "Valid input that kdskip does not handle (a file type, encoding or version): a ValueError and a "
+        "NotImplementedError.",
+        nb::make_tuple(nb::handle(PyExc_ValueError), nb::handle(PyExc_NotImplementedError)).ptr(), nullptr);
+    m.attr("UnsupportedError") = nb::handle(unsupported_error);
     nb::register_exception_translator(translate_error);
+    // For the tests of the mapping: raises the exception a kdskip::Error of
+    // this code (its name, as kdskip::error_code_name gives it) becomes.
+    m.def("_raise_error", [](const std::string& code, const std::string& message) {
+        for (auto c : kdskip::kErrorCodes)
+            if (kdskip::error_code_name(c) == code) throw kdskip::Error(c, message);
+        throw kdskip::Error(kdskip::ErrorCode::Internal, "_raise_error: unknown code \"" + code + "\"");
+    }, "code"_a, "message"_a);
 
     nb::class_<kdskip::TransferFunction>(m, "TransferFunction",
                                          "A transfer function: opacity (and colour) as a function of the value.")

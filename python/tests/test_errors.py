@@ -72,7 +72,7 @@ def test_bad_builder_mode_threads():
 def test_preset_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such file"):
         kdskip.build(VOL, tf=str(tmp_path / "missing.json"))
-    with pytest.raises(IsADirectoryError):
+    with pytest.raises(OSError, match="is a directory"):
         kdskip.build(VOL, tf=tmp_path)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
@@ -100,3 +100,50 @@ def test_error_messages_are_single_exceptions():
         assert type(e) is ValueError and "known: ser, ser-split, par" in str(e)
     else:
         pytest.fail("no exception")
+
+
+# The library's error codes and the Python exceptions they become
+# (python/src/bindings.cpp, exception_type): chosen by code, not by message.
+CODE_TYPES = {
+    "argument": ValueError,
+    "format": ValueError,
+    "not_found": FileNotFoundError,
+    "io": OSError,
+    "unsupported": kdskip.UnsupportedError,
+    "out_of_memory": MemoryError,
+    "internal": RuntimeError,
+}
+
+
+@pytest.mark.parametrize("code", sorted(CODE_TYPES))
+def test_error_code_mapping(code):
+    # A message that would have fooled the old text matching ("no such file").
+    message = "x.raw: no such file, says a message of code " + code
+    with pytest.raises(CODE_TYPES[code]) as e:
+        kdskip._kdskip._raise_error(code, message)
+    assert type(e.value) is CODE_TYPES[code]
+    assert str(e.value) == message and e.value.code == code
+
+
+def test_unsupported_is_value_and_not_implemented_error(tmp_path):
+    assert issubclass(kdskip.UnsupportedError, ValueError)
+    assert issubclass(kdskip.UnsupportedError, NotImplementedError)
+    nifti2 = tmp_path / "v.nii"
+    nifti2.write_bytes(b"\x1c\x02" + b"\0" * 346)  # sizeof_hdr 540: NIfTI-2
+    with pytest.raises(kdskip.UnsupportedError, match="NIfTI-2") as e:
+        kdskip.load(nifti2)
+    assert e.value.code == "unsupported"
+
+
+def test_codes_at_real_throw_sites(tmp_path):
+    with pytest.raises(FileNotFoundError) as e:
+        kdskip.load(tmp_path / "missing_4x4x4_uint8.raw")
+    assert e.value.code == "not_found"
+    short = tmp_path / "short_4x4x4_uint8.raw"
+    short.write_bytes(b"\0" * 10)
+    with pytest.raises(ValueError) as e:
+        kdskip.load(short)
+    assert e.value.code == "format"
+    with pytest.raises(ValueError) as e:
+        kdskip.build(VOL, alpha_range=(1, 2), dl=0)
+    assert e.value.code == "argument"

@@ -56,8 +56,9 @@ def test_load_real(data):
 def test_load_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such file"):
         kdskip.load(tmp_path / "missing_4x4x4_uint8.raw")
-    with pytest.raises(IsADirectoryError):
+    with pytest.raises(OSError, match="is a directory") as e:
         kdskip.load(tmp_path)
+    assert e.value.code == "io"
     short = tmp_path / "short_4x4x4_uint8.raw"
     short.write_bytes(b"\0" * 10)
     with pytest.raises(ValueError, match="truncated"):

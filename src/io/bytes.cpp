@@ -14,7 +14,7 @@
 
 namespace kdskip::io_detail {
 
-void fail(const std::string& where, const std::string& what) { throw Error(where + ": " + what); }
+void fail(const std::string& where, const std::string& what, ErrorCode code) { throw Error(code, where + ": " + what); }
 
 std::string quote(std::string_view text) {
     constexpr std::size_t kMax = 60;
@@ -32,19 +32,19 @@ std::size_t voxel_bytes(const Dims& dims, ScalarType type, const std::string& wh
     check_dims(dims, where);
     // <= 2^36 voxels * 8 bytes: fits 64 bits; refuse where size_t is smaller.
     const std::uint64_t bytes = static_cast<std::uint64_t>(dims[0] * dims[1] * dims[2]) * scalar_size(type);
-    if (bytes > SIZE_MAX) fail(where, describe(dims, type) + " does not fit in memory on this machine");
+    if (bytes > SIZE_MAX) fail(where, describe(dims, type) + " does not fit in memory on this machine", ErrorCode::OutOfMemory);
     return static_cast<std::size_t>(bytes);
 }
 
 std::uintmax_t checked_file_size(const fs::path& path, const std::string& where) {
     std::error_code ec;
     const fs::file_status st = fs::status(path, ec);
-    if (st.type() == fs::file_type::not_found) fail(where, "no such file");
-    if (ec) fail(where, "cannot access: " + ec.message());
-    if (fs::is_directory(st)) fail(where, "is a directory, not a volume file");
-    if (!fs::is_regular_file(st)) fail(where, "not a regular file");
+    if (st.type() == fs::file_type::not_found) fail(where, "no such file", ErrorCode::NotFound);
+    if (ec) fail(where, "cannot access: " + ec.message(), ErrorCode::Io);
+    if (fs::is_directory(st)) fail(where, "is a directory, not a volume file", ErrorCode::Io);
+    if (!fs::is_regular_file(st)) fail(where, "not a regular file", ErrorCode::Io);
     const std::uintmax_t size = fs::file_size(path, ec);
-    if (ec) fail(where, "cannot get the file size: " + ec.message());
+    if (ec) fail(where, "cannot get the file size: " + ec.message(), ErrorCode::Io);
     return size;
 }
 
@@ -53,14 +53,14 @@ namespace {
 std::ifstream open_for_reading(const fs::path& path, const std::string& where) {
     errno = 0;
     std::ifstream in(path, std::ios::binary);
-    if (!in) fail(where, std::string("cannot open: ") + (errno ? std::strerror(errno) : "unknown error"));
+    if (!in) fail(where, std::string("cannot open: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
     return in;
 }
 
 // Reads into `buf` what is left of the file, up to buf's size; 0 at its end.
 std::size_t read_some(std::ifstream& in, char* buf, std::size_t n, const std::string& where) {
     in.read(buf, static_cast<std::streamsize>(n));
-    if (in.bad()) fail(where, "read error");
+    if (in.bad()) fail(where, "read error", ErrorCode::Io);
     return static_cast<std::size_t>(in.gcount());
 }
 
@@ -96,7 +96,7 @@ struct Inflater {
 std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, const Payload& p, std::size_t size,
                                  const std::string& what) {
     Inflater z;
-    if (!z.ok) fail(where, "cannot initialise zlib");
+    if (!z.ok) fail(where, "cannot initialise zlib", ErrorCode::OutOfMemory);
     in.seekg(static_cast<std::streamoff>(p.offset));
     std::vector<unsigned char> input(std::size_t{1} << 16);
     std::array<unsigned char, 1 << 14> sink;  // skipped bytes, and the probe for extra data
@@ -210,13 +210,13 @@ struct Deflater {
 void write_stream(std::ofstream& out, const std::string& where, const std::byte* data, std::size_t size,
                   std::size_t width, bool gzip) {
     Deflater z;
-    if (gzip && !z.ok) fail(where, "cannot initialise zlib");
+    if (gzip && !z.ok) fail(where, "cannot initialise zlib", ErrorCode::OutOfMemory);
     constexpr std::size_t kChunk = std::size_t{1} << 20;  // a multiple of every scalar size
     std::vector<std::byte> swapped;
     std::vector<unsigned char> packed(gzip ? kChunk : 0);
     const auto put = [&](const void* bytes, std::size_t n) {
         if (!out.write(static_cast<const char*>(bytes), static_cast<std::streamsize>(n)))
-            fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"));
+            fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
     };
     for (std::size_t pos = 0;;) {
         const std::size_t n = std::min(kChunk, size - pos);
@@ -238,14 +238,14 @@ void write_stream(std::ofstream& out, const std::string& where, const std::byte*
                 z.zs.next_out = packed.data();
                 z.zs.avail_out = static_cast<uInt>(packed.size());
                 ret = deflate(&z.zs, last ? Z_FINISH : Z_NO_FLUSH);
-                if (ret == Z_STREAM_ERROR) fail(where, "gzip compression failed");
+                if (ret == Z_STREAM_ERROR) fail(where, "gzip compression failed", ErrorCode::Internal);
                 put(packed.data(), packed.size() - z.zs.avail_out);
             } while (z.zs.avail_out == 0 || (last && ret != Z_STREAM_END));
         }
         if (last) break;
     }
     out.flush();
-    if (!out) fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"));
+    if (!out) fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
 }
 
 }  // namespace
@@ -255,11 +255,11 @@ void write_little_endian(const fs::path& path, const std::byte* data, std::size_
     const std::string where = path.string();
     errno = 0;
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    if (!out) fail(where, std::string("cannot open for writing: ") + (errno ? std::strerror(errno) : "unknown error"));
+    if (!out) fail(where, std::string("cannot open for writing: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
     try {
         write_stream(out, where, data, size, width, gzip);
         out.close();
-        if (out.fail()) fail(where, std::string("write failed on close: ") + (errno ? std::strerror(errno) : "unknown error"));
+        if (out.fail()) fail(where, std::string("write failed on close: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
     } catch (...) {
         out.close();
         std::error_code ec;

@@ -17,7 +17,9 @@ namespace fs = std::filesystem;
 
 // Throws kdskip::Error("<where>: <what>"); `where` is the file path (and for a
 // detached NRRD header, the data file too).
-[[noreturn]] void fail(const std::string& where, const std::string& what);
+// Throws Error(code, "where: what"); most problems a reader finds are the
+// file's format (malformed, truncated), so that is the default.
+[[noreturn]] void fail(const std::string& where, const std::string& what, ErrorCode code = ErrorCode::Format);
 
 // A printable, one-line, bounded excerpt of untrusted text (a header value)
 // for error messages.

@@ -77,18 +77,18 @@ Volume load_nifti(const fs::path& path) {
     if (h.u32(0) != kHeaderSize) h.little = false;
     if (h.u32(0) != kHeaderSize) {
         const std::uint32_t le = HeaderView{bytes, true}.u32(0), be = HeaderView{bytes, false}.u32(0);
-        if (le == 540 || be == 540) fail(where, "NIfTI-2 files are not supported (only NIfTI-1)");
+        if (le == 540 || be == 540) fail(where, "NIfTI-2 files are not supported (only NIfTI-1)", ErrorCode::Unsupported);
         fail(where, "bad NIfTI header: sizeof_hdr is " + std::to_string(le) + ", expected 348 (not a NIfTI-1 file?)");
     }
     const std::string_view magic(reinterpret_cast<const char*>(bytes.data()) + 344, 4);
     if (magic == std::string_view("ni1\0", 4))
-        fail(where, "NIfTI-1 header/image pairs (.hdr/.img) are not supported; expected a single .nii file");
+        fail(where, "NIfTI-1 header/image pairs (.hdr/.img) are not supported; expected a single .nii file", ErrorCode::Unsupported);
     if (magic != std::string_view("n+1\0", 4))
         fail(where, "bad NIfTI magic " + quote(magic) + " (expected \"n+1\")");
 
     const int ndim = h.i16(40);
     if (ndim < 3 || ndim > 4)
-        fail(where, "NIfTI dim[0] is " + std::to_string(ndim) + ": only 3-D and 4-D images are supported");
+        fail(where, "NIfTI dim[0] is " + std::to_string(ndim) + ": only 3-D and 4-D images are supported", ErrorCode::Unsupported);
     const Dims dims{h.i16(42), h.i16(44), h.i16(46)};
     if (ndim == 4 && h.i16(48) < 1)
         fail(where, "bad NIfTI header: dim[4] is " + std::to_string(h.i16(48)) + " for a 4-D image");
@@ -97,7 +97,7 @@ Volume load_nifti(const fs::path& path) {
     const auto type = nifti_type(code);
     if (!type)
         fail(where, "unsupported NIfTI datatype " + std::to_string(code) + " (" + unsupported_type_name(code) +
-                        "); supported: uint8, int8, int16, uint16, int32, float32, float64");
+                        "); supported: uint8, int8, int16, uint16, int32, float32, float64", ErrorCode::Unsupported);
     const int bitpix = h.i16(72);
     if (bitpix != static_cast<int>(8 * scalar_size(*type)))
         fail(where, "bad NIfTI header: bitpix " + std::to_string(bitpix) + " does not match datatype " +

@@ -75,7 +75,7 @@ ScalarType nrrd_type(const std::string& where, std::string_view value) {
     };
     if (const auto it = kTypes.find(name); it != kTypes.end()) return it->second;
     fail(where, "unsupported NRRD type " + quote(value) +
-                    " (supported: 8-, 16- and signed 32-bit integers, float, double)");
+                    " (supported: 8-, 16- and signed 32-bit integers, float, double)", ErrorCode::Unsupported);
 }
 
 struct Header {
@@ -86,7 +86,7 @@ struct Header {
 
 Header read_header(const fs::path& path, const std::string& where) {
     std::ifstream in(path, std::ios::binary);
-    if (!in) fail(where, "cannot open");
+    if (!in) fail(where, "cannot open", ErrorCode::Io);
     Header h;
     std::string line;
     // Reads one line, bounded: a binary file without newlines must not be
@@ -189,21 +189,21 @@ Volume load_nrrd(const fs::path& path) {
         sizes.push_back(*v);
     }
     if (*dimension != 3 && *dimension != 4)
-        fail(where, "NRRD dimension " + std::to_string(*dimension) + " is not supported (need 3)");
+        fail(where, "NRRD dimension " + std::to_string(*dimension) + " is not supported (need 3)", ErrorCode::Unsupported);
     if (sizes.size() != static_cast<std::size_t>(*dimension))
         fail(where, "NRRD sizes " + quote(required("sizes")) + " do not give " + std::to_string(*dimension) + " values");
     // A 4-D file whose first axis has size 1 (a one-component "vector") is a
     // plain 3-D volume; drop that axis everywhere.
     const std::size_t first = *dimension == 4 ? 1 : 0;
     if (first && sizes[0] != 1)
-        fail(where, "NRRD dimension 4 is supported only with a first size of 1, not " + std::to_string(sizes[0]));
+        fail(where, "NRRD dimension 4 is supported only with a first size of 1, not " + std::to_string(sizes[0]), ErrorCode::Unsupported);
     const Dims dims{sizes[first], sizes[first + 1], sizes[first + 2]};
     const std::size_t size = voxel_bytes(dims, type, where);
 
     const std::string& encoding = required("encoding");
     const bool gzip = encoding == "gzip" || encoding == "gz";
     if (!gzip && encoding != "raw")
-        fail(where, "unsupported NRRD encoding " + quote(encoding) + " (supported: raw, gzip)");
+        fail(where, "unsupported NRRD encoding " + quote(encoding) + " (supported: raw, gzip)", ErrorCode::Unsupported);
 
     bool little = true;
     if (const std::string* endian = field("endian")) {
@@ -232,7 +232,7 @@ Volume load_nrrd(const fs::path& path) {
     if (const std::string* v = field("byte skip")) {
         const auto n = number<std::int64_t>(*v);
         if (!n || *n < -1 || (*n == -1 && gzip))
-            fail(where, "unsupported NRRD byte skip " + quote(*v) + " (need >= 0, or -1 with raw encoding)");
+            fail(where, "unsupported NRRD byte skip " + quote(*v) + " (need >= 0, or -1 with raw encoding)", ErrorCode::Unsupported);
         byte_skip = *n;
     }
     if (const std::string* v = field("line skip")) {
@@ -248,7 +248,7 @@ Volume load_nrrd(const fs::path& path) {
     Payload payload{.gzip = gzip};
     if (const std::string* file = field("data file")) {
         if (file->starts_with("LIST") || file->find('%') != std::string::npos)
-            fail(where, "NRRD data file " + quote(*file) + ": data split over several files is not supported");
+            fail(where, "NRRD data file " + quote(*file) + ": data split over several files is not supported", ErrorCode::Unsupported);
         data_path = fs::path(*file);
         if (data_path.is_relative()) data_path = path.parent_path() / data_path;
         data_where = where + ": data file " + data_path.string();

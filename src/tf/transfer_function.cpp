@@ -153,15 +153,15 @@ std::vector<double> number_array(const nlohmann::json& preset, const char* key, 
     std::vector<double> out;
     if (!preset.contains(key)) return out;
     const auto& arr = preset.at(key);
-    if (!arr.is_array()) throw Error(std::string(source) + ": \"" + key + "\" is not an array");
+    if (!arr.is_array()) throw Error(ErrorCode::Format, std::string(source) + ": \"" + key + "\" is not an array");
     for (const auto& v : arr) {
-        if (!v.is_number()) throw Error(std::string(source) + ": \"" + key + "\" holds a non-number");
+        if (!v.is_number()) throw Error(ErrorCode::Format, std::string(source) + ": \"" + key + "\" holds a non-number");
         double d = v.get<double>();
-        if (!std::isfinite(d)) throw Error(std::string(source) + ": \"" + key + "\" holds a non-finite number");
+        if (!std::isfinite(d)) throw Error(ErrorCode::Format, std::string(source) + ": \"" + key + "\" holds a non-finite number");
         out.push_back(d);
     }
     if (out.size() % group != 0)
-        throw Error(std::string(source) + ": \"" + key + "\" has " + std::to_string(out.size()) +
+        throw Error(ErrorCode::Format, std::string(source) + ": \"" + key + "\" has " + std::to_string(out.size()) +
                     " numbers, not a multiple of " + std::to_string(group));
     return out;
 }
@@ -177,7 +177,7 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
     } catch (const nlohmann::json::exception& e) {
         std::string what = e.what();
         std::replace(what.begin(), what.end(), '\n', ' ');
-        throw Error(src + ": malformed JSON (" + what + ")");
+        throw Error(ErrorCode::Format, src + ": malformed JSON (" + what + ")");
     }
     std::vector<const nlohmann::json*> presets;
     if (doc.is_array()) {
@@ -185,12 +185,12 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
     } else if (doc.is_object()) {
         presets.push_back(&doc);
     } else {
-        throw Error(src + ": expected an array of ParaView presets");
+        throw Error(ErrorCode::Format, src + ": expected an array of ParaView presets");
     }
-    if (presets.empty()) throw Error(src + ": no presets in the file");
+    if (presets.empty()) throw Error(ErrorCode::Format, src + ": no presets in the file");
     const nlohmann::json* chosen = nullptr;
     for (const auto* p : presets) {
-        if (!p->is_object()) throw Error(src + ": a preset is not a JSON object");
+        if (!p->is_object()) throw Error(ErrorCode::Format, src + ": a preset is not a JSON object");
         if (!name) {
             chosen = p;
             break;
@@ -200,16 +200,16 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
             break;
         }
     }
-    if (!chosen) throw Error(src + ": no preset named \"" + *name + "\"");
+    if (!chosen) throw Error(ErrorCode::Format, src + ": no preset named \"" + *name + "\"");
     const auto& preset = *chosen;
 
     auto pts = number_array(preset, "Points", 4, src);
-    if (pts.empty()) throw Error(src + ": preset has no opacity \"Points\"");
+    if (pts.empty()) throw Error(ErrorCode::Format, src + ": preset has no opacity \"Points\"");
     std::vector<OpacityPoint> opacity;
     for (std::size_t i = 0; i < pts.size(); i += 4) {
         double mid = pts[i + 2], sharp = pts[i + 3];
         if (mid != 0.5 || sharp != 0)
-            throw Error(src + ": opacity point " + std::to_string(i / 4) +
+            throw Error(ErrorCode::Format, src + ": opacity point " + std::to_string(i / 4) +
                         " has midpoint/sharpness other than 0.5/0, which kdskip does not interpolate");
         opacity.push_back({pts[i], pts[i + 1]});
     }
@@ -225,15 +225,15 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
 TransferFunction TransferFunction::load_paraview(const std::filesystem::path& path,
                                                  const std::optional<std::string>& name) {
     std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw Error(path.string() + ": no such file");
-    if (std::filesystem::is_directory(path, ec)) throw Error(path.string() + ": is a directory, not a JSON file");
+    if (!std::filesystem::exists(path, ec)) throw Error(ErrorCode::NotFound, path.string() + ": no such file");
+    if (std::filesystem::is_directory(path, ec)) throw Error(ErrorCode::Io, path.string() + ": is a directory, not a JSON file");
     auto size = std::filesystem::file_size(path, ec);
-    if (ec) throw Error(path.string() + ": cannot read (" + ec.message() + ")");
-    if (size > (std::uintmax_t{64} << 20)) throw Error(path.string() + ": too large for a transfer function file");
+    if (ec) throw Error(ErrorCode::Io, path.string() + ": cannot read (" + ec.message() + ")");
+    if (size > (std::uintmax_t{64} << 20)) throw Error(ErrorCode::Format, path.string() + ": too large for a transfer function file");
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(path.string() + ": cannot open");
+    if (!in) throw Error(ErrorCode::Io, path.string() + ": cannot open");
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw Error(path.string() + ": empty file");
+    if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw Error(ErrorCode::Format, path.string() + ": empty file");
     TransferFunction tf = parse_paraview(text, name, path.string());
     if (tf.name_.empty()) tf.name_ = path.filename().string();
     return tf;

@@ -17,7 +17,7 @@ namespace {
 // libpng reports errors through a callback that must not return: we throw
 // (libpng is built to let C++ exceptions pass; no setjmp needed).
 [[noreturn]] void on_error(png_structp png, png_const_charp message) {
-    throw Error(*static_cast<const std::string*>(png_get_error_ptr(png)) + ": " + message);
+    throw Error(ErrorCode::Io, *static_cast<const std::string*>(png_get_error_ptr(png)) + ": " + message);
 }
 void on_warning(png_structp, png_const_charp) {}
 
@@ -32,19 +32,19 @@ void write_png(const std::filesystem::path& path, int width, int height, const s
     const std::string name = path.string();
     if (width < 1 || height < 1) throw Error(name + ": cannot write an empty image");
     std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) throw Error(name + ": is a directory");
+    if (std::filesystem::is_directory(path, ec)) throw Error(ErrorCode::Io, name + ": is a directory");
     // "x": fail if the file exists, atomically (no check-then-create race).
     File f(std::fopen(name.c_str(), overwrite ? "wb" : "wbx"));
     if (!f) {
-        if (errno == EEXIST) throw Error(name + ": already exists, not overwritten");
-        throw Error(name + ": cannot create (" + std::strerror(errno) + ")");
+        if (errno == EEXIST) throw Error(ErrorCode::Io, name + ": already exists, not overwritten");
+        throw Error(ErrorCode::Io, name + ": cannot create (" + std::strerror(errno) + ")");
     }
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, const_cast<std::string*>(&name), on_error,
                                               on_warning);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
     if (!info) {
         png_destroy_write_struct(&png, nullptr);
-        throw Error(name + ": out of memory in libpng");
+        throw Error(ErrorCode::OutOfMemory, name + ": out of memory in libpng");
     }
     try {
         png_init_io(png, f.get());
@@ -55,7 +55,7 @@ void write_png(const std::filesystem::path& path, int width, int height, const s
             png_write_row(png, rgba + std::size_t(y) * std::size_t(width) * 4);
         png_write_end(png, nullptr);
         png_destroy_write_struct(&png, &info);
-        if (std::fflush(f.get()) != 0 || std::ferror(f.get())) throw Error(name + ": write failed");
+        if (std::fflush(f.get()) != 0 || std::ferror(f.get())) throw Error(ErrorCode::Io, name + ": write failed");
     } catch (...) {
         png_destroy_write_struct(&png, &info);
         f.reset();
@@ -65,20 +65,20 @@ void write_png(const std::filesystem::path& path, int width, int height, const s
     FILE* raw = f.release();
     if (std::fclose(raw) != 0) {
         std::filesystem::remove(path, ec);
-        throw Error(name + ": write failed");
+        throw Error(ErrorCode::Io, name + ": write failed");
     }
 }
 
 Pixels read_png(const std::filesystem::path& path) {
     const std::string name = path.string();
     File f(std::fopen(name.c_str(), "rb"));
-    if (!f) throw Error(name + ": cannot open (" + std::strerror(errno) + ")");
+    if (!f) throw Error(ErrorCode::Io, name + ": cannot open (" + std::strerror(errno) + ")");
     png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, const_cast<std::string*>(&name), on_error,
                                              on_warning);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
     if (!info) {
         png_destroy_read_struct(&png, nullptr, nullptr);
-        throw Error(name + ": out of memory in libpng");
+        throw Error(ErrorCode::OutOfMemory, name + ": out of memory in libpng");
     }
     Pixels out;
     try {

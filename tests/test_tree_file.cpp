@@ -357,6 +357,34 @@ TEST_F(TreeFile, FileSystemProblemsAreNamed) {
     EXPECT_FALSE(is_tree_file(dir_));
 }
 
+// The codes of the errors (what Python turns into its exception types).
+TEST_F(TreeFile, ErrorsCarryTheirCodes) {
+    auto code_of = [](auto&& f) {
+        try {
+            f();
+        } catch (const Error& e) {
+            return std::optional<ErrorCode>(e.code());
+        }
+        return std::optional<ErrorCode>();
+    };
+    const Tree t = sample_tree();
+    Bytes future = t.to_bytes();
+    put<std::uint32_t>(future, 8, 2);
+    Bytes cut = t.to_bytes();
+    cut.pop_back();
+    const std::string p = path("t.kdt");
+    t.save(p);
+    Tree bad = t;
+    bad.nodes[0].axis = 7;
+    EXPECT_EQ(code_of([&] { Tree::load(path("missing.kdt")); }), ErrorCode::NotFound);
+    EXPECT_EQ(code_of([&] { Tree::load(dir_); }), ErrorCode::Io);
+    EXPECT_EQ(code_of([&] { Tree::from_bytes(future); }), ErrorCode::Unsupported);
+    EXPECT_EQ(code_of([&] { Tree::from_bytes(cut); }), ErrorCode::Format);
+    EXPECT_EQ(code_of([&] { t.save(p); }), ErrorCode::Io);
+    EXPECT_EQ(code_of([&] { bad.save(path("bad.kdt")); }), ErrorCode::Argument);
+    EXPECT_EQ(code_of([&] { bad.check(); }), ErrorCode::Format);
+}
+
 TEST_F(TreeFile, SavingRefusesToOverwriteAndLeavesNoTemporaryFiles) {
     const Tree t = sample_tree();
     const std::string p = path("t.kdt");

@@ -114,21 +114,25 @@ struct Tree {
     // Sets `leaves` from `nodes`.
     void derive_leaves();
 
-    // Throws kdskip::Error("<where>: ...") unless the tree meets every rule
-    // of docs/tree-format.md (indices in range, pre-order, children inside
-    // their parent on their side of the plane, leaves inside the grid,
-    // `leaves` derived from `nodes`, counts consistent).
+    // Throws kdskip::Error("<where>: ...", ErrorCode::Format) unless the tree
+    // meets every rule of docs/tree-format.md (indices in range, pre-order,
+    // children inside their parent on their side of the plane, leaves inside
+    // the grid, `leaves` derived from `nodes`, counts consistent).
     void check(std::string_view where = "tree") const;
 
     // The tree file as bytes (header then nodes; docs/tree-format.md) and
     // back. from_bytes checks everything and never reads outside `bytes`;
-    // `where` names the input in its error messages.
+    // `where` names the input in its error messages (code Format, or
+    // Unsupported for another format version). to_bytes and save refuse a
+    // tree that fails check() (code Argument).
     std::vector<std::byte> to_bytes() const;
     static Tree from_bytes(std::span<const std::byte> bytes, std::string_view where = "tree buffer");
     // Writes a tree file through a temporary file beside `path`, renamed over
     // it at the end (so readers never see half a file). Refuses to replace an
-    // existing file unless `overwrite`.
+    // existing file unless `overwrite`. File system errors: code Io.
     void save(const std::filesystem::path& path, bool overwrite = false) const;
+    // from_bytes of a file; a missing file is NotFound, one that cannot be
+    // read Io.
     static Tree load(const std::filesystem::path& path);
 
     // The same tree: grid, occupied cells and nodes (hence leaves).

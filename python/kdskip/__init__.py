@@ -233,9 +233,10 @@ class Tree:
         rule of the format is checked.
 
         Raises:
-            FileNotFoundError, IsADirectoryError, OSError: the file cannot be read.
+            FileNotFoundError, OSError: the file is missing or cannot be read.
             ValueError: not a tree file, or a truncated or corrupt one (the
-                message names the file and the problem).
+                message names the file and the problem); UnsupportedError
+                (a ValueError) for another format version.
         """
         return cls._from_native(_kdskip.Tree.load(os.fspath(path)))
 
@@ -252,7 +253,7 @@ class Tree:
     def save(self, path: "str | os.PathLike[str]", overwrite: bool = False) -> None:
         """Write the tree file: to a temporary file beside `path`, then
         renamed (readers never see half a file). An existing file is
-        replaced only if `overwrite` (else FileExistsError)."""
+        replaced only if `overwrite` (else OSError)."""
         self._native.save(os.fspath(path), bool(overwrite))
 
     def to_bytes(self) -> bytes:

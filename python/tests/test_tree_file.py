@@ -99,8 +99,12 @@ def test_bad_files_raise_the_right_errors(tmp_path):
     good = tree.to_bytes()
     with pytest.raises(FileNotFoundError, match="no such file"):
         kdskip.Tree.load(tmp_path / "missing.kdt")
-    with pytest.raises(IsADirectoryError):
+    with pytest.raises(OSError, match="is a directory"):
         kdskip.Tree.load(tmp_path)
+    future = bytearray(good)
+    future[8] = 2
+    with pytest.raises(kdskip.UnsupportedError, match="version 2 is not supported"):
+        kdskip.Tree.from_bytes(bytes(future))
     cases = {
         b"": "empty",
         good[:100]: "truncated",
@@ -119,7 +123,7 @@ def test_bad_files_raise_the_right_errors(tmp_path):
             kdskip.Tree.from_bytes(data)
     target = tmp_path / "t.kdt"
     tree.save(target)
-    with pytest.raises(FileExistsError, match="already exists"):
+    with pytest.raises(OSError, match="already exists"):
         tree.save(target)
     tree.save(target, overwrite=True)
     assert sorted(os.listdir(tmp_path)) == ["bad.kdt", "t.kdt"], "no temporary files left"

@@ -81,7 +81,7 @@ bool inside(const Box& inner, const Box& outer) {
 void check_node(const Tree& t, std::size_t i, const Box& grid, std::string_view where) {
     const Node& n = t.nodes[i];
     auto fail = [&](const std::string& what) {
-        throw Error(std::string(where) + ": node " + std::to_string(i) + ": " + what);
+        throw Error(ErrorCode::Format, std::string(where) + ": node " + std::to_string(i) + ": " + what);
     };
     if (n.box.empty()) fail("empty box " + box_text(n.box));
     if (!inside(n.box, grid)) fail("box " + box_text(n.box) + " outside the grid " + box_text(grid));
@@ -122,7 +122,7 @@ void check_node(const Tree& t, std::size_t i, const Box& grid, std::string_view 
 
 void Tree::check(std::string_view where) const {
     const std::string w(where);
-    auto fail = [&](const std::string& what) { throw Error(w + ": " + what); };
+    auto fail = [&](const std::string& what) { throw Error(ErrorCode::Format, w + ": " + what); };
     try {
         check_params(built_with.params);
     } catch (const Error& e) {

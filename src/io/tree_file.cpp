@@ -14,6 +14,7 @@
 #include <fstream>
 #include <string>
 
+#include "io/detail.hpp"
 #include "kdskip/error.hpp"
 #include "kdskip/tree.hpp"
 
@@ -22,12 +23,11 @@ namespace kdskip {
 namespace {
 
 namespace fs = std::filesystem;
+using io_detail::fail;  // fail(where, what, code = ErrorCode::Format)
 
 constexpr std::size_t kHeaderSize = sizeof(TreeFileHeader);
 constexpr std::size_t kHeaderCrcOffset = offsetof(TreeFileHeader, header_crc32);
 constexpr bool kLittleEndianHost = std::endian::native == std::endian::little;
-
-[[noreturn]] void fail(std::string_view where, const std::string& what) { throw Error(std::string(where) + ": " + what); }
 
 // CRC-32 of zlib (and PNG, gzip, Python's zlib.crc32).
 std::uint32_t crc32_of(const void* data, std::size_t size) {
@@ -59,7 +59,7 @@ void swap_nodes(Node* nodes, std::size_t count) {
 
 // Checks the header, given the first bytes of the input (up to the header's
 // size) and the input's total size, and returns it in host order.
-TreeFileHeader read_header(std::span<const std::byte> prefix, std::uint64_t total, std::string_view where) {
+TreeFileHeader read_header(std::span<const std::byte> prefix, std::uint64_t total, const std::string& where) {
     const auto truncated = [&] {
         fail(where, "truncated: " + std::to_string(total) + " bytes, but the header alone has " +
                         std::to_string(kHeaderSize));
@@ -74,7 +74,8 @@ TreeFileHeader read_header(std::span<const std::byte> prefix, std::uint64_t tota
     if (prefix.size() < offsetof(TreeFileHeader, node_size)) truncated();  // also a part of the magic
     if (h.version != kTreeFormatVersion)
         fail(where, "tree format version " + std::to_string(h.version) + " is not supported (this kdskip reads version " +
-                        std::to_string(kTreeFormatVersion) + ")");
+                        std::to_string(kTreeFormatVersion) + ")",
+             ErrorCode::Unsupported);
     if (h.header_size != kHeaderSize)
         fail(where, "header size " + std::to_string(h.header_size) + ", but version 1 has " + std::to_string(kHeaderSize));
     if (prefix.size() < kHeaderSize) truncated();
@@ -107,7 +108,7 @@ TreeFileHeader read_header(std::span<const std::byte> prefix, std::uint64_t tota
 
 // The tree of a checked header and its nodes (file byte order, checksum not
 // yet verified), checked as a whole.
-Tree finish(const TreeFileHeader& h, std::vector<Node>&& nodes, std::string_view where) {
+Tree finish(const TreeFileHeader& h, std::vector<Node>&& nodes, const std::string& where) {
     if (crc32_of(nodes.data(), nodes.size() * sizeof(Node)) != h.node_crc32)
         fail(where, "node checksum mismatch: the file is corrupt");
     swap_nodes(nodes.data(), nodes.size());
@@ -145,7 +146,7 @@ void write_all(int fd, const std::byte* data, std::size_t size, const std::strin
     while (size > 0) {
         const ::ssize_t n = ::write(fd, data, size);
         if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")");
+        if (n <= 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")", ErrorCode::Io);
         data += n;
         size -= std::size_t(n);
     }
@@ -190,35 +191,40 @@ std::vector<std::byte> encode(const Tree& t) {
 
 }  // namespace
 
+// check(), but for a tree the caller made: an argument error.
+void check_argument(const Tree& t, const std::string& where) {
+    try {
+        t.check(where);
+    } catch (const Error& e) {
+        throw Error(ErrorCode::Argument, e.what());
+    }
+}
+
 std::vector<std::byte> Tree::to_bytes() const {
-    check("tree");
+    check_argument(*this, "tree");
     return encode(*this);
 }
 
 Tree Tree::from_bytes(std::span<const std::byte> bytes, std::string_view where) {
-    const TreeFileHeader h = read_header(bytes.first(std::min(bytes.size(), kHeaderSize)), bytes.size(), where);
+    const std::string w(where);
+    const TreeFileHeader h = read_header(bytes.first(std::min(bytes.size(), kHeaderSize)), bytes.size(), w);
     std::vector<Node> nodes(h.node_count);
     if (!nodes.empty()) std::memcpy(nodes.data(), bytes.data() + kHeaderSize, nodes.size() * sizeof(Node));
-    return finish(h, std::move(nodes), where);
+    return finish(h, std::move(nodes), w);
 }
 
 Tree Tree::load(const fs::path& path) {
     const std::string where = path.empty() ? std::string("(empty path)") : path.string();
     std::error_code ec;
-    const fs::file_status st = fs::status(path, ec);
-    if (st.type() == fs::file_type::not_found) fail(where, "no such file");
-    if (ec) fail(where, "cannot access: " + ec.message());
-    if (fs::is_directory(st)) fail(where, "is a directory, not a tree file");
-    if (!fs::is_regular_file(st)) fail(where, "not a regular file");
-    const std::uintmax_t size = fs::file_size(path, ec);
-    if (ec) fail(where, "cannot get the file size: " + ec.message());
+    if (fs::is_directory(path, ec)) fail(where, "is a directory, not a tree file", ErrorCode::Io);
+    const std::uintmax_t size = io_detail::checked_file_size(path, where);
     errno = 0;
     std::ifstream in(path, std::ios::binary);
-    if (!in) fail(where, std::string("cannot open: ") + (errno ? std::strerror(errno) : "unknown error"));
+    if (!in) fail(where, std::string("cannot open: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
     auto read = [&](void* into, std::size_t n) {
         in.read(static_cast<char*>(into), std::streamsize(n));
-        if (in.bad()) fail(where, "read error");
-        if (std::size_t(in.gcount()) != n) fail(where, "the file shrank while being read");
+        if (in.bad()) fail(where, "read error", ErrorCode::Io);
+        if (std::size_t(in.gcount()) != n) fail(where, "the file shrank while being read", ErrorCode::Io);
     };
     std::byte prefix[kHeaderSize];
     const std::size_t prefix_size = std::size_t(std::min<std::uintmax_t>(size, kHeaderSize));
@@ -231,23 +237,23 @@ Tree Tree::load(const fs::path& path) {
 
 void Tree::save(const fs::path& path, bool overwrite) const {
     const std::string where = path.empty() ? std::string("(empty path)") : path.string();
-    if (path.empty() || !path.has_filename()) fail(where, "not a file name");
+    if (path.empty() || !path.has_filename()) fail(where, "not a file name", ErrorCode::Argument);
     std::error_code ec;
     const fs::file_status st = fs::status(path, ec);
-    if (fs::is_directory(st)) fail(where, "is a directory");
-    if (fs::exists(st) && !overwrite) fail(where, "already exists, not overwritten");
-    if (fs::exists(st) && !fs::is_regular_file(st)) fail(where, "not a regular file, not overwritten");
-    check(where + ": cannot save an invalid tree");
+    if (fs::is_directory(st)) fail(where, "is a directory", ErrorCode::Io);
+    if (fs::exists(st) && !overwrite) fail(where, "already exists, not overwritten", ErrorCode::Io);
+    if (fs::exists(st) && !fs::is_regular_file(st)) fail(where, "not a regular file, not overwritten", ErrorCode::Io);
+    check_argument(*this, where + ": cannot save an invalid tree");
     const std::vector<std::byte> bytes = encode(*this);
     const fs::path tmp = temporary_beside(path);
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0) fail(where, std::string("cannot create (") + std::strerror(errno) + ")");
+    if (fd < 0) fail(where, std::string("cannot create (") + std::strerror(errno) + ")", ErrorCode::Io);
     int open_fd = fd;
     try {
         write_all(fd, bytes.data(), bytes.size(), where);
-        if (::fsync(fd) != 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")");
+        if (::fsync(fd) != 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")", ErrorCode::Io);
         open_fd = -1;  // closed by close() even when it fails
-        if (::close(fd) != 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")");
+        if (::close(fd) != 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")", ErrorCode::Io);
     } catch (...) {
         if (open_fd >= 0) ::close(open_fd);
         ::unlink(tmp.c_str());
@@ -264,13 +270,13 @@ void Tree::save(const fs::path& path, bool overwrite) const {
         const int err = errno;
         if (err == EEXIST) {
             ::unlink(tmp.c_str());
-            fail(where, "already exists, not overwritten");
+            fail(where, "already exists, not overwritten", ErrorCode::Io);
         }
     }
     if (::rename(tmp.c_str(), path.c_str()) != 0) {
         const int err = errno;
         ::unlink(tmp.c_str());
-        fail(where, std::string("cannot write (") + std::strerror(err) + ")");
+        fail(where, std::string("cannot write (") + std::strerror(err) + ")", ErrorCode::Io);
     }
 }
 

@@ -419,12 +419,17 @@ TEST_F(TreeFile, MangledBytesNeverCrashTheLoader) {
     int loaded = 0, refused = 0;
     for (int i = 0; i < (testing::quick() ? 1500 : 6000); ++i) {
         Bytes b = good;
-        const int kind = i % 4;
+        const int kind = i % 5;
         std::uniform_int_distribution<std::size_t> at(0, b.size() - 1);
         if (kind == 0) {
             b.resize(at(rng));
         } else if (kind == 1) {
             b[at(rng)] ^= std::byte(1u << (rng() % 8));
+        } else if (kind == 4) {
+            // A header word past the magic, version and size, checksum mended.
+            const std::size_t word = 4 + rng() % 35;
+            put<std::uint32_t>(b, 4 * word, rng() % 2 ? std::uint32_t(rng()) : get<std::uint32_t>(b, 4 * word) ^ (1u << (rng() % 32)));
+            reseal(b);
         } else {
             // A node word set to a nearby or a wild value, checksums mended.
             const std::size_t word = 40 + rng() % ((b.size() - 160) / 4);

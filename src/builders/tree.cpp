@@ -130,11 +130,11 @@ void Tree::check(std::string_view where) const {
     }
     std::int64_t cells = 1;
     for (int a = 0; a < 3; ++a) {
-        if (grid_dims[a] < 0 || grid_dims[a] > kMaxAxisExtent)
-            fail("grid dims " + std::to_string(grid_dims[a]) + " on axis " + "xyz"[a] + " out of range");
-        cells *= grid_dims[a];
+        const std::int64_t g = grid_dims[std::size_t(a)];
+        if (g < 0 || g > kMaxAxisExtent) fail("grid dims " + std::to_string(g) + " on axis " + "xyz"[a] + " out of range");
+        if (g > 0 && cells > kMaxVoxels / g) fail("grid of more than 2^36 cells");
+        cells *= g;
     }
-    if (cells > kMaxVoxels) fail("grid of " + std::to_string(cells) + " cells is too large");
     const Dims& vd = built_with.volume_dims;
     const bool known = vd[0] != 0 || vd[1] != 0 || vd[2] != 0;
     if (known) {

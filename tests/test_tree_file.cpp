@@ -417,7 +417,7 @@ TEST_F(TreeFile, MangledBytesNeverCrashTheLoader) {
     const Bytes good = sample_tree().to_bytes();
     std::mt19937 rng(99);
     int loaded = 0, refused = 0;
-    for (int i = 0; i < (testing::quick() ? 1500 : 6000); ++i) {
+    for (int i = 0; i < (testing::quick() ? 4000 : 20000); ++i) {
         Bytes b = good;
         const int kind = i % 5;
         std::uniform_int_distribution<std::size_t> at(0, b.size() - 1);

@@ -7,8 +7,8 @@
 #include <iostream>
 #include <limits>
 
-#include "builders/fast.hpp"
 #include "kdskip/procedural.hpp"
+#include "util/read_pass.hpp"
 #include "util/report.hpp"
 
 namespace kdskip::cli {
@@ -103,12 +103,12 @@ int run_build(const BuildOptions& o) {
     std::optional<double> read_pass;
     std::int64_t classified = 0;
     if (o.read_pass) {
-        const auto* fast = dynamic_cast<const detail::FastBuilder*>(builder.get());
-        if (!fast) throw Error("--read-pass is only for the fast builder");
+        const std::optional<ClassifiedBlocks> blocks = builder->classified_blocks();
+        if (!blocks) throw Error("--read-pass is only for the fast builder");
         std::vector<double> passes;
-        for (int r = 0; r < o.repeat; ++r) passes.push_back(fast->read_pass_ms());
+        for (int r = 0; r < o.repeat; ++r) passes.push_back(tools::read_pass_ms(volume, mode, *blocks));
         read_pass = report::median(passes);
-        classified = fast->cells_classified();
+        classified = blocks->cells();
     }
 
     if (!o.json) {

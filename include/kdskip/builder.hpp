@@ -11,10 +11,12 @@
 // The volume must outlive the builder's use of it (builders may keep a view).
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "kdskip/diagnostics.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "kdskip/tree.hpp"
 #include "kdskip/volume.hpp"
@@ -43,6 +45,9 @@ public:
     const PhaseTimes& last_times() const { return times_; }
     // Bytes of auxiliary memory the builder holds now (beyond the volume).
     virtual std::size_t aux_bytes() const = 0;
+    // For benchmarks: the blocks the last build classified voxel by voxel,
+    // if the builder works that way (fast); nullopt otherwise.
+    virtual std::optional<ClassifiedBlocks> classified_blocks() const { return std::nullopt; }
     int threads() const { return threads_; }
     Mode mode() const { return mode_; }
 

@@ -55,6 +55,17 @@ T last_inside(double x, bool closed) {
 
 }  // namespace bounds_detail
 
+// The empty value range, the identity of min / max: [+inf, -inf] (or
+// [max, lowest] for integers), which no bound overlaps.
+template <class T>
+constexpr T range_init_lo() {
+    return std::numeric_limits<T>::has_infinity ? std::numeric_limits<T>::infinity() : std::numeric_limits<T>::max();
+}
+template <class T>
+constexpr T range_init_hi() {
+    return std::numeric_limits<T>::has_infinity ? -std::numeric_limits<T>::infinity() : std::numeric_limits<T>::lowest();
+}
+
 template <class T>
 VisibleBounds<T> make_bounds(const TransferFunction& tf) {
     using namespace bounds_detail;

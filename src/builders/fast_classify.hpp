@@ -1,0 +1,54 @@
+#pragma once
+// The fast builder's classification, TF -> CellBitGrid, in two phases:
+//  - prepare (once per volume and mode): per block of 32x4x4 cells the value
+//    range of the voxels its cells touch (with the one-voxel overlap in cell
+//    mode), per block column the range of its blocks;
+//  - classify (per TF): per block an O(1) decision from that range and the
+//    TF's closed visible bounds -- zero, full or mixed -- and only mixed
+//    blocks read voxels, 32 cells at a time with SIMD.
+// Both are compiled for every SIMD target (fast_classify.cpp) and dispatched
+// once per phase.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "kdskip/transfer_function.hpp"
+#include "kdskip/tree.hpp"
+#include "kdskip/volume.hpp"
+#include "occupancy/cell_bit_grid.hpp"
+
+namespace kdskip::detail {
+
+// What a block's bits hold now.
+enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
+
+// The per-volume state of the classification.
+struct BlockRanges {
+    std::vector<std::byte> lo, hi;                // per block, in the volume's scalar type
+    std::vector<std::uint8_t> has_nan;            // per block
+    std::vector<std::byte> column_lo, column_hi;  // per block column, the volume's type: its blocks' range
+    std::vector<std::uint8_t> state;              // per block: BlockState of its bits
+    std::size_t bytes() const {
+        return lo.capacity() + hi.capacity() + has_nan.capacity() + column_lo.capacity() + column_hi.capacity() +
+               state.capacity();
+    }
+};
+
+struct Classified {
+    std::int64_t occupied = 0;
+    Box root;                // tight box of the whole grid
+    std::int64_t mixed = 0;  // blocks whose voxels were read
+};
+
+// Fills `ranges` for `volume` on the blocks of `grid` (reset to the volume's
+// grid in `mode`), with `threads` threads; every block state kZero.
+void prepare_block_ranges(const Volume& volume, Mode mode, const CellBitGrid& grid, int threads, BlockRanges& ranges);
+
+// TF -> bits: decides every block, writes the bits and non-zero masks of
+// those whose state changed, reads the voxels of mixed ones. `mixed_lists`:
+// one scratch list per thread. Returns the occupied cell count and the tight
+// box of the grid (the root).
+Classified classify_blocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads,
+                           BlockRanges& ranges, CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists);
+
+}  // namespace kdskip::detail

@@ -1,0 +1,103 @@
+// Kernels on the blocks of a CellBitGrid (cell_bit_grid.hpp), one 64-byte
+// line of 16 rows each: its tight box and count (classification) and its
+// rows masked to a node and OR-ed per y and per z (the split's sweep). One
+// Highway kernel for every SIMD target, in kdskip::HWY_NAMESPACE; include it
+// from translation units that hwy/foreach_target.h compiles per target.
+
+// Per-target include guard (Highway's toggle idiom).
+#if defined(KDSKIP_OCCUPANCY_CELL_BIT_GRID_INL_H_) == defined(HWY_TARGET_TOGGLE)
+#ifdef KDSKIP_OCCUPANCY_CELL_BIT_GRID_INL_H_
+#undef KDSKIP_OCCUPANCY_CELL_BIT_GRID_INL_H_
+#else
+#define KDSKIP_OCCUPANCY_CELL_BIT_GRID_INL_H_
+#endif
+
+#include <hwy/highway.h>
+
+#include <bit>
+#include <cstdint>
+#include <cstring>
+
+#include "occupancy/cell_bit_grid.hpp"
+#include "util/simd_ops-inl.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace kdskip::HWY_NAMESPACE {
+
+// A block's line in vectors of up to 16 lanes (one on AVX-512, two on AVX2,
+// four on SSE4, sixteen single lanes on the scalar target) ...
+using LineTag = hn::CappedTag<std::uint32_t, detail::CellBitGrid::kRows>;
+// ... and in quads, the 4 rows of one z (or the 4 y of a sweep's run).
+using QuadTag = hn::CappedTag<std::uint32_t, 4>;
+
+// Tight box (grid coordinates) of the occupied cells of block (bx, by, bz),
+// kEmptyBox if none; adds their count to `count`.
+HWY_INLINE Box block_box(const detail::CellBitGrid::Block& block, std::int64_t bx, std::int64_t by, std::int64_t bz,
+                         std::int64_t& count) {
+    using Grid = detail::CellBitGrid;
+    const LineTag d;
+    std::uint64_t rows = 0;  // bit 4 * zz + yy: row (yy, zz) non-empty
+    for (std::size_t j = 0; j < Grid::kRows; j += hn::MaxLanes(d))
+        rows |= mask_bits(d, hn::Ne(hn::Load(d, block.rows + j), hn::Zero(d))) << j;
+    if (!rows) return kEmptyBox;
+    // The OR and the count of the rows, two at a time.
+    std::uint64_t pairs[Grid::kRows / 2], all = 0;
+    std::memcpy(pairs, block.rows, sizeof pairs);
+    for (const std::uint64_t p : pairs) {
+        count += std::popcount(p);
+        all |= p;
+    }
+    const auto x = std::uint32_t(all | all >> 32);
+    // y: the union of the four nibbles; z: which nibbles are non-zero.
+    const auto r = std::uint32_t(rows);
+    const std::uint32_t y = (r | r >> 4 | r >> 8 | r >> 12) & 0xfu;
+    std::uint32_t z = r | r >> 1;
+    z = (z | z >> 2) & 0x1111u;
+    z = (z | z >> 3) & 0x0303u;
+    z = (z | z >> 6) & 0xfu;
+    auto lo = [](std::uint32_t m) { return std::countr_zero(m); };
+    auto hi = [](std::uint32_t m) { return 32 - std::countl_zero(m); };
+    return Box{{std::int32_t(bx * Grid::kBlockX + lo(x)), std::int32_t(by * Grid::kBlockY + lo(y)),
+                std::int32_t(bz * Grid::kBlockZ + lo(z))},
+               {std::int32_t(bx * Grid::kBlockX + hi(x)), std::int32_t(by * Grid::kBlockY + hi(y)),
+                std::int32_t(bz * Grid::kBlockZ + hi(z))}};
+}
+
+// The split's sweep of one block: its rows masked to a node (word r kept
+// where in[r] is all-ones, bits of xmask) and OR-ed per y into y_run[0..3]
+// (if need_y) and per z into z_run[0..3] (if need_z). Returns the masked
+// rows that are non-empty, bit 4 * zz + yy.
+HWY_INLINE std::uint32_t sweep_block(const detail::CellBitGrid::Block& block, const std::uint32_t* HWY_RESTRICT in,
+                                     std::uint32_t xmask, bool need_y, bool need_z, std::uint32_t* y_run,
+                                     std::uint32_t* z_run) {
+    using Grid = detail::CellBitGrid;
+    const LineTag d;
+    HWY_ALIGN std::uint32_t masked[Grid::kRows];
+    const auto xm = hn::Set(d, xmask);
+    std::uint64_t nonempty = 0;
+    for (std::size_t j = 0; j < Grid::kRows; j += hn::MaxLanes(d)) {
+        const auto r = hn::And(hn::And(hn::Load(d, block.rows + j), hn::Load(d, in + j)), xm);
+        hn::Store(r, d, masked + j);
+        nonempty |= mask_bits(d, hn::Ne(r, hn::Zero(d))) << j;
+    }
+    const QuadTag q;
+    for (std::size_t j = 0; j < 4; j += hn::MaxLanes(q)) {
+        if (need_y) {  // rows (j.., zz) of the four z
+            const auto v = hn::Or(hn::Or(hn::Load(q, masked + j), hn::Load(q, masked + 4 + j)),
+                                  hn::Or(hn::Load(q, masked + 8 + j), hn::Load(q, masked + 12 + j)));
+            hn::StoreU(hn::Or(hn::LoadU(q, y_run + j), v), q, y_run + j);
+        }
+        if (need_z) {  // the four rows of z = j.., transposed: lane k of r_yy is row (yy, j + k)
+            hn::Vec<QuadTag> r0, r1, r2, r3;
+            hn::LoadInterleaved4(q, masked + 4 * j, r0, r1, r2, r3);
+            const auto v = hn::Or(hn::Or(r0, r1), hn::Or(r2, r3));
+            hn::StoreU(hn::Or(hn::LoadU(q, z_run + j), v), q, z_run + j);
+        }
+    }
+    return std::uint32_t(nonempty);
+}
+
+}  // namespace kdskip::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#endif  // per-target include guard

@@ -36,6 +36,10 @@ add_library(kdskip STATIC ${KDSKIP_SOURCES})
 target_include_directories(kdskip PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(kdskip PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json)
+# The SIMD targets the kernels are compiled for (Highway's foreach_target):
+# scalar baseline, SSE4, AVX2, AVX-512. Not SSSE3: it would add a fifth copy
+# of every kernel (compile time) for CPUs older than 2008.
+target_compile_definitions(kdskip PRIVATE HWY_DISABLED_TARGETS=HWY_SSSE3)
 
 add_executable(kdskip_cli apps/kdskip.cpp apps/commands.cpp apps/bench_command.cpp apps/render_command.cpp)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)

@@ -9,6 +9,7 @@
 
 #include "kdskip/procedural.hpp"
 #include "util/read_pass.hpp"
+#include "util/simd.hpp"
 #include "util/report.hpp"
 
 namespace kdskip::cli {
@@ -127,6 +128,7 @@ int run_build(const BuildOptions& o) {
     out["mode"] = mode_name(mode);
     out["builder"] = builder->name();
     out["threads"] = threads;
+    out["simd_target"] = simd::target_name();  // the SIMD target dispatch chose ("AVX2", "SCALAR", ...)
     report::add_tree(out, tree);
     out["timings_ms"] = report::timings_json(t);
     out["memory_bytes"] = {{"aux", builder->aux_bytes()}};

@@ -80,7 +80,6 @@ void sweep_blocks(const CellBitGrid& grid, const Box& b, int a, Scratch& s, std:
         for (std::int32_t i = 0; i < 4; ++i) m |= (first + i >= lo && first + i < hi) ? 1u << i : 0u;
         return m;
     };
-    HWY_ALIGN std::uint32_t in[CellBitGrid::kRows];  // all-ones for the rows inside the node
     for (std::int32_t bz = bz_begin; bz < bz_end; ++bz) {
         const std::uint32_t z_in = rows_inside(bz * kBlockZ, b.lo[2], b.hi[2]);
         std::uint32_t z_spread = 0;  // z_in with each bit widened to a nibble
@@ -90,7 +89,7 @@ void sweep_blocks(const CellBitGrid& grid, const Box& b, int a, Scratch& s, std:
             const std::uint64_t* const mask = grid.column_mask(column_index);
             if (!CellBitGrid::any_nonzero(mask, w0, w1)) continue;  // most columns of a sparse volume
             const std::uint32_t rows_in = z_spread & (rows_inside(by * kBlockY, b.lo[1], b.hi[1]) * 0x1111u);
-            for (int r = 0; r < CellBitGrid::kRows; ++r) in[r] = (rows_in >> r & 1u) ? ~0u : 0u;
+            const RowsInside inside(rows_in);
             // Index of the block's first y (z) row in the scratch runs; >= 1 thanks to the slack.
             const std::int64_t y_at = by * kBlockY - b.lo[1] + kPad, z_at = bz * kBlockZ - b.lo[2] + kPad;
             const CellBitGrid::Block* column = grid.column_blocks(column_index);
@@ -100,7 +99,7 @@ void sweep_blocks(const CellBitGrid& grid, const Box& b, int a, Scratch& s, std:
                 if (w == w0) xmask &= first_mask;
                 if (w == w1) xmask &= last_mask;
                 const std::int64_t wi = w - w0;
-                column_rows |= sweep_block(column[w], in, xmask, need_y, need_z,
+                column_rows |= sweep_block(column[w], inside, xmask, need_y, need_z, a != 0,
                                            need_y ? by_y + wi * y_stride + y_at : nullptr,
                                            need_z ? by_z + wi * z_stride + z_at : nullptr);
             });

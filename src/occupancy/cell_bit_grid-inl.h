@@ -63,22 +63,41 @@ HWY_INLINE Box block_box(const detail::CellBitGrid::Block& block, std::int64_t b
                 std::int32_t(bz * Grid::kBlockZ + hi(z))}};
 }
 
-// The split's sweep of one block: its rows masked to a node (word r kept
-// where in[r] is all-ones, bits of xmask) and OR-ed per y into y_run[0..3]
-// (if need_y) and per z into z_run[0..3] (if need_z). Returns the masked
-// rows that are non-empty, bit 4 * zz + yy.
-HWY_INLINE std::uint32_t sweep_block(const detail::CellBitGrid::Block& block, const std::uint32_t* HWY_RESTRICT in,
-                                     std::uint32_t xmask, bool need_y, bool need_z, std::uint32_t* y_run,
-                                     std::uint32_t* z_run) {
+// The rows of a block that lie inside a node, as a mask of the line's lanes
+// (all-ones for row r if bit r of `rows` is set): made once per block column
+// of the node, held in registers across its blocks.
+class RowsInside {
+public:
+    explicit RowsInside(std::uint32_t rows) {
+        HWY_ALIGN static constexpr std::uint32_t kRowBit[detail::CellBitGrid::kRows] = {
+            1u << 0, 1u << 1, 1u << 2,  1u << 3,  1u << 4,  1u << 5,  1u << 6,  1u << 7,
+            1u << 8, 1u << 9, 1u << 10, 1u << 11, 1u << 12, 1u << 13, 1u << 14, 1u << 15};
+        const LineTag d;
+        const auto bits = hn::Set(d, rows);
+        for (std::size_t i = 0; i < kVectors; ++i)
+            lanes[i] = hn::VecFromMask(d, hn::TestBit(bits, hn::Load(d, kRowBit + i * hn::MaxLanes(d))));
+    }
+    static constexpr std::size_t kVectors = detail::CellBitGrid::kRows / hn::MaxLanes(LineTag());
+    hn::Vec<LineTag> lanes[kVectors];
+};
+
+// The split's sweep of one block: its rows masked to a node (the rows
+// `inside`, the bits of xmask) and OR-ed per y into y_run[0..3] (if need_y)
+// and per z into z_run[0..3] (if need_z). Returns (if need_rows, else 0)
+// the masked rows that are non-empty, bit 4 * zz + yy.
+HWY_INLINE std::uint32_t sweep_block(const detail::CellBitGrid::Block& block, const RowsInside& inside,
+                                     std::uint32_t xmask, bool need_y, bool need_z, bool need_rows,
+                                     std::uint32_t* y_run, std::uint32_t* z_run) {
     using Grid = detail::CellBitGrid;
     const LineTag d;
     HWY_ALIGN std::uint32_t masked[Grid::kRows];
     const auto xm = hn::Set(d, xmask);
-    std::uint64_t nonempty = 0;
-    for (std::size_t j = 0; j < Grid::kRows; j += hn::MaxLanes(d)) {
-        const auto r = hn::And(hn::And(hn::Load(d, block.rows + j), hn::Load(d, in + j)), xm);
+    std::uint64_t empty = 0;
+    for (std::size_t i = 0; i < RowsInside::kVectors; ++i) {
+        const std::size_t j = i * hn::MaxLanes(d);
+        const auto r = hn::And(hn::Load(d, block.rows + j), hn::And(inside.lanes[i], xm));
         hn::Store(r, d, masked + j);
-        nonempty |= mask_bits(d, hn::Ne(r, hn::Zero(d))) << j;
+        if (need_rows) empty |= mask_bits(d, hn::Eq(r, hn::Zero(d))) << j;
     }
     const QuadTag q;
     for (std::size_t j = 0; j < 4; j += hn::MaxLanes(q)) {
@@ -94,7 +113,7 @@ HWY_INLINE std::uint32_t sweep_block(const detail::CellBitGrid::Block& block, co
             hn::StoreU(hn::Or(hn::LoadU(q, z_run + j), v), q, z_run + j);
         }
     }
-    return std::uint32_t(nonempty);
+    return need_rows ? ~std::uint32_t(empty) & 0xffffu : 0u;
 }
 
 }  // namespace kdskip::HWY_NAMESPACE

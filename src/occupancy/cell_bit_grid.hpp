@@ -71,8 +71,10 @@ public:
         return false;
     }
     // fn(bx) for the non-zero blocks bx in [w0, w1] of a column, in order.
+    // Always inlined: so that in a kernel compiled for a SIMD target (where
+    // fn is) fn is inlined too, not called per block from a baseline copy.
     template <class Fn>
-    static void for_each_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1, Fn&& fn) {
+    [[gnu::always_inline]] static void for_each_nonzero(const std::uint64_t* mask, std::int64_t w0, std::int64_t w1, Fn&& fn) {
         for (std::int64_t m = w0 >> 6; m <= (w1 >> 6); ++m)
             for (std::uint64_t bits = mask_word(mask, m, w0, w1); bits; bits &= bits - 1)
                 fn(m * 64 + std::countr_zero(bits));

@@ -3,6 +3,7 @@
 #include <hwy/highway.h>
 #include <hwy/targets.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <mutex>
 #include <string_view>
@@ -13,9 +14,18 @@ namespace kdskip::simd {
 
 namespace {
 
+// The compiled targets this CPU runs, best first (Highway: lower bit = better).
+std::int64_t runnable_targets() { return hwy::SupportedTargets() & (HWY_TARGETS | HWY_STATIC_TARGET); }
+
+std::string lower(std::string_view s) {
+    std::string out(s);
+    for (char& c : out) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return out;
+}
+
 void apply_environment() {
     const char* env = std::getenv("KDSKIP_SIMD");
-    const std::string_view want = env ? env : "";
+    const std::string want = lower(env ? env : "");
     if (want.empty() || want == "best") return;
     if (want == "baseline") {
         // Every target but the one this file is compiled for (no -m flags:
@@ -23,7 +33,19 @@ void apply_environment() {
         hwy::DisableTargets(~std::int64_t(HWY_STATIC_TARGET));
         return;
     }
-    throw Error("KDSKIP_SIMD must be \"best\" or \"baseline\", got \"" + std::string(want) + "\"");
+    // A target by name (avx2, sse4, ...; for benchmarks and tests): disable
+    // the better ones.
+    std::string names;
+    for (std::int64_t rest = runnable_targets(); rest; rest &= rest - 1) {
+        const std::int64_t target = rest & -rest;
+        if (lower(hwy::TargetName(target)) == want) {
+            hwy::DisableTargets(target - 1);
+            return;
+        }
+        names += ", \"" + lower(hwy::TargetName(target)) + "\"";
+    }
+    throw Error("KDSKIP_SIMD must be \"best\", \"baseline\" or a target this CPU runs" + names + "; got \"" +
+                std::string(env) + "\"");
 }
 
 }  // namespace
@@ -35,7 +57,7 @@ void init() {
 
 std::string target_name() {
     init();
-    const std::int64_t targets = hwy::SupportedTargets() & HWY_TARGETS;
+    const std::int64_t targets = runnable_targets();
     // The lowest set bit is the best target (Highway orders them so).
     return hwy::TargetName(targets & -targets);
 }

@@ -10,14 +10,17 @@
 //
 // KDSKIP_SIMD=baseline in the environment forces the portable baseline
 // (tests run the whole suite that way, so the fallbacks are tested in the
-// default build); KDSKIP_SIMD=best (or unset) lets the CPU decide.
+// default build); KDSKIP_SIMD=best (or unset) lets the CPU decide; a
+// target's name (avx2, sse4, avx3, scalar: any the CPU runs, any case) caps
+// dispatch at that target, for benchmarks and tests of one target.
 #include <string>
 
 namespace kdskip::simd {
 
 // Applies KDSKIP_SIMD once per process; cheap after the first call. Every
 // function that dispatches calls it before HWY_DYNAMIC_DISPATCH. Throws
-// kdskip::Error for a value other than "", "best" or "baseline".
+// kdskip::Error for a value other than "", "best", "baseline" or the name of a
+// compiled target the CPU runs.
 void init();
 
 // The target dispatch uses now, as Highway names it ("AVX2", "SCALAR", ...).

@@ -9,6 +9,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <functional>
 
 #include "builders/fast_classify.hpp"
 #include "occupancy/bounds.hpp"
@@ -86,9 +87,11 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
     const detail::VisibleBounds<T> bounds = detail::make_bounds<T>(tf);
     const T* v = volume.as<T>();
     const T* v_end = v + volume.voxel_count();
-    const Dims& d = volume.dims();
-    const auto& cells = grid.cells();
-    const auto& blocks = grid.blocks();
+    // By value, like everything the inner loops read: their stores (through
+    // uint32_t pointers) could otherwise alias it and force reloads.
+    const Dims d = volume.dims();
+    const auto cells = grid.cells();
+    const auto blocks = grid.blocks();
     const T* lo = reinterpret_cast<const T*>(r.lo.data());
     const T* hi = reinterpret_cast<const T*>(r.hi.data());
     const T* column_lo = reinterpret_cast<const T*>(r.column_lo.data());
@@ -146,7 +149,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = cells[0] - (blocks[0] - 1) * kBlockX;  // of the last block
-            auto rows = [&](const auto& bound) {
+            auto rows = [&](const auto bound) {  // a copy, in registers
                 for (std::int64_t z = z0; z < z1; ++z)
                     for (std::int64_t y = y0; y < y1; ++y) {
                         const T* row = v + (z * d[1] + y) * d[0];
@@ -180,9 +183,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
             }
             return Classified{occupied, box, std::int64_t(mixed.size())};
         },
-        [](const Classified& a, const Classified& b) {
-            return Classified{a.occupied + b.occupied, box_union(a.root, b.root), a.mixed + b.mixed};
-        },
+        std::plus<Classified>(),
         par::grain_for(grid.columns(), threads));
 }
 

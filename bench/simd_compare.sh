@@ -4,7 +4,9 @@
 #  - instructions of 5 fast rebuilds (callgrind, one thread, only inside
 #    FastBuilder::do_build; valgrind hides AVX-512, so dispatch picks AVX2);
 #  - wall-clock: the median over RUNS alternating runs of the median of
-#    --repeat REPEAT rebuilds (all cores), for the reference, the new build
+#    --repeat REPEAT rebuilds (THREADS threads, default all cores; on a
+#    loaded machine THREADS=1 keeps descheduled threads out of the split's
+#    barriers), for the reference, the new build
 #    as dispatched, and the new build capped at AVX2 (KDSKIP_SIMD=avx2).
 # Usage: bench/simd_compare.sh REFERENCE_KDSKIP NEW_KDSKIP [VOLUME...]
 # (default volumes: aneurism, bonsai, vs_t1_mr of ../shared/data, TF
@@ -19,6 +21,7 @@ VOLS=("$@")
 RUNS=${RUNS:-5}
 REPEAT=${REPEAT:-51}
 RANGE=${RANGE:-40:255}
+THREADS=${THREADS:-$(nproc)}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -36,9 +39,9 @@ for v in "${VOLS[@]}"; do
   ir=$(instructions "$REF" "$v"); in=$(instructions "$NEW" "$v")
   : > "$tmp/ref"; : > "$tmp/new"; : > "$tmp/avx2"
   for run in $(seq "$RUNS"); do  # alternating, so slow and fast spells of a shared machine hit all three alike
-    "$REF" build "$v" --alpha-range "$RANGE" --repeat "$REPEAT" --json | total_ms >> "$tmp/ref"
-    "$NEW" build "$v" --alpha-range "$RANGE" --repeat "$REPEAT" --json | total_ms >> "$tmp/new"
-    KDSKIP_SIMD=avx2 "$NEW" build "$v" --alpha-range "$RANGE" --repeat "$REPEAT" --json | total_ms >> "$tmp/avx2"
+    "$REF" build "$v" --alpha-range "$RANGE" --repeat "$REPEAT" --threads "$THREADS" --json | total_ms >> "$tmp/ref"
+    "$NEW" build "$v" --alpha-range "$RANGE" --repeat "$REPEAT" --threads "$THREADS" --json | total_ms >> "$tmp/new"
+    KDSKIP_SIMD=avx2 "$NEW" build "$v" --alpha-range "$RANGE" --repeat "$REPEAT" --threads "$THREADS" --json | total_ms >> "$tmp/avx2"
   done
   python3 - "$name" "$ir" "$in" "$tmp/ref" "$tmp/new" "$tmp/avx2" <<'PY'
 import statistics, sys

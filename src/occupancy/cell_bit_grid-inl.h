@@ -36,9 +36,10 @@ HWY_INLINE Box block_box(const detail::CellBitGrid::Block& block, std::int64_t b
                          std::int64_t& count) {
     using Grid = detail::CellBitGrid;
     const LineTag d;
-    std::uint64_t rows = 0;  // bit 4 * zz + yy: row (yy, zz) non-empty
+    std::uint64_t empty = 0;  // bit 4 * zz + yy: row (yy, zz) empty (Eq: one instruction less than Ne)
     for (std::size_t j = 0; j < Grid::kRows; j += hn::MaxLanes(d))
-        rows |= mask_bits(d, hn::Ne(hn::Load(d, block.rows + j), hn::Zero(d))) << j;
+        empty |= mask_bits(d, hn::Eq(hn::Load(d, block.rows + j), hn::Zero(d))) << j;
+    const std::uint64_t rows = ~empty & 0xffffu;  // the non-empty rows
     if (!rows) return kEmptyBox;
     // The OR and the count of the rows, two at a time.
     std::uint64_t pairs[Grid::kRows / 2], all = 0;

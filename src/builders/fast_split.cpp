@@ -39,7 +39,7 @@ void sweep_init(const Box& b, int a, Scratch& s) {
     const std::int64_t nw = ((b.hi[0] - 1) >> 5) - (b.lo[0] >> 5) + 1;
     const std::int32_t ny = b.extent(1) + 2 * kPad, nz = b.extent(2) + 2 * kPad;
     if (a != 2) s.by_y.assign(std::size_t(ny * nw), 0);
-    if (a != 1) s.by_z.assign(std::size_t(nz * nw), 0);
+    if (a != 1) s.z_rows.assign(std::size_t(4 * nz * nw), 0);
     if (a != 0) {
         s.lo_a.assign(std::size_t(a == 1 ? ny : nz), INT_MAX);
         s.hi_a.assign(std::size_t(a == 1 ? ny : nz), INT_MIN);
@@ -50,7 +50,7 @@ void sweep_merge(const Scratch& from, Scratch& into, int a) {
     if (a != 2)
         for (std::size_t i = 0; i < into.by_y.size(); ++i) into.by_y[i] |= from.by_y[i];
     if (a != 1)
-        for (std::size_t i = 0; i < into.by_z.size(); ++i) into.by_z[i] |= from.by_z[i];
+        for (std::size_t i = 0; i < into.z_rows.size(); ++i) into.z_rows[i] |= from.z_rows[i];
     if (a != 0)
         for (std::size_t i = 0; i < into.lo_a.size(); ++i) {
             into.lo_a[i] = std::min(into.lo_a[i], from.lo_a[i]);
@@ -70,7 +70,7 @@ void sweep_blocks(const CellBitGrid& grid, const Box& b, int a, Scratch& s, std:
     // otherwise be reloaded after each one.
     const std::int64_t blocks_y = grid.blocks()[1];
     std::uint32_t* const by_y = s.by_y.data();
-    std::uint32_t* const by_z = s.by_z.data();
+    std::uint32_t* const z_rows = s.z_rows.data();
     std::int32_t* const lo_a = s.lo_a.data();
     std::int32_t* const hi_a = s.hi_a.data();
     // Which of a block's rows (bit 4 * zz + yy) lie inside the node: the
@@ -101,7 +101,7 @@ void sweep_blocks(const CellBitGrid& grid, const Box& b, int a, Scratch& s, std:
                 const std::int64_t wi = w - w0;
                 column_rows |= sweep_block(column[w], inside, xmask, need_y, need_z, a != 0,
                                            need_y ? by_y + wi * y_stride + y_at : nullptr,
-                                           need_z ? by_z + wi * z_stride + z_at : nullptr);
+                                           need_z ? z_rows + 4 * (wi * z_stride + z_at) : nullptr);
             });
             // Ranges of the other axis per slice: independent of x, so once per column.
             if (a == 1) {
@@ -128,7 +128,24 @@ void sweep_blocks(const CellBitGrid& grid, const Box& b, int a, Scratch& s, std:
     }
 }
 
+// by_z from z_rows: the OR of each entry's 4 words.
+void reduce_z_rows(Scratch& s) {
+    const QuadTag q;
+    s.by_z.resize(s.z_rows.size() / 4);
+    std::size_t i = 0;
+    for (; i + hn::MaxLanes(q) <= s.by_z.size(); i += hn::MaxLanes(q)) {
+        hn::Vec<QuadTag> r0, r1, r2, r3;  // lane k of r_j: word j of entry i + k
+        hn::LoadInterleaved4(q, s.z_rows.data() + 4 * i, r0, r1, r2, r3);
+        hn::StoreU(hn::Or(hn::Or(r0, r1), hn::Or(r2, r3)), q, s.by_z.data() + i);
+    }
+    for (; i < s.by_z.size(); ++i) {
+        const std::uint32_t* w = s.z_rows.data() + 4 * i;
+        s.by_z[i] = w[0] | w[1] | w[2] | w[3];
+    }
+}
+
 void sweep_slices(const Box& b, int a, Scratch& s) {
+    if (a != 1) reduce_z_rows(s);
     const std::int64_t x0 = b.lo[0];
     const std::int64_t w0 = x0 >> 5, nw = ((b.hi[0] - 1) >> 5) - w0 + 1;
     const std::int32_t ny = b.extent(1), nz = b.extent(2);

@@ -40,6 +40,10 @@ public:
     // OR-ed in at once even where the node's face cuts the block.
     struct Scratch {
         std::vector<std::uint32_t> by_y, by_z;  // OR of rows per y / per z, a run per word of x
+        // Before by_z: per z its 4 rows (y mod 4) OR-ed apart, 4 words per
+        // by_z entry, so that a block ORs in its whole line as it is (no
+        // shuffles); reduced to by_z once per sweep.
+        std::vector<std::uint32_t> z_rows;
         std::vector<std::int32_t> lo_a, hi_a;   // per y (or z): range of the other axis
         std::vector<Box> slices, lower, upper;  // per slice; per plane
     };

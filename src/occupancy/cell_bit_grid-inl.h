@@ -84,11 +84,12 @@ public:
 
 // The split's sweep of one block: its rows masked to a node (the rows
 // `inside`, the bits of xmask) and OR-ed per y into y_run[0..3] (if need_y)
-// and per z into z_run[0..3] (if need_z). Returns (if need_rows, else 0)
-// the masked rows that are non-empty, bit 4 * zz + yy.
+// and, as a whole line, into z_rows[0..15] (if need_z: per z its four rows
+// apart, word 4 * zz + yy, reduced per z later). Returns (if need_rows,
+// else 0) the masked rows that are non-empty, bit 4 * zz + yy.
 HWY_INLINE std::uint32_t sweep_block(const detail::CellBitGrid::Block& block, const RowsInside& inside,
                                      std::uint32_t xmask, bool need_y, bool need_z, bool need_rows,
-                                     std::uint32_t* y_run, std::uint32_t* z_run) {
+                                     std::uint32_t* y_run, std::uint32_t* z_rows) {
     using Grid = detail::CellBitGrid;
     const LineTag d;
     HWY_ALIGN std::uint32_t masked[Grid::kRows];
@@ -98,22 +99,16 @@ HWY_INLINE std::uint32_t sweep_block(const detail::CellBitGrid::Block& block, co
         const std::size_t j = i * hn::MaxLanes(d);
         const auto r = hn::And(hn::Load(d, block.rows + j), hn::And(inside.lanes[i], xm));
         hn::Store(r, d, masked + j);
+        if (need_z) hn::StoreU(hn::Or(hn::LoadU(d, z_rows + j), r), d, z_rows + j);
         if (need_rows) empty |= mask_bits(d, hn::Eq(r, hn::Zero(d))) << j;
     }
     const QuadTag q;
-    for (std::size_t j = 0; j < 4; j += hn::MaxLanes(q)) {
-        if (need_y) {  // rows (j.., zz) of the four z
+    if (need_y)
+        for (std::size_t j = 0; j < 4; j += hn::MaxLanes(q)) {  // rows (j.., zz) of the four z
             const auto v = hn::Or(hn::Or(hn::Load(q, masked + j), hn::Load(q, masked + 4 + j)),
                                   hn::Or(hn::Load(q, masked + 8 + j), hn::Load(q, masked + 12 + j)));
             hn::StoreU(hn::Or(hn::LoadU(q, y_run + j), v), q, y_run + j);
         }
-        if (need_z) {  // the four rows of z = j.., transposed: lane k of r_yy is row (yy, j + k)
-            hn::Vec<QuadTag> r0, r1, r2, r3;
-            hn::LoadInterleaved4(q, masked + 4 * j, r0, r1, r2, r3);
-            const auto v = hn::Or(hn::Or(r0, r1), hn::Or(r2, r3));
-            hn::StoreU(hn::Or(hn::LoadU(q, z_run + j), v), q, z_run + j);
-        }
-    }
     return need_rows ? ~std::uint32_t(empty) & 0xffffu : 0u;
 }
 

@@ -168,7 +168,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
                         }
                     }
             };
-            if (bounds.lo.size() == 1)
+            if (OneBound<T>::suits(bounds))
                 rows(OneBound<T>(bounds));
             else
                 rows(AnyBound<T>(bounds));

@@ -31,13 +31,15 @@ template <class T>
 using RowTag = hn::CappedTag<T, 32>;
 
 // The usual case, one bound, held in registers: no loop over bounds, no
-// reload in the inner loops. Made once per block column.
+// reload in the inner loops. Made once per block column. Not for a crossing
+// integer bound (lo > hi, a visible sliver between two integers: AnyBound
+// serves that rare case).
 template <class T>
 class OneBound {
 public:
+    static bool suits(const detail::VisibleBounds<T>& b) { return b.lo.size() == 1 && !(b.lo[0] > b.hi[0]); }
     explicit OneBound(const detail::VisibleBounds<T>& b) : lo_(hn::Set(d_, b.lo[0])), hi_(hn::Set(d_, b.hi[0])) {
         if constexpr (std::is_integral_v<T>) {
-            crossing_ = b.lo[0] > b.hi[0];
             offset_ = hn::Set(du_, U(b.lo[0]));
             span_ = hn::Set(du_, U(U(b.hi[0]) - U(b.lo[0])));
         }
@@ -49,11 +51,10 @@ public:
     }
     // Bit i: voxel v_i is visible. For integers lo <= v <= hi is one
     // unsigned compare, v - lo <= hi - lo (wrapping), instead of two and an
-    // and; a crossing bound (a sliver between two integers) holds no voxel.
+    // and.
     template <class V>
     std::uint64_t voxel_bits(V v) const {
         if constexpr (std::is_integral_v<T>) {
-            if (crossing_) return 0;
             return mask_bits(du_, less_equal(hn::Sub(hn::BitCast(du_, v), offset_), span_));
         } else {
             return overlap_bits(v, v);
@@ -67,10 +68,10 @@ private:
     DU du_;
     hn::Vec<RowTag<T>> lo_, hi_;
     hn::Vec<DU> offset_{}, span_{};
-    bool crossing_ = false;
 };
 
-// Any number of bounds (a TF with several visible intervals), splatted per call.
+// Any number of bounds (a TF with several visible intervals, or a crossing
+// one: its voxel test lo <= v <= hi fails for every v), splatted per call.
 template <class T>
 class AnyBound {
 public:

@@ -69,6 +69,12 @@ target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers nee
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB)
+# The SIMD targets the kernels are compiled for (Highway's foreach_target):
+# scalar baseline, SSE4, AVX2, AVX-512. Not SSSE3: it would add a fifth copy
+# of every kernel (compile time) for CPUs older than 2008. Every target that
+# compiles foreach_target files must agree (kdskip_render, kdskip_tools too).
+set(KDSKIP_HWY_DEFINITIONS HWY_DISABLED_TARGETS=HWY_SSSE3)
+target_compile_definitions(kdskip_core PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 # nlohmann_json is header-only and used inside only: its headers, not a link
 # dependency of the installed package.
 target_include_directories(kdskip_core SYSTEM PRIVATE
@@ -81,13 +87,15 @@ target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY
 
 # kdskip::render: the CPU ray caster (include/kdskip/render.hpp).
 kdskip_add_layer(kdskip_render render render)
-target_link_libraries(kdskip_render PUBLIC kdskip_core)
+target_link_libraries(kdskip_render PUBLIC kdskip_core PRIVATE hwy::hwy)
+target_compile_definitions(kdskip_render PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 
 # kdskip::tools: reports (JSON), charts and PNG, shared by the CLI, the tests
 # and the benchmarks; headers in src/util, not installed.
 kdskip_add_layer(kdskip_tools tools tools)
 target_include_directories(kdskip_tools PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
-target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render nlohmann_json::nlohmann_json PRIVATE PNG::PNG)
+target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render nlohmann_json::nlohmann_json PRIVATE PNG::PNG hwy::hwy)
+target_compile_definitions(kdskip_tools PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 
 # The linker's half of the layering: each library, all of its objects, links
 # with only the layers below it. An undefined reference here is a call to a

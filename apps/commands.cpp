@@ -6,8 +6,9 @@
 #include <iostream>
 #include <limits>
 
-#include "builders/fast.hpp"
 #include "kdskip/procedural.hpp"
+#include "util/read_pass.hpp"
+#include "util/simd.hpp"
 #include "util/report.hpp"
 
 namespace kdskip::cli {
@@ -170,12 +171,12 @@ int run_build(const BuildOptions& o) {
     std::optional<double> read_pass;
     std::int64_t classified = 0;
     if (o.read_pass) {
-        const auto* fast = dynamic_cast<const detail::FastBuilder*>(builder.get());
-        if (!fast) throw Error("--read-pass is only for the fast builder");
+        const std::optional<ClassifiedBlocks> blocks = builder->classified_blocks();
+        if (!blocks) throw Error("--read-pass is only for the fast builder");
         std::vector<double> passes;
-        for (int r = 0; r < o.repeat; ++r) passes.push_back(fast->read_pass_ms());
+        for (int r = 0; r < o.repeat; ++r) passes.push_back(tools::read_pass_ms(volume, mode, *blocks));
         read_pass = report::median(passes);
-        classified = fast->cells_classified();
+        classified = blocks->cells();
     }
 
     if (!o.save.empty()) tree.save(o.save, o.force);
@@ -199,13 +200,14 @@ int run_build(const BuildOptions& o) {
     out[field::builder] = builder->name();
     out[field::threads] = threads;
     out[field::repeat] = o.repeat;
+    out[field::simd_target] = simd::target_name();  // the SIMD target dispatch chose ("AVX2", "SCALAR", ...)
     report::add_tree(out, tree);
     out[field::timings_ms] = report::timings_json(t);
     report::add_memory(out, builder->aux_bytes());
     if (other) out[field::alternate] = o.alternate;
     if (read_pass) {
-        out["read_pass_ms"] = *read_pass;
-        out["cells_classified"] = classified;
+        out[field::read_pass_ms] = *read_pass;
+        out[field::cells_classified] = classified;
     }
     std::cout << out.dump() << '\n';
     return 0;

@@ -13,10 +13,7 @@ set(PROJECT_SOURCE_DIR ${KDSKIP_SOURCE_DIR})
 include(${CMAKE_CURRENT_LIST_DIR}/kdskipLayers.cmake)
 
 # Known exceptions, "file:included header", each with the change that ends it.
-set(exceptions
-  # --read-pass (a benchmark) reaches into the fast builder; it leaves the
-  # library when fast.cpp is split by concern (issue 10, item 6).
-  "apps/commands.cpp:builders/fast.hpp")
+set(exceptions)
 
 # The layer of a header as an #include names it ("kdskip/x.hpp",
 # "builders/split.hpp"): base, core:<folder>, render, tools, or "" (a

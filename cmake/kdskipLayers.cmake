@@ -20,7 +20,7 @@ set(KDSKIP_CORE_DIRS util io tf tree occupancy builders)
 set(KDSKIP_RENDER_DIRS render)
 set(KDSKIP_TOOLS_DIRS tools)
 # Files of src/util that are tools, not core (by stem: .hpp and .cpp).
-set(KDSKIP_TOOLS_UTIL_STEMS report chart png)
+set(KDSKIP_TOOLS_UTIL_STEMS report chart png read_pass)
 # Public headers that belong to one folder's layer; any other header of
 # include/kdskip (error, volume, tree, procedural, ...) is "base": core's
 # vocabulary, which every file may include.

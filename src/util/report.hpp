@@ -28,6 +28,7 @@ inline constexpr const char* mode = "mode";
 inline constexpr const char* builder = "builder";
 inline constexpr const char* threads = "threads";
 inline constexpr const char* repeat = "repeat";
+inline constexpr const char* simd_target = "simd_target";  // the SIMD target dispatch chose
 inline constexpr const char* tf = "tf";
 // a tree
 inline constexpr const char* grid_dims = "grid_dims";
@@ -47,6 +48,9 @@ inline constexpr const char* children = "children";
 inline constexpr const char* timings_ms = "timings_ms";
 inline constexpr const char* phases[] = {"prepare", "classify", "index", "split", "total"};
 inline constexpr const char* aux_bytes = "aux_bytes";
+// the fast builder's read floor (build --read-pass)
+inline constexpr const char* read_pass_ms = "read_pass_ms";
+inline constexpr const char* cells_classified = "cells_classified";
 // the machine
 inline constexpr const char* machine = "machine";
 inline constexpr const char* cpu = "cpu";

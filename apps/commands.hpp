@@ -7,6 +7,7 @@
 
 #include "kdskip/builder.hpp"
 #include "kdskip/io.hpp"
+#include "kdskip/render.hpp"
 
 namespace CLI {
 class App;
@@ -75,15 +76,14 @@ int run_chart(const ChartOptions& options);
 // `kdskip render` (apps/render_command.cpp): a ray-cast PNG of a volume.
 struct RenderOptions {
     InputOptions input;
-    std::string out, size = "512x512", camera, skip = "kdtree";
+    std::string out, size = "512x512", camera, skip = std::string(skip_name(kDefaultSkip));
     std::string builder = std::string(kDefaultBuilder);
     std::optional<double> fov;
     double step = 0.5;
     std::optional<int> threads;
     int repeat = 1;
-    // --dl, --leaf-div, --gain-div of the kdtree: the spec's defaults but a
-    // finer leaf divisor, which skips more (docs/rendering.md measures it).
-    TreeParams tree{4, 1000, 20};
+    // --dl, --leaf-div, --gain-div of the tree (include/kdskip/render.hpp).
+    TreeParams tree = kRenderTreeParams;
     bool ortho = false, shading = false, draw_boxes = false, transparent = false, force = false, json = false;
 };
 // Declares render's options (all but the input ones) on its subcommand.

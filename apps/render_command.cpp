@@ -1,5 +1,5 @@
 // `kdskip render`: a ray-cast PNG of a volume under a TF, with none / kdtree
-// / grid empty-space skipping (identical images, different speeds).
+// / grid / hybrid empty-space skipping (identical images, different speeds).
 #include <CLI/CLI.hpp>
 #include <charconv>
 #include <cstdio>
@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "kdskip/render.hpp"
 #include "util/png.hpp"
+#include "util/simd.hpp"
 #include "util/report.hpp"
 
 namespace kdskip::cli {
@@ -27,17 +28,21 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
     ortho->excludes(fov);
     r->add_option("--step", o.step, "sample spacing in voxels (default 0.5)");
     r->add_flag("--shading", o.shading, "Blinn-Phong shading with central-difference gradients");
-    r->add_option("--skip", o.skip, "empty-space skipping: none, kdtree (default), grid");
-    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree: ser, ser-split, par");
-    r->add_option("--dl", o.tree.dl, "kdtree: candidate plane spacing (default 4)");
-    r->add_option("--leaf-div", o.tree.leaf_div, "kdtree: leaf divisor Dleaf (default 1000 here, finer than build's 10)");
-    r->add_option("--gain-div", o.tree.gain_div, "kdtree: gain divisor Dgain (default 20)");
+    r->add_option("--skip", o.skip,
+                  "empty-space skipping: none, kdtree, grid, hybrid (default " + std::string(skip_name(kDefaultSkip)) +
+                      ": the tree, and inside its leaves per-cell bits and a 4^3-block distance map)");
+    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree (hybrid needs fast): fast, ser, ser-split, par");
+    r->add_option("--dl", o.tree.dl, "tree: candidate plane spacing (default " + std::to_string(kRenderTreeParams.dl) + ")");
+    r->add_option("--leaf-div", o.tree.leaf_div,
+                  "tree: leaf divisor Dleaf (default " + std::to_string(kRenderTreeParams.leaf_div) + " here)");
+    r->add_option("--gain-div", o.tree.gain_div,
+                  "tree: gain divisor Dgain (default " + std::to_string(kRenderTreeParams.gain_div) + ")");
     r->add_option("--threads", o.threads, "threads (default: all cores)");
     r->add_option("--repeat", o.repeat, "render N frames, report the median frame time");
     r->add_flag("--draw-boxes", o.draw_boxes, "draw the leaf boxes (kdtree) or visible macrocells (grid) over the image");
     r->add_flag("--transparent", o.transparent, "transparent background (default: black)");
     r->add_flag("--force", o.force, "overwrite --out if it exists");
-    r->add_flag("--json", o.json, "print one JSON object");
+    r->add_flag("--json", o.json, "print one JSON object (with samples_occupied: one more, untimed frame counts them)");
 }
 
 namespace {
@@ -96,8 +101,8 @@ int run_render(const RenderOptions& o) {
     ro.transparent = o.transparent;
     check_render_input(camera, ro);
     const auto skip = parse_skip(o.skip);
-    if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree or grid)");
-    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree or --skip grid");
+    if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree, grid or hybrid)");
+    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
     const int threads = resolve_threads(o.threads);
@@ -117,6 +122,13 @@ int run_render(const RenderOptions& o) {
         frame_ms.push_back(stats.ms);
     }
     const double median_ms = report::median(frame_ms);
+    if (o.json) {  // the occupied samples, counted in one more frame (untimed)
+        kdskip::RenderOptions counting = ro;
+        counting.count_occupied = true;
+        RenderStats counted;
+        renderer.render(camera, counting, &counted);
+        stats.samples_occupied = counted.samples_occupied;
+    }
     if (o.draw_boxes) renderer.draw_boxes(image, camera);
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
 
@@ -126,6 +138,12 @@ int run_render(const RenderOptions& o) {
         out["build_ms"] = renderer.build_ms();
         out["prepare_ms"] = renderer.prepare_ms();
         out["samples"] = stats.samples;
+        out["samples_occupied"] = stats.samples_occupied;
+        out["steps"] = stats.steps;
+        out["samples_per_occupied"] =
+            stats.samples_occupied > 0 ? double(stats.samples) / double(stats.samples_occupied) : 1.0;
+        out["msamples_per_s"] = median_ms > 0 ? double(stats.samples) / (median_ms * 1e3) : 0.0;
+        out["simd"] = simd::target_name();
         out["rays"] = stats.rays;
         out["leaves"] = renderer.boxes();
         out["skip"] = skip_name(*skip);
@@ -140,9 +158,10 @@ int run_render(const RenderOptions& o) {
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
                 std::string(skip_name(*skip)).c_str(), (long long)renderer.boxes(),
                 *skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
-    std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples\n", median_ms,
-                o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer.build_ms(), renderer.prepare_ms(),
-                (long long)stats.rays, (long long)stats.samples);
+    std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples (%.0f M/s), %lld steps\n",
+                median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer.build_ms(),
+                renderer.prepare_ms(), (long long)stats.rays, (long long)stats.samples,
+                median_ms > 0 ? double(stats.samples) / (median_ms * 1e3) : 0.0, (long long)stats.steps);
     return 0;
 }
 

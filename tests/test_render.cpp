@@ -1,4 +1,4 @@
-// The ray caster: lossless skipping (none, kdtree and grid give identical
+// The ray caster: lossless skipping (none, kdtree, grid and hybrid give identical
 // images, byte for byte, on procedural and real volumes, many TFs and
 // cameras), fewer samples with skipping, PNG files, and the render CLI.
 #include <gtest/gtest.h>
@@ -18,6 +18,8 @@ namespace {
 
 using testing::run_cli;
 
+constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
+
 struct Frame {
     Image image;
     RenderStats stats;
@@ -27,29 +29,36 @@ struct Frame {
 std::vector<Frame> render_all(const Volume& v, const TransferFunction& tf, const Camera& cam,
                               const RenderOptions& opt, const TreeParams& params = {}) {
     std::vector<Frame> out;
-    for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid}) {
+    for (Skip s : kModes) {
         Renderer r(v, s, 2);
         r.set_transfer_function(tf, params);
         Frame f;
-        f.image = r.render(cam, opt, &f.stats);
+        RenderOptions counted = opt;
+        counted.count_occupied = true;
+        f.image = r.render(cam, counted, &f.stats);
         out.push_back(std::move(f));
     }
     return out;
 }
 
-// Counts differing pixels (for the message) and checks byte equality.
+// Counts differing pixels (for the message) and checks byte equality; every
+// mode sees the same occupied samples, and hybrid takes exactly those.
 void expect_identical(const std::vector<Frame>& f, const std::string& what) {
-    ASSERT_EQ(f.size(), 3u);
+    ASSERT_EQ(f.size(), std::size(kModes));
     for (std::size_t m = 1; m < f.size(); ++m) {
         ASSERT_EQ(f[m].image.rgba.size(), f[0].image.rgba.size());
         std::size_t diff = 0;
         for (std::size_t i = 0; i < f[0].image.rgba.size(); i += 4)
             diff += !std::equal(&f[0].image.rgba[i], &f[0].image.rgba[i] + 4, &f[m].image.rgba[i]);
-        EXPECT_EQ(diff, 0u) << what << ": " << skip_name(m == 1 ? Skip::KdTree : Skip::Grid)
-                            << " differs from none in " << diff << " pixels";
+        EXPECT_EQ(diff, 0u) << what << ": " << skip_name(kModes[m]) << " differs from none in " << diff
+                            << " pixels";
         EXPECT_EQ(f[m].stats.rays, f[0].stats.rays) << what;
         EXPECT_LE(f[m].stats.samples, f[0].stats.samples) << what;
+        EXPECT_EQ(f[m].stats.samples_occupied, f[0].stats.samples_occupied) << what << ": " << skip_name(kModes[m]);
+        EXPECT_GE(f[m].stats.samples, f[m].stats.samples_occupied) << what << ": " << skip_name(kModes[m]);
     }
+    EXPECT_EQ(f[3].stats.samples, f[3].stats.samples_occupied) << what << ": hybrid";
+    EXPECT_GE(f[0].stats.steps, f[0].stats.samples) << what;
 }
 
 bool any_visible_pixel(const Image& img) {
@@ -206,6 +215,9 @@ TEST(Render, SkippingTakesFewerSamples) {
     EXPECT_GT(f[0].stats.rays, 1000);
     EXPECT_LT(f[1].stats.samples * 4, f[0].stats.samples) << "kdtree";
     EXPECT_LT(f[2].stats.samples * 4, f[0].stats.samples) << "grid";
+    EXPECT_LE(f[3].stats.samples, f[1].stats.samples) << "hybrid";
+    EXPECT_LE(f[3].stats.samples, f[2].stats.samples) << "hybrid";
+    EXPECT_LT(f[3].stats.steps * 4, f[0].stats.steps) << "hybrid";
 }
 
 TEST(Render, EmptyTfGivesBackgroundAndNoSamplesWithSkipping) {
@@ -220,6 +232,8 @@ TEST(Render, EmptyTfGivesBackgroundAndNoSamplesWithSkipping) {
     }
     EXPECT_EQ(f[1].stats.samples, 0);
     EXPECT_EQ(f[2].stats.samples, 0);
+    EXPECT_EQ(f[3].stats.samples, 0);
+    EXPECT_EQ(f[0].stats.samples_occupied, 0);
 }
 
 TEST(Render, RejectsBadInput) {

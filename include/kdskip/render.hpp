@@ -14,10 +14,13 @@
 //
 // Lossless skipping: every ray samples the same lattice t_k = t0 + k * step
 // (t0: where the ray enters the volume), whatever skipping is used, and one
-// compiled routine evaluates every sample. `KdTree` visits the leaves of a
-// `cell`-mode tree front to back and `Grid` the visible macrocells of a 3-D
-// DDA; both skip only samples whose opacity is exactly 0, so the three modes
-// give identical images, byte for byte.
+// kernel evaluates every sample. `KdTree` visits the leaves of a `cell`-mode
+// tree front to back (include/kdskip/traversal.hpp), `Grid` the visible
+// macrocells of a 3-D DDA, and `Hybrid` (the default) the tree's leaves and,
+// inside them, only samples whose cell's occupancy bit is set, leaping over
+// empty 4^3-cell blocks with a Chebyshev distance map. All skip only samples
+// whose opacity is exactly 0, so the modes give identical images, byte for
+// byte (docs/rendering.md).
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -34,7 +37,10 @@
 namespace kdskip {
 
 namespace detail {
-class Macrocells;  // src/render/macrocells.hpp
+class Macrocells;     // src/render/macrocells.hpp
+class BlockDistance;  // src/render/empty_space.hpp
+class FastBuilder;    // src/builders/fast.hpp
+struct Classification;  // src/render/march.hpp
 }
 
 // A camera orbiting the volume centre, looking at it. Up is +z; azimuth 0
@@ -50,15 +56,23 @@ struct Camera {
     bool ortho = false;  // orthographic: the view spans the sphere's diameter
 };
 
-enum class Skip : std::uint8_t { None, KdTree, Grid };
-std::string_view skip_name(Skip s);  // "none", "kdtree", "grid"
+enum class Skip : std::uint8_t { None, KdTree, Grid, Hybrid };
+std::string_view skip_name(Skip s);  // "none", "kdtree", "grid", "hybrid"
 std::optional<Skip> parse_skip(std::string_view name);
+
+// The render defaults, in one place (CLI, Python and docs use these).
+inline constexpr Skip kDefaultSkip = Skip::Hybrid;
+// Tree parameters for rendering: the spec's, but a finer leaf divisor.
+inline constexpr TreeParams kRenderTreeParams{4, 1000, 20};
 
 struct RenderOptions {
     int width = 512, height = 512;
     double step = 0.5;          // sample spacing in voxels (of the smallest spacing)
     bool shading = false;       // Blinn-Phong with gradients
     bool transparent = false;   // background transparent (else black, opaque)
+    // Also count RenderStats::samples_occupied (an extra pass over every
+    // ray's lattice; for reports, not for timing).
+    bool count_occupied = false;
 };
 
 // 8-bit RGBA, rows top to bottom, not premultiplied.
@@ -69,8 +83,16 @@ struct Image {
 
 struct RenderStats {
     std::int64_t rays = 0;     // rays that hit the volume's bounding box
-    std::int64_t samples = 0;  // samples evaluated (interpolated and classified)
-    double ms = 0;             // wall-clock time of the frame
+    std::int64_t samples = 0;  // samples interpolated and classified
+    // Lattice positions the marcher visited (computed a cell for): samples,
+    // positions tested and left out, leap probes; SIMD vectors count all
+    // their lanes inside the range they march.
+    std::int64_t steps = 0;
+    // Samples of the same lattice (up to where each ray turned opaque) whose
+    // cell is occupied: the fewest any lossless skipping can take. -1 unless
+    // RenderOptions::count_occupied.
+    std::int64_t samples_occupied = -1;
+    double ms = 0;  // wall-clock time of the frame (without the counting pass)
 };
 
 // Throws kdskip::Error unless the camera and options make sense (positive
@@ -79,17 +101,20 @@ void check_render_input(const Camera& camera, const RenderOptions& options);
 
 class Renderer {
 public:
-    // Once per volume: the tree builder's prepare (KdTree) or the macrocell
-    // value ranges (Grid). The volume must outlive the renderer and have at
-    // least 2 voxels on every axis.
-    Renderer(const Volume& volume, Skip skip, int threads = 1, std::string_view builder = kDefaultBuilder);
+    // Once per volume: the tree builder's prepare (KdTree, Hybrid) or the
+    // macrocell value ranges (Grid). The volume must outlive the renderer and
+    // have at least 2 voxels on every axis (and at most 2^30 voxels). Hybrid
+    // needs the fast builder (its per-cell bits).
+    Renderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = 1,
+             std::string_view builder = kDefaultBuilder);
     ~Renderer();
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
 
-    // Per TF: the cell-mode tree (KdTree) or the macrocells' visibility
-    // (Grid). Required before render().
-    void set_transfer_function(const TransferFunction& tf, const TreeParams& params = {});
+    // Per TF: the TF tables, and the cell-mode tree (KdTree, Hybrid) with the
+    // block distances (Hybrid) or the macrocells' visibility (Grid).
+    // Required before render().
+    void set_transfer_function(const TransferFunction& tf, const TreeParams& params = kRenderTreeParams);
 
     Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats = nullptr) const;
 
@@ -101,7 +126,7 @@ public:
     int threads() const { return threads_; }
     double prepare_ms() const { return prepare_ms_; }
     double build_ms() const { return build_ms_; }   // of the last set_transfer_function
-    // The tree of the current TF (KdTree only; empty otherwise).
+    // The tree of the current TF (KdTree, Hybrid; empty otherwise).
     const Tree& tree() const { return tree_; }
     // Leaves of the tree, visible macrocells of the grid, 0 without skipping.
     std::int64_t boxes() const;
@@ -114,8 +139,13 @@ private:
     Skip skip_;
     int threads_;
     std::unique_ptr<Builder> builder_;
+    detail::FastBuilder* fast_ = nullptr;  // builder_ when it is the fast one
+    std::unique_ptr<detail::BlockDistance> blocks_;
     std::unique_ptr<detail::Macrocells> grid_;
     std::unique_ptr<TransferFunction> tf_;
+    std::unique_ptr<detail::Classification> table_;  // for the default step
+    double data_lo_ = 0, data_hi_ = 0;               // value range (NaN ignored)
+    bool gate_by_bits_ = false;                      // int32 / float64 volumes
     Tree tree_;
     std::int64_t visible_macrocells_ = 0;
     double prepare_ms_ = 0, build_ms_ = 0;

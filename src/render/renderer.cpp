@@ -3,31 +3,30 @@
 #include <cmath>
 #include <limits>
 
+#include "builders/fast.hpp"
 #include "kdskip/error.hpp"
 #include "kdskip/render.hpp"
+#include "render/empty_space.hpp"
 #include "render/macrocells.hpp"
-#include "render/raycast.hpp"
+#include "render/march.hpp"
 #include "render/view.hpp"
 #include "util/parallel.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip {
 
-using detail::Accum;
-using detail::CellBox;
-using detail::RaySetup;
-
 std::string_view skip_name(Skip s) {
     switch (s) {
         case Skip::None: return "none";
         case Skip::KdTree: return "kdtree";
-        case Skip::Grid: break;
+        case Skip::Grid: return "grid";
+        case Skip::Hybrid: break;
     }
-    return "grid";
+    return "hybrid";
 }
 
 std::optional<Skip> parse_skip(std::string_view name) {
-    for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid})
+    for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid})
         if (skip_name(s) == name) return s;
     return std::nullopt;
 }
@@ -48,20 +47,159 @@ void check_render_input(const Camera& c, const RenderOptions& o) {
     if (!(c.fov > 0 && c.fov < 180)) throw Error("field of view must be between 0 and 180 degrees, exclusive");
 }
 
+namespace detail {
+
+namespace {
+
+// Float bounds for a double bound: the same answer for every float value.
+// A bound that is not a float is rounded outwards and made open (no float
+// equals it).
+float float_bound(double x, bool lower, bool& closed) {
+    float f = float(x);
+    if (double(f) == x || std::isinf(x)) return f;
+    if (lower && double(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+    if (!lower && double(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+    closed = false;
+    return f;
+}
+
+}  // namespace
+
+Classification make_classification(const TransferFunction& tf, double data_lo, double data_hi, double step,
+                                   int threads) {
+    Classification c;
+    c.step = step;
+    for (const Interval& iv : tf.visible()) {
+        VisibleRange r{0, 0, iv.lo_closed, iv.hi_closed};
+        r.lo = float_bound(iv.lo, true, r.lo_closed);
+        r.hi = float_bound(iv.hi, false, r.hi_closed);
+        c.visible.push_back(r);
+    }
+    // The table spans the visible hull within the data range; values outside
+    // are never looked up (the visible-set test gates them).
+    double lo = data_lo, hi = data_hi;
+    if (!tf.visible().empty()) {
+        lo = std::max(lo, tf.visible().front().lo);
+        hi = std::min(hi, tf.visible().back().hi);
+    }
+    if (!(lo <= hi) || !std::isfinite(lo) || !std::isfinite(hi)) lo = hi = 0;
+    c.base = float(lo);
+    const double width = double(float(hi)) - double(c.base);
+    c.scale = width > 0 ? float(kTableSize / width) : 0.0f;
+    c.rgba.assign(std::size_t(kTableSize) * 4, 0.0f);
+    par::parallel_for(0, kTableSize, threads, [&](std::int64_t i) {
+        // The entry's centre value (entry 0 only when the range is one value).
+        const double v = c.scale > 0 ? std::min(double(c.base) + (double(i) + 0.5) / double(c.scale), hi) : lo;
+        const double alpha = tf.alpha(v);
+        const auto rgb = tf.color(v);
+        float* e = &c.rgba[std::size_t(i) * 4];
+        e[0] = float(rgb[0]);
+        e[1] = float(rgb[1]);
+        e[2] = float(rgb[2]);
+        // Opacity correction: alpha is given per voxel of the smallest spacing.
+        e[3] = float(step == 1 ? alpha : 1 - std::pow(1 - alpha, step));
+    }, 256);
+    return c;
+}
+
+Lattice setup_lattice(const Ray& world, const FrameContext& c) {
+    Lattice r;
+    double scale = 1;
+    for (int a = 0; a < 3; ++a) {
+        r.o[a] = world.origin[a] / c.spacing[a];
+        r.d[a] = world.dir[a] / c.spacing[a];
+        r.inv_d[a] = 1 / r.d[a];
+        r.dir_world[a] = world.dir[a];
+        scale = std::max(scale, double(c.dims[a]));
+    }
+    // Sample positions are floats near the volume (at most ~4 float
+    // roundings of `scale`); the traversal pads boxes by 20x that.
+    r.eps = 1e-5 * scale;
+    r.dt = c.step * std::min({c.spacing[0], c.spacing[1], c.spacing[2]});
+    double te = -INFINITY, tx = INFINITY;
+    for (int a = 0; a < 3; ++a) {
+        const double hi = double(c.dims[a] - 1);
+        if (r.d[a] == 0) {
+            if (r.o[a] < 0 || r.o[a] > hi) return r;
+            continue;
+        }
+        double ta = (0 - r.o[a]) * r.inv_d[a], tb = (hi - r.o[a]) * r.inv_d[a];
+        if (ta > tb) std::swap(ta, tb);
+        te = std::max(te, ta);
+        tx = std::min(tx, tb);
+    }
+    r.t0 = std::max(te, 0.0);
+    r.t1 = tx;
+    if (!(r.t0 <= r.t1)) return r;
+    r.k_last = std::int64_t(std::floor((r.t1 - r.t0) / r.dt));
+    for (int a = 0; a < 3; ++a) {
+        r.p0[a] = float(std::fma(r.t0, r.d[a], r.o[a]));
+        r.sv[a] = float(r.d[a] * r.dt);
+    }
+    return r;
+}
+
+}  // namespace detail
+
 Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder)
     : volume_(&volume), skip_(skip), threads_(threads) {
     if (threads < 1) throw Error("threads must be at least 1");
     for (auto n : volume.dims())
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
+    if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");
     for (double s : volume.spacing())
         if (!(s > 0 && std::isfinite(s))) throw Error("voxel spacing must be positive and finite to render");
     Stopwatch clock;
-    if (skip == Skip::KdTree) {
-        builder_ = make_builder(builder, threads);
+    // int32 and float64 values are rounded to float for sampling, so the
+    // occupancy bits gate every sample (see march.hpp); they need the tree
+    // builder whatever the mode.
+    gate_by_bits_ = volume.type() == ScalarType::Int32 || volume.type() == ScalarType::Float64;
+    if (skip == Skip::KdTree || skip == Skip::Hybrid || gate_by_bits_) {
+        // Hybrid reads the fast builder's bits; int32 / float64 volumes in the
+        // other modes use it for them.
+        const bool needs_fast = skip == Skip::Hybrid || gate_by_bits_;
+        if (needs_fast && builder != "fast")
+            throw Error(std::string(skip == Skip::Hybrid ? "skip hybrid" : "rendering int32 or float64 volumes") +
+                        " needs the fast builder (its per-cell occupancy bits), not \"" + std::string(builder) + "\"");
+        builder_ = make_builder(skip == Skip::KdTree ? builder : "fast", threads);
+        fast_ = dynamic_cast<detail::FastBuilder*>(builder_.get());
         builder_->prepare(volume, Mode::Cell);
-    } else if (skip == Skip::Grid) {
-        grid_ = std::make_unique<detail::Macrocells>(volume, threads);
+        if (skip == Skip::Hybrid || gate_by_bits_) blocks_ = std::make_unique<detail::BlockDistance>();
     }
+    if (skip == Skip::Grid) grid_ = std::make_unique<detail::Macrocells>(volume, threads);
+    // The value range, for the TF table: per chunk a plain loop that
+    // vectorises (NaN ignored).
+    dispatch_scalar(volume.type(), [&](auto tag) {
+        using T = decltype(tag);
+        const T* v = volume.as<T>();
+        using Range = std::array<double, 2>;
+        constexpr std::int64_t kChunk = 1 << 16;
+        const std::int64_t count = volume.voxel_count();
+        const Range r = par::parallel_reduce(
+            0, (count + kChunk - 1) / kChunk, threads, Range{INFINITY, -INFINITY},
+            [&](std::int64_t chunk) {
+                const std::int64_t begin = chunk * kChunk, end = std::min(count, begin + kChunk);
+                if constexpr (std::is_floating_point_v<T>) {
+                    double lo = INFINITY, hi = -INFINITY;
+                    for (std::int64_t i = begin; i < end; ++i)
+                        if (!std::isnan(v[i])) {
+                            lo = std::min(lo, double(v[i]));
+                            hi = std::max(hi, double(v[i]));
+                        }
+                    return Range{lo, hi};
+                } else {
+                    T lo = v[begin], hi = v[begin];
+                    for (std::int64_t i = begin; i < end; ++i) {
+                        lo = std::min(lo, v[i]);
+                        hi = std::max(hi, v[i]);
+                    }
+                    return Range{double(lo), double(hi)};
+                }
+            },
+            [](Range a, Range b) { return Range{std::min(a[0], b[0]), std::max(a[1], b[1])}; });
+        data_lo_ = r[0];
+        data_hi_ = r[1];
+    });
     prepare_ms_ = clock.ms();
 }
 
@@ -70,130 +208,19 @@ Renderer::~Renderer() = default;
 void Renderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
     Stopwatch clock;
     tf_ = std::make_unique<TransferFunction>(tf);
+    table_ = std::make_unique<detail::Classification>(
+        detail::make_classification(tf, data_lo_, data_hi_, RenderOptions{}.step, threads_));
     if (builder_) tree_ = builder_->build(tf, params);
+    if (blocks_) blocks_->build(fast_->cell_bits(), threads_);
     if (grid_) visible_macrocells_ = grid_->set_transfer_function(tf, threads_);
     build_ms_ = clock.ms();
 }
 
 std::int64_t Renderer::boxes() const {
-    if (skip_ == Skip::KdTree) return std::int64_t(tree_.leaves.size());
+    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid) return std::int64_t(tree_.leaves.size());
     if (skip_ == Skip::Grid) return visible_macrocells_;
     return 0;
 }
-
-namespace {
-
-using detail::Vec3;
-
-// The ray of pixel (px, py) in voxel coordinates, clipped to the volume.
-RaySetup setup_ray(const detail::Ray& world, const Volume& volume, double step) {
-    RaySetup r;
-    const auto& sp = volume.spacing();
-    double scale = 1;
-    for (int a = 0; a < 3; ++a) {
-        r.o[a] = world.origin[a] / sp[a];
-        r.d[a] = world.dir[a] / sp[a];
-        r.inv_d[a] = 1 / r.d[a];
-        r.dir_world[a] = world.dir[a];
-        scale = std::max({scale, std::abs(r.o[a]), double(volume.dims()[a])});
-    }
-    // Positions carry a rounding error of a few ulps of `scale`; 1e-10
-    // relative is ~10^6 ulps above it and far below any cell.
-    r.eps = 1e-10 * scale;
-    r.dt = step * std::min({sp[0], sp[1], sp[2]});
-    const Vec3 lo{0, 0, 0};
-    const Vec3 hi{double(volume.dims()[0] - 1), double(volume.dims()[1] - 1), double(volume.dims()[2] - 1)};
-    const auto [te, tx] = detail::slab(r, lo, hi, 0.0);
-    r.t0 = std::max(te, 0.0);
-    r.t1 = tx;
-    if (r.t0 <= r.t1) r.k_last = std::int64_t(std::floor((r.t1 - r.t0) / r.dt));
-    return r;
-}
-
-// kdtree mode: the leaves the ray meets, front to back, without sorting. The
-// near child of a split is the lower one when the ray runs towards +axis
-// (with direction 0 on that axis only one side's cells are ever sampled, so
-// either order is right).
-template <class T>
-void traverse(const detail::MarchContext<T>& c, const RaySetup& r, const Tree& tree,
-              std::vector<std::int32_t>& stack, Accum& acc) {
-    if (tree.nodes.empty()) return;
-    stack.clear();
-    stack.push_back(0);
-    while (!stack.empty()) {
-        const Node& n = tree.nodes[std::size_t(stack.back())];
-        stack.pop_back();
-        const Vec3 lo{double(n.box.lo[0]), double(n.box.lo[1]), double(n.box.lo[2])};
-        const Vec3 hi{double(n.box.hi[0]), double(n.box.hi[1]), double(n.box.hi[2])};
-        const auto [te, tx] = detail::slab(r, lo, hi, r.eps);
-        if (!(std::max(te, r.t0) <= std::min(tx, r.t1))) continue;
-        if (n.is_leaf()) {
-            const auto [ka, kb] = detail::sample_range(r, te, tx);
-            const CellBox box{{n.box.lo[0], n.box.lo[1], n.box.lo[2]}, {n.box.hi[0], n.box.hi[1], n.box.hi[2]}};
-            detail::march(c, r, box, ka, kb, acc);
-            if (acc.done) return;
-            continue;
-        }
-        const bool upper_first = r.d[std::size_t(n.axis)] < 0;
-        const std::int32_t first = n.child[upper_first ? 1 : 0], second = n.child[upper_first ? 0 : 1];
-        if (second >= 0) stack.push_back(second);
-        if (first >= 0) stack.push_back(first);
-    }
-}
-
-// grid mode: a 3-D DDA (Amanatides-Woo) over the macrocells, from the one
-// holding the entry point; each run of visible macrocells is marched over
-// its k range rounded outwards, and k_next keeps a k from being taken twice
-// where two runs' rounded ranges meet.
-template <class T>
-void walk_grid(const detail::MarchContext<T>& c, const RaySetup& r, const detail::Macrocells& g,
-               const CellBox& all, Accum& acc) {
-    constexpr double kSize = double(detail::Macrocells::kSize);
-    const auto& n = g.dims();
-    std::array<std::int64_t, 3> m, step;
-    Vec3 t_next;
-    auto boundary = [&](int a) {  // t where the ray leaves macrocell m on axis a
-        if (step[a] == 0) return std::numeric_limits<double>::infinity();
-        return (double(m[a] + (step[a] > 0 ? 1 : 0)) * kSize - r.o[a]) * r.inv_d[a];
-    };
-    for (int a = 0; a < 3; ++a) {
-        const double p = std::fma(r.t0, r.d[a], r.o[a]);
-        m[a] = std::clamp<std::int64_t>(std::int64_t(std::floor(p / kSize)), 0, n[a] - 1);
-        step[a] = r.d[a] > 0 ? 1 : r.d[a] < 0 ? -1 : 0;
-        t_next[a] = boundary(a);
-    }
-    std::int64_t k_next = 0;
-    auto march_run = [&](double from, double to) {
-        auto [ka, kb] = detail::sample_range(r, from, to);
-        ka = std::max(ka, k_next);
-        if (ka <= kb) detail::march(c, r, all, ka, kb, acc);
-        k_next = std::max(k_next, kb + 1);
-    };
-    double t = r.t0, run_start = 0;
-    bool in_run = false;
-    while (true) {
-        const bool visible = g.visible(g.index(m));
-        if (visible && !in_run) {
-            run_start = t;
-            in_run = true;
-        } else if (!visible && in_run) {
-            march_run(run_start, t);
-            in_run = false;
-            if (acc.done) return;
-        }
-        const int a = t_next[0] <= t_next[1] ? (t_next[0] <= t_next[2] ? 0 : 2) : (t_next[1] <= t_next[2] ? 1 : 2);
-        if (t_next[a] >= r.t1) break;
-        m[a] += step[a];
-        if (m[a] < 0 || m[a] >= n[a]) break;
-        t = t_next[a];
-        t_next[a] = boundary(a);
-    }
-    if (in_run) march_run(run_start, r.t1);
-}
-
-std::uint8_t to_byte(double x) { return std::uint8_t(std::lround(std::clamp(x, 0.0, 1.0) * 255.0)); }
-
-}  // namespace
 
 Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats* stats) const {
     check_render_input(camera, o);
@@ -204,76 +231,81 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
     img.width = o.width;
     img.height = o.height;
     img.rgba.assign(std::size_t(o.width) * std::size_t(o.height) * 4, 0);
-    std::atomic<std::int64_t> rays{0}, samples{0};
+    const Dims& d = volume_->dims();
+    const auto& sp = volume_->spacing();
+    // Sample indices are exact in float up to 2^24.
+    const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
+    if (diagonal / (o.step * std::min({sp[0], sp[1], sp[2]})) > double(1 << 23))
+        throw Error("step too small for this volume: more than 2^23 samples per ray");
+    // The table for another step than the cached one: built per frame.
+    detail::Classification other;
+    const detail::Classification* table = table_.get();
+    if (o.step != table_->step) {
+        other = detail::make_classification(*tf_, data_lo_, data_hi_, o.step, threads_);
+        table = &other;
+    }
+    detail::FrameContext c{};
+    c.type = volume_->type();
+    c.voxels = volume_->data();
+    for (int a = 0; a < 3; ++a) {
+        c.dims[a] = d[std::size_t(a)];
+        c.spacing[a] = sp[std::size_t(a)];
+    }
+    c.tf_table = table;
+    c.tf = tf_.get();
+    c.skip = skip_;
+    c.tree = &tree_;
+    c.grid = grid_.get();
+    if (blocks_) c.bits = fast_->cell_bits();
+    c.blocks = blocks_.get();
+    c.gate_by_bits = gate_by_bits_;
+    c.shading = o.shading;
+    c.step = o.step;
+    c.view = &view;
+    c.width = o.width;
+    c.height = o.height;
+    c.transparent = o.transparent;
+    c.count_occupied = false;
+    c.rgba = img.rgba.data();
 
-    dispatch_scalar(volume_->type(), [&](auto tag) {
-        using T = decltype(tag);
-        const Dims& d = volume_->dims();
-        detail::MarchContext<T> c{
-            .field = {.data = volume_->as<T>(), .nx = d[0], .ny = d[1], .nz = d[2], .sy = d[0], .sz = d[0] * d[1]},
-            .tf = tf_.get(),
-            .visible_lo = INFINITY,  // nothing visible unless the TF says
-            .visible_hi = -INFINITY,
-            .opacity_exponent = o.step,
-            .shading = o.shading,
-            .spacing = volume_->spacing()};
-        if (!tf_->visible().empty()) {
-            c.visible_lo = tf_->visible().front().lo;
-            c.visible_hi = tf_->visible().back().hi;
-        }
-        const CellBox all{{0, 0, 0}, {d[0] - 1, d[1] - 1, d[2] - 1}};
-
-        // Tiles of 16x16 pixels, dynamically scheduled: rays of a tile touch
-        // nearby voxels, and the cost of tiles varies a lot.
-        constexpr int kTile = 16;
-        const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
+    // Tiles of 16x16 pixels, dynamically scheduled: rays of a tile touch
+    // nearby voxels, and the cost of tiles varies a lot.
+    constexpr int kTile = 16;
+    const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
+    auto run = [&](const detail::FrameContext& ctx) {
+        std::atomic<std::int64_t> rays{0}, samples{0}, steps{0}, occupied{0};
         par::parallel_for(0, std::int64_t(tiles_x) * tiles_y, threads_, [&](std::int64_t tile) {
-            std::vector<std::int32_t> stack;
-            std::int64_t tile_rays = 0, tile_samples = 0;
             const int x0 = int(tile % tiles_x) * kTile, y0 = int(tile / tiles_x) * kTile;
-            for (int py = y0; py < std::min(y0 + kTile, o.height); ++py)
-                for (int px = x0; px < std::min(x0 + kTile, o.width); ++px) {
-                    const RaySetup r = setup_ray(view.ray(px, py), *volume_, o.step);
-                    Accum acc;
-                    if (r.hit()) {
-                        ++tile_rays;
-                        if (skip_ == Skip::KdTree)
-                            traverse(c, r, tree_, stack, acc);
-                        else if (skip_ == Skip::Grid)
-                            walk_grid(c, r, *grid_, all, acc);
-                        else
-                            detail::march(c, r, all, 0, r.k_last, acc);
-                        tile_samples += acc.samples;
-                    }
-                    std::uint8_t* px_out = &img.rgba[(std::size_t(py) * std::size_t(o.width) + std::size_t(px)) * 4];
-                    if (o.transparent) {
-                        const double inv = acc.a > 0 ? 1 / acc.a : 0;
-                        px_out[0] = to_byte(acc.r * inv);
-                        px_out[1] = to_byte(acc.g * inv);
-                        px_out[2] = to_byte(acc.b * inv);
-                        px_out[3] = to_byte(acc.a);
-                    } else {  // over black
-                        px_out[0] = to_byte(acc.r);
-                        px_out[1] = to_byte(acc.g);
-                        px_out[2] = to_byte(acc.b);
-                        px_out[3] = 255;
-                    }
-                }
-            rays += tile_rays;
-            samples += tile_samples;
+            detail::TileCounts counts;
+            detail::render_tile(ctx, x0, y0, std::min(x0 + kTile, o.width), std::min(y0 + kTile, o.height), counts);
+            rays += counts.rays;
+            samples += counts.samples;
+            steps += counts.steps;
+            occupied += counts.occupied;
         });
-    });
+        return detail::TileCounts{rays, samples, steps, occupied};
+    };
+    const detail::TileCounts counts = run(c);
+    const double ms = clock.ms();
     if (stats) {
-        stats->rays = rays;
-        stats->samples = samples;
-        stats->ms = clock.ms();
+        stats->rays = counts.rays;
+        stats->samples = counts.samples;
+        stats->steps = counts.steps;
+        stats->samples_occupied = -1;
+        stats->ms = ms;
+        if (o.count_occupied) {  // the same frame again, counting (into a scratch image)
+            std::vector<std::uint8_t> scratch(img.rgba.size());
+            c.rgba = scratch.data();
+            c.count_occupied = true;
+            stats->samples_occupied = run(c).occupied;
+        }
     }
     return img;
 }
 
 std::vector<std::array<double, 6>> Renderer::box_list() const {
     std::vector<std::array<double, 6>> out;
-    if (skip_ == Skip::KdTree)
+    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid)
         for (const Box& b : tree_.leaves)
             out.push_back({double(b.lo[0]), double(b.lo[1]), double(b.lo[2]), double(b.hi[0]), double(b.hi[1]),
                            double(b.hi[2])});

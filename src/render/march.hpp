@@ -1,0 +1,102 @@
+#pragma once
+// What the per-target ray-marching kernel (march_kernel.cpp) and the
+// renderer (renderer.cpp) share: one frame's context, one ray's sample
+// lattice, the TF as tables.
+//
+// Why every skip mode gives the same image, byte for byte: a ray's samples
+// are the lattice positions p_k = float(k) * step_vec + p0 (float multiply,
+// then add: the same two roundings in every mode, every SIMD target and the
+// scalar code), and one kernel turns a k into a colour, lane by lane with
+// the same operations whatever lane or vector a k falls in. A mode only
+// chooses which k reach the kernel, in increasing order, and may leave out a
+// k only if its opacity is exactly 0: its cell (the one the trilinear lookup
+// reads) is unoccupied in `cell` mode. The interpolated value lies within the
+// cell's corner range (each lerp is clamped to its two inputs; the corners of
+// 8- and 16-bit and float32 volumes are exact in float), an unoccupied
+// cell's range holds no visible value, and the table lookup is gated by the
+// exact visible-set test, so such a sample gets opacity 0. (int32 and
+// float64 corners are rounded to float, so for those volumes every mode also
+// gates by the cell's occupancy bit.)
+#include <cstdint>
+#include <vector>
+
+#include "kdskip/render.hpp"
+#include "occupancy/cell_bits.hpp"
+#include "render/view.hpp"
+
+namespace kdskip::detail {
+
+class Macrocells;
+class BlockDistance;
+
+// Accumulated opacity at which a ray stops.
+inline constexpr float kOpaque = 0.99f;
+// Entries of the classification table over the visible part of the data range.
+inline constexpr int kTableSize = 4096;
+
+// One interval of the TF's visible set with float bounds that give the same
+// answer as the double ones for every float value (rounded outwards, open
+// where rounding moved them).
+struct VisibleRange {
+    float lo, hi;
+    bool lo_closed, hi_closed;
+};
+
+// The TF as the kernel reads it: per table entry r, g, b and the opacity
+// corrected for the step, 1 - (1 - alpha)^step, at the entry's centre value;
+// entry = clamp(int((v - base) * scale), 0, kTableSize - 1).
+struct Classification {
+    std::vector<VisibleRange> visible;
+    std::vector<float> rgba;  // kTableSize * 4
+    float base = 0, scale = 0;
+    double step = -1;  // the step the opacities are corrected for
+};
+Classification make_classification(const TransferFunction& tf, double data_lo, double data_hi, double step,
+                                   int threads);
+
+// One ray: doubles for the traversal (voxel coordinates, t in world units),
+// floats for the sample positions.
+struct Lattice {
+    double o[3], d[3], inv_d[3];  // origin, direction (world / spacing), 1 / d
+    double dir_world[3];          // unit direction in world coordinates (shading)
+    double t0 = 0, t1 = -1, dt = 1;  // entry, exit, sample spacing
+    std::int64_t k_last = -1;        // samples k = 0 .. k_last
+    double eps = 0;  // voxels; far above the float rounding of sample positions
+    float p0[3], sv[3];  // position of sample 0, step between samples
+    bool hit() const { return k_last >= 0; }
+};
+
+struct FrameContext {
+    ScalarType type;
+    const void* voxels;
+    std::int64_t dims[3];
+    const Classification* tf_table;
+    const TransferFunction* tf;  // exact occupancy for the samples_occupied count
+    Skip skip;
+    const Tree* tree;
+    const Macrocells* grid;
+    CellBitsView bits;             // valid when blocks != nullptr
+    const BlockDistance* blocks;   // hybrid, and int32 / float64 volumes
+    bool gate_by_bits;             // int32 / float64: occupancy gates every sample
+    bool shading;
+    double spacing[3];
+    double step;
+    const View* view;
+    int width, height;
+    bool transparent;
+    bool count_occupied;
+    std::uint8_t* rgba;
+};
+
+struct TileCounts {
+    std::int64_t rays = 0, samples = 0, steps = 0, occupied = 0;
+};
+
+// The lattice of a world-space ray, clipped to the volume box [0, n-1]^3.
+Lattice setup_lattice(const Ray& world, const FrameContext& c);
+
+// Renders pixels [x0, x1) x [y0, y1) into c.rgba (best SIMD target, or the
+// baseline under KDSKIP_SIMD=baseline).
+void render_tile(const FrameContext& c, int x0, int y0, int x1, int y1, TileCounts& counts);
+
+}  // namespace kdskip::detail

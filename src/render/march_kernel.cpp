@@ -1,0 +1,530 @@
+// The ray caster's inner loop, compiled for every SIMD target (Highway
+// foreach_target) and dispatched at run time: SIMD over the consecutive
+// samples of a ray, then front-to-back compositing of the visible lanes in
+// order. See march.hpp for why every mode and target gives the same image.
+//
+//  - none:   every k of the ray;
+//  - kdtree: for each leaf (include/kdskip/traversal.hpp), front to back,
+//            the k whose cell lies in the leaf, from a conservative k range
+//            of the padded ray/leaf interval;
+//  - grid:   a 3-D DDA over the macrocells; each run of visible ones yields
+//            its k range rounded outwards, each k once (macrocells.hpp);
+//  - hybrid: kdtree, and inside a leaf only the k whose cell's occupancy bit
+//            is set; where a vector would start in an empty 4^3 block the ray
+//            leaps over the empty cube around it (empty_space.hpp): from k
+//            to the last k2 whose cell still lies in the cube, checked on the
+//            computed positions, so by monotonicity every k between is in it.
+//
+// Monotonicity: along a ray each coordinate of float(k) * sv + p0 is
+// monotone in k (exact products and sums are, rounding is monotone), and so
+// is the clamped cell index.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "render/march_kernel.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "kdskip/traversal.hpp"
+#include "render/empty_space.hpp"
+#include "render/macrocells.hpp"
+#include "render/march.hpp"
+#include "util/simd.hpp"
+
+HWY_BEFORE_NAMESPACE();
+namespace kdskip::HWY_NAMESPACE {
+namespace {
+
+namespace hn = hwy::HWY_NAMESPACE;
+using detail::FrameContext;
+using detail::Lattice;
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using DU = hn::RebindToUnsigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+using MI = hn::Mask<DI>;
+constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(float);
+
+struct Accum {
+    float r = 0, g = 0, b = 0, a = 0;  // premultiplied colour, opacity
+    bool done = false;                 // opaque: early ray termination
+    std::int64_t samples = 0, steps = 0;
+    std::int64_t k_end = -1;  // the last k the ray needs (its end, or where it turned opaque)
+};
+
+// The samples [ka, kb] of a ray whose cell lies in [lo, hi); `occupancy`:
+// and whose cell's bit is set; `leaps`: leap over empty cubes.
+struct Segment {
+    std::int64_t ka, kb;
+    std::int32_t lo[3], hi[3];
+    bool occupancy, leaps;
+};
+
+// The cell of sample k, computed as the vector code does (multiply, add,
+// floor, clamp).
+void lattice_cell(const FrameContext& c, const Lattice& r, std::int64_t k, std::int32_t cell[3]) {
+    const float kf = float(k);
+    for (int a = 0; a < 3; ++a) {
+        const float m = kf * r.sv[a];
+        const float p = m + r.p0[a];
+        const std::int32_t i = std::int32_t(std::floor(p));
+        cell[a] = std::clamp<std::int32_t>(i, 0, std::int32_t(c.dims[a] - 2));
+    }
+}
+
+bool cell_occupied_bits(const FrameContext& c, const std::int32_t cell[3]) {
+    if (c.blocks->distance(cell[0] >> 2, cell[1] >> 2, cell[2] >> 2) != 0) return false;
+    return c.bits.occupied(cell[0], cell[1], cell[2]);
+}
+
+// Exact cell-mode occupancy from the 8 corners (NaN corners ignored), for
+// the samples_occupied count of modes without bits.
+template <class T>
+bool cell_occupied_corners(const FrameContext& c, const std::int32_t cell[3]) {
+    const T* v = static_cast<const T*>(c.voxels);
+    const std::int64_t sy = c.dims[0], sz = c.dims[0] * c.dims[1];
+    const T* q = v + cell[0] + cell[1] * sy + cell[2] * sz;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::int64_t o : {std::int64_t(0), std::int64_t(1), sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1}) {
+        const double x = double(q[o]);
+        if (std::isnan(x)) continue;
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+    }
+    return c.tf->visible_in(lo, hi);
+}
+
+// Tries to leap from k (in [k, kb]) over the empty cube around k's block;
+// sets k_to to the last k leapt over and returns true, or returns false when
+// k's block is occupied.
+bool leap(const FrameContext& c, const Lattice& r, std::int64_t k, std::int64_t kb, std::int64_t& k_to,
+          std::int64_t& steps) {
+    std::int32_t cell[3];
+    lattice_cell(c, r, k, cell);
+    ++steps;
+    const std::uint8_t dist = c.blocks->distance(cell[0] >> 2, cell[1] >> 2, cell[2] >> 2);
+    if (dist == 0) return false;
+    const std::int32_t radius = dist - 1;
+    std::int32_t lo[3], hi[3];
+    double t_exit = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        const std::int32_t b = cell[a] >> 2;
+        lo[a] = (b - radius) * detail::BlockDistance::kBlock;
+        hi[a] = (b + radius + 1) * detail::BlockDistance::kBlock;
+        if (r.d[a] > 0) t_exit = std::min(t_exit, (double(hi[a]) - r.o[a]) * r.inv_d[a]);
+        if (r.d[a] < 0) t_exit = std::min(t_exit, (double(lo[a]) - r.o[a]) * r.inv_d[a]);
+    }
+    k_to = k;  // k itself lies in an empty block
+    const double kk = std::floor((t_exit - r.t0) / r.dt);
+    if (!(kk > double(k))) return true;
+    std::int64_t k2 = kk < double(kb) ? std::int64_t(kk) : kb;
+    for (int attempt = 0; attempt < 2 && k2 > k; ++attempt, --k2) {
+        std::int32_t e[3];
+        lattice_cell(c, r, k2, e);
+        ++steps;
+        if (e[0] >= lo[0] && e[0] < hi[0] && e[1] >= lo[1] && e[1] < hi[1] && e[2] >= lo[2] && e[2] < hi[2]) {
+            k_to = k2;
+            return true;
+        }
+    }
+    return true;
+}
+
+// Corner pairs (x, x+1) at element offsets o of one row of the cell, as
+// floats. 8-bit volumes read one 32-bit word holding both bytes: the first
+// row forwards (bytes o .. o+3, inside since a cell's last corner is at
+// o + sy + sz + 1), the others backwards (bytes o-2 .. o+1, inside since
+// o >= sy >= 2). 16-bit volumes read the pair as one word.
+template <class T>
+HWY_INLINE void load_pair(const T* data, VI o, bool first_row, VF& v0, VF& v1) {
+    const DF df;
+    const DI di;
+    const DU du;
+    if constexpr (sizeof(T) == 1) {
+        const auto* base = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(data));
+        const VI w = first_row ? hn::GatherOffset(di, base, o) : hn::GatherOffset(di, base, hn::Sub(o, hn::Set(di, 2)));
+        VI a, b;
+        if constexpr (std::is_signed_v<T>) {
+            a = first_row ? hn::ShiftRight<24>(hn::ShiftLeft<24>(w)) : hn::ShiftRight<24>(hn::ShiftLeft<8>(w));
+            b = first_row ? hn::ShiftRight<24>(hn::ShiftLeft<16>(w)) : hn::ShiftRight<24>(w);
+        } else {
+            const auto u = hn::BitCast(du, w);
+            const auto mask = hn::Set(du, 0xFFu);
+            a = hn::BitCast(di, first_row ? hn::And(u, mask) : hn::And(hn::ShiftRight<16>(u), mask));
+            b = hn::BitCast(di, first_row ? hn::And(hn::ShiftRight<8>(u), mask) : hn::ShiftRight<24>(u));
+        }
+        v0 = hn::ConvertTo(df, a);
+        v1 = hn::ConvertTo(df, b);
+    } else if constexpr (sizeof(T) == 2) {
+        const auto* base = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(data));
+        const VI w = hn::GatherOffset(di, base, hn::ShiftLeft<1>(o));
+        if constexpr (std::is_signed_v<T>) {
+            v0 = hn::ConvertTo(df, hn::ShiftRight<16>(hn::ShiftLeft<16>(w)));
+            v1 = hn::ConvertTo(df, hn::ShiftRight<16>(w));
+        } else {
+            const auto u = hn::BitCast(du, w);
+            v0 = hn::ConvertTo(df, hn::BitCast(di, hn::And(u, hn::Set(du, 0xFFFFu))));
+            v1 = hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<16>(u)));
+        }
+    } else if constexpr (std::is_same_v<T, float>) {
+        v0 = hn::GatherIndex(df, data, o);
+        v1 = hn::GatherIndex(df, data, hn::Add(o, hn::Set(di, 1)));
+    } else if constexpr (std::is_same_v<T, std::int32_t>) {
+        v0 = hn::ConvertTo(df, hn::GatherIndex(di, data, o));
+        v1 = hn::ConvertTo(df, hn::GatherIndex(di, data, hn::Add(o, hn::Set(di, 1))));
+    } else {  // double: rounded to float lane by lane
+        alignas(HWY_MAX_BYTES) std::int32_t idx[kMaxLanes];
+        alignas(HWY_MAX_BYTES) float a[kMaxLanes], b[kMaxLanes];
+        hn::Store(o, di, idx);
+        for (std::size_t i = 0; i < hn::Lanes(df); ++i) {
+            a[i] = float(data[idx[i]]);
+            b[i] = float(data[idx[i] + 1]);
+        }
+        v0 = hn::Load(df, a);
+        v1 = hn::Load(df, b);
+    }
+}
+
+// a + f (b - a), clamped to [min(a, b), max(a, b)]: rounding never leaves
+// the corners' range (the skipping proof needs it).
+HWY_INLINE VF lerp(VF a, VF b, VF f) {
+    const VF x = hn::Add(a, hn::Mul(f, hn::Sub(b, a)));
+    return hn::Min(hn::Max(x, hn::Min(a, b)), hn::Max(a, b));
+}
+
+// Trilinear value at fractions (fx, fy, fz) of the cells at offsets o; nan:
+// lanes with a NaN corner (float volumes), which are never visible.
+template <class T>
+HWY_INLINE VF interpolate(const T* data, VI o, std::int32_t sy, std::int32_t sz, VF fx, VF fy, VF fz,
+                          hn::Mask<DF>& not_nan) {
+    const DI di;
+    VF c00, c01, c10, c11, c20, c21, c30, c31;
+    load_pair(data, o, true, c00, c01);
+    load_pair(data, hn::Add(o, hn::Set(di, sy)), false, c10, c11);
+    load_pair(data, hn::Add(o, hn::Set(di, sz)), false, c20, c21);
+    load_pair(data, hn::Add(o, hn::Set(di, sy + sz)), false, c30, c31);
+    if constexpr (std::is_floating_point_v<T>) {
+        not_nan = hn::And(hn::And(hn::And(c00 == c00, c01 == c01), hn::And(c10 == c10, c11 == c11)),
+                          hn::And(hn::And(c20 == c20, c21 == c21), hn::And(c30 == c30, c31 == c31)));
+    }
+    const VF x00 = lerp(c00, c01, fx), x10 = lerp(c10, c11, fx);
+    const VF x01 = lerp(c20, c21, fx), x11 = lerp(c30, c31, fx);
+    return lerp(lerp(x00, x10, fy), lerp(x01, x11, fy), fz);
+}
+
+HWY_INLINE hn::Mask<DF> visible(const detail::Classification& t, VF v) {
+    const DF df;
+    auto m = v < v;  // all false
+    for (const auto& iv : t.visible) {
+        const VF lo = hn::Set(df, iv.lo), hi = hn::Set(df, iv.hi);
+        const auto above = iv.lo_closed ? (v >= lo) : (v > lo);
+        const auto below = iv.hi_closed ? (v <= hi) : (v < hi);
+        m = hn::Or(m, hn::And(above, below));
+    }
+    return m;
+}
+
+// The occupancy bit of each lane's cell: its 4^3 block at distance 0 (so its
+// 32x4x4 bit block is non-zero and its line valid), and the cell's bit.
+HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz) {
+    const DI di;
+    const DU du;
+    const auto& n = c.blocks->dims();
+    const VI by = hn::ShiftRight<2>(cy), bz = hn::ShiftRight<2>(cz);
+    const VI block = hn::Add(hn::ShiftRight<2>(cx), hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, n[1]))), hn::Set(di, n[0])));
+    const auto* dist = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(c.blocks->data()));
+    const VI d = hn::And(hn::GatherOffset(di, dist, block), hn::Set(di, 0xFF));
+    const VI line = hn::Add(hn::ShiftRight<5>(cx),
+                            hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, std::int32_t(c.bits.blocks[1])))),
+                                    hn::Set(di, std::int32_t(c.bits.blocks[0]))));
+    const VI row = hn::Add(hn::ShiftLeft<2>(hn::And(cz, hn::Set(di, 3))), hn::And(cy, hn::Set(di, 3)));
+    const VI word = hn::GatherIndex(di, reinterpret_cast<const std::int32_t*>(c.bits.rows), hn::Add(hn::ShiftLeft<4>(line), row));
+    const auto bit = hn::And(hn::BitCast(du, word) >> hn::BitCast(du, hn::And(cx, hn::Set(di, 31))), hn::Set(du, 1u));
+    return hn::And(d == hn::Zero(di), hn::RebindMask(di, bit == hn::Set(du, 1u)));
+}
+
+// Double-precision trilinear value for the shading gradients.
+template <class T>
+double value_clamped(const FrameContext& c, double p[3]) {
+    const T* v = static_cast<const T*>(c.voxels);
+    std::int64_t cell[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+        const double x = std::clamp(p[a], 0.0, double(c.dims[a] - 1));
+        cell[a] = std::clamp<std::int64_t>(std::int64_t(std::floor(x)), 0, c.dims[a] - 2);
+        f[a] = x - double(cell[a]);
+    }
+    const std::int64_t sy = c.dims[0], sz = c.dims[0] * c.dims[1];
+    const T* q = v + cell[0] + cell[1] * sy + cell[2] * sz;
+    auto lerp1 = [](double a, double b, double t) { return a + t * (b - a); };
+    const double x00 = lerp1(double(q[0]), double(q[1]), f[0]), x10 = lerp1(double(q[sy]), double(q[sy + 1]), f[0]);
+    const double x01 = lerp1(double(q[sz]), double(q[sz + 1]), f[0]);
+    const double x11 = lerp1(double(q[sz + sy]), double(q[sz + sy + 1]), f[0]);
+    return lerp1(lerp1(x00, x10, f[1]), lerp1(x01, x11, f[1]), f[2]);
+}
+
+// Blinn-Phong with a headlight: the half vector is the view vector.
+template <class T>
+void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rgb[3]) {
+    double g[3], len2 = 0;
+    for (int a = 0; a < 3; ++a) {
+        double p1[3] = {pos[0], pos[1], pos[2]}, p0[3] = {pos[0], pos[1], pos[2]};
+        p1[a] += 1;
+        p0[a] -= 1;
+        g[a] = (value_clamped<T>(c, p1) - value_clamped<T>(c, p0)) / (2 * c.spacing[a]);
+        len2 += g[a] * g[a];
+    }
+    if (!(len2 > 0)) return;  // flat (or NaN): unshaded
+    const double inv = 1 / std::sqrt(len2);
+    const double ndotv = std::abs((g[0] * r.dir_world[0] + g[1] * r.dir_world[1] + g[2] * r.dir_world[2]) * inv);
+    constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.3, kShininess = 32;
+    const double spec = kSpecular * std::pow(ndotv, kShininess);
+    for (int ch = 0; ch < 3; ++ch) rgb[ch] = float(double(rgb[ch]) * (kAmbient + kDiffuse * ndotv) + spec);
+}
+
+// The samples of segment s, from max(s.ka, k_next), into acc; k_next moves
+// past what a leap proved empty.
+template <class T>
+void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
+    const DF df;
+    const DI di;
+    const std::size_t lanes = hn::Lanes(df);
+    const T* data = static_cast<const T*>(c.voxels);
+    const std::int32_t sy = std::int32_t(c.dims[0]), sz = std::int32_t(c.dims[0] * c.dims[1]);
+    const detail::Classification& tab = *c.tf_table;
+    const VF sv0 = hn::Set(df, r.sv[0]), sv1 = hn::Set(df, r.sv[1]), sv2 = hn::Set(df, r.sv[2]);
+    const VF p00 = hn::Set(df, r.p0[0]), p01 = hn::Set(df, r.p0[1]), p02 = hn::Set(df, r.p0[2]);
+    const VI zero = hn::Zero(di);
+    const VI last0 = hn::Set(di, std::int32_t(c.dims[0] - 2)), last1 = hn::Set(di, std::int32_t(c.dims[1] - 2)),
+             last2 = hn::Set(di, std::int32_t(c.dims[2] - 2));
+    const VI lo0 = hn::Set(di, s.lo[0]), lo1 = hn::Set(di, s.lo[1]), lo2 = hn::Set(di, s.lo[2]);
+    const VI hi0 = hn::Set(di, s.hi[0]), hi1 = hn::Set(di, s.hi[1]), hi2 = hn::Set(di, s.hi[2]);
+    const VF base = hn::Set(df, tab.base), scale = hn::Set(df, tab.scale);
+    const VI table_last = hn::Set(di, detail::kTableSize - 1);
+    const VI iota = hn::Iota(di, 0);
+    alignas(HWY_MAX_BYTES) std::int32_t used[kMaxLanes];
+    alignas(HWY_MAX_BYTES) float ar[kMaxLanes], ag[kMaxLanes], ab[kMaxLanes], aa[kMaxLanes];
+    alignas(HWY_MAX_BYTES) float px_[kMaxLanes], py_[kMaxLanes], pz_[kMaxLanes];
+
+    std::int64_t k = std::max(s.ka, k_next);
+    while (k <= s.kb) {
+        if (s.leaps) {
+            std::int64_t k_to;
+            if (leap(c, r, k, s.kb, k_to, acc.steps)) {
+                k = k_to + 1;
+                k_next = std::max(k_next, k);
+                continue;
+            }
+        }
+        const std::size_t n = std::size_t(std::min<std::int64_t>(std::int64_t(lanes), s.kb - k + 1));
+        const VF kf = hn::ConvertTo(df, hn::Add(iota, hn::Set(di, std::int32_t(k))));
+        const VF px = hn::Add(hn::Mul(kf, sv0), p00), py = hn::Add(hn::Mul(kf, sv1), p01),
+                 pz = hn::Add(hn::Mul(kf, sv2), p02);
+        const VI cx = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(px)), zero), last0);
+        const VI cy = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(py)), zero), last1);
+        const VI cz = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(pz)), zero), last2);
+        MI mask = hn::FirstN(di, n);
+        mask = hn::And(mask, hn::And(hn::AndNot(cx < lo0, cx < hi0), hn::AndNot(cy < lo1, cy < hi1)));
+        mask = hn::And(mask, hn::AndNot(cz < lo2, cz < hi2));
+        if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz));
+        acc.steps += std::int64_t(n);
+        if (hn::AllFalse(di, mask)) {
+            k += std::int64_t(n);
+            continue;
+        }
+        const VF fx = hn::Sub(px, hn::ConvertTo(df, cx)), fy = hn::Sub(py, hn::ConvertTo(df, cy)),
+                 fz = hn::Sub(pz, hn::ConvertTo(df, cz));
+        const VI offset = hn::Add(cx, hn::Add(hn::Mul(cy, hn::Set(di, sy)), hn::Mul(cz, hn::Set(di, sz))));
+        auto not_nan = fx == fx;  // all true
+        const VF v = interpolate(data, offset, sy, sz, fx, fy, fz, not_nan);
+        const auto vis = hn::And(hn::And(hn::RebindMask(df, mask), not_nan), visible(tab, v));
+        if (hn::AllFalse(df, vis)) {
+            acc.samples += std::int64_t(hn::CountTrue(di, mask));
+            k += std::int64_t(n);
+            continue;
+        }
+        const VI entry = hn::ShiftLeft<2>(
+            hn::Min(hn::Max(hn::ConvertTo(di, hn::Mul(hn::Sub(hn::IfThenElseZero(vis, v), base), scale)), zero),
+                    table_last));
+        const float* rgba = tab.rgba.data();
+        hn::Store(hn::IfThenElseZero(vis, hn::GatherIndex(df, rgba + 3, entry)), df, aa);
+        hn::Store(hn::GatherIndex(df, rgba, entry), df, ar);
+        hn::Store(hn::GatherIndex(df, rgba + 1, entry), df, ag);
+        hn::Store(hn::GatherIndex(df, rgba + 2, entry), df, ab);
+        hn::Store(hn::VecFromMask(di, mask), di, used);
+        if (c.shading) {
+            hn::Store(px, df, px_);
+            hn::Store(py, df, py_);
+            hn::Store(pz, df, pz_);
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            if (!used[i]) continue;
+            ++acc.samples;
+            const float alpha = aa[i];
+            if (!(alpha > 0)) continue;
+            float rgb[3] = {ar[i], ag[i], ab[i]};
+            if (c.shading) {
+                const float pos[3] = {px_[i], py_[i], pz_[i]};
+                shade<T>(c, r, pos, rgb);
+            }
+            const float w = (1 - acc.a) * alpha;
+            acc.r += w * rgb[0];
+            acc.g += w * rgb[1];
+            acc.b += w * rgb[2];
+            acc.a += w;
+            if (acc.a >= detail::kOpaque) {
+                acc.done = true;
+                acc.steps -= std::int64_t(n - 1 - i);
+                acc.k_end = k + std::int64_t(i);
+                return;
+            }
+        }
+        k += std::int64_t(n);
+    }
+}
+
+// [ka, kb]: the samples whose t lies in [te, tx], rounded outwards, clipped
+// to the ray.
+void sample_range(const Lattice& r, double te, double tx, std::int64_t& ka, std::int64_t& kb) {
+    const double lo = std::floor((std::max(te, r.t0) - r.t0) / r.dt);
+    const double hi = std::ceil((std::min(tx, r.t1) - r.t0) / r.dt);
+    ka = std::max<std::int64_t>(0, std::int64_t(lo));
+    kb = std::min(r.k_last, std::int64_t(hi));
+}
+
+// grid mode: a 3-D DDA (Amanatides-Woo) over the macrocells, from the one
+// holding the entry point; each run of visible macrocells is marched over
+// its k range rounded outwards, k_next keeping a k from being taken twice
+// where two runs' rounded ranges meet.
+template <class T>
+void walk_grid(const FrameContext& c, const Lattice& r, Segment all, Accum& acc) {
+    const detail::Macrocells& g = *c.grid;
+    constexpr double kSize = double(detail::Macrocells::kSize);
+    const auto& n = g.dims();
+    std::array<std::int64_t, 3> m, step;
+    double t_next[3];
+    auto boundary = [&](int a) {  // t where the ray leaves macrocell m on axis a
+        if (step[std::size_t(a)] == 0) return std::numeric_limits<double>::infinity();
+        return (double(m[std::size_t(a)] + (step[std::size_t(a)] > 0 ? 1 : 0)) * kSize - r.o[a]) * r.inv_d[a];
+    };
+    for (int a = 0; a < 3; ++a) {
+        const double p = std::fma(r.t0, r.d[a], r.o[a]);
+        m[std::size_t(a)] = std::clamp<std::int64_t>(std::int64_t(std::floor(p / kSize)), 0, n[std::size_t(a)] - 1);
+        step[std::size_t(a)] = r.d[a] > 0 ? 1 : r.d[a] < 0 ? -1 : 0;
+        t_next[a] = boundary(a);
+    }
+    std::int64_t k_next = 0;
+    auto march_run = [&](double from, double to) {
+        sample_range(r, from, to, all.ka, all.kb);
+        std::int64_t guard = k_next;
+        march<T>(c, r, all, guard, acc);
+        k_next = std::max(guard, all.kb + 1);
+    };
+    double t = r.t0, run_start = 0;
+    bool in_run = false;
+    while (true) {
+        const bool vis = g.visible(g.index(m));
+        if (vis && !in_run) {
+            run_start = t;
+            in_run = true;
+        } else if (!vis && in_run) {
+            march_run(run_start, t);
+            in_run = false;
+            if (acc.done) return;
+        }
+        const int a = t_next[0] <= t_next[1] ? (t_next[0] <= t_next[2] ? 0 : 2) : (t_next[1] <= t_next[2] ? 1 : 2);
+        if (t_next[a] >= r.t1) break;
+        m[std::size_t(a)] += step[std::size_t(a)];
+        if (m[std::size_t(a)] < 0 || m[std::size_t(a)] >= n[std::size_t(a)]) break;
+        t = t_next[a];
+        t_next[a] = boundary(a);
+    }
+    if (in_run) march_run(run_start, r.t1);
+}
+
+template <class T>
+void trace(const FrameContext& c, const Lattice& r, Accum& acc) {
+    Segment all{0, r.k_last, {0, 0, 0}, {std::int32_t(c.dims[0] - 1), std::int32_t(c.dims[1] - 1), std::int32_t(c.dims[2] - 1)}, c.gate_by_bits, false};
+    std::int64_t k_next = 0;
+    if (c.skip == Skip::None) {
+        march<T>(c, r, all, k_next, acc);
+    } else if (c.skip == Skip::Grid) {
+        walk_grid<T>(c, r, all, acc);
+    } else if (!c.tree->empty()) {
+        const bool hybrid = c.skip == Skip::Hybrid;
+        const TraversalRay ray = make_traversal_ray({r.o[0], r.o[1], r.o[2]}, {r.d[0], r.d[1], r.d[2]}, r.t0, r.t1, r.eps);
+        LeafIterator it(c.tree->nodes.data(), std::int32_t(c.tree->nodes.size()), c.tree->grid_dims, ray);
+        LeafInterval leaf;
+        while (it.next(leaf)) {
+            const Box& b = c.tree->nodes[std::size_t(leaf.node)].box;
+            Segment s{0, 0, {b.lo[0], b.lo[1], b.lo[2]}, {b.hi[0], b.hi[1], b.hi[2]}, hybrid || c.gate_by_bits, hybrid};
+            sample_range(r, leaf.t_enter, leaf.t_exit, s.ka, s.kb);
+            march<T>(c, r, s, k_next, acc);
+            if (acc.done) break;
+        }
+    }
+    if (!acc.done) acc.k_end = r.k_last;
+}
+
+std::uint8_t to_byte(float x) { return std::uint8_t(std::lround(std::clamp(double(x), 0.0, 1.0) * 255.0)); }
+
+template <class T>
+void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, detail::TileCounts& counts) {
+    for (int py = y0; py < y1; ++py)
+        for (int px = x0; px < x1; ++px) {
+            const Lattice r = detail::setup_lattice(c.view->ray(px, py), c);
+            Accum acc;
+            if (r.hit()) {
+                ++counts.rays;
+                trace<T>(c, r, acc);
+                counts.samples += acc.samples;
+                counts.steps += acc.steps;
+                if (c.count_occupied)
+                    for (std::int64_t k = 0; k <= acc.k_end; ++k) {
+                        std::int32_t cell[3];
+                        lattice_cell(c, r, k, cell);
+                        counts.occupied += c.blocks ? cell_occupied_bits(c, cell) : cell_occupied_corners<T>(c, cell);
+                    }
+            }
+            std::uint8_t* out = c.rgba + (std::size_t(py) * std::size_t(c.width) + std::size_t(px)) * 4;
+            if (c.transparent) {
+                const float inv = acc.a > 0 ? 1 / acc.a : 0;
+                out[0] = to_byte(acc.r * inv);
+                out[1] = to_byte(acc.g * inv);
+                out[2] = to_byte(acc.b * inv);
+                out[3] = to_byte(acc.a);
+            } else {  // over black
+                out[0] = to_byte(acc.r);
+                out[1] = to_byte(acc.g);
+                out[2] = to_byte(acc.b);
+                out[3] = 255;
+            }
+        }
+}
+
+}  // namespace
+
+void RenderTile(const FrameContext& c, int x0, int y0, int x1, int y1, detail::TileCounts& counts) {
+    dispatch_scalar(c.type, [&](auto tag) { render_tile_typed<decltype(tag)>(c, x0, y0, x1, y1, counts); });
+}
+
+}  // namespace kdskip::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace kdskip::detail {
+
+HWY_EXPORT(RenderTile);
+
+void render_tile(const FrameContext& c, int x0, int y0, int x1, int y1, TileCounts& counts) {
+    simd::init();
+    HWY_DYNAMIC_DISPATCH(RenderTile)(c, x0, y0, x1, y1, counts);
+}
+
+}  // namespace kdskip::detail
+#endif

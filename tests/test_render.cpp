@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "kdskip/io.hpp"
@@ -290,7 +292,11 @@ TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(r.err, "");
     const auto j = nlohmann::json::parse(r.out);
-    for (const char* key : {"time_ms", "build_ms", "samples", "rays", "leaves"}) EXPECT_TRUE(j[key].is_number()) << key;
+    for (const char* key : {"time_ms", "build_ms", "samples", "samples_occupied", "steps", "msamples_per_s",
+                            "samples_per_occupied", "rays", "leaves"})
+        EXPECT_TRUE(j[key].is_number()) << key;
+    EXPECT_GE(j["samples"].get<std::int64_t>(), j["samples_occupied"].get<std::int64_t>());
+    EXPECT_GE(j["steps"].get<std::int64_t>(), j["samples"].get<std::int64_t>());
     EXPECT_EQ(j["skip"], "grid");
     const Volume v = load_volume(volume_);
     Renderer lib(v, Skip::None, 1);
@@ -317,6 +323,45 @@ TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("leaves"), std::string::npos) << r.out;
     EXPECT_TRUE(std::filesystem::exists(boxed));
+}
+
+// Highway picks the SIMD target once per process, so the portable baseline
+// runs in a CLI subprocess with KDSKIP_SIMD=baseline: its images equal, byte
+// for byte, those of the best target this CPU has, in every mode, with a
+// semi-transparent colour TF, shading, and a float volume with NaNs.
+TEST_F(RenderFiles, BaselineSimdGivesTheSameImages) {
+    const std::string tf = write("tf.json", R"([{"Name":"c","Points":[20,0,0.5,0,90,0.3,0.5,0,255,0.7,0.5,0],
+        "RGBPoints":[0,0.2,0.3,0.9,128,1,0.5,0.2,255,1,1,0.8]}])");
+    const auto floats = dir_ / "noise_23x19x17_float32.raw";
+    save_raw(procedural::random({23, 19, 17}, ScalarType::Float32, 0.3, 0, 255, 0, 4, 0.02), floats);
+    struct Case {
+        std::string volume, extra;
+    };
+    const std::vector<Case> cases = {{volume_, " --tf " + tf + " --shading"},
+                                     {volume_, " --alpha-range 60:255 --camera 0,0 --ortho"},
+                                     {floats.string(), " --tf " + tf}};
+    std::set<std::string> targets;
+    int n = 0;
+    for (const auto& c : cases)
+        for (const char* skip : {"none", "kdtree", "grid", "hybrid"}) {
+            std::vector<std::uint8_t> images[2];
+            for (int baseline = 0; baseline < 2; ++baseline) {
+                const std::string out = (dir_ / ("simd" + std::to_string(n++) + ".png")).string();
+                if (baseline) ::setenv("KDSKIP_SIMD", "baseline", 1);
+                const auto r = run_cli("render " + c.volume + c.extra + " --size 37x29 --json --skip " + skip +
+                                       " --out " + out);
+                ::unsetenv("KDSKIP_SIMD");
+                ASSERT_EQ(r.status, 0) << r.err;
+                targets.insert(nlohmann::json::parse(r.out)["simd"].get<std::string>());
+                images[baseline] = png::read_png(out).rgba;
+            }
+            EXPECT_EQ(images[0], images[1]) << c.volume << c.extra << ", skip " << skip;
+        }
+    // Both targets ran (one name if this CPU has nothing beyond the baseline).
+    EXPECT_GE(targets.size(), 1u);
+    std::printf("SIMD targets compared: %zu (", targets.size());
+    for (const auto& t : targets) std::printf(" %s", t.c_str());
+    std::printf(" )\n");
 }
 
 TEST_F(RenderFiles, CliBadInputGivesOneLineAndStatusTwo) {

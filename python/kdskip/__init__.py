@@ -43,9 +43,11 @@ from ._kdskip import TransferFunction
 __all__ = [
     "BUILDERS",
     "DEFAULT_BUILDER",
+    "DEFAULT_SKIP",
     "DTYPES",
     "HAVE_RENDER",
     "NODE_DTYPE",
+    "RENDER_TREE_PARAMS",
     "Builder",
     "Renderer",
     "TransferFunction",
@@ -408,6 +410,9 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
 
 #: Whether this build of kdskip includes the ray caster (kdskip.render).
 HAVE_RENDER: bool = hasattr(_kdskip, "Renderer")
+#: The default skip mode and the tree parameters for rendering (the CLI's).
+DEFAULT_SKIP: str = getattr(_kdskip, "default_skip", "hybrid")
+RENDER_TREE_PARAMS: Dict[str, int] = dict(getattr(_kdskip, "render_tree_params", {"dl": 4, "leaf_div": 1000, "gain_div": 20}))
 
 
 def _camera(camera: Any) -> Tuple[float, float, Optional[float]]:
@@ -424,13 +429,15 @@ class Renderer:
     """A CPU ray caster (emission-absorption, trilinear, post-classified) with
     lossless empty-space skipping, prepared once for one volume.
 
-    ``skip`` is ``"kdtree"`` (a cell-mode k-d tree, rebuilt per TF),
-    ``"grid"`` (macrocells) or ``"none"``; all three give the same image.
+    ``skip`` is ``"hybrid"`` (the default, :data:`DEFAULT_SKIP`: a cell-mode
+    k-d tree rebuilt per TF, and inside its leaves per-cell occupancy bits and
+    leaps over empty 4x4x4-cell blocks), ``"kdtree"`` (the tree alone),
+    ``"grid"`` (macrocells) or ``"none"``; all give the same image.
     `spacing` is ``(sx, sy, sz)``. The volume is viewed without copying as in
     :class:`Builder`.
     """
 
-    def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = "kdtree",
+    def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: Optional[str] = None,
                  builder: Optional[str] = None, threads: Optional[int] = None):
         if not HAVE_RENDER:
             raise RuntimeError("this build of kdskip has no renderer")
@@ -439,32 +446,40 @@ class Renderer:
         if len(sp) != 3:
             raise ValueError(f"spacing must be (sx, sy, sz), got {spacing!r}")
         threads = _kdskip.default_threads() if threads is None else _int_arg("threads", threads)
-        self._native = _kdskip.Renderer(array, sp, skip, threads, DEFAULT_BUILDER if builder is None else builder)
+        self._native = _kdskip.Renderer(array, sp, DEFAULT_SKIP if skip is None else skip, threads,
+                                        DEFAULT_BUILDER if builder is None else builder)
         self.stats: Dict[str, Any] = {}
         self.tf: Optional[TransferFunction] = None
 
     def set_transfer_function(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> None:
+                              dl: Optional[int] = None, leaf_div: Optional[int] = None,
+                              gain_div: Optional[int] = None) -> None:
         """Set the TF (exactly one of `tf` and `alpha_range`, as in
-        :func:`build`): rebuilds the k-d tree or the macrocells' visibility."""
+        :func:`build`): rebuilds the k-d tree (and the hybrid mode's blocks)
+        or the macrocells' visibility. Tree parameters default to
+        :data:`RENDER_TREE_PARAMS` (the CLI's)."""
         t = transfer_function(tf, alpha_range)
-        self._native.set_transfer_function(t, _int_arg("dl", dl), _int_arg("leaf_div", leaf_div),
-                                           _int_arg("gain_div", gain_div))
+        p = {k: RENDER_TREE_PARAMS[k] if v is None else _int_arg(k, v)
+             for k, v in (("dl", dl), ("leaf_div", leaf_div), ("gain_div", gain_div))}
+        self._native.set_transfer_function(t, p["dl"], p["leaf_div"], p["gain_div"])
         self.tf = t
 
     def render(self, size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
                fov: float = 30.0, ortho: bool = False, step: float = 0.5, shading: bool = False,
-               transparent: bool = False, draw_boxes: bool = False) -> np.ndarray:
+               transparent: bool = False, draw_boxes: bool = False, count_occupied: bool = False) -> np.ndarray:
         """One frame as an ``(H, W, 4)`` uint8 RGBA array (rows top to bottom).
 
         `size` is ``(width, height)``; `camera` ``(azimuth, elevation[,
         distance])`` in degrees and bounding-sphere radii (up is +z). The
-        frame's ``ms``, ``rays`` and ``samples`` go to :attr:`stats`.
+        frame's ``ms``, ``rays``, ``samples`` and ``steps`` go to
+        :attr:`stats`, and ``samples_occupied`` (-1 unless `count_occupied`:
+        an extra counting pass).
         """
         w, h = (_int_arg("size", v) for v in size)
         az, el, dist = _camera(camera)
         image, self.stats = self._native.render(w, h, az, el, dist, float(fov), bool(ortho), float(step),
-                                                bool(shading), bool(transparent), bool(draw_boxes))
+                                                bool(shading), bool(transparent), bool(draw_boxes),
+                                                bool(count_occupied))
         return image
 
     @property
@@ -486,7 +501,7 @@ class Renderer:
 
     @property
     def boxes(self) -> int:
-        """Leaves of the tree (kdtree), visible macrocells (grid), 0 (none)."""
+        """Leaves of the tree (kdtree, hybrid), visible macrocells (grid), 0 (none)."""
         return self._native.boxes
 
     @property
@@ -496,7 +511,7 @@ class Renderer:
 
 def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
            size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
-           skip: str = "kdtree", spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
+           skip: Optional[str] = None, spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
            ortho: bool = False, step: float = 0.5, shading: bool = False, transparent: bool = False,
            draw_boxes: bool = False, builder: Optional[str] = None,
            threads: Optional[int] = None) -> np.ndarray:

@@ -5,7 +5,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BUILDERS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "Builder", "Renderer",
+__all__ = ["BUILDERS", "DEFAULT_BUILDER", "DEFAULT_SKIP", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "RENDER_TREE_PARAMS",
+           "Builder", "Renderer",
            "TransferFunction", "Tree", "build", "load", "render", "transfer_function"]
 __version__: str
 BUILDERS: Tuple[str, ...]
@@ -13,6 +14,8 @@ DEFAULT_BUILDER: str
 DTYPES: Tuple[np.dtype[Any], ...]
 NODE_DTYPE: np.dtype[np.void]
 HAVE_RENDER: bool
+DEFAULT_SKIP: str
+RENDER_TREE_PARAMS: Dict[str, int]
 
 _Path = Union[str, "os.PathLike[str]"]
 _Preset = Union[Dict[str, Any], List[Dict[str, Any]]]
@@ -103,13 +106,15 @@ class Renderer:
     stats: Dict[str, Any]
     tf: Optional[TransferFunction]
     def __init__(self, volume: npt.ArrayLike, spacing: Sequence[float] = (1.0, 1.0, 1.0),
-                 skip: str = "kdtree", builder: Optional[str] = None,
+                 skip: Optional[str] = None, builder: Optional[str] = None,
                  threads: Optional[int] = None) -> None: ...
     def set_transfer_function(self, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: int = 4, leaf_div: int = 10, gain_div: int = 20) -> None: ...
+                              dl: Optional[int] = None, leaf_div: Optional[int] = None,
+                              gain_div: Optional[int] = None) -> None: ...
     def render(self, size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
                fov: float = 30.0, ortho: bool = False, step: float = 0.5, shading: bool = False,
-               transparent: bool = False, draw_boxes: bool = False) -> npt.NDArray[np.uint8]: ...
+               transparent: bool = False, draw_boxes: bool = False,
+               count_occupied: bool = False) -> npt.NDArray[np.uint8]: ...
     @property
     def skip(self) -> str: ...
     @property
@@ -125,7 +130,7 @@ class Renderer:
 
 def render(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
            size: Sequence[int] = (512, 512), camera: Sequence[float] = (30.0, 20.0),
-           skip: str = "kdtree", spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
+           skip: Optional[str] = None, spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = 30.0,
            ortho: bool = False, step: float = 0.5, shading: bool = False, transparent: bool = False,
            draw_boxes: bool = False, builder: Optional[str] = None,
            threads: Optional[int] = None) -> npt.NDArray[np.uint8]: ...

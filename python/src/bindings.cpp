@@ -188,7 +188,7 @@ public:
         const auto type = scalar_type_of(array_.dtype());
         if (!type) throw nb::type_error("kdskip: unsupported volume dtype");
         const auto s = kdskip::parse_skip(skip);
-        if (!s) throw kdskip::Error("skip: unknown mode \"" + skip + "\" (none, kdtree or grid)");
+        if (!s) throw kdskip::Error("skip: unknown mode \"" + skip + "\" (none, kdtree, grid or hybrid)");
         const kdskip::Dims dims{std::int64_t(array_.shape(2)), std::int64_t(array_.shape(1)),
                                 std::int64_t(array_.shape(0))};
         kdskip::check_dims(dims, "volume");
@@ -208,7 +208,8 @@ public:
 
     // (H, W, 4) uint8 image and the frame's statistics.
     nb::tuple render(int width, int height, double azimuth, double elevation, std::optional<double> distance,
-                     double fov, bool ortho, double step, bool shading, bool transparent, bool draw_boxes) {
+                     double fov, bool ortho, double step, bool shading, bool transparent, bool draw_boxes,
+                     bool count_occupied) {
         kdskip::Camera camera;
         camera.azimuth = azimuth;
         camera.elevation = elevation;
@@ -221,10 +222,11 @@ public:
         options.step = step;
         options.shading = shading;
         options.transparent = transparent;
+        options.count_occupied = count_occupied;
         kdskip::check_render_input(camera, options);
         if (!has_tf_) throw kdskip::Error("render: no transfer function set");
         if (draw_boxes && renderer_->skip() == kdskip::Skip::None)
-            throw kdskip::Error("draw_boxes needs skip \"kdtree\" or \"grid\"");
+            throw kdskip::Error("draw_boxes needs skip \"kdtree\", \"grid\" or \"hybrid\"");
         auto* image = new kdskip::Image();
         nb::capsule owner(image, [](void* p) noexcept { delete static_cast<kdskip::Image*>(p); });
         kdskip::RenderStats stats;
@@ -240,6 +242,8 @@ public:
         st["ms"] = stats.ms;
         st["rays"] = stats.rays;
         st["samples"] = stats.samples;
+        st["steps"] = stats.steps;
+        st["samples_occupied"] = stats.samples_occupied;
         return nb::make_tuple(nb::cast(a), st);
     }
 
@@ -374,7 +378,7 @@ NB_MODULE(_kdskip, m) {
         .def("set_transfer_function", &PyRenderer::set_transfer_function, "tf"_a, "dl"_a, "leaf_div"_a,
              "gain_div"_a)
         .def("render", &PyRenderer::render, "width"_a, "height"_a, "azimuth"_a, "elevation"_a, "distance"_a,
-             "fov"_a, "ortho"_a, "step"_a, "shading"_a, "transparent"_a, "draw_boxes"_a)
+             "fov"_a, "ortho"_a, "step"_a, "shading"_a, "transparent"_a, "draw_boxes"_a, "count_occupied"_a = false)
         .def_prop_ro("skip", &PyRenderer::skip)
         .def_prop_ro("threads", &PyRenderer::threads)
         .def_prop_ro("prepare_ms", &PyRenderer::prepare_ms)
@@ -387,5 +391,13 @@ NB_MODULE(_kdskip, m) {
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
     m.def("builder_names", &kdskip::builder_names, "Names of the builders.");
     m.attr("default_builder") = std::string(kdskip::kDefaultBuilder);
+#ifdef KDSKIP_HAVE_RENDER
+    m.attr("default_skip") = std::string(kdskip::skip_name(kdskip::kDefaultSkip));
+    nb::dict render_params;
+    render_params["dl"] = kdskip::kRenderTreeParams.dl;
+    render_params["leaf_div"] = kdskip::kRenderTreeParams.leaf_div;
+    render_params["gain_div"] = kdskip::kRenderTreeParams.gain_div;
+    m.attr("render_tree_params") = render_params;
+#endif
     m.def("default_threads", [] { return omp_get_num_procs(); }, "Threads used when none are asked for.");
 }

@@ -57,10 +57,19 @@ def read_png(path) -> np.ndarray:
 def test_skip_modes_give_identical_images():
     vol = blobs(shape=(30, 34, 38))
     images = [kdskip.render(vol, alpha_range=(40, 255), size=(48, 40), skip=s, camera=(40, 25))
-              for s in ("none", "kdtree", "grid")]
+              for s in ("none", "kdtree", "grid", "hybrid")]
     assert images[0].shape == (40, 48, 4) and images[0].dtype == np.uint8
     assert images[0][..., 3].max() == 255 and images[0][..., :3].max() > 0  # something is visible
     assert all(np.array_equal(images[0], im) for im in images[1:])
+
+
+def test_default_skip_is_hybrid_and_takes_only_occupied_samples():
+    vol = blobs(shape=(30, 34, 38))
+    r = kdskip.Renderer(vol, threads=1)
+    assert r.skip == kdskip.DEFAULT_SKIP == "hybrid"
+    r.set_transfer_function(alpha_range=(40, 255))
+    r.render(size=(32, 24), count_occupied=True)
+    assert r.stats["samples"] == r.stats["samples_occupied"] > 0 and r.stats["steps"] > 0
 
 
 def test_renderer_reuse_and_stats():

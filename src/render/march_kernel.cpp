@@ -99,16 +99,16 @@ bool cell_occupied_corners(const FrameContext& c, const std::int32_t cell[3]) {
     return c.tf->visible_in(lo, hi);
 }
 
-// Tries to leap from k (in [k, kb]) over the empty cube around k's block;
-// sets k_to to the last k leapt over and returns true, or returns false when
-// k's block is occupied.
-bool leap(const FrameContext& c, const Lattice& r, std::int64_t k, std::int64_t kb, std::int64_t& k_to,
-          std::int64_t& steps) {
+// Tries to leap from k (in [k, kb]) over the empty cube around k's block:
+// returns the last k leapt over (whose cell was checked to lie in the cube),
+// or -1 when k's block is occupied or no later k is proven to be in the cube.
+std::int64_t leap(const FrameContext& c, const Lattice& r, double inv_dt, std::int64_t k, std::int64_t kb,
+                  std::int64_t& steps) {
     std::int32_t cell[3];
     lattice_cell(c, r, k, cell);
     ++steps;
     const std::uint8_t dist = c.blocks->distance(cell[0] >> 2, cell[1] >> 2, cell[2] >> 2);
-    if (dist == 0) return false;
+    if (dist == 0) return -1;
     const std::int32_t radius = dist - 1;
     std::int32_t lo[3], hi[3];
     double t_exit = std::numeric_limits<double>::infinity();
@@ -119,20 +119,17 @@ bool leap(const FrameContext& c, const Lattice& r, std::int64_t k, std::int64_t 
         if (r.d[a] > 0) t_exit = std::min(t_exit, (double(hi[a]) - r.o[a]) * r.inv_d[a]);
         if (r.d[a] < 0) t_exit = std::min(t_exit, (double(lo[a]) - r.o[a]) * r.inv_d[a]);
     }
-    k_to = k;  // k itself lies in an empty block
-    const double kk = std::floor((t_exit - r.t0) / r.dt);
-    if (!(kk > double(k))) return true;
+    const double kk = std::floor((t_exit - r.t0) * inv_dt);
+    if (!(kk > double(k))) return -1;
     std::int64_t k2 = kk < double(kb) ? std::int64_t(kk) : kb;
     for (int attempt = 0; attempt < 2 && k2 > k; ++attempt, --k2) {
         std::int32_t e[3];
         lattice_cell(c, r, k2, e);
         ++steps;
-        if (e[0] >= lo[0] && e[0] < hi[0] && e[1] >= lo[1] && e[1] < hi[1] && e[2] >= lo[2] && e[2] < hi[2]) {
-            k_to = k2;
-            return true;
-        }
+        if (e[0] >= lo[0] && e[0] < hi[0] && e[1] >= lo[1] && e[1] < hi[1] && e[2] >= lo[2] && e[2] < hi[2])
+            return k2;
     }
-    return true;
+    return -1;
 }
 
 // Corner pairs (x, x+1) at element offsets o of one row of the cell, as
@@ -311,11 +308,15 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
     alignas(HWY_MAX_BYTES) float ar[kMaxLanes], ag[kMaxLanes], ab[kMaxLanes], aa[kMaxLanes];
     alignas(HWY_MAX_BYTES) float px_[kMaxLanes], py_[kMaxLanes], pz_[kMaxLanes];
 
+    // Leaps are tried where a segment starts and after a vector without an
+    // occupied lane (inside occupied regions they would rarely pay).
+    const double inv_dt = 1 / r.dt;
+    bool probe = s.leaps;
     std::int64_t k = std::max(s.ka, k_next);
     while (k <= s.kb) {
-        if (s.leaps) {
-            std::int64_t k_to;
-            if (leap(c, r, k, s.kb, k_to, acc.steps)) {
+        if (probe) {
+            const std::int64_t k_to = leap(c, r, inv_dt, k, s.kb, acc.steps);
+            if (k_to >= k) {
                 k = k_to + 1;
                 k_next = std::max(k_next, k);
                 continue;
@@ -333,7 +334,9 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         mask = hn::And(mask, hn::AndNot(cz < lo2, cz < hi2));
         if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz));
         acc.steps += std::int64_t(n);
-        if (hn::AllFalse(di, mask)) {
+        const bool empty = hn::AllFalse(di, mask);
+        probe = s.leaps && empty;
+        if (empty) {
             k += std::int64_t(n);
             continue;
         }
@@ -471,7 +474,8 @@ void trace(const FrameContext& c, const Lattice& r, Accum& acc) {
     if (!acc.done) acc.k_end = r.k_last;
 }
 
-std::uint8_t to_byte(float x) { return std::uint8_t(std::lround(std::clamp(double(x), 0.0, 1.0) * 255.0)); }
+// Rounds to the nearest byte (x in [0, 1] after clamping).
+std::uint8_t to_byte(float x) { return std::uint8_t(std::clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
 
 template <class T>
 void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, detail::TileCounts& counts) {

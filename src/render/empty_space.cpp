@@ -16,26 +16,19 @@ void min_max_row(std::uint8_t* __restrict o, const std::uint8_t* __restrict src,
     }
 }
 
-// out[i] = min over |s| <= kMaxDistance of max(|s|, in[i + s * stride]) for
-// each of `count` lines of `len` entries, lines `line_stride` apart in
-// groups: the 1-D step of the separable Chebyshev distance. Entries beyond
-// the grid count as empty. The inner loop runs over contiguous x, so it
-// vectorises.
-void chebyshev_pass(const std::uint8_t* in, std::uint8_t* out, std::int64_t nx, std::int64_t len,
-                    std::int64_t stride, std::int64_t groups, std::int64_t group_stride, int threads) {
+// The 1-D step of the separable Chebyshev distance, out[i] = min over
+// |s| <= kMaxDistance of max(|s|, in[i + s]), entries beyond the line
+// counting as empty: one long vectorised min_max_row per offset s over all
+// lines at once. `count` entries per line element (the lines of x of a slice
+// for the y pass, a whole slice for the z pass), `len` elements per line.
+void chebyshev_lines(const std::uint8_t* in, std::uint8_t* out, std::int64_t count, std::int64_t len) {
     constexpr int kMax = BlockDistance::kMaxDistance;
-    par::parallel_for(0, groups * len, threads, [&](std::int64_t job) {
-        const std::int64_t g = job / len, i = job % len;
-        std::uint8_t* o = out + g * group_stride + i * stride;
-        const std::uint8_t* base = in + g * group_stride;
-        std::fill(o, o + nx, std::uint8_t(kMax));
-        for (int s = -kMax; s <= kMax; ++s) {
-            const std::int64_t j = i + s;
-            if (j < 0 || j >= len) continue;
-            const std::uint8_t dist = std::uint8_t(s < 0 ? -s : s);
-            min_max_row(o, base + j * stride, dist, nx);
-        }
-    });
+    std::fill(out, out + count * len, std::uint8_t(kMax));
+    for (int s = -kMax; s <= kMax; ++s) {
+        const std::int64_t first = std::max<std::int64_t>(0, -s), last = std::min<std::int64_t>(len, len - s);
+        if (first >= last) continue;
+        min_max_row(out + first * count, in + (first + s) * count, std::uint8_t(s < 0 ? -s : s), (last - first) * count);
+    }
 }
 
 }  // namespace
@@ -46,31 +39,44 @@ void BlockDistance::build(const CellBitsView& bits, int threads) {
     dist_.assign(std::size_t(total + 3), 0);
     tmp_.resize(std::size_t(total + 3));
     if (total == 0) return;
-    // Occupancy per 4^3 block: a 32x4x4 bit block holds 8 of them side by
-    // side in x, one nibble of each of its 16 rows each. Then the x pass:
-    // distance to the nearest occupied block along the row.
+    // Per z slice: occupancy per 4^3 block (a 32x4x4 bit block holds 8 of
+    // them side by side in x, one nibble of each of its 16 rows each) as 0 or
+    // kMaxDistance, then the x pass on each row, padded with empty entries,
+    // then the y pass over the slice.
     constexpr std::int64_t kPerBitBlock = CellBitsView::kBlockX / kBlock;
+    constexpr int kMax = kMaxDistance;
     static_assert(CellBitsView::kBlockY == kBlock && CellBitsView::kBlockZ == kBlock);
-    par::parallel_for(0, ny * nz, threads, [&](std::int64_t row) {
-        const std::int64_t by = row % ny, bz = row / ny;
-        std::uint8_t* o = tmp_.data() + row * nx;
-        for (std::int64_t b = 0; b < bits.blocks[0]; ++b) {
-            std::uint32_t any = 0;
-            if (bits.rows && bits.block_nonzero(b, by, bz)) {
-                const std::uint32_t* line = bits.rows + ((bz * bits.blocks[1] + by) * bits.blocks[0] + b) * 16;
-                for (int w = 0; w < 16; ++w) any |= line[w];
+    par::parallel_for(0, nz, threads, [&](std::int64_t bz) {
+        std::vector<std::uint8_t> row(std::size_t(nx + 2 * kMax), std::uint8_t(kMax));
+        std::uint8_t* occ = row.data() + kMax;
+        std::uint8_t* slice = dist_.data() + bz * nx * ny;
+        for (std::int64_t by = 0; by < ny; ++by) {
+            for (std::int64_t b = 0; b < bits.blocks[0]; ++b) {
+                std::uint32_t any = 0;
+                if (bits.rows && bits.block_nonzero(b, by, bz)) {
+                    const std::uint32_t* line = bits.rows + ((bz * bits.blocks[1] + by) * bits.blocks[0] + b) * 16;
+                    for (int w = 0; w < 16; ++w) any |= line[w];
+                }
+                for (std::int64_t j = 0; j < kPerBitBlock && b * kPerBitBlock + j < nx; ++j)
+                    occ[b * kPerBitBlock + j] = ((any >> (kBlock * j)) & 0xFu) ? 0 : kMax;
             }
-            for (std::int64_t j = 0; j < kPerBitBlock && b * kPerBitBlock + j < nx; ++j)
-                o[b * kPerBitBlock + j] = ((any >> (kBlock * j)) & 0xFu) ? 0 : kMaxDistance;
+            std::uint8_t* o = slice + by * nx;
+            std::fill(o, o + nx, std::uint8_t(kMax));
+            for (int s = -kMax; s <= kMax; ++s) min_max_row(o, occ + s, std::uint8_t(s < 0 ? -s : s), nx);
         }
-        for (std::int64_t x = 1; x < nx; ++x) o[x] = std::min<std::uint8_t>(o[x], std::uint8_t(std::min(o[x - 1] + 1, int(kMaxDistance))));
-        for (std::int64_t x = nx - 2; x >= 0; --x) o[x] = std::min<std::uint8_t>(o[x], std::uint8_t(std::min(o[x + 1] + 1, int(kMaxDistance))));
+        chebyshev_lines(slice, tmp_.data() + bz * nx * ny, nx, ny);
     });
-    // y pass (rows of x, within each z slice), then z pass (whole slices).
-    chebyshev_pass(tmp_.data(), dist_.data(), nx, ny, nx, nz, nx * ny, threads);
-    chebyshev_pass(dist_.data(), tmp_.data(), nx * ny, nz, nx * ny, 1, 0, threads);
-    std::swap(dist_, tmp_);
-    dist_.resize(std::size_t(total + 3));
+    // z pass, in slabs of x-y entries.
+    const std::int64_t slice = nx * ny, slab = std::max<std::int64_t>(4096, (slice + threads - 1) / threads);
+    par::parallel_for(0, (slice + slab - 1) / slab, threads, [&](std::int64_t part) {
+        const std::int64_t begin = part * slab, size = std::min(slab, slice - begin);
+        constexpr int kMaxZ = kMaxDistance;
+        for (std::int64_t z = 0; z < nz; ++z) std::fill(dist_.data() + z * slice + begin, dist_.data() + z * slice + begin + size, std::uint8_t(kMaxZ));
+        for (int s = -kMaxZ; s <= kMaxZ; ++s)
+            for (std::int64_t z = std::max<std::int64_t>(0, -s); z < std::min<std::int64_t>(nz, nz - s); ++z)
+                min_max_row(dist_.data() + z * slice + begin, tmp_.data() + (z + s) * slice + begin,
+                            std::uint8_t(s < 0 ? -s : s), size);
+    });
     std::fill(dist_.begin() + total, dist_.end(), std::uint8_t(kMaxDistance));
 }
 

@@ -18,7 +18,7 @@ namespace kdskip::detail {
 class BlockDistance {
 public:
     static constexpr std::int32_t kBlock = 4;         // cells per block edge (one x nibble of a bit row)
-    static constexpr std::uint8_t kMaxDistance = 15;  // cap: leaps over at most 29 blocks per axis
+    static constexpr std::uint8_t kMaxDistance = 8;  // cap: leaps over at most 15 blocks per axis
 
     void build(const CellBitsView& bits, int threads);
 

@@ -66,6 +66,22 @@ struct LeafInterval {
     double t_enter = 0, t_exit = 0;
 };
 
+// One axis of the slab test: [te, tx] narrowed to the ray's parameters in
+// [lo - pad, hi + pad] (direction not 0 on this axis).
+inline void clip_to_slab(double lo, double hi, double o, double inv_d, double pad, double& te, double& tx) {
+    const double t0 = (lo - pad - o) * inv_d, t1 = (hi + pad - o) * inv_d;
+    const double near = t0 < t1 ? t0 : t1, far = t0 < t1 ? t1 : t0;
+    te = near > te ? near : te;
+    tx = far < tx ? far : tx;
+}
+
+// The grid element clamp(floor(o), 0, grid - 1) of a ray coordinate (for
+// axes where the direction is 0).
+inline double grid_element(double o, std::int64_t grid) {
+    const double e = std::floor(o);
+    return e < 0 ? 0 : (e > double(grid - 1) ? double(grid - 1) : e);
+}
+
 // [t_enter, t_exit] of the ray in box b clipped to [t_min, t_max]; returns
 // false when the ray does not meet b (see the rules above).
 inline bool ray_meets_box(const TraversalRay& r, const std::int64_t grid[3], const Box& b, double& t_enter,
@@ -73,20 +89,11 @@ inline bool ray_meets_box(const TraversalRay& r, const std::int64_t grid[3], con
     double te = r.t_min, tx = r.t_max;
     for (int a = 0; a < 3; ++a) {
         if (r.d[a] == 0) {
-            double e = std::floor(r.o[a]);
-            e = e < 0 ? 0 : (e > double(grid[a] - 1) ? double(grid[a] - 1) : e);
+            const double e = grid_element(r.o[a], grid[a]);
             if (!(e >= double(b.lo[a]) && e < double(b.hi[a]))) return false;
             continue;
         }
-        double t0 = (double(b.lo[a]) - r.pad - r.o[a]) * r.inv_d[a];
-        double t1 = (double(b.hi[a]) + r.pad - r.o[a]) * r.inv_d[a];
-        if (t0 > t1) {
-            const double s = t0;
-            t0 = t1;
-            t1 = s;
-        }
-        te = t0 > te ? t0 : te;
-        tx = t1 < tx ? t1 : tx;
+        clip_to_slab(double(b.lo[a]), double(b.hi[a]), r.o[a], r.inv_d[a], r.pad, te, tx);
     }
     t_enter = te;
     t_exit = tx;
@@ -101,7 +108,10 @@ public:
     LeafIterator(const Node* nodes, std::int32_t count, const std::array<std::int64_t, 3>& grid,
                  const TraversalRay& ray)
         : nodes_(nodes), ray_(ray) {
-        for (int a = 0; a < 3; ++a) grid_[a] = grid[a];
+        for (int a = 0; a < 3; ++a) {
+            flat_[a] = ray.d[a] == 0;
+            element_[a] = flat_[a] ? grid_element(ray.o[a], grid[a]) : 0;
+        }
         if (count > 0) push(0);
     }
 
@@ -116,7 +126,7 @@ public:
             const std::int32_t n = pop();
             const Node& node = nodes_[n];
             double te = 0, tx = 0;
-            if (!ray_meets_box(ray_, grid_, node.box, te, tx)) {
+            if (!meets(node.box, te, tx)) {
                 last_done_ = n;
                 continue;
             }
@@ -135,6 +145,20 @@ public:
     }
 
 private:
+    // ray_meets_box with the ray's flat axes and their elements found once.
+    bool meets(const Box& b, double& te, double& tx) const {
+        te = ray_.t_min;
+        tx = ray_.t_max;
+        for (int a = 0; a < 3; ++a) {
+            if (flat_[a]) {
+                if (!(element_[a] >= double(b.lo[a]) && element_[a] < double(b.hi[a]))) return false;
+            } else {
+                clip_to_slab(double(b.lo[a]), double(b.hi[a]), ray_.o[a], ray_.inv_d[a], ray_.pad, te, tx);
+            }
+        }
+        return te <= tx;
+    }
+
     std::int32_t near_child(const Node& node) const { return ray_.d[node.axis] < 0 ? node.child[1] : node.child[0]; }
 
     // A ring buffer: pushing onto a full stack overwrites the oldest entry.
@@ -176,7 +200,8 @@ private:
 
     const Node* nodes_;
     TraversalRay ray_;
-    std::int64_t grid_[3] = {0, 0, 0};
+    bool flat_[3] = {false, false, false};  // direction 0 on this axis
+    double element_[3] = {0, 0, 0};         // the ray's grid element there
     std::int32_t stack_[kStackSize] = {};
     int top_ = 0, size_ = 0;
     bool dropped_ = false;

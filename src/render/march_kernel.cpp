@@ -228,7 +228,7 @@ HWY_INLINE hn::Mask<DF> visible(const detail::Classification& t, VF v) {
 
 // The occupancy bit of each lane's cell: its 4^3 block at distance 0 (so its
 // 32x4x4 bit block is non-zero and its line valid), and the cell's bit.
-HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz) {
+HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz, VI& dist_out) {
     const DI di;
     const DU du;
     const auto& n = c.blocks->dims();
@@ -236,6 +236,7 @@ HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz) {
     const VI block = hn::Add(hn::ShiftRight<2>(cx), hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, n[1]))), hn::Set(di, n[0])));
     const auto* dist = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(c.blocks->data()));
     const VI d = hn::And(hn::GatherOffset(di, dist, block), hn::Set(di, 0xFF));
+    dist_out = d;
     const VI line = hn::Add(hn::ShiftRight<5>(cx),
                             hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, std::int32_t(c.bits.blocks[1])))),
                                     hn::Set(di, std::int32_t(c.bits.blocks[0]))));
@@ -332,10 +333,18 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         MI mask = hn::FirstN(di, n);
         mask = hn::And(mask, hn::And(hn::AndNot(cx < lo0, cx < hi0), hn::AndNot(cy < lo1, cy < hi1)));
         mask = hn::And(mask, hn::AndNot(cz < lo2, cz < hi2));
-        if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz));
+        VI dist = zero;
+        if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz, dist));
         acc.steps += std::int64_t(n);
         const bool empty = hn::AllFalse(di, mask);
-        probe = s.leaps && empty;
+        if (empty && s.leaps) {
+            // A leap pays where the vector's last sample is at least 2 blocks
+            // from occupied ones (nearer, it would pass one block at most).
+            hn::Store(dist, di, used);
+            probe = used[n - 1] >= 2;
+        } else {
+            probe = false;
+        }
         if (empty) {
             k += std::int64_t(n);
             continue;

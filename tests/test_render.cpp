@@ -167,14 +167,21 @@ TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
 }
 
 TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
-    const Volume v = procedural::random({23, 19, 17}, ScalarType::Float32, 0.2, -5, 5, 0, 3, 0.02);
-    const auto tfs = test_tfs(-5, 5);
-    RenderOptions opt;
-    opt.width = 33;
-    opt.height = 27;
-    for (std::size_t t = 0; t < tfs.size(); ++t)
-        for (const auto& [name, cam] : test_cameras())
-            expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}), describe(name, t, opt));
+    // float64 and int32 values are rounded to float for sampling: those
+    // volumes gate every sample by the occupancy bits in every mode.
+    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
+        const bool ints = type == ScalarType::Int32;
+        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
+                                            ints ? 0.0 : 0.02);
+        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
+        RenderOptions opt;
+        opt.width = 33;
+        opt.height = 27;
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras())
+                expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}),
+                                 std::string(scalar_name(type)) + ", " + describe(name, t, opt));
+    }
 }
 
 TEST(Render, IdenticalImagesOnRealVolumes) {

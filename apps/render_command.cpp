@@ -1,5 +1,5 @@
 // `kdskip render`: a ray-cast PNG of a volume under a TF, with none / kdtree
-// / grid empty-space skipping (identical images, different speeds).
+// / grid / hybrid empty-space skipping (identical images, different speeds).
 #include <CLI/CLI.hpp>
 #include <charconv>
 #include <cstdio>
@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "kdskip/render.hpp"
 #include "util/png.hpp"
+#include "util/simd.hpp"
 #include "util/report.hpp"
 
 namespace kdskip::cli {
@@ -41,20 +42,24 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
     ortho->excludes(fov);
     r->add_option("--step", o.step, "sample spacing in voxels")->capture_default_str();
     r->add_flag("--shading", o.shading, "Blinn-Phong shading with central-difference gradients");
-    r->add_option("--skip", o.skip, "empty-space skipping: none, kdtree, grid")->capture_default_str();
-    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree: " + builder_list())->capture_default_str();
-    r->add_option("--dl", o.tree.dl, "kdtree (cell mode): candidate plane spacing")->capture_default_str();
+    r->add_option("--skip", o.skip,
+                  "empty-space skipping: none, kdtree, grid, hybrid (the tree, and inside its leaves per-cell bits "
+                  "and a 4^3-block distance map)")
+        ->capture_default_str();
+    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree (hybrid needs fast): " + builder_list())
+        ->capture_default_str();
+    r->add_option("--dl", o.tree.dl, "tree (cell mode): candidate plane spacing")->capture_default_str();
     r->add_option("--leaf-div", o.tree.leaf_div,
-                  "kdtree (cell mode): leaf divisor Dleaf (finer than build's " +
+                  "tree (cell mode): leaf divisor Dleaf (finer than build's " +
                       std::to_string(TreeParams{}.leaf_div) + ": skips more)")
         ->capture_default_str();
-    r->add_option("--gain-div", o.tree.gain_div, "kdtree (cell mode): gain divisor Dgain")->capture_default_str();
+    r->add_option("--gain-div", o.tree.gain_div, "tree (cell mode): gain divisor Dgain")->capture_default_str();
     r->add_option("--threads", o.threads, "threads (default: all cores)");
     r->add_option("--repeat", o.repeat, "render N frames, report the median frame time")->capture_default_str();
     r->add_flag("--draw-boxes", o.draw_boxes, "draw the leaf boxes (kdtree) or visible macrocells (grid) over the image");
     r->add_flag("--transparent", o.transparent, "transparent background (default: black)");
     r->add_flag("--force", o.force, "overwrite --out if it exists");
-    r->add_flag("--json", o.json, "print one JSON object");
+    r->add_flag("--json", o.json, "print one JSON object (with samples_occupied: one more, untimed frame counts them)");
 }
 
 namespace {
@@ -113,8 +118,8 @@ int run_render(const RenderOptions& o) {
     ro.transparent = o.transparent;
     check_render_input(camera, ro);
     const auto skip = parse_skip(o.skip);
-    if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree or grid)");
-    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree or --skip grid");
+    if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree, grid or hybrid)");
+    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
     const int threads = resolve_threads(o.threads);
@@ -134,6 +139,13 @@ int run_render(const RenderOptions& o) {
         frame_ms.push_back(stats.ms);
     }
     const double median_ms = report::median(frame_ms);
+    if (o.json) {  // the occupied samples, counted in one more frame (untimed)
+        kdskip::RenderOptions counting = ro;
+        counting.count_occupied = true;
+        RenderStats counted;
+        renderer.render(camera, counting, &counted);
+        stats.samples_occupied = counted.samples_occupied;
+    }
     if (o.draw_boxes) renderer.draw_boxes(image, camera);
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
 
@@ -151,15 +163,18 @@ int run_render(const RenderOptions& o) {
         out[field::threads] = threads;
         out[field::repeat] = o.repeat;
         out[field::out] = o.out;
+        out[field::simd_target] = simd::target_name();
+        out[field::frames_ms] = frame_ms;
         std::cout << out.dump() << '\n';
         return 0;
     }
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
                 std::string(skip_name(*skip)).c_str(), (long long)renderer.boxes(),
                 *skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
-    std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples\n", median_ms,
-                o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer.build_ms(), renderer.prepare_ms(),
-                (long long)stats.rays, (long long)stats.samples);
+    std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples (%.0f M/s), %lld steps\n",
+                median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer.build_ms(),
+                renderer.prepare_ms(), (long long)stats.rays, (long long)stats.samples,
+                median_ms > 0 ? double(stats.samples) / (median_ms * 1e3) : 0.0, (long long)stats.steps);
     return 0;
 }
 

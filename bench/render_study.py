@@ -41,12 +41,12 @@ MODES = ["none", "kdtree", "grid", "hybrid"]
 DEFAULT_MODE = "hybrid"
 FALLBACK_DEFAULT = "kdtree"
 # Fields of `kdskip render --json`.
-TIME_FIELD = "time_ms"             # median frame ms
+TIME_FIELD = "frame_ms"            # median frame ms
 FRAMES_FIELD = "frames_ms"         # every frame's ms, if given: warm-up frames dropped exactly
 SAMPLES_FIELD = "samples"          # samples interpolated and classified
 OCCUPIED_FIELD = "samples_occupied"  # lattice samples whose cell is occupied (lossless lower bound)
 STEPS_FIELD = "steps"              # traversal steps, if given
-EXTRA_FIELDS = ["build_ms", "prepare_ms", "rays", "leaves"]  # kept in results.json / .csv
+EXTRA_FIELDS = ["build_ms", "prepare_ms", "rays", "boxes"]  # kept in results.json / .csv
 # Frames: like the peer script (two untimed frames, then FRAMES timed ones).
 WARMUP = 2
 FRAMES = 5

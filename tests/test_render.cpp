@@ -1,10 +1,12 @@
-// The ray caster: lossless skipping (none, kdtree and grid give identical
+// The ray caster: lossless skipping (none, kdtree, grid and hybrid give identical
 // images, byte for byte, on procedural and real volumes, many TFs and
 // cameras), fewer samples with skipping, PNG files, and the render CLI.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "kdskip/io.hpp"
@@ -18,6 +20,8 @@ namespace {
 
 using testing::run_cli;
 
+constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
+
 struct Frame {
     Image image;
     RenderStats stats;
@@ -27,29 +31,36 @@ struct Frame {
 std::vector<Frame> render_all(const Volume& v, const TransferFunction& tf, const Camera& cam,
                               const RenderOptions& opt, const TreeParams& params = {}) {
     std::vector<Frame> out;
-    for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid}) {
+    for (Skip s : kModes) {
         Renderer r(v, s, 2);
         r.set_transfer_function(tf, params);
         Frame f;
-        f.image = r.render(cam, opt, &f.stats);
+        RenderOptions counted = opt;
+        counted.count_occupied = true;
+        f.image = r.render(cam, counted, &f.stats);
         out.push_back(std::move(f));
     }
     return out;
 }
 
-// Counts differing pixels (for the message) and checks byte equality.
+// Counts differing pixels (for the message) and checks byte equality; every
+// mode sees the same occupied samples, and hybrid takes exactly those.
 void expect_identical(const std::vector<Frame>& f, const std::string& what) {
-    ASSERT_EQ(f.size(), 3u);
+    ASSERT_EQ(f.size(), std::size(kModes));
     for (std::size_t m = 1; m < f.size(); ++m) {
         ASSERT_EQ(f[m].image.rgba.size(), f[0].image.rgba.size());
         std::size_t diff = 0;
         for (std::size_t i = 0; i < f[0].image.rgba.size(); i += 4)
             diff += !std::equal(&f[0].image.rgba[i], &f[0].image.rgba[i] + 4, &f[m].image.rgba[i]);
-        EXPECT_EQ(diff, 0u) << what << ": " << skip_name(m == 1 ? Skip::KdTree : Skip::Grid)
-                            << " differs from none in " << diff << " pixels";
+        EXPECT_EQ(diff, 0u) << what << ": " << skip_name(kModes[m]) << " differs from none in " << diff
+                            << " pixels";
         EXPECT_EQ(f[m].stats.rays, f[0].stats.rays) << what;
         EXPECT_LE(f[m].stats.samples, f[0].stats.samples) << what;
+        EXPECT_EQ(f[m].stats.samples_occupied, f[0].stats.samples_occupied) << what << ": " << skip_name(kModes[m]);
+        EXPECT_GE(f[m].stats.samples, f[m].stats.samples_occupied) << what << ": " << skip_name(kModes[m]);
     }
+    EXPECT_EQ(f[3].stats.samples, f[3].stats.samples_occupied) << what << ": hybrid";
+    EXPECT_GE(f[0].stats.steps, f[0].stats.samples) << what;
 }
 
 bool any_visible_pixel(const Image& img) {
@@ -156,14 +167,21 @@ TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
 }
 
 TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
-    const Volume v = procedural::random({23, 19, 17}, ScalarType::Float32, 0.2, -5, 5, 0, 3, 0.02);
-    const auto tfs = test_tfs(-5, 5);
-    RenderOptions opt;
-    opt.width = 33;
-    opt.height = 27;
-    for (std::size_t t = 0; t < tfs.size(); ++t)
-        for (const auto& [name, cam] : test_cameras())
-            expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}), describe(name, t, opt));
+    // float64 and int32 values are rounded to float for sampling: those
+    // volumes gate every sample by the occupancy bits in every mode.
+    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
+        const bool ints = type == ScalarType::Int32;
+        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
+                                            ints ? 0.0 : 0.02);
+        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
+        RenderOptions opt;
+        opt.width = 33;
+        opt.height = 27;
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras())
+                expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}),
+                                 std::string(scalar_name(type)) + ", " + describe(name, t, opt));
+    }
 }
 
 TEST(Render, IdenticalImagesOnRealVolumes) {
@@ -206,6 +224,9 @@ TEST(Render, SkippingTakesFewerSamples) {
     EXPECT_GT(f[0].stats.rays, 1000);
     EXPECT_LT(f[1].stats.samples * 4, f[0].stats.samples) << "kdtree";
     EXPECT_LT(f[2].stats.samples * 4, f[0].stats.samples) << "grid";
+    EXPECT_LE(f[3].stats.samples, f[1].stats.samples) << "hybrid";
+    EXPECT_LE(f[3].stats.samples, f[2].stats.samples) << "hybrid";
+    EXPECT_LT(f[3].stats.steps * 4, f[0].stats.steps) << "hybrid";
 }
 
 TEST(Render, EmptyTfGivesBackgroundAndNoSamplesWithSkipping) {
@@ -220,6 +241,8 @@ TEST(Render, EmptyTfGivesBackgroundAndNoSamplesWithSkipping) {
     }
     EXPECT_EQ(f[1].stats.samples, 0);
     EXPECT_EQ(f[2].stats.samples, 0);
+    EXPECT_EQ(f[3].stats.samples, 0);
+    EXPECT_EQ(f[0].stats.samples_occupied, 0);
 }
 
 TEST(Render, RejectsBadInput) {
@@ -276,7 +299,12 @@ TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(r.err, "");
     const auto j = nlohmann::json::parse(r.out);
-    for (const char* key : {"frame_ms", "build_ms", "samples", "rays", "boxes"}) EXPECT_TRUE(j[key].is_number()) << key;
+    for (const char* key : {"frame_ms", "build_ms", "samples", "samples_occupied", "steps", "msamples_per_s",
+                            "samples_per_occupied", "rays", "boxes"})
+        EXPECT_TRUE(j[key].is_number()) << key;
+    EXPECT_GE(j["samples"].get<std::int64_t>(), j["samples_occupied"].get<std::int64_t>());
+    EXPECT_GE(j["steps"].get<std::int64_t>(), j["samples"].get<std::int64_t>());
+    EXPECT_TRUE(j["frames_ms"].is_array());
     EXPECT_EQ(j["skip"], "grid");
     const Volume v = load_volume(volume_);
     Renderer lib(v, Skip::None, 1);
@@ -303,6 +331,45 @@ TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("leaves"), std::string::npos) << r.out;
     EXPECT_TRUE(std::filesystem::exists(boxed));
+}
+
+// Highway picks the SIMD target once per process, so the portable baseline
+// runs in a CLI subprocess with KDSKIP_SIMD=baseline: its images equal, byte
+// for byte, those of the best target this CPU has, in every mode, with a
+// semi-transparent colour TF, shading, and a float volume with NaNs.
+TEST_F(RenderFiles, BaselineSimdGivesTheSameImages) {
+    const std::string tf = write("tf.json", R"([{"Name":"c","Points":[20,0,0.5,0,90,0.3,0.5,0,255,0.7,0.5,0],
+        "RGBPoints":[0,0.2,0.3,0.9,128,1,0.5,0.2,255,1,1,0.8]}])");
+    const auto floats = dir_ / "noise_23x19x17_float32.raw";
+    save_raw(procedural::random({23, 19, 17}, ScalarType::Float32, 0.3, 0, 255, 0, 4, 0.02), floats);
+    struct Case {
+        std::string volume, extra;
+    };
+    const std::vector<Case> cases = {{volume_, " --tf " + tf + " --shading"},
+                                     {volume_, " --alpha-range 60:255 --camera 0,0 --ortho"},
+                                     {floats.string(), " --tf " + tf}};
+    std::set<std::string> targets;
+    int n = 0;
+    for (const auto& c : cases)
+        for (const char* skip : {"none", "kdtree", "grid", "hybrid"}) {
+            std::vector<std::uint8_t> images[2];
+            for (int baseline = 0; baseline < 2; ++baseline) {
+                const std::string out = (dir_ / ("simd" + std::to_string(n++) + ".png")).string();
+                if (baseline) ::setenv("KDSKIP_SIMD", "baseline", 1);
+                const auto r = run_cli("render " + c.volume + c.extra + " --size 37x29 --json --skip " + skip +
+                                       " --out " + out);
+                ::unsetenv("KDSKIP_SIMD");
+                ASSERT_EQ(r.status, 0) << r.err;
+                targets.insert(nlohmann::json::parse(r.out)["simd_target"].get<std::string>());
+                images[baseline] = png::read_png(out).rgba;
+            }
+            EXPECT_EQ(images[0], images[1]) << c.volume << c.extra << ", skip " << skip;
+        }
+    // Both targets ran (one name if this CPU has nothing beyond the baseline).
+    EXPECT_GE(targets.size(), 1u);
+    std::printf("SIMD targets compared: %zu (", targets.size());
+    for (const auto& t : targets) std::printf(" %s", t.c_str());
+    std::printf(" )\n");
 }
 
 TEST_F(RenderFiles, CliBadInputGivesOneLineAndStatusTwo) {

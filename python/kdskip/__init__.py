@@ -49,10 +49,12 @@ __all__ = [
     "BUILDERS",
     "DEFAULTS",
     "DEFAULT_BUILDER",
+    "DEFAULT_SKIP",
     "DTYPES",
     "HAVE_RENDER",
     "NODE_DTYPE",
     "NODE_RECORD_DTYPE",
+    "RENDER_TREE_PARAMS",
     "Builder",
     "Renderer",
     "TransferFunction",
@@ -527,6 +529,9 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
 
 #: Whether this build of kdskip includes the ray caster (kdskip.render).
 HAVE_RENDER: bool = hasattr(_kdskip, "Renderer")
+#: The default skip mode and the tree parameters for rendering (the CLI's).
+DEFAULT_SKIP: Optional[str] = _RENDER.get("skip")  # DEFAULTS["render"]["skip"]
+RENDER_TREE_PARAMS: Dict[str, int] = {k: _RENDER[k] for k in ("dl", "leaf_div", "gain_div") if k in _RENDER}
 
 
 def _camera(camera: Any) -> Tuple[float, float, Optional[float]]:
@@ -543,8 +548,10 @@ class Renderer:
     """A CPU ray caster (emission-absorption, trilinear, post-classified) with
     lossless empty-space skipping, prepared once for one volume.
 
-    ``skip`` is ``"kdtree"`` (a cell-mode k-d tree, rebuilt per TF),
-    ``"grid"`` (macrocells) or ``"none"``; all three give the same image.
+    ``skip`` is ``"hybrid"`` (the default, :data:`DEFAULT_SKIP`: a cell-mode
+    k-d tree rebuilt per TF, and inside its leaves per-cell occupancy bits and
+    leaps over empty 4x4x4-cell blocks), ``"kdtree"`` (the tree alone),
+    ``"grid"`` (macrocells) or ``"none"``; all give the same image.
     `spacing` is ``(sx, sy, sz)``. The volume is viewed without copying as in
     :class:`Builder`.
     """
@@ -558,36 +565,41 @@ class Renderer:
         if len(sp) != 3:
             raise ValueError(f"spacing must be (sx, sy, sz), got {spacing!r}")
         threads = _kdskip.default_threads() if threads is None else _int_arg("threads", threads)
-        self._native = _kdskip.Renderer(array, sp, skip, threads, DEFAULT_BUILDER if builder is None else builder)
+        self._native = _kdskip.Renderer(array, sp, DEFAULT_SKIP if skip is None else skip, threads,
+                                        DEFAULT_BUILDER if builder is None else builder)
         self.stats: Dict[str, Any] = {}
         self.tf: Optional[TransferFunction] = None
 
     def set_transfer_function(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
-                              gain_div: int = _RENDER.get("gain_div")) -> None:
+                              dl: Optional[int] = None, leaf_div: Optional[int] = None,
+                              gain_div: Optional[int] = None) -> None:
         """Set the TF (exactly one of `tf` and `alpha_range`, as in
         :func:`build`): rebuilds the k-d tree (cell mode; its parameters
-        default to ``DEFAULTS["render"]``, as ``kdskip render``'s) or the
-        macrocells' visibility."""
+        default to ``DEFAULTS["render"]``, as ``kdskip render``'s), the
+        hybrid mode's block distances, or the macrocells' visibility."""
         t = transfer_function(tf, alpha_range)
-        self._native.set_transfer_function(t, _int_arg("dl", dl), _int_arg("leaf_div", leaf_div),
-                                           _int_arg("gain_div", gain_div))
+        p = {k: RENDER_TREE_PARAMS[k] if v is None else _int_arg(k, v)
+             for k, v in (("dl", dl), ("leaf_div", leaf_div), ("gain_div", gain_div))}
+        self._native.set_transfer_function(t, p["dl"], p["leaf_div"], p["gain_div"])
         self.tf = t
 
     def render(self, size: Sequence[int] = _RENDER.get("size"), camera: Sequence[float] = _RENDER.get("camera"),
                fov: float = _RENDER.get("fov"), ortho: bool = _RENDER.get("ortho"), step: float = _RENDER.get("step"),
                shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
-               draw_boxes: bool = False) -> np.ndarray:
+               draw_boxes: bool = False, count_occupied: bool = False) -> np.ndarray:
         """One frame as an ``(H, W, 4)`` uint8 RGBA array (rows top to bottom).
 
         `size` is ``(width, height)``; `camera` ``(azimuth, elevation[,
         distance])`` in degrees and bounding-sphere radii (up is +z). The
-        frame's ``frame_ms``, ``rays`` and ``samples`` go to :attr:`stats`.
+        frame's ``frame_ms``, ``rays``, ``samples``, ``steps`` and
+        ``samples_occupied`` (-1 unless `count_occupied`: an extra counting
+        pass) go to :attr:`stats`, as ``kdskip render --json`` names them.
         """
         w, h = (_int_arg("size", v) for v in size)
         az, el, dist = _camera(camera)
         image, self.stats = self._native.render(w, h, az, el, dist, float(fov), bool(ortho), float(step),
-                                                bool(shading), bool(transparent), bool(draw_boxes))
+                                                bool(shading), bool(transparent), bool(draw_boxes),
+                                                bool(count_occupied))
         return image
 
     @property
@@ -609,7 +621,7 @@ class Renderer:
 
     @property
     def boxes(self) -> int:
-        """Leaves of the tree (kdtree), visible macrocells (grid), 0 (none)."""
+        """Leaves of the tree (kdtree, hybrid), visible macrocells (grid), 0 (none)."""
         return self._native.boxes
 
     @property
@@ -623,8 +635,8 @@ def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] =
            fov: float = _RENDER.get("fov"), ortho: bool = _RENDER.get("ortho"), step: float = _RENDER.get("step"),
            shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
            draw_boxes: bool = False, builder: Optional[str] = None, threads: Optional[int] = None,
-           dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
-           gain_div: int = _RENDER.get("gain_div")) -> np.ndarray:
+           dl: Optional[int] = None, leaf_div: Optional[int] = None,
+           gain_div: Optional[int] = None) -> np.ndarray:
     """Ray-cast `volume` under a TF: an ``(H, W, 4)`` uint8 RGBA image, as
     ``kdskip render`` writes it for the same arguments (same defaults:
     ``DEFAULTS["render"]``).

@@ -5,9 +5,9 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BUILDERS", "DEFAULTS", "DEFAULT_BUILDER", "DTYPES", "HAVE_RENDER", "NODE_DTYPE", "NODE_RECORD_DTYPE",
-           "Builder", "Renderer", "TransferFunction", "Tree", "UnsupportedError", "build", "load", "load_tree", "render",
-           "transfer_function"]
+__all__ = ["BUILDERS", "DEFAULTS", "DEFAULT_BUILDER", "DEFAULT_SKIP", "DTYPES", "HAVE_RENDER", "NODE_DTYPE",
+           "NODE_RECORD_DTYPE", "RENDER_TREE_PARAMS", "Builder", "Renderer", "TransferFunction", "Tree",
+           "UnsupportedError", "build", "load", "load_tree", "render", "transfer_function"]
 __version__: str
 BUILDERS: Tuple[str, ...]
 DEFAULT_BUILDER: str
@@ -16,6 +16,8 @@ DTYPES: Tuple[np.dtype[Any], ...]
 NODE_DTYPE: np.dtype[np.void]
 NODE_RECORD_DTYPE: np.dtype[np.void]
 HAVE_RENDER: bool
+DEFAULT_SKIP: str
+RENDER_TREE_PARAMS: Dict[str, int]
 
 class UnsupportedError(ValueError, NotImplementedError):
     """Valid input that kdskip does not handle (a file type, encoding or version)."""
@@ -131,10 +133,12 @@ class Renderer:
                  skip: str = ..., builder: Optional[str] = None,
                  threads: Optional[int] = None) -> None: ...
     def set_transfer_function(self, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: int = ..., leaf_div: int = ..., gain_div: int = ...) -> None: ...
+                              dl: Optional[int] = None, leaf_div: Optional[int] = None,
+                              gain_div: Optional[int] = None) -> None: ...
     def render(self, size: Sequence[int] = ..., camera: Sequence[float] = ...,
                fov: float = ..., ortho: bool = ..., step: float = ..., shading: bool = ...,
-               transparent: bool = ..., draw_boxes: bool = False) -> npt.NDArray[np.uint8]: ...
+               transparent: bool = ..., draw_boxes: bool = False,
+               count_occupied: bool = False) -> npt.NDArray[np.uint8]: ...
     @property
     def skip(self) -> str: ...
     @property
@@ -153,5 +157,5 @@ def render(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Opt
            skip: str = ..., spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = ...,
            ortho: bool = ..., step: float = ..., shading: bool = ..., transparent: bool = ...,
            draw_boxes: bool = False, builder: Optional[str] = None,
-           threads: Optional[int] = None, dl: int = ..., leaf_div: int = ...,
-           gain_div: int = ...) -> npt.NDArray[np.uint8]: ...
+           threads: Optional[int] = None, dl: Optional[int] = None, leaf_div: Optional[int] = None,
+           gain_div: Optional[int] = None) -> npt.NDArray[np.uint8]: ...

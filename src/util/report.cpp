@@ -94,7 +94,18 @@ nlohmann::json machine_json() {
 }
 
 nlohmann::json render_stats_json(const RenderStats& stats) {
-    return {{field::frame_ms, stats.ms}, {field::rays, stats.rays}, {field::samples, stats.samples}};
+    nlohmann::json out = {{field::frame_ms, stats.ms},
+                          {field::rays, stats.rays},
+                          {field::samples, stats.samples},
+                          {field::steps, stats.steps},
+                          {field::samples_occupied, stats.samples_occupied},
+                          {field::msamples_per_s, stats.ms > 0 ? double(stats.samples) / (stats.ms * 1e3) : 0.0}};
+    out[field::samples_per_occupied] = nullptr;
+    if (stats.samples_occupied > 0)
+        out[field::samples_per_occupied] = double(stats.samples) / double(stats.samples_occupied);
+    else if (stats.samples_occupied == 0)
+        out[field::samples_per_occupied] = 1.0;  // nothing to take, and nothing taken (skipping is lossless)
+    return out;
 }
 
 double median(std::vector<double> v) {

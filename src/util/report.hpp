@@ -64,9 +64,14 @@ inline constexpr const char* version = "version";  // of kdskip
 inline constexpr const char* results = "results";
 inline constexpr const char* builders_agree = "builders_agree";
 // a rendered frame, and the renderer
-inline constexpr const char* frame_ms = "frame_ms";
+inline constexpr const char* frame_ms = "frame_ms";    // the median frame
+inline constexpr const char* frames_ms = "frames_ms";  // every timed frame
 inline constexpr const char* rays = "rays";
-inline constexpr const char* samples = "samples";
+inline constexpr const char* samples = "samples";                // interpolated and classified
+inline constexpr const char* steps = "steps";                    // lattice positions visited
+inline constexpr const char* samples_occupied = "samples_occupied";  // the lossless lower bound (-1: not counted)
+inline constexpr const char* samples_per_occupied = "samples_per_occupied";
+inline constexpr const char* msamples_per_s = "msamples_per_s";
 inline constexpr const char* skip = "skip";
 inline constexpr const char* boxes = "boxes";  // leaves (kdtree) or visible macrocells (grid)
 inline constexpr const char* build_ms = "build_ms";
@@ -103,7 +108,8 @@ void add_memory(nlohmann::json& out, std::size_t aux_bytes);
 // date (UTC) and kdskip's version.
 nlohmann::json machine_json();
 
-// A frame: frame_ms, rays, samples.
+// A frame: frame_ms, rays, samples, steps, samples_occupied, their ratio
+// (null unless counted) and M samples/s.
 nlohmann::json render_stats_json(const RenderStats& stats);
 
 double median(std::vector<double> v);

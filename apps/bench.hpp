@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The pieces of `kdskip bench`: one result type (serialised once, here), the
 // study a set of results makes, and its reports (apps/bench_report.cpp). The

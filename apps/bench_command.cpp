@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `kdskip bench`: the paper's study (Zellmann et al. 2018, Table 1 and
 // Figures 5-8) on any volumes, TFs and builders.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The reports of `kdskip bench`: the paper's Table 1 as Markdown with computed
 // summary sentences, a CSV of every result, PNG charts of the phases (its
 // Figures 5-8) and the text table of the terminal. All are made from results

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The JSON of `kdskip bench` results (apps/bench.hpp), written by a run and
 // read back by --merge: one serialiser, field names from report::field.
 #include <fstream>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `kdskip chart SPEC.json --out PNG`: a stacked-bar chart from a JSON
 // description, for scripts that make their own reports (bench/fast_targets.sh).
 #include <cmath>

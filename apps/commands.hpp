@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The kdskip subcommands. Each returns the process exit status; problems with
 // the user's input are thrown as kdskip::Error and printed by main().

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // kdskip: k-d trees for empty-space skipping in direct volume rendering.
 #include <CLI/CLI.hpp>
 #include <cstdio>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `kdskip render`: a ray-cast PNG of a volume under a TF, with none / kdtree
 // / grid / hybrid empty-space skipping (identical images, different speeds).
 #include <CLI/CLI.hpp>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `kdskip resample IN OUT --dims X,Y,Z`: trilinear resampling to new dims, for
 // the synthetic large volumes of the benchmarks.
 #include <cstdio>

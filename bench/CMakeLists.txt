@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Google Benchmark micro-benchmarks of the inner kernels (build/bench/kdskip_micro).
 find_package(benchmark REQUIRED)
 add_executable(kdskip_micro micro.cpp)

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # Issue 3's targets, side by side in one run: ser, par and fast on every real
 # volume of ../shared/data (median of --repeat 51 rebuilds after prepare, all
 # cores), plus the synthetic 1024^3 bonsai with the read-pass floor. Writes

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Micro-benchmarks of the paper's inner kernels, on procedural volumes:
 //   classify a row, build a 16-bit SVT of one 32^3 brick, a tight-box query
 //   (Vidal's shrinking over a full SVT), the split sweep of a whole tree; and

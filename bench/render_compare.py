@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """Side-by-side render timings of two kdskip binaries (e.g. main's and a
 branch's), interleaved in one run so that machine load hits both alike:
 for each volume and box TF (grey ramp, as ../shared/peers/vtk/matrix.sh

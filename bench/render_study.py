@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: Apache-2.0
 """The render benchmark of issue 11: VTK's CPU ray caster against `kdskip render`.
 
 For every row (volume, transfer function, image size) it renders, side by side

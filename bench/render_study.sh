@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # The render benchmark of issue 11 (`make bench-render`): VTK's CPU ray caster
 # (vtkFixedPointVolumeRayCastMapper, ../shared/peers/vtk) and `kdskip render`
 # with every skip mode, side by side in one run, on the rows of

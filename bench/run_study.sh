@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # The paper-style study (`make bench`): every builder on the data sets and TFs
 # of bench/tfs/study.tsv, then docs/benchmarks.md with its table and charts
 # (docs/images/bench/) and the Google Benchmark micro-benchmarks.

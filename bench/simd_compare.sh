@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # A build with runtime SIMD dispatch against a reference binary (e.g. one
 # built with -march=x86-64-v3), side by side on the same volumes:
 #  - instructions of 5 fast rebuilds (callgrind, one thread, only inside

@@ -11,6 +11,7 @@
 #include <kdskip/io.hpp>
 #include <kdskip/procedural.hpp>
 #include <kdskip/transfer_function.hpp>
+#include <kdskip/traversal.hpp>
 #include <kdskip/tree.hpp>
 
 #include <algorithm>
@@ -24,60 +25,14 @@
 
 namespace {
 
-// A ray in grid coordinates: cell (x, y, z) of a cell-mode tree spans
-// [x, x + 1] x [y, y + 1] x [z, z + 1] in voxel index space.
-struct Ray {
-    std::array<double, 3> origin;
-    std::array<double, 3> dir;
-};
-
-// Where a leaf starts and ends along the ray, in units of ray.dir.
-struct LeafInterval {
-    std::int32_t node;
-    double t0, t1;
-};
-
-// The parameters [t0, t1] (t >= 0) at which the ray is inside the box, or
-// false if it misses it (slab test).
-bool clip(const kdskip::Box& box, const Ray& ray, double& t0, double& t1) {
-    t0 = 0;
-    t1 = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < 3; ++a) {
-        if (ray.dir[a] == 0) {
-            if (ray.origin[a] < box.lo[a] || ray.origin[a] > box.hi[a]) return false;
-            continue;
-        }
-        double near = (box.lo[a] - ray.origin[a]) / ray.dir[a];
-        double far = (box.hi[a] - ray.origin[a]) / ray.dir[a];
-        if (near > far) std::swap(near, far);
-        t0 = std::max(t0, near);
-        t1 = std::min(t1, far);
-    }
-    return t0 <= t1;
-}
-
-// The leaves the ray meets, front to back. Nodes are in pre-order with
-// explicit child indices; a node's lower child lies below its split plane
-// and its upper child above, so along the ray the child on the side the ray
-// comes from is met first: visit it first, the other after.
-std::vector<LeafInterval> leaves_along(const kdskip::Tree& tree, const Ray& ray) {
-    std::vector<LeafInterval> out;
-    if (tree.empty()) return out;
-    std::vector<std::int32_t> stack{0};
-    while (!stack.empty()) {
-        const std::int32_t index = stack.back();
-        stack.pop_back();
-        const kdskip::Node& node = tree.nodes[static_cast<std::size_t>(index)];
-        double t0, t1;
-        if (!clip(node.box, ray, t0, t1)) continue;
-        if (node.is_leaf()) {
-            out.push_back({index, t0, t1});
-            continue;
-        }
-        const int near = ray.dir[static_cast<std::size_t>(node.axis)] < 0 ? 1 : 0;
-        if (node.child[1 - near] >= 0) stack.push_back(node.child[1 - near]);  // popped after the near one
-        if (node.child[near] >= 0) stack.push_back(node.child[near]);
-    }
+// The leaves the ray meets, front to back, with the parameter interval the
+// ray spends in each: kdskip's public traversal (allocation-free, a fixed
+// stack; the same walk a GPU shader does).
+std::vector<kdskip::LeafInterval> leaves_along(const kdskip::Tree& tree, const kdskip::TraversalRay& ray) {
+    std::vector<kdskip::LeafInterval> out;
+    kdskip::LeafIterator it(tree.nodes.data(), static_cast<std::int32_t>(tree.nodes.size()), tree.grid_dims, ray);
+    kdskip::LeafInterval leaf;
+    while (it.next(leaf)) out.push_back(leaf);
     return out;
 }
 
@@ -109,16 +64,18 @@ int run(int argc, char** argv) {
                 static_cast<long long>(tree.occupied), tree.nodes.size(), tree.leaves.size(),
                 builder->last_times().total);
 
-    // From outside one corner, aimed a little off the grid's centre.
-    Ray ray;
-    for (int a = 0; a < 3; ++a) {
-        const double centre = 0.5 * static_cast<double>(g[static_cast<std::size_t>(a)]);
-        ray.origin[static_cast<std::size_t>(a)] = -0.25 * centre * (a + 1);
-        ray.dir[static_cast<std::size_t>(a)] = centre * (1.0 + 0.05 * a) - ray.origin[static_cast<std::size_t>(a)];
+    // From outside one corner, aimed a little off the grid's centre (grid
+    // coordinates: cell (x, y, z) spans [x, x + 1] x [y, y + 1] x [z, z + 1]).
+    std::array<double, 3> origin{}, dir{};
+    for (std::size_t a = 0; a < 3; ++a) {
+        const double centre = 0.5 * static_cast<double>(g[a]);
+        origin[a] = -0.25 * centre * static_cast<double>(a + 1);
+        dir[a] = centre * (1.0 + 0.05 * static_cast<double>(a)) - origin[a];
     }
+    const kdskip::TraversalRay ray = kdskip::make_traversal_ray(origin, dir, 0.0, std::numeric_limits<double>::infinity());
     const auto hits = leaves_along(tree, ray);
     double inside = 0;
-    for (const auto& h : hits) inside += h.t1 - h.t0;
+    for (const auto& h : hits) inside += h.t_exit - h.t_enter;
     std::printf("a ray (t = 0 outside a corner, 1 near the centre) meets %zu leaves, inside them for a total t of %.3f:\n",
                 hits.size(), inside);
     for (std::size_t i = 0; i < hits.size(); ++i) {
@@ -126,18 +83,19 @@ int run(int argc, char** argv) {
             std::printf("  ... %zu more\n", hits.size() - i);
             break;
         }
-        std::printf("  t %.4f .. %.4f  leaf %s\n", hits[i].t0, hits[i].t1,
+        std::printf("  t %.4f .. %.4f  leaf %s\n", hits[i].t_enter, hits[i].t_exit,
                     box_text(tree.nodes[static_cast<std::size_t>(hits[i].node)].box).c_str());
     }
 
-    // The walk must give every leaf the ray meets, in order along the ray.
+    // The walk must give every leaf the ray meets (tested box by box), in
+    // order along the ray.
     std::size_t met = 0;
     for (const kdskip::Box& leaf : tree.leaves) {
-        double t0, t1;
-        met += clip(leaf, ray, t0, t1);
+        double t_enter, t_exit;
+        met += kdskip::ray_meets_box(ray, tree.grid_dims.data(), leaf, t_enter, t_exit);
     }
     for (std::size_t i = 1; i < hits.size(); ++i)
-        if (hits[i].t0 < hits[i - 1].t1 - 1e-9) {
+        if (hits[i].t_enter < hits[i - 1].t_exit - 1e-9) {
             std::fprintf(stderr, "walk_ray: leaves %zu and %zu are out of order along the ray\n", i - 1, i);
             return 1;
         }

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # The Python extension module kdskip._kdskip, built by scikit-build-core
 # (`pip install .`, see ../pyproject.toml) over the static kdskip libraries.
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # Creates the virtual environment the Python tests run in (`make test-python`)
 # if it is missing, as on a fresh CI machine, with numpy and pytest in it.
 # Usage: python/setup-venv.sh PYTHON VENV

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `kdskip bench` and `kdskip resample`: the JSON shape, every (volume, TF,
 // builder) combination, leaves equal to `kdskip build`, the files of --out
 // (Markdown, CSV, PNG charts) and of --merge, bad input; the chart renderer.

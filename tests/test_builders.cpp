@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Every builder against the brute-force reference: random volumes of every
 // type with random TFs and parameters, procedural volumes with known trees,
 // and the real volumes of ../shared/data.

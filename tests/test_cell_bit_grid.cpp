@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The fast builder's bit grid (src/occupancy/cell_bit_grid.hpp) on its own:
 // random bit patterns written block by block, then read back through the
 // view, the per-block tight boxes (a SIMD kernel: run the suite with

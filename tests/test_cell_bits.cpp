@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The fast builder's occupancy bits (src/occupancy/cell_bits.hpp), read
 // through their view, against the brute-force occupancy of the reference,
 // across TF changes (blocks turning empty keep stale lines: the view must

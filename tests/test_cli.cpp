@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The CLI contract: JSON shape, agreement with the library, and one-line
 // errors with exit status 2 for bad input.
 #include <gtest/gtest.h>

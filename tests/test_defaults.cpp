@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // One source of truth: the defaults of the library's constants
 // (kDefaultMode, kDefaultBuilder, TreeParams, kRenderTreeParams,
 // kDefaultSkip, Camera, RenderOptions) are what the CLI shows in --help and

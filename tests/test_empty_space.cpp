@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The hybrid renderer's block distances (src/render/empty_space.hpp) against
 // brute force: per 4^3-cell block the Chebyshev distance, in blocks and
 // capped, to the nearest block holding an occupied cell of the fast

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Every kdskip::Error carries a code (include/kdskip/error.hpp) that callers
 // and the Python bindings act on instead of the message: these tests pin the
 // code of the throw sites that matter.

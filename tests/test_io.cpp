@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the volume I/O layer: scalar types, dims checks, Volume, raw /
 // NRRD / NIfTI reading (plain and gzip, both byte orders), save_raw, every
 // kind of bad input, and the real volumes of the shared data folder.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The ray caster: lossless skipping (none, kdtree, grid and hybrid give identical
 // images, byte for byte, on procedural and real volumes, many TFs and
 // cameras), fewer samples with skipping, PNG files, and the render CLI.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Runtime SIMD dispatch (src/util/simd.hpp) through the CLI: KDSKIP_SIMD
 // picks the target (baseline = the portable scalar path), the build's JSON
 // names it, every target gives the same tree, and a bad value is one clear

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The public ray traversal (include/kdskip/traversal.hpp) against brute
 // force: on trees from the builders over random volumes and on a hand-made
 // tree far deeper than the iterator's stack, random rays, axis-aligned rays

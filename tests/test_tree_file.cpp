@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tree files (docs/tree-format.md): the node layout and the one definition of
 // a leaf, trees that load back equal, node for node, for every builder and
 // mode, one clear error for each way a file can be broken, and the CLI's

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Shared helpers of the tests: random TFs and parameters, the spec's tree
 // invariants, the real data folder.

@@ -1,7 +1,9 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Builders: objects that turn (volume, transfer function, mode, parameters)
-// into the k-d tree of the spec. All builders return the same tree, node for
-// node; they differ in how fast they get there and what memory they hold.
+// into the k-d tree of the spec (docs/kdtree-spec.md). All builders return
+// the same tree, node for node; they differ in how fast they get there and
+// what memory they hold.
 //
 //   auto builder = kdskip::make_builder("par", threads);
 //   builder->prepare(volume, kdskip::Mode::Voxel);   // once per volume

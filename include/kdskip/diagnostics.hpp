@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // What a builder's last rebuild did, for benchmarks and tools (not needed to
 // build or use a tree): Builder::classified_blocks().

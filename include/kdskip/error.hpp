@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // kdskip reports every problem with its input as a kdskip::Error whose message
 // says what went wrong and where ("aneurism.raw: file has 100 bytes, expected

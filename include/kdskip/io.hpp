@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Reading volumes from disk. Supported:
 //  - raw files named name_XxYxZ_type.raw (Open SciVis naming), optionally

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Procedural volumes with known structure (Open VKL style), for the demo,
 // tests and benchmarks: no files needed.

@@ -1,8 +1,9 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
-// The brute-force reference: the spec written down as directly as possible,
-// with no tables and no cleverness, so that it is obviously correct. Every
-// builder is tested against it. Only for small volumes (tight boxes cost
-// O(V(region)) each).
+// The brute-force reference: the spec (docs/kdtree-spec.md) written down as
+// directly as possible, with no tables and no cleverness, so that it is
+// obviously correct. Every builder is tested against it. Only for small
+// volumes (tight boxes cost O(V(region)) each).
 #include <cstdint>
 #include <vector>
 

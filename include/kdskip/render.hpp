@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A multi-threaded CPU direct volume renderer (ray caster) with lossless
 // empty-space skipping.

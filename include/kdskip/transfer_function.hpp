@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Transfer functions: opacity (and colour) as a function of the scalar value.
 //

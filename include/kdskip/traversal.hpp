@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Ray traversal of a kdskip::Tree: the leaves a ray meets, front to back,
 // each with its parametric interval [t_enter, t_exit] -- what a renderer

@@ -1,5 +1,6 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
-// The k-d tree of ../shared/spec/kdtree.md as a flat, pointer-free array of
+// The k-d tree of docs/kdtree-spec.md as a flat, pointer-free array of
 // POD nodes in pre-order (NanoVDB style): the same bytes go to a GPU buffer
 // and, after a fixed header, into a tree file (docs/tree-format.md gives the
 // byte layout; Tree::save / Tree::load write and read it).

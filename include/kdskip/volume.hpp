@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A 3-D scalar volume: dims (nx, ny, nz), x varying fastest, one of seven
 // scalar types. A Volume either owns its voxels or views memory owned by

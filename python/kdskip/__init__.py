@@ -1,9 +1,10 @@
+# SPDX-License-Identifier: Apache-2.0
 """kdskip: rapid k-d trees for empty-space skipping in direct volume rendering.
 
 A volume is a 3-D numpy array indexed ``[z, y, x]`` (x varying fastest, as
 ``np.fromfile(path, dtype).reshape(nz, ny, nx)`` gives it). Boxes are
 ``[x0, y0, z0, x1, y1, z1]``, half-open, in grid index space: the same boxes
-the ``kdskip build --json`` CLI prints (see ../shared/spec/kdtree.md).
+the ``kdskip build --json`` CLI prints (see docs/kdtree-spec.md).
 
     import kdskip
     volume, spacing = kdskip.load("aneurism_256x256x256_uint8.raw")
@@ -571,8 +572,8 @@ class Renderer:
         self.tf: Optional[TransferFunction] = None
 
     def set_transfer_function(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: Optional[int] = None, leaf_div: Optional[int] = None,
-                              gain_div: Optional[int] = None) -> None:
+                              dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
+                              gain_div: int = _RENDER.get("gain_div")) -> None:
         """Set the TF (exactly one of `tf` and `alpha_range`, as in
         :func:`build`): rebuilds the k-d tree (cell mode; its parameters
         default to ``DEFAULTS["render"]``, as ``kdskip render``'s), the
@@ -635,8 +636,8 @@ def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] =
            fov: float = _RENDER.get("fov"), ortho: bool = _RENDER.get("ortho"), step: float = _RENDER.get("step"),
            shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
            draw_boxes: bool = False, builder: Optional[str] = None, threads: Optional[int] = None,
-           dl: Optional[int] = None, leaf_div: Optional[int] = None,
-           gain_div: Optional[int] = None) -> np.ndarray:
+           dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
+           gain_div: int = _RENDER.get("gain_div")) -> np.ndarray:
     """Ray-cast `volume` under a TF: an ``(H, W, 4)`` uint8 RGBA image, as
     ``kdskip render`` writes it for the same arguments (same defaults:
     ``DEFAULTS["render"]``).

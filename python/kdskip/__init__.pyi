@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Type stubs of the kdskip package (docstrings: see __init__.py).
 import os
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
@@ -133,8 +134,7 @@ class Renderer:
                  skip: str = ..., builder: Optional[str] = None,
                  threads: Optional[int] = None) -> None: ...
     def set_transfer_function(self, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
-                              dl: Optional[int] = None, leaf_div: Optional[int] = None,
-                              gain_div: Optional[int] = None) -> None: ...
+                              dl: int = ..., leaf_div: int = ..., gain_div: int = ...) -> None: ...
     def render(self, size: Sequence[int] = ..., camera: Sequence[float] = ...,
                fov: float = ..., ortho: bool = ..., step: float = ..., shading: bool = ...,
                transparent: bool = ..., draw_boxes: bool = False,
@@ -157,5 +157,5 @@ def render(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Opt
            skip: str = ..., spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = ...,
            ortho: bool = ..., step: float = ..., shading: bool = ..., transparent: bool = ...,
            draw_boxes: bool = False, builder: Optional[str] = None,
-           threads: Optional[int] = None, dl: Optional[int] = None, leaf_div: Optional[int] = None,
-           gain_div: Optional[int] = None) -> npt.NDArray[np.uint8]: ...
+           threads: Optional[int] = None, dl: int = ..., leaf_div: int = ...,
+           gain_div: int = ...) -> npt.NDArray[np.uint8]: ...

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // nanobind bindings of the kdskip library: the thin, typed layer under the
 // Pythonic API of python/kdskip/__init__.py (which checks and converts the
 // arguments, so this file stays close to the C++ API).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: the C++ CLI to compare with, the real volumes, test volumes."""
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """kdskip.build / Builder / Tree: the same trees as the C++ CLI, zero copy,
 rebuilds."""
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """One source of truth: Python's defaults and version are the native
 library's, which are also the CLI's; the same arguments give the same tree
 and the same image from both."""
@@ -102,7 +103,8 @@ def test_same_render_tree_and_image_without_options(tmp_path):
     image = r.render(size=(40, 30))
     assert r.skip == stats["skip"] and r.boxes == stats["boxes"]  # the same tree parameters
     assert np.array_equal(image, read_png(png))
-    assert set(r.stats) == {"frame_ms", "rays", "samples"}
+    # One serialiser for a frame's stats: Python's keys are the CLI's.
+    assert {"frame_ms", "rays", "samples", "steps", "samples_occupied"} <= set(r.stats) <= set(stats)
     assert (r.stats["rays"], r.stats["samples"]) == (stats["rays"], stats["samples"])
     # kdskip.render, the one-call form, agrees too.
     assert np.array_equal(kdskip.render(vol, alpha_range=(40, 255), size=(40, 30)), image)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Bad input raises a clear Python exception carrying the library's message."""
 from __future__ import annotations
 

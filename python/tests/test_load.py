@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """kdskip.load: raw (named, gzipped, explicit dims), NRRD spacing, real data."""
 from __future__ import annotations
 

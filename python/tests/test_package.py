@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The package itself: stubs, docstrings, the GIL, the README example."""
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """kdskip.render / Renderer: the CLI's images, identical across skipping modes."""
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Transfer functions: presets (files, dicts), RGBA lookup tables, alpha ranges."""
 from __future__ import annotations
 

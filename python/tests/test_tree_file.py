@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Tree files from Python: save / load round trips, the zero-copy node buffer,
 files the CLI saved, the errors of bad files, and the example reader of
 docs/tree-format.md run against real files."""

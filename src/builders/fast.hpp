@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `fast`: the rebuild after a TF edit, done at memory speed or better. Its
 // parts, by concern:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The fast builder's prepare and classify phases (fast_classify.hpp),
 // compiled once per SIMD target by hwy/foreach_target.h and dispatched once
 // per phase.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The fast builder's classification, TF -> CellBitGrid, in two phases:
 //  - prepare (once per volume and mode): per block of 32x4x4 cells the value

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The fast builder's level-by-level split (fast_split.hpp), compiled once
 // per SIMD target by hwy/foreach_target.h and dispatched once per build.
 #undef HWY_TARGET_INCLUDE

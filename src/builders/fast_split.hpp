@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The fast builder's split: the tree of the occupied cells of a CellBitGrid,
 // built level by level. For each node one sweep over its non-empty blocks

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The fast builder's measured tuning constants, in one place. Each was set
 // from rebuild timings (docs/fast-builder.md, bench/fast_targets.sh) on the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The brute-force reference. Deliberately naive: alpha() evaluated directly,
 // tight boxes by scanning every cell of the region.
 #include "kdskip/reference.hpp"

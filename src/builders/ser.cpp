@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `ser`: Vidal et al.'s serial builder over one full summed-volume table.
 #include "builders/ser.hpp"
 

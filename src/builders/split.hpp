@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The recursion of spec section 3, written once for every builder. A builder
 // supplies `tight(region) -> Box`, the tight box of the occupied cells of a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Reading and writing blocks of bytes, plain or gzip (zlib inflate/deflate,
 // streamed through fixed buffers).
 #include <zlib.h>

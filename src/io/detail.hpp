@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Private helpers shared by the raw, NRRD and NIfTI readers: one routine that
 // reads a block of bytes from a file, plain or gzip, with every size checked

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // load_volume (format dispatch and raw files), parse_raw_name, save_raw.
 #include <algorithm>
 #include <cctype>

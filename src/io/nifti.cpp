@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // NIfTI-1 reader (https://nifti.nimh.nih.gov/nifti-1): single-file .nii and
 // .nii.gz, either byte order, 3-D or the first volume of 4-D images.
 #include <bit>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // NRRD reader (http://teem.sourceforge.net/nrrd/format.html): attached
 // (.nrrd) and detached (.nhdr + data file) headers, raw and gzip encodings,
 // either endianness, spacings or space directions, byte and line skips.

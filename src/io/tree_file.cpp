@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tree files (docs/tree-format.md): a 160-byte little-endian header, then the
 // nodes exactly as they lie in memory. Reading trusts nothing: every size is
 // checked against the bytes really there before anything is allocated or

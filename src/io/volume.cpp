@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Scalar type helpers, dims validation and the Volume container.
 #include "kdskip/volume.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The TF's visible set as closed bounds in the volume's own scalar type, so
 // that classification needs only <= and >= on raw values (SIMD friendly):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The paper's brick decomposition: the grid cut into 32^3-cell bricks, each
 // with its own copy of the voxels it needs (a brick-swizzled volume, made

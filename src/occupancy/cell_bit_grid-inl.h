@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Kernels on the blocks of a CellBitGrid (cell_bit_grid.hpp), one 64-byte
 // line of 16 rows each: its tight box and count (classification) and its
 // rows masked to a node and OR-ed per y and per z (the split's sweep). One

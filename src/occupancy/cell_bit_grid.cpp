@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CellBitGrid: allocation, its view, and block_box through dynamic dispatch
 // (this file is compiled once per SIMD target by hwy/foreach_target.h).
 #undef HWY_TARGET_INCLUDE

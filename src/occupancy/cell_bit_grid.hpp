@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A 1-bit-per-cell occupancy grid stored block by block, as the fast builder
 // classifies into it and its split sweeps it: blocks of 32x4x4 cells, each

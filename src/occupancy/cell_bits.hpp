@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A read-only view of a 1-bit-per-cell occupancy grid as the fast builder
 // keeps it: blocks of 32x4x4 cells, each one 64-byte line of 16 32-bit rows

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Classification: scalar value (voxel mode) or value range (cell mode) ->
 // occupied or not, exactly as the TF's visible set says. 8- and 16-bit types

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Row kernels of classification, shared by all builders whatever their
 // memory layout: a builder hands in pointers to voxel rows.

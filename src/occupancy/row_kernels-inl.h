@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Classification of 32 consecutive cells or voxels into one 32-bit mask, for
 // the fast builder: one Highway kernel for every SIMD target. Include it from
 // a translation unit that hwy/foreach_target.h compiles once per target

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Tight boxes by shrinking (Vidal et al.): given O(1)-ish occupancy counts of
 // boxes, peel empty slabs off each side of the region.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Summed-volume tables. A table over an (nx, ny, nz) grid of 0/1 cells is
 // stored with one zero plane in front on each axis, (nx+1)(ny+1)(nz+1)

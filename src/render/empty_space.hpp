@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The finer level of the `hybrid` skipping, inside the tree's leaves: the
 // cell grid cut into blocks of 4^3 cells, and per block the Chebyshev

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The skipping structure a user would pick instead of a k-d tree (Open VKL /
 // OSPRay style): the cell grid cut into macrocells of 8^3 cells, each with a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // What the per-target ray-marching kernel (march_kernel.cpp) and the
 // renderer (renderer.cpp) share: one frame's context, one ray's sample

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The ray caster's inner loop, compiled for every SIMD target (Highway
 // foreach_target) and dispatched at run time: SIMD over the consecutive
 // samples of a ray, then front-to-back compositing of the visible lanes in

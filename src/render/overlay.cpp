@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The wireframe of the skipping boxes over a rendered image (--draw-boxes).
 #include <algorithm>
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The camera of kdskip::Camera turned into rays: an orthonormal basis in
 // world coordinates (voxel index * spacing), the eye, and the image plane.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Small PNG charts for the benchmark reports: stacked bars, grouped (e.g. one
 // group per transfer function, one bar per builder, one segment per phase),

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The few parallel primitives the builders are written over (Embree style),
 // on top of OpenMP, each tested on its own in tests/test_parallel.cpp.

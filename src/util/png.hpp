@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // PNG files through libpng: 8-bit RGBA, rows top to bottom.
 #include <cstdint>

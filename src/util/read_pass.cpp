@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The read pass (read_pass.hpp), compiled once per SIMD target by
 // hwy/foreach_target.h and dispatched once per pass, as the classification is.
 #undef HWY_TARGET_INCLUDE

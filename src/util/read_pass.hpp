@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Benchmark tool (the tools layer, with the reports): the memory floor of a
 // classification. Given the blocks a builder's last rebuild classified voxel

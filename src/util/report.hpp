@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The small shared layer for the CLI, tests, benchmarks and Python bindings:
 // the JSON of every result type (one serialiser each, field names in

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // One SIMD layer for every kernel: Google Highway with dynamic dispatch.
 //

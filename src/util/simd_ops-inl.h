@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The few vector helpers kdskip's Highway kernels share, beyond Highway's own
 // ops (1.0.3): one definition per SIMD target, in kdskip::HWY_NAMESPACE.
 // Include it from kernels (-inl.h files) or from translation units that

@@ -45,8 +45,7 @@ Box CellBitGrid::block_box(std::int64_t column, std::int64_t bx, std::int64_t& c
 }
 
 CellBitsView CellBitGrid::view() const {
-    static_assert(sizeof(Block) == 16 * sizeof(std::uint32_t) && kBlockX == CellBitsView::kBlockX &&
-                  kBlockY == CellBitsView::kBlockY && kBlockZ == CellBitsView::kBlockZ);
+    static_assert(sizeof(Block) == 16 * sizeof(std::uint32_t));  // the view's 16 words per block
     CellBitsView v;
     v.grid = cells_;
     v.blocks = blocks_;

@@ -20,7 +20,9 @@ namespace kdskip::detail {
 
 class CellBitGrid {
 public:
-    static constexpr std::int32_t kBlockX = 32, kBlockY = 4, kBlockZ = 4;
+    // The block shape is the view's: one definition of the layout.
+    static constexpr std::int32_t kBlockX = CellBitsView::kBlockX, kBlockY = CellBitsView::kBlockY,
+                                  kBlockZ = CellBitsView::kBlockZ;
     static constexpr int kRows = kBlockY * kBlockZ;  // rows (words) per block
 
     // One block's bits: row (yy, zz) of its 32x4x4 cells is the word

@@ -237,7 +237,7 @@ def study(args, rows, modes):
     for i, row in enumerate(rows, 1):
         vol = os.path.join(args.data, row.volume)
         if not os.path.isfile(vol):
-            die("%s is absent (set KDSKIP_SHARED_DATA)" % vol)
+            die("%s is absent (set KDSKIP_DATA_DIR)" % vol)
         tag = "%02d_%s" % (ROWS.index(row) + 1, re.sub(r"[^A-Za-z0-9.]+", "_", row.id).strip("_"))
         if row.box:
             tf = os.path.join(args.work, tag + "_tf.json")
@@ -504,7 +504,7 @@ def main():
     ap.add_argument("--frames", type=int, default=int(os.environ.get("FRAMES", FRAMES)), help="timed frames; env FRAMES")
     ap.add_argument("--threads", type=int, default=int(os.environ.get("THREADS", os.cpu_count() or 1)),
                     help="kdskip --threads and VTK's threads (default: the cores); env THREADS")
-    ap.add_argument("--data", default=os.environ.get("KDSKIP_SHARED_DATA", os.path.join(ROOT, "..", "shared", "data")))
+    ap.add_argument("--data", default=os.environ.get("KDSKIP_DATA_DIR", os.path.join(ROOT, "..", "shared", "data")))
     ap.add_argument("--vtk-peer", default=os.environ.get("VTK_PEER", os.path.join(ROOT, "..", "shared", "peers", "vtk")))
     ap.add_argument("--work", default=None, help="PNGs and per-run files (default BUILD/render-study)")
     ap.add_argument("--docs", dest="docs", action="store_true", default=None,

@@ -11,7 +11,7 @@
 # Arguments go to render_study.py (`bench/render_study.sh --help`).
 #
 # Environment: BUILD (build folder with kdskip, default build), VTK_PEER (the
-# peer renderer's folder, default ../shared/peers/vtk), KDSKIP_SHARED_DATA
+# peer renderer's folder, default ../shared/peers/vtk), KDSKIP_DATA_DIR
 # (default ../shared/data); ROWS, MODES, DEFAULT_MODE, FRAMES, THREADS as the
 # options of the same names (see --help).
 set -euo pipefail
@@ -22,19 +22,8 @@ PYTHON=/usr/bin/python3  # Debian's, where python3-vtk9 and python3-numpy live
 
 fail() { echo "render_study: error: $*" >&2; exit 2; }
 
-packages=(python3-vtk9 python3-numpy libgl1-mesa-dri xauth xvfb bc)
-missing=()
-for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "render_study: installing ${missing[*]}" >&2
-  sudo=""
-  [ "$(id -u)" -eq 0 ] || sudo="sudo"
-  export DEBIAN_FRONTEND=noninteractive
-  { $sudo apt-get update -qq && $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null; } ||
-    fail "could not install ${missing[*]} (apt-get failed); VTK's renderer needs them"
-fi
+scripts/install-deps.sh python3-vtk9 python3-numpy libgl1-mesa-dri xauth xvfb bc ||
+  fail "could not install VTK's packages (apt-get failed); VTK's renderer needs them"
 [ -f "$VTK_PEER/vtk_render.py" ] || fail "$VTK_PEER/vtk_render.py is absent (set VTK_PEER)"
 "$PYTHON" -c 'import numpy, vtk' 2>/dev/null ||
   fail "$PYTHON cannot import numpy and vtk: $("$PYTHON" -c 'import numpy, vtk' 2>&1 | tail -1)"

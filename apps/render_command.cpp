@@ -136,17 +136,13 @@ int run_render(const RenderOptions& o) {
     RenderStats stats;
     std::vector<double> frame_ms;
     for (int i = 0; i < o.repeat; ++i) {
+        // --json: the last frame also counts the occupied samples (in an
+        // untimed second pass of the renderer's).
+        ro.count_occupied = o.json && i == o.repeat - 1;
         image = renderer.render(camera, ro, &stats);
         frame_ms.push_back(stats.ms);
     }
     const double median_ms = report::median(frame_ms);
-    if (o.json) {  // the occupied samples, counted in one more frame (untimed)
-        kdskip::RenderOptions counting = ro;
-        counting.count_occupied = true;
-        RenderStats counted;
-        renderer.render(camera, counting, &counted);
-        stats.samples_occupied = counted.samples_occupied;
-    }
     if (o.draw_boxes) renderer.draw_boxes(image, camera);
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
 

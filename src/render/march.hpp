@@ -83,7 +83,7 @@ struct FrameContext {
     double spacing[3];
     double step;
     const View* view;
-    int width, height;
+    int width;  // image width (rows of rgba)
     bool transparent;
     bool count_occupied;
     std::uint8_t* rgba;

@@ -7,11 +7,14 @@
 #include "builders/fast.hpp"
 #include "kdskip/error.hpp"
 #include "kdskip/render.hpp"
+#include "kdskip/traversal.hpp"
+#include "occupancy/classifier.hpp"
 #include "render/empty_space.hpp"
 #include "render/macrocells.hpp"
 #include "render/march.hpp"
 #include "render/view.hpp"
 #include "util/parallel.hpp"
+#include "util/simd.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip {
@@ -124,10 +127,7 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
             if (r.o[a] < 0 || r.o[a] > hi) return r;
             continue;
         }
-        double ta = (0 - r.o[a]) * r.inv_d[a], tb = (hi - r.o[a]) * r.inv_d[a];
-        if (ta > tb) std::swap(ta, tb);
-        te = std::max(te, ta);
-        tx = std::min(tx, tb);
+        clip_to_slab(0, hi, r.o[a], r.inv_d[a], 0, te, tx);
     }
     r.t0 = std::max(te, 0.0);
     r.t1 = tx;
@@ -150,6 +150,9 @@ Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_vie
     if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");
     for (double s : volume.spacing())
         if (!(s > 0 && std::isfinite(s))) throw Error("voxel spacing must be positive and finite to render");
+    // KDSKIP_SIMD is read here, outside any parallel region: a bad value
+    // throws to the caller instead of out of an OpenMP worker.
+    simd::init();
     Stopwatch clock;
     // int32 and float64 values are rounded to float for sampling, so the
     // occupancy bits gate every sample (see march.hpp); they need the tree
@@ -162,44 +165,32 @@ Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_vie
         if (needs_fast && builder != "fast")
             throw Error(std::string(skip == Skip::Hybrid ? "skip hybrid" : "rendering int32 or float64 volumes") +
                         " needs the fast builder (its per-cell occupancy bits), not \"" + std::string(builder) + "\"");
-        builder_ = make_builder(skip == Skip::KdTree ? builder : "fast", threads);
+        builder_ = make_builder(builder, threads);
         fast_ = dynamic_cast<detail::FastBuilder*>(builder_.get());
         builder_->prepare(volume, kRenderMode);
-        if (skip == Skip::Hybrid || gate_by_bits_) blocks_ = std::make_unique<detail::BlockDistance>();
+        if (needs_fast) blocks_ = std::make_unique<detail::BlockDistance>();
     }
     if (skip == Skip::Grid) grid_ = std::make_unique<detail::Macrocells>(volume, threads);
-    // The value range, for the TF table: per chunk a plain loop that
-    // vectorises (NaN ignored).
+    // The value range, for the TF table (NaN ignored).
     dispatch_scalar(volume.type(), [&](auto tag) {
         using T = decltype(tag);
+        using Range = detail::MinMax<T>;
         const T* v = volume.as<T>();
-        using Range = std::array<double, 2>;
         constexpr std::int64_t kChunk = 1 << 16;
         const std::int64_t count = volume.voxel_count();
         const Range r = par::parallel_reduce(
-            0, (count + kChunk - 1) / kChunk, threads, Range{INFINITY, -INFINITY},
+            0, (count + kChunk - 1) / kChunk, threads, Range{},
             [&](std::int64_t chunk) {
-                const std::int64_t begin = chunk * kChunk, end = std::min(count, begin + kChunk);
-                if constexpr (std::is_floating_point_v<T>) {
-                    double lo = INFINITY, hi = -INFINITY;
-                    for (std::int64_t i = begin; i < end; ++i)
-                        if (!std::isnan(v[i])) {
-                            lo = std::min(lo, double(v[i]));
-                            hi = std::max(hi, double(v[i]));
-                        }
-                    return Range{lo, hi};
-                } else {
-                    T lo = v[begin], hi = v[begin];
-                    for (std::int64_t i = begin; i < end; ++i) {
-                        lo = std::min(lo, v[i]);
-                        hi = std::max(hi, v[i]);
-                    }
-                    return Range{double(lo), double(hi)};
-                }
+                Range m;
+                for (std::int64_t i = chunk * kChunk, end = std::min(count, i + kChunk); i < end; ++i) m.add(v[i]);
+                return m;
             },
-            [](Range a, Range b) { return Range{std::min(a[0], b[0]), std::max(a[1], b[1])}; });
-        data_lo_ = r[0];
-        data_hi_ = r[1];
+            [](Range a, const Range& b) {
+                a.merge(b);
+                return a;
+            });
+        data_lo_ = double(r.lo);
+        data_hi_ = double(r.hi);
     });
     prepare_ms_ = clock.ms();
 }
@@ -264,9 +255,7 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
     c.step = o.step;
     c.view = &view;
     c.width = o.width;
-    c.height = o.height;
     c.transparent = o.transparent;
-    c.count_occupied = false;
     c.rgba = img.rgba.data();
 
     // Tiles of 16x16 pixels, dynamically scheduled: rays of a tile touch

@@ -67,5 +67,23 @@ TEST(Simd, UnknownTargetIsAnError) {
     EXPECT_NE(r.err.find("kdskip: error: KDSKIP_SIMD must be"), std::string::npos) << r.err;
 }
 
+// The renderer reads KDSKIP_SIMD before any parallel region: a bad value is
+// the usual one-line error in every skip mode, not an abort in a worker.
+TEST(Simd, UnknownTargetIsAnErrorWhenRendering) {
+    const auto path = blobs_file();
+    const auto png = std::filesystem::path(path).replace_extension(".png");
+    ::setenv("KDSKIP_SIMD", "avx9000", 1);
+    for (const char* skip : {"none", "grid", "kdtree", "hybrid"}) {
+        const auto r = testing::run_cli("render " + path.string() + " --dims 150,41,37 --type uint8 --alpha-range 40:255"
+                                        " --threads 2 --size 32x32 --force --skip " + std::string(skip) + " --out " +
+                                        png.string());
+        EXPECT_EQ(r.status, 2) << skip << ": " << r.err;
+        EXPECT_NE(r.err.find("kdskip: error: KDSKIP_SIMD must be"), std::string::npos) << skip << ": " << r.err;
+    }
+    ::unsetenv("KDSKIP_SIMD");
+    std::filesystem::remove(path);
+    std::filesystem::remove(png);
+}
+
 }  // namespace
 }  // namespace kdskip

@@ -146,7 +146,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
                                              {std::int32_t(bx * kBlockX + n), std::int32_t(y1), std::int32_t(z1)}});
                 }
             }
-            if (mixed.empty()) return Classified{occupied, box, 0};
+            if (mixed.empty()) return Classified{occupied, box};
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = cells[0] - (blocks[0] - 1) * kBlockX;  // of the last block
@@ -182,7 +182,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
                 }
                 box = box_union(box, block_box(out[bx], bx, by, bz, occupied));
             }
-            return Classified{occupied, box, std::int64_t(mixed.size())};
+            return Classified{occupied, box};
         },
         std::plus<Classified>(),
         par::grain_for(grid.columns(), threads));

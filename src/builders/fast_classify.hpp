@@ -38,11 +38,10 @@ struct BlockRanges {
 struct Classified {
     std::int64_t occupied = 0;
     Box root;                // tight box of the whole grid
-    std::int64_t mixed = 0;  // blocks whose voxels were read
     // The result of two sets of block columns. (Here, not in the per-target
     // code, so that the baseline parallel_reduce inlines it.)
     friend Classified operator+(const Classified& a, const Classified& b) {
-        return Classified{a.occupied + b.occupied, box_union(a.root, b.root), a.mixed + b.mixed};
+        return Classified{a.occupied + b.occupied, box_union(a.root, b.root)};
     }
 };
 

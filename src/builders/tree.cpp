@@ -50,11 +50,9 @@ void Tree::derive_leaves() {
 // reports them).
 int Tree::depth() const {
     std::vector<int> below(nodes.size(), 1);
-    int deepest = 0;
     for (std::size_t i = nodes.size(); i-- > 0;) {
         for (std::int32_t c : nodes[i].child)
             if (c > std::int32_t(i) && std::size_t(c) < nodes.size()) below[i] = std::max(below[i], below[std::size_t(c)] + 1);
-        deepest = std::max(deepest, below[i]);
     }
     return nodes.empty() ? 0 : below[0];
 }

@@ -39,7 +39,7 @@ void CellBitGrid::reset(const std::array<std::int64_t, 3>& cells) {
 }
 
 Box CellBitGrid::block_box(std::int64_t column, std::int64_t bx, std::int64_t& count) const {
-    if (!((column_mask(column)[bx >> 6] >> (bx & 63)) & 1u)) return kEmptyBox;
+    if (!CellBitsView::mask_bit(column_mask(column), bx)) return kEmptyBox;
     simd::init();
     return HWY_DYNAMIC_DISPATCH(GridBlockBox)(block(column, bx), bx, column % blocks_[1], column / blocks_[1], count);
 }

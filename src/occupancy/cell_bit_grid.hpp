@@ -86,7 +86,7 @@ public:
     // Tight box (grid coordinates) of the occupied cells of block (column,
     // bx), kEmptyBox if none, and their count added to `count`. Not for
     // inner loops (one dispatch per call): the builder calls the kernel
-    // (bit_block-inl.h) directly.
+    // (cell_bit_grid-inl.h) directly.
     Box block_box(std::int64_t column, std::int64_t bx, std::int64_t& count) const;
 
     CellBitsView view() const;

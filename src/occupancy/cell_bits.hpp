@@ -21,16 +21,20 @@ struct CellBitsView {
     const std::uint64_t* nonzero = nullptr;       // column_words words per block column (by, bz), column index bz * blocks[1] + by
     std::int64_t column_words = 0;
 
+    // Bit bx of a block column's non-zero mask.
+    static bool mask_bit(const std::uint64_t* mask, std::int64_t bx) { return (mask[bx >> 6] >> (bx & 63)) & 1u; }
     bool block_nonzero(std::int64_t bx, std::int64_t by, std::int64_t bz) const {
-        const std::uint64_t* m = nonzero + (bz * blocks[1] + by) * column_words;
-        return (m[bx >> 6] >> (bx & 63)) & 1u;
+        return mask_bit(nonzero + (bz * blocks[1] + by) * column_words, bx);
+    }
+    // The 16 row words of block (bx, by, bz) (valid only if block_nonzero).
+    const std::uint32_t* line(std::int64_t bx, std::int64_t by, std::int64_t bz) const {
+        return rows + ((bz * blocks[1] + by) * blocks[0] + bx) * 16;
     }
     // Is cell (x, y, z) occupied? (Inside the grid.)
     bool occupied(std::int64_t x, std::int64_t y, std::int64_t z) const {
         const std::int64_t bx = x / kBlockX, by = y / kBlockY, bz = z / kBlockZ;
         if (!block_nonzero(bx, by, bz)) return false;
-        const std::uint32_t* line = rows + ((bz * blocks[1] + by) * blocks[0] + bx) * 16;
-        return (line[(z % kBlockZ) * kBlockY + (y % kBlockY)] >> (x % kBlockX)) & 1u;
+        return (line(bx, by, bz)[(z % kBlockZ) * kBlockY + (y % kBlockY)] >> (x % kBlockX)) & 1u;
     }
 };
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "kdskip/transfer_function.hpp"
+#include "occupancy/bounds.hpp"
 
 namespace kdskip::detail {
 
@@ -73,8 +74,8 @@ private:
 // the result is lo > hi, which classifies as empty.
 template <class T>
 struct MinMax {
-    T lo = std::numeric_limits<T>::has_infinity ? std::numeric_limits<T>::infinity() : std::numeric_limits<T>::max();
-    T hi = std::numeric_limits<T>::has_infinity ? -std::numeric_limits<T>::infinity() : std::numeric_limits<T>::lowest();
+    T lo = range_init_lo<T>();
+    T hi = range_init_hi<T>();
     void add(T v) {
         if constexpr (std::is_floating_point_v<T>) {
             if (std::isnan(v)) return;

@@ -55,7 +55,7 @@ void BlockDistance::build(const CellBitsView& bits, int threads) {
             for (std::int64_t b = 0; b < bits.blocks[0]; ++b) {
                 std::uint32_t any = 0;
                 if (bits.rows && bits.block_nonzero(b, by, bz)) {
-                    const std::uint32_t* line = bits.rows + ((bz * bits.blocks[1] + by) * bits.blocks[0] + b) * 16;
+                    const std::uint32_t* line = bits.line(b, by, bz);
                     for (int w = 0; w < 16; ++w) any |= line[w];
                 }
                 for (std::int64_t j = 0; j < kPerBitBlock && b * kPerBitBlock + j < nx; ++j)

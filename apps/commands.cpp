@@ -93,22 +93,20 @@ int print_tree_info(const std::string& path, bool json) {
     const bool volume_known = w.volume_dims != Dims{0, 0, 0};
     const std::size_t bytes = sizeof(TreeFileHeader) + tree.nodes.size() * sizeof(Node);
     if (json) {
+        namespace field = report::field;
         nlohmann::json out;
-        out["file"] = path;
-        out["format_version"] = kTreeFormatVersion;
-        out["bytes"] = bytes;
-        out["mode"] = mode_name(w.mode);
-        out["grid_dims"] = tree.grid_dims;
-        out["params"] = {{"dl", w.params.dl}, {"leaf_div", w.params.leaf_div}, {"gain_div", w.params.gain_div}};
-        out["volume_dims"] = volume_known ? nlohmann::json(w.volume_dims) : nlohmann::json(nullptr);
-        out["type"] = w.volume_type ? nlohmann::json(scalar_name(*w.volume_type)) : nlohmann::json(nullptr);
-        out["tf_hash"] = w.tf_hash ? nlohmann::json(hex64(w.tf_hash)) : nlohmann::json(nullptr);
-        out["node_count"] = tree.nodes.size();
-        out["leaf_count"] = tree.leaves.size();
-        out["depth"] = tree.depth();
-        out["occupied"] = tree.occupied;
-        out["leaf_volume"] = tree.leaf_volume();
-        out["empty_removed"] = report::empty_space_removed(tree);
+        out[field::file] = path;
+        out[field::format_version] = kTreeFormatVersion;
+        out[field::bytes] = bytes;
+        out[field::mode] = mode_name(w.mode);
+        out[field::grid_dims] = tree.grid_dims;
+        out[field::params] = {{field::dl, w.params.dl}, {field::leaf_div, w.params.leaf_div}, {field::gain_div, w.params.gain_div}};
+        out[field::volume_dims] = volume_known ? nlohmann::json(w.volume_dims) : nlohmann::json(nullptr);
+        out[field::type] = w.volume_type ? nlohmann::json(scalar_name(*w.volume_type)) : nlohmann::json(nullptr);
+        out[field::tf_hash] = w.tf_hash ? nlohmann::json(hex64(w.tf_hash)) : nlohmann::json(nullptr);
+        out[field::depth] = tree.depth();
+        out[field::leaf_volume] = tree.leaf_volume();
+        report::add_tree_summary(out, report::TreeSummary::of(tree));  // node_count, leaf_count, occupied, empty_removed
         std::cout << out.dump() << '\n';
         return 0;
     }

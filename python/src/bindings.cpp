@@ -164,9 +164,7 @@ nb::dict tree_dict(kdskip::Tree&& tree, const kdskip::PhaseTimes& t, std::size_t
     nb::dict d = tree_dict(tree);
     d["native"] = nb::cast(std::move(tree));
     d[field::timings_ms] = to_python(kdskip::report::timings_json(t));
-    nlohmann::json memory;
-    kdskip::report::add_memory(memory, aux_bytes);
-    d[field::aux_bytes] = to_python(memory[field::aux_bytes]);
+    d[field::aux_bytes] = aux_bytes;
     return d;
 }
 

@@ -16,10 +16,9 @@ namespace kdskip::io_detail {
 
 namespace fs = std::filesystem;
 
-// Throws kdskip::Error("<where>: <what>"); `where` is the file path (and for a
-// detached NRRD header, the data file too).
-// Throws Error(code, "where: what"); most problems a reader finds are the
-// file's format (malformed, truncated), so that is the default.
+// Throws Error(code, "where: what"); `where` is the file path (and for a
+// detached NRRD header, the data file too). Most problems a reader finds are
+// the file's format (malformed, truncated), so that is the default.
 [[noreturn]] void fail(const std::string& where, const std::string& what, ErrorCode code = ErrorCode::Format);
 
 // A printable, one-line, bounded excerpt of untrusted text (a header value)

@@ -190,8 +190,6 @@ std::vector<std::byte> encode(const Tree& t) {
     return out;
 }
 
-}  // namespace
-
 // check(), but for a tree the caller made: an argument error.
 void check_argument(const Tree& t, const std::string& where) {
     try {
@@ -200,6 +198,8 @@ void check_argument(const Tree& t, const std::string& where) {
         throw Error(ErrorCode::Argument, e.what());
     }
 }
+
+}  // namespace
 
 std::vector<std::byte> Tree::to_bytes() const {
     check_argument(*this, "tree");

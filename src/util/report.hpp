@@ -45,6 +45,17 @@ inline constexpr const char* box = "box";
 inline constexpr const char* axis = "axis";
 inline constexpr const char* split = "split";
 inline constexpr const char* children = "children";
+// a tree file (info --json)
+inline constexpr const char* file = "file";
+inline constexpr const char* format_version = "format_version";
+inline constexpr const char* bytes = "bytes";
+inline constexpr const char* params = "params";  // {dl, leaf_div, gain_div}
+inline constexpr const char* dl = "dl";
+inline constexpr const char* leaf_div = "leaf_div";
+inline constexpr const char* gain_div = "gain_div";
+inline constexpr const char* tf_hash = "tf_hash";
+inline constexpr const char* depth = "depth";
+inline constexpr const char* leaf_volume = "leaf_volume";
 // phase times and memory
 inline constexpr const char* timings_ms = "timings_ms";
 inline constexpr const char* phases[] = {"prepare", "classify", "index", "split", "total"};

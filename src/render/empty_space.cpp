@@ -19,17 +19,27 @@ void min_max_row(std::uint8_t* __restrict o, const std::uint8_t* __restrict src,
 
 // The 1-D step of the separable Chebyshev distance, out[i] = min over
 // |s| <= kMaxDistance of max(|s|, in[i + s]), entries beyond the line
-// counting as empty: one long vectorised min_max_row per offset s over all
-// lines at once. `count` entries per line element (the lines of x of a slice
-// for the y pass, a whole slice for the z pass), `len` elements per line.
-void chebyshev_lines(const std::uint8_t* in, std::uint8_t* out, std::int64_t count, std::int64_t len) {
+// counting as empty: one long vectorised min_max_row per offset s over
+// `count` entries at once. Element i of the line starts at i * stride
+// (count entries each, count <= stride); `len` elements per line. The y pass
+// runs it on a slice (count = stride = nx), the z pass on a slab of x-y
+// entries (stride = a slice).
+void chebyshev_lines(const std::uint8_t* in, std::uint8_t* out, std::int64_t count, std::int64_t stride,
+                     std::int64_t len) {
     constexpr int kMax = BlockDistance::kMaxDistance;
-    std::fill(out, out + count * len, std::uint8_t(kMax));
-    for (int s = -kMax; s <= kMax; ++s) {
-        const std::int64_t first = std::max<std::int64_t>(0, -s), last = std::min<std::int64_t>(len, len - s);
-        if (first >= last) continue;
-        min_max_row(out + first * count, in + (first + s) * count, std::uint8_t(s < 0 ? -s : s), (last - first) * count);
+    if (count == stride) {  // contiguous: one row per offset
+        std::fill(out, out + count * len, std::uint8_t(kMax));
+        for (int s = -kMax; s <= kMax; ++s) {
+            const std::int64_t first = std::max<std::int64_t>(0, -s), last = std::min<std::int64_t>(len, len - s);
+            if (first >= last) continue;
+            min_max_row(out + first * count, in + (first + s) * count, std::uint8_t(s < 0 ? -s : s), (last - first) * count);
+        }
+        return;
     }
+    for (std::int64_t i = 0; i < len; ++i) std::fill(out + i * stride, out + i * stride + count, std::uint8_t(kMax));
+    for (int s = -kMax; s <= kMax; ++s)
+        for (std::int64_t i = std::max<std::int64_t>(0, -s); i < std::min<std::int64_t>(len, len - s); ++i)
+            min_max_row(out + i * stride, in + (i + s) * stride, std::uint8_t(s < 0 ? -s : s), count);
 }
 
 }  // namespace
@@ -65,18 +75,13 @@ void BlockDistance::build(const CellBitsView& bits, int threads) {
             std::fill(o, o + nx, std::uint8_t(kMax));
             for (int s = -kMax; s <= kMax; ++s) min_max_row(o, occ + s, std::uint8_t(s < 0 ? -s : s), nx);
         }
-        chebyshev_lines(slice, tmp_.data() + bz * nx * ny, nx, ny);
+        chebyshev_lines(slice, tmp_.data() + bz * nx * ny, nx, nx, ny);
     });
     // z pass, in slabs of x-y entries.
     const std::int64_t slice = nx * ny, slab = std::max<std::int64_t>(4096, (slice + threads - 1) / threads);
     par::parallel_for(0, (slice + slab - 1) / slab, threads, [&](std::int64_t part) {
         const std::int64_t begin = part * slab, size = std::min(slab, slice - begin);
-        constexpr int kMaxZ = kMaxDistance;
-        for (std::int64_t z = 0; z < nz; ++z) std::fill(dist_.data() + z * slice + begin, dist_.data() + z * slice + begin + size, std::uint8_t(kMaxZ));
-        for (int s = -kMaxZ; s <= kMaxZ; ++s)
-            for (std::int64_t z = std::max<std::int64_t>(0, -s); z < std::min<std::int64_t>(nz, nz - s); ++z)
-                min_max_row(dist_.data() + z * slice + begin, tmp_.data() + (z + s) * slice + begin,
-                            std::uint8_t(s < 0 ? -s : s), size);
+        chebyshev_lines(tmp_.data() + begin, dist_.data() + begin, size, slice, nz);
     });
     std::fill(dist_.begin() + total, dist_.end(), std::uint8_t(kMaxDistance));
 }

@@ -3,14 +3,14 @@
 # Issue 3's targets, side by side in one run: ser, par and fast on every real
 # volume of ../shared/data (median of --repeat 51 rebuilds after prepare, all
 # cores), plus the synthetic 1024^3 bonsai with the read-pass floor. Writes
-# docs/fast-targets.md. Usage: bench/fast_targets.sh [BUILD_DIR]
+# docs/design/fast-targets.md. Usage: bench/fast_targets.sh [BUILD_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 KD=$BUILD/kdskip
 DATA=${KDSKIP_DATA_DIR:-../shared/data}
 CACHE=${KDSKIP_BENCH_DATA:-$BUILD/bench-data}
-OUT=docs/fast-targets.md
+OUT=docs/design/fast-targets.md
 REPEAT=${REPEAT:-51}
 # Whole runs per volume: the shared machine has slow and fast spells that
 # last seconds to minutes, longer than one run, so each figure is the median over RUNS

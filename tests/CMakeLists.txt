@@ -52,3 +52,14 @@ if(KDSKIP_INSTALL AND NOT KDSKIP_SANITIZE)
                    -P ${PROJECT_SOURCE_DIR}/cmake/test_install.cmake)
   set_tests_properties(install_example PROPERTIES LABELS package TIMEOUT 900)
 endif()
+
+# Every command the user docs show runs, and every option their synopses name
+# exists (tests/doc_commands.py). Not under the sanitizers: it runs the docs'
+# full-size examples.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND NOT KDSKIP_SANITIZE)
+  add_test(NAME doc_commands
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands.py ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:kdskip_cli> ${KDSKIP_DATA_DIR})
+  set_tests_properties(doc_commands PROPERTIES LABELS package TIMEOUT 1800)
+endif()

@@ -152,7 +152,7 @@ TEST_F(Bench, BadInputGivesOneLineAndStatusTwo) {
         {"resample " + blobs_ + " " + (dir_ / "big_80x72x64_uint8.raw").string() + " --dims 80,72", "--dims"},
         {"resample " + blobs_ + " " + (dir_ / "big_80x72x60_uint8.raw").string() + " --dims 80,72,64", "other dims"},
         {"resample " + blobs_ + " " + noise_ + " --dims 24,20,16", "type uint16"},
-        {"resample " + blobs_ + " " + blobs_ + " --dims 40,36,32", "refusing to overwrite"},
+        {"resample " + blobs_ + " " + blobs_ + " --dims 40,36,32", "already exists, not overwritten"},
     };
     for (const auto& [args, message] : cases) {
         auto r = run_cli(args);

@@ -466,7 +466,7 @@ TEST(Io, SaveRawRefusesToOverwriteAndReportsFailures) {
     const Volume b = sample(ScalarType::UInt8, {4, 4, 4});
     const fs::path p = tmp / "v_4x4x4_uint8.raw";
     kdskip::save_raw(a, p);
-    EXPECT_IO_ERROR(kdskip::save_raw(b, p), p, "exists; refusing to overwrite");
+    EXPECT_IO_ERROR(kdskip::save_raw(b, p), p, "already exists, not overwritten");
     EXPECT_NO_THROW(kdskip::save_raw(b, p, true));
     expect_same(kdskip::load_volume(p), b);
 

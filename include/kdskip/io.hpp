@@ -33,8 +33,10 @@ struct RawName {
 };
 std::optional<RawName> parse_raw_name(const std::string& filename);
 
-// Writes a little-endian raw file (gzipped if the name ends in .gz). Refuses
-// to overwrite an existing file unless `overwrite`.
+// Writes a little-endian raw file (gzipped if the name ends in .gz), whole or
+// not at all (through a temporary file beside it). Refuses to overwrite an
+// existing file unless `overwrite`, and never replaces anything but a
+// regular file (a device, directory, FIFO or symbolic link: Error Io).
 void save_raw(const Volume& volume, const std::filesystem::path& path, bool overwrite = false);
 
 }  // namespace kdskip

@@ -12,6 +12,7 @@
 #include <fstream>
 
 #include "io/detail.hpp"
+#include "util/atomic_file.hpp"
 
 namespace kdskip::io_detail {
 
@@ -208,17 +209,14 @@ struct Deflater {
     ~Deflater() { deflateEnd(&zs); }
 };
 
-void write_stream(std::ofstream& out, const std::string& where, const std::byte* data, std::size_t size,
+void write_stream(AtomicFile& out, const std::string& where, const std::byte* data, std::size_t size,
                   std::size_t width, bool gzip) {
     Deflater z;
     if (gzip && !z.ok) fail(where, "cannot initialise zlib", ErrorCode::OutOfMemory);
     constexpr std::size_t kChunk = std::size_t{1} << 20;  // a multiple of every scalar size
     std::vector<std::byte> swapped;
     std::vector<unsigned char> packed(gzip ? kChunk : 0);
-    const auto put = [&](const void* bytes, std::size_t n) {
-        if (!out.write(static_cast<const char*>(bytes), static_cast<std::streamsize>(n)))
-            fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
-    };
+    const auto put = [&](const void* bytes, std::size_t n) { out.write(bytes, n); };
     for (std::size_t pos = 0;;) {
         const std::size_t n = std::min(kChunk, size - pos);
         const std::byte* chunk = data + pos;
@@ -245,28 +243,15 @@ void write_stream(std::ofstream& out, const std::string& where, const std::byte*
         }
         if (last) break;
     }
-    out.flush();
-    if (!out) fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
 }
 
 }  // namespace
 
 void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
-                         bool gzip) {
-    const std::string where = path.string();
-    errno = 0;
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    if (!out) fail(where, std::string("cannot open for writing: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
-    try {
-        write_stream(out, where, data, size, width, gzip);
-        out.close();
-        if (out.fail()) fail(where, std::string("write failed on close: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
-    } catch (...) {
-        out.close();
-        std::error_code ec;
-        fs::remove(path, ec);  // no half-written volume left behind
-        throw;
-    }
+                         bool gzip, bool overwrite) {
+    AtomicFile out(path, overwrite);  // whole or not at all: a failure leaves no half-written volume
+    write_stream(out, path.string(), data, size, width, gzip);
+    out.commit();
 }
 
 }  // namespace kdskip::io_detail

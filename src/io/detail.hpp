@@ -57,9 +57,10 @@ std::vector<std::byte> read_payload(const fs::path& path, const std::string& whe
 void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is_little_endian);
 
 // Writes `size` bytes of `width`-byte host-order elements to `path` in
-// little-endian order, gzipped if `gzip`. Removes the partial file on failure.
+// little-endian order, gzipped if `gzip`, whole or not at all (AtomicFile:
+// refuses anything but a regular file, and one of those unless `overwrite`).
 void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
-                         bool gzip);
+                         bool gzip, bool overwrite);
 
 Volume load_nrrd(const fs::path& path);
 Volume load_nifti(const fs::path& path);

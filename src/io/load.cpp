@@ -123,14 +123,8 @@ Volume load_volume(const std::filesystem::path& path, const LoadOptions& options
 void save_raw(const Volume& volume, const std::filesystem::path& path, bool overwrite) {
     const std::string where = path.string();
     if (volume.empty()) fail(where, "cannot save an empty volume", ErrorCode::Argument);
-    std::error_code ec;
-    const auto st = std::filesystem::status(path, ec);
-    if (std::filesystem::is_directory(st)) fail(where, "is a directory", ErrorCode::Io);
-    if (std::filesystem::exists(st) && !overwrite) fail(where, "exists; refusing to overwrite", ErrorCode::Io);
-    // Never truncate (or, on failure, remove) a device or other special file.
-    if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) fail(where, "not a regular file", ErrorCode::Io);
     write_little_endian(path, volume.data(), volume.byte_size(), scalar_size(volume.type()),
-                        lowercase(path.filename().string()).ends_with(".gz"));
+                        lowercase(path.filename().string()).ends_with(".gz"), overwrite);
 }
 
 }  // namespace kdskip

@@ -4,11 +4,8 @@
 // checked against the bytes really there before anything is allocated or
 // read, both checksums are verified, and the tree is checked (Tree::check)
 // before it is returned.
-#include <fcntl.h>
-#include <unistd.h>
 #include <zlib.h>
 
-#include <atomic>
 #include <bit>
 #include <cerrno>
 #include <cstring>
@@ -18,6 +15,7 @@
 #include "io/detail.hpp"
 #include "kdskip/error.hpp"
 #include "kdskip/tree.hpp"
+#include "util/atomic_file.hpp"
 
 namespace kdskip {
 
@@ -134,25 +132,6 @@ Tree finish(const TreeFileHeader& h, std::vector<Node>&& nodes, const std::strin
     return t;
 }
 
-// A file name beside `path` that no other writer uses.
-fs::path temporary_beside(const fs::path& path) {
-    static std::atomic<unsigned> counter{0};
-    std::string name = ".";
-    name += path.filename().string();
-    name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
-    return path.parent_path() / name;
-}
-
-void write_all(int fd, const std::byte* data, std::size_t size, const std::string& where) {
-    while (size > 0) {
-        const ::ssize_t n = ::write(fd, data, size);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")", ErrorCode::Io);
-        data += n;
-        size -= std::size_t(n);
-    }
-}
-
 // The file's bytes of a checked tree.
 std::vector<std::byte> encode(const Tree& t) {
     const BuiltWith& built_with = t.built_with;
@@ -237,48 +216,12 @@ Tree Tree::load(const fs::path& path) {
 }
 
 void Tree::save(const fs::path& path, bool overwrite) const {
-    const std::string where = path.empty() ? std::string("(empty path)") : path.string();
-    if (path.empty() || !path.has_filename()) fail(where, "not a file name", ErrorCode::Argument);
-    std::error_code ec;
-    const fs::file_status st = fs::status(path, ec);
-    if (fs::is_directory(st)) fail(where, "is a directory", ErrorCode::Io);
-    if (fs::exists(st) && !overwrite) fail(where, "already exists, not overwritten", ErrorCode::Io);
-    if (fs::exists(st) && !fs::is_regular_file(st)) fail(where, "not a regular file, not overwritten", ErrorCode::Io);
+    // Refuses a bad target before encoding; then the whole file or nothing.
+    check_output_file(path, overwrite);
+    const std::string where = path.string();
     check_argument(*this, where + ": cannot save an invalid tree");
     const std::vector<std::byte> bytes = encode(*this);
-    const fs::path tmp = temporary_beside(path);
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0) fail(where, std::string("cannot create (") + std::strerror(errno) + ")", ErrorCode::Io);
-    int open_fd = fd;
-    try {
-        write_all(fd, bytes.data(), bytes.size(), where);
-        if (::fsync(fd) != 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")", ErrorCode::Io);
-        open_fd = -1;  // closed by close() even when it fails
-        if (::close(fd) != 0) fail(where, std::string("write failed (") + std::strerror(errno) + ")", ErrorCode::Io);
-    } catch (...) {
-        if (open_fd >= 0) ::close(open_fd);
-        ::unlink(tmp.c_str());
-        throw;
-    }
-    // Without `overwrite`, link() puts the file in place only if the name is
-    // still free (no check-then-rename race); file systems without hard
-    // links fall back to the rename.
-    if (!overwrite) {
-        if (::link(tmp.c_str(), path.c_str()) == 0) {
-            ::unlink(tmp.c_str());
-            return;
-        }
-        const int err = errno;
-        if (err == EEXIST) {
-            ::unlink(tmp.c_str());
-            fail(where, "already exists, not overwritten", ErrorCode::Io);
-        }
-    }
-    if (::rename(tmp.c_str(), path.c_str()) != 0) {
-        const int err = errno;
-        ::unlink(tmp.c_str());
-        fail(where, std::string("cannot write (") + std::strerror(err) + ")", ErrorCode::Io);
-    }
+    write_file_atomically(path, {reinterpret_cast<const char*>(bytes.data()), bytes.size()}, overwrite);
 }
 
 bool is_tree_file(const fs::path& path) {

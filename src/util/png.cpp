@@ -10,6 +10,7 @@
 #include <string>
 
 #include "kdskip/error.hpp"
+#include "util/atomic_file.hpp"
 
 namespace kdskip::png {
 
@@ -32,14 +33,7 @@ using File = std::unique_ptr<FILE, FileCloser>;
 void write_png(const std::filesystem::path& path, int width, int height, const std::uint8_t* rgba, bool overwrite) {
     const std::string name = path.string();
     if (width < 1 || height < 1) throw Error(name + ": cannot write an empty image");
-    std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) throw Error(ErrorCode::Io, name + ": is a directory");
-    // "x": fail if the file exists, atomically (no check-then-create race).
-    File f(std::fopen(name.c_str(), overwrite ? "wb" : "wbx"));
-    if (!f) {
-        if (errno == EEXIST) throw Error(ErrorCode::Io, name + ": already exists, not overwritten");
-        throw Error(ErrorCode::Io, name + ": cannot create (" + std::strerror(errno) + ")");
-    }
+    AtomicFile file(path, overwrite);  // refuses a target it may not replace, before any work
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, const_cast<std::string*>(&name), on_error,
                                               on_warning);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
@@ -48,26 +42,26 @@ void write_png(const std::filesystem::path& path, int width, int height, const s
         throw Error(ErrorCode::OutOfMemory, name + ": out of memory in libpng");
     }
     try {
-        png_init_io(png, f.get());
+        // libpng's output goes through the AtomicFile (its errors are
+        // kdskip::Errors, which pass through libpng like on_error's).
+        png_set_write_fn(
+            png, &file,
+            [](png_structp p, png_bytep data, png_size_t size) {
+                static_cast<AtomicFile*>(png_get_io_ptr(p))->write(data, size);
+            },
+            [](png_structp) {});
         png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), 8, PNG_COLOR_TYPE_RGBA, PNG_INTERLACE_NONE,
                      PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
         png_write_info(png, info);
         for (int y = 0; y < height; ++y)
             png_write_row(png, rgba + std::size_t(y) * std::size_t(width) * 4);
         png_write_end(png, nullptr);
-        png_destroy_write_struct(&png, &info);
-        if (std::fflush(f.get()) != 0 || std::ferror(f.get())) throw Error(ErrorCode::Io, name + ": write failed");
     } catch (...) {
         png_destroy_write_struct(&png, &info);
-        f.reset();
-        std::filesystem::remove(path, ec);
-        throw;
+        throw;  // the AtomicFile removes its temporary file; the target is untouched
     }
-    FILE* raw = f.release();
-    if (std::fclose(raw) != 0) {
-        std::filesystem::remove(path, ec);
-        throw Error(ErrorCode::Io, name + ": write failed");
-    }
+    png_destroy_write_struct(&png, &info);
+    file.commit();
 }
 
 Pixels read_png(const std::filesystem::path& path) {

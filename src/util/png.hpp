@@ -9,7 +9,8 @@ namespace kdskip::png {
 
 // Writes width x height RGBA pixels (4 bytes each, rows top to bottom).
 // Refuses to replace an existing file unless `overwrite`; every failure is a
-// kdskip::Error naming the file (and leaves no partial file behind).
+// kdskip::Error naming the file; the file is written whole or not at all
+// (util/atomic_file.hpp: never a half file, never a device replaced).
 void write_png(const std::filesystem::path& path, int width, int height, const std::uint8_t* rgba,
                bool overwrite = false);
 

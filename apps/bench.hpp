@@ -33,11 +33,14 @@ nlohmann::json to_json(const Result& r);
 Result result_from(const nlohmann::json& in);
 
 // A run, or several merged: the machine (as report::machine_json gives it),
-// the results in report order, and whether the builders agreed (runs only).
+// the results in report order, whether the builders agreed (runs only) and
+// whether the run measured everything it was asked to (false: in progress,
+// or stopped by a signal; merged: false if any input was).
 struct Run {
     nlohmann::json machine;
     std::vector<Result> results;
     std::optional<bool> builders_agree;
+    std::optional<bool> complete;
 };
 nlohmann::json to_json(const Run& run);
 // Earlier `bench --json` outputs, one run (the first file's machine).
@@ -64,13 +67,18 @@ struct Study {
 struct OutPlan {
     std::filesystem::path dir;
     bool force = false;
+    std::set<std::string> written;  // files this run wrote: rewritten without --force
     std::filesystem::path file(const std::string& name) const { return dir / name; }
 };
 // bench.json, table.md, results.csv and the charts of these volumes.
 std::vector<std::string> planned_files(const std::vector<std::string>& volumes, const std::vector<bool>& scaling);
 OutPlan prepare_out(const std::string& dir, bool force, const std::vector<std::string>& files);
 
-void write_reports(const OutPlan& plan, const Run& run);
+// Every file of --out (write_results first), each written whole or not at
+// all (util/atomic_file.hpp).
+void write_reports(OutPlan& plan, const Run& run);
+// bench.json alone: what a run rewrites after every measurement.
+void write_results(OutPlan& plan, const Run& run);
 void print_table(const std::vector<Result>& results);
 
 // About 3 significant digits, never an exponent.

@@ -7,11 +7,11 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 
 #include "bench.hpp"
 #include "kdskip/error.hpp"
+#include "util/atomic_file.hpp"
 #include "util/chart.hpp"
 
 namespace kdskip::cli::bench {
@@ -38,11 +38,9 @@ std::string spread(std::vector<double> v, const char* unit) {
            fmt("%.2f", report::median(v)) + unit + ")";
 }
 
-void write_text(const OutPlan& plan, const std::string& name, const std::string& text) {
-    const fs::path p = plan.file(name);
-    std::ofstream f(p, std::ios::binary);
-    f << text;
-    if (!f.flush()) throw Error(ErrorCode::Io, p.string() + ": cannot write");
+void write_text(OutPlan& plan, const std::string& name, const std::string& text) {
+    write_file_atomically(plan.file(name), text, plan.force || plan.written.contains(name));
+    plan.written.insert(name);
 }
 
 // The paper's Table 1: data sets x TFs as columns, builders as rows, total
@@ -246,20 +244,27 @@ std::vector<std::string> planned_files(const std::vector<std::string>& volumes, 
 }
 
 OutPlan prepare_out(const std::string& dir, bool force, const std::vector<std::string>& files) {
-    OutPlan plan{dir, force};
+    OutPlan plan{dir, force, {}};
     std::error_code ec;
     fs::create_directories(plan.dir, ec);
     if (ec || !fs::is_directory(plan.dir)) throw Error(ErrorCode::Io, "--out: cannot create directory " + dir);
     if (::access(plan.dir.c_str(), W_OK) != 0) throw Error(ErrorCode::Io, "--out: directory " + dir + " is not writable");
-    for (const auto& f : files)
-        if (!force && fs::exists(plan.file(f)))
+    for (const auto& f : files) {
+        check_output_file(plan.file(f), true);  // never a device, directory or link, --force or not
+        std::error_code missing;
+        if (!force && fs::exists(fs::symlink_status(plan.file(f), missing)))
             throw Error(ErrorCode::Io, "--out: " + plan.file(f).string() + " exists (use --force to overwrite)");
+    }
     return plan;
 }
 
-void write_reports(const OutPlan& plan, const Run& run) {
+void write_results(OutPlan& plan, const Run& run) {
+    write_text(plan, "bench.json", report::dump(to_json(run), 1) + "\n");
+}
+
+void write_reports(OutPlan& plan, const Run& run) {
     const Study s(run.results);
-    write_text(plan, "bench.json", to_json(run).dump(1) + "\n");
+    write_results(plan, run);
     write_text(plan, "table.md", markdown(s, run.machine));
     write_text(plan, "results.csv", csv(run.results));
     for (const auto& v : s.volumes) {

@@ -8,6 +8,7 @@
 
 #include "commands.hpp"
 #include "util/chart.hpp"
+#include "util/interrupt.hpp"
 
 namespace kdskip::cli {
 
@@ -45,7 +46,10 @@ int run_chart(const ChartOptions& o) {
         throw Error(ErrorCode::Format, o.spec + ": not a chart description (" + std::string(e.what()) + ")");
     }
     if (c.series.empty() || c.groups.empty()) throw Error(ErrorCode::Format, o.spec + ": no series or no groups");
-    chart::write_png(c, o.out, o.force);
+    {
+        const interrupt::Scope deferred;  // a signal waits until the PNG is whole (or its temporary file gone)
+        chart::write_png(c, o.out, o.force);
+    }
     std::printf("%s\n", o.out.c_str());
     return 0;
 }

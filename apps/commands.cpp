@@ -8,6 +8,8 @@
 #include <limits>
 
 #include "kdskip/procedural.hpp"
+#include "util/atomic_file.hpp"
+#include "util/interrupt.hpp"
 #include "util/read_pass.hpp"
 #include "util/simd.hpp"
 #include "util/report.hpp"
@@ -53,6 +55,13 @@ Mode resolve_mode(const std::string& name) {
     return *m;
 }
 
+void check_output(const std::string& path, bool force, const std::string& option) {
+    check_output_file(path, true);  // what is never replaced, --force or not: a device, directory, link
+    std::error_code ec;
+    if (!force && std::filesystem::exists(std::filesystem::symlink_status(path, ec)))
+        throw Error(option + path + " already exists; pass --force to overwrite it");
+}
+
 namespace {
 
 void check_positive(int v, const char* option) {
@@ -70,15 +79,6 @@ void print_summary(const Tree& tree, const PhaseTimes& t, const Builder& b, int 
                 std::string(b.name()).c_str(), b.threads(), repeat > 1 ? "median of " : "", repeat,
                 repeat > 1 ? "s" : "", t.classify, t.index, t.split, t.total, t.prepare);
     std::printf("auxiliary memory %.2f MiB\n", double(b.aux_bytes()) / (1024.0 * 1024.0));
-}
-
-// Fails before any work is done when --save could not write its file.
-void check_save_target(const std::string& path, bool force) {
-    std::error_code ec;
-    const auto st = std::filesystem::status(path, ec);
-    if (std::filesystem::is_directory(st)) throw Error("--save: " + path + " is a directory");
-    if (std::filesystem::exists(st) && !force)
-        throw Error("--save: " + path + " already exists; pass --force to overwrite it");
 }
 
 std::string hex64(std::uint64_t v) {
@@ -107,7 +107,7 @@ int print_tree_info(const std::string& path, bool json) {
         out[field::depth] = tree.depth();
         out[field::leaf_volume] = tree.leaf_volume();
         report::add_tree_summary(out, report::TreeSummary::of(tree));  // node_count, leaf_count, occupied, empty_removed
-        std::cout << out.dump() << '\n';
+        std::cout << report::dump(out) << '\n';
         return 0;
     }
     const auto& g = tree.grid_dims;
@@ -151,7 +151,7 @@ int run_build(const BuildOptions& o) {
         other = TransferFunction::alpha_range(r[0], r[1]);
     }
 
-    if (!o.save.empty()) check_save_target(o.save, o.force);
+    if (!o.save.empty()) check_output(o.save, o.force, "--save: ");
 
     builder->prepare(volume, mode);
     Tree tree;
@@ -178,7 +178,10 @@ int run_build(const BuildOptions& o) {
         classified = blocks->cells();
     }
 
-    if (!o.save.empty()) tree.save(o.save, o.force);
+    if (!o.save.empty()) {
+        const interrupt::Scope deferred;  // a signal waits until the file is whole (or its temporary file gone)
+        tree.save(o.save, o.force);
+    }
     if (!o.json) {
         print_summary(tree, t, *builder, o.repeat);
         if (!o.save.empty())
@@ -208,7 +211,7 @@ int run_build(const BuildOptions& o) {
         out[field::read_pass_ms] = *read_pass;
         out[field::cells_classified] = classified;
     }
-    std::cout << out.dump() << '\n';
+    std::cout << report::dump(out) << '\n';
     return 0;
 }
 

@@ -109,6 +109,12 @@ struct RenderOptions {
 void add_render_options(CLI::App* cmd, RenderOptions& options);
 int run_render(const RenderOptions& options);
 
+// Fails before any work when an output file could not be written: a path
+// that is never replaced (a device, directory, FIFO, socket or symbolic link;
+// src/util/atomic_file.hpp), a missing folder, or without --force any file
+// that exists ("OPTION PATH already exists; pass --force to overwrite it").
+void check_output(const std::string& path, bool force, const std::string& option);
+
 // All cores unless the user asked for a number (which must be >= 1).
 int resolve_threads(std::optional<int> requested);
 Mode resolve_mode(const std::string& name);

@@ -13,6 +13,7 @@
 
 #include "bench.hpp"
 #include "commands.hpp"
+#include "util/interrupt.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::cli {
@@ -67,10 +68,10 @@ std::string volume_name(const std::string& path) {
     return p.stem().string();
 }
 
-void emit(const BenchOptions& o, const std::optional<bench::OutPlan>& plan, const bench::Run& run) {
+void emit(const BenchOptions& o, std::optional<bench::OutPlan>& plan, const bench::Run& run) {
     if (plan) bench::write_reports(*plan, run);
     if (o.json)
-        std::cout << bench::to_json(run).dump() << '\n';
+        std::cout << report::dump(bench::to_json(run)) << '\n';
     else
         bench::print_table(run.results);
 }
@@ -114,11 +115,15 @@ int run_bench(const BenchOptions& o) {
         plan = bench::prepare_out(o.out, o.force,
                                   bench::planned_files(names, std::vector<bool>(names.size(), thread_counts.size() > 1)));
 
-    bench::Run run{report::machine_json(), {}, true};
+    bench::Run run{report::machine_json(), {}, true, false};
     const std::size_t steps = o.volumes.size() * builders.size() * thread_counts.size() * tfs.size();
     std::size_t step = 0;
     const Stopwatch clock;
-    for (std::size_t vi = 0; vi < o.volumes.size(); ++vi) {
+    // SIGINT/SIGTERM from here on stop the run between rebuilds; the
+    // measurements finished so far are reported as usual (exit 130/143).
+    const interrupt::Scope interruptible;
+    auto stopped = [] { return interrupt::pending() != 0; };
+    for (std::size_t vi = 0; vi < o.volumes.size() && !stopped(); ++vi) {
         InputOptions in;
         in.volume = o.volumes[vi];
         const Volume volume = in.load();
@@ -129,19 +134,29 @@ int run_bench(const BenchOptions& o) {
         // Results of this volume in report order (TF, builder, threads), while
         // the loops go builder-first so that each builder prepares once and
         // only one builder's memory is held at a time.
-        std::vector<bench::Result> slots(tfs.size() * builders.size() * thread_counts.size());
+        std::vector<std::optional<bench::Result>> slots(tfs.size() * builders.size() * thread_counts.size());
+        // The results so far, in report order: bench.json is rewritten with
+        // them after every measurement, so that they survive whatever ends
+        // the run.
+        auto finished = [&] {
+            bench::Run so_far{run.machine, run.results, run.builders_agree, false};
+            for (const auto& r : slots)
+                if (r) so_far.results.push_back(*r);
+            return so_far;
+        };
         std::vector<std::optional<Tree>> first(tfs.size());
-        for (std::size_t bi = 0; bi < builders.size(); ++bi)
-            for (std::size_t ci = 0; ci < thread_counts.size(); ++ci) {
+        for (std::size_t bi = 0; bi < builders.size() && !stopped(); ++bi)
+            for (std::size_t ci = 0; ci < thread_counts.size() && !stopped(); ++ci) {
                 auto builder = make_builder(builders[bi], thread_counts[ci]);
                 builder->prepare(volume, mode);
-                for (std::size_t ti = 0; ti < tfs.size(); ++ti) {
+                for (std::size_t ti = 0; ti < tfs.size() && !stopped(); ++ti) {
                     std::vector<PhaseTimes> runs;
                     Tree tree;
-                    for (int r = 0; r < o.repeat; ++r) {
+                    for (int r = 0; r < o.repeat && !stopped(); ++r) {
                         tree = builder->build(tfs[ti].tf);
                         runs.push_back(builder->last_times());
                     }
+                    if (int(runs.size()) < o.repeat) break;  // stopped: an unfinished measurement is dropped
                     const PhaseTimes t = report::median_times(runs);
                     if (!first[ti])
                         first[ti] = tree;
@@ -150,7 +165,7 @@ int run_bench(const BenchOptions& o) {
                         std::fprintf(stderr, "kdskip bench: error: %s and %s disagree on %s, TF %s\n",
                                      builders[0].c_str(), builders[bi].c_str(), names[vi].c_str(), tfs[ti].label.c_str());
                     }
-                    slots[(ti * builders.size() + bi) * thread_counts.size() + ci] = {
+                    slots[(ti * builders.size() + bi) * thread_counts.size() + ci] = bench::Result{
                         names[vi],
                         o.volumes[vi],
                         d,
@@ -163,15 +178,31 @@ int run_bench(const BenchOptions& o) {
                         report::TreeSummary::of(tree),
                         t,
                         std::int64_t(builder->aux_bytes())};
+                    if (plan) bench::write_results(*plan, finished());
                     std::fprintf(stderr, "kdskip bench: [%zu/%zu] %s, TF %s, %s, %d thread%s: total %s ms (median of %d), %.1f s elapsed\n",
                                  ++step, steps, names[vi].c_str(), tfs[ti].label.c_str(), builders[bi].c_str(),
                                  thread_counts[ci], thread_counts[ci] == 1 ? "" : "s", bench::ms(t.total).c_str(),
                                  o.repeat, clock.ms() / 1000);
                 }
             }
-        for (auto& r : slots) run.results.push_back(std::move(r));
+        run.results = finished().results;
+    }
+    const int signal = interrupt::take();
+    run.complete = signal == 0;
+    if (signal != 0 && run.results.empty()) {
+        if (o.json) std::cout << report::dump(bench::to_json(run)) << '\n';
+        std::fprintf(stderr, "kdskip bench: interrupted by %s before any measurement finished; nothing written\n",
+                     interrupt::signal_name(signal).c_str());
+        return interrupt::exit_status(signal);
     }
     emit(o, plan, run);
+    if (signal != 0) {
+        std::fprintf(stderr, "kdskip bench: interrupted by %s after %zu of %zu measurements; the %zu finished are %s\n",
+                     interrupt::signal_name(signal).c_str(), step, steps, step,
+                     plan ? ("in " + plan->dir.string() + " (bench.json with \"complete\": false, and its reports)").c_str()
+                          : "reported above");
+        return interrupt::exit_status(signal);
+    }
     return *run.builders_agree ? 0 : 1;
 }
 

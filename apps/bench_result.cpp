@@ -43,8 +43,28 @@ json to_json(const Run& run) {
     json out = {{field::machine, run.machine}, {field::results, json::array()}};
     for (const auto& r : run.results) out[field::results].push_back(to_json(r));
     if (run.builders_agree) out[field::builders_agree] = *run.builders_agree;
+    if (run.complete) out[field::complete] = *run.complete;
     return out;
 }
+
+namespace {
+
+// The machine's fields the reports read, with their types: a hand-edited
+// file fails here, with one message, rather than deep in a report.
+void check_machine(const json& machine, const std::string& file) {
+    const bool ok = machine.is_object() && machine.contains(field::cpu) && machine[field::cpu].is_string() &&
+                    machine.contains(field::cores) && machine[field::cores].is_number_integer() &&
+                    machine.contains(field::memory_bytes) && machine[field::memory_bytes].is_number() &&
+                    machine.contains(field::compiler) && machine[field::compiler].is_string() &&
+                    machine.contains(field::date) && machine[field::date].is_string();
+    if (!ok)
+        throw Error(ErrorCode::Format, "--merge: " + file + ": \"" + field::machine + "\" must be an object with " +
+                                           field::cpu + " (text), " + field::cores + " (integer), " +
+                                           field::memory_bytes + " (number), " + field::compiler + " and " +
+                                           field::date + " (text), as bench --json writes it");
+}
+
+}  // namespace
 
 Run merge_runs(const std::vector<std::string>& files) {
     Run run;
@@ -56,7 +76,9 @@ Run merge_runs(const std::vector<std::string>& files) {
         if (j.is_discarded() || !j.is_object() || !j.contains(field::results) || !j[field::results].is_array() ||
             !j.contains(field::machine))
             throw Error(ErrorCode::Format, "--merge: " + f + " is not the output of kdskip bench --json");
+        check_machine(j[field::machine], f);
         if (run.machine.is_null()) run.machine = j[field::machine];  // the first run's machine
+        if (j.contains(field::complete) && j[field::complete] == false) run.complete = false;
         // Every field, with its type, so that a hand-edited file fails here
         // with its name rather than deep in a report.
         for (const auto& r : j[field::results]) try {

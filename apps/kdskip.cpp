@@ -3,11 +3,40 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
+#include <string>
+#include <string_view>
 
 #include "commands.hpp"
 #include "kdskip/version.hpp"
+#include "util/interrupt.hpp"
 
 namespace {
+
+// Every error is one line: the control characters of a path, preset name or
+// option value (a newline, a tab, an escape sequence) are written as C
+// escapes (\n, \t, \x1b).
+void print_error(std::string_view message) {
+    std::string line = "kdskip: error: ";
+    for (const char c : message) {
+        const auto byte = static_cast<unsigned char>(c);
+        if (byte >= 0x20 && byte != 0x7f) {
+            line += c;
+            continue;
+        }
+        char escaped[8];
+        if (c == '\n')
+            std::snprintf(escaped, sizeof escaped, "\\n");
+        else if (c == '\r')
+            std::snprintf(escaped, sizeof escaped, "\\r");
+        else if (c == '\t')
+            std::snprintf(escaped, sizeof escaped, "\\t");
+        else
+            std::snprintf(escaped, sizeof escaped, "\\x%02x", unsigned(byte));
+        line += escaped;
+    }
+    line += '\n';
+    std::fputs(line.c_str(), stderr);
+}
 
 void add_input_options(CLI::App* cmd, kdskip::cli::InputOptions& in, bool with_tf) {
     cmd->add_option("volume", in.volume, "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz)")->required();
@@ -113,7 +142,7 @@ int main(int argc, char** argv) {
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::fprintf(stderr, "kdskip: error: %s\n", e.what());
+        print_error(e.what());
         return 2;
     }
     try {
@@ -125,11 +154,16 @@ int main(int argc, char** argv) {
         if (rs->parsed()) return kdskip::cli::run_resample(resample);
         if (ch->parsed()) return kdskip::cli::run_chart(chart);
     } catch (const kdskip::Error& e) {
-        std::fprintf(stderr, "kdskip: error: %s\n", e.what());
+        print_error(e.what());
         return 2;
     } catch (const std::bad_alloc&) {
-        std::fprintf(stderr, "kdskip: error: out of memory\n");
+        print_error("out of memory");
         return 2;
+    } catch (const kdskip::interrupt::Interrupted& e) {
+        // The command stopped between work items and removed its partial output.
+        std::fprintf(stderr, "kdskip: interrupted by %s; no partial output left\n",
+                     kdskip::interrupt::signal_name(e.signal()).c_str());
+        return kdskip::interrupt::exit_status(e.signal());
     }
     return 0;
 }

@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "kdskip/render.hpp"
+#include "util/interrupt.hpp"
 #include "util/png.hpp"
 #include "util/simd.hpp"
 #include "util/report.hpp"
@@ -124,9 +125,7 @@ int run_render(const RenderOptions& o) {
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
     const int threads = resolve_threads(o.threads);
-    std::error_code ec;
-    if (!o.force && std::filesystem::exists(o.out, ec))
-        throw Error(o.out + ": already exists; pass --force to overwrite it");
+    check_output(o.out, o.force, "--out: ");
     const TransferFunction tf = o.input.transfer_function();
     const Volume volume = o.input.load();
 
@@ -135,13 +134,19 @@ int run_render(const RenderOptions& o) {
     Image image;
     RenderStats stats;
     std::vector<double> frame_ms;
+    // SIGINT/SIGTERM from here on: the frames stop, nothing is written (exit
+    // 130/143); during the writing, the signal waits until the PNG is whole.
+    const interrupt::Scope interruptible;
     for (int i = 0; i < o.repeat; ++i) {
+        interrupt::check();
         // --json: the last frame also counts the occupied samples (in an
         // untimed second pass of the renderer's).
         ro.count_occupied = o.json && i == o.repeat - 1;
         image = renderer.render(camera, ro, &stats);
         frame_ms.push_back(stats.ms);
+        if (o.repeat > 1) std::fprintf(stderr, "kdskip render: frame %d of %d: %.2f ms\n", i + 1, o.repeat, stats.ms);
     }
+    interrupt::check();
     const double median_ms = report::median(frame_ms);
     if (o.draw_boxes) renderer.draw_boxes(image, camera);
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
@@ -162,7 +167,7 @@ int run_render(const RenderOptions& o) {
         out[field::out] = o.out;
         out[field::simd_target] = simd::target_name();
         out[field::frames_ms] = frame_ms;
-        std::cout << out.dump() << '\n';
+        std::cout << report::dump(out) << '\n';
         return 0;
     }
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,

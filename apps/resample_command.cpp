@@ -6,6 +6,8 @@
 
 #include "commands.hpp"
 #include "kdskip/procedural.hpp"
+#include "util/atomic_file.hpp"
+#include "util/interrupt.hpp"
 #include "util/report.hpp"
 #include "util/timer.hpp"
 
@@ -19,12 +21,23 @@ int run_resample(const ResampleOptions& o) {
     // A raw name that says other dims or type would be misread later.
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->dims != dims)
         throw Error(o.out + ": the name says other dims than --dims " + o.dims);
+    check_output_file(o.out, false);  // before the work: never overwritten, never a device
     const Stopwatch clock;
     const Volume in = load_volume(o.in);
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->type != in.type())
         throw Error(o.out + ": the name says type " + std::string(scalar_name(named->type)) + ", the volume is " +
                     std::string(scalar_name(in.type())));
-    save_raw(procedural::resample(in, dims, threads), o.out);
+    {
+        // SIGINT/SIGTERM stop the resampling between slices and nothing is
+        // written (exit 130/143); during the writing, the signal waits until
+        // the file is whole.
+        const interrupt::Scope interruptible;
+        std::fprintf(stderr, "kdskip resample: resampling %s to %lldx%lldx%lld, %d thread%s\n", o.in.c_str(),
+                     (long long)dims[0], (long long)dims[1], (long long)dims[2], threads, threads == 1 ? "" : "s");
+        const Volume out = procedural::resample(in, dims, threads);
+        interrupt::check();
+        save_raw(out, o.out);
+    }
     std::printf("%s: %lldx%lldx%lld %s resampled from %s (trilinear, synthetic), %.1f s\n", o.out.c_str(),
                 (long long)dims[0], (long long)dims[1], (long long)dims[2], std::string(scalar_name(in.type())).c_str(),
                 o.in.c_str(), clock.ms() / 1000);

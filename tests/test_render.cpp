@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "kdskip/io.hpp"
@@ -298,7 +299,12 @@ TEST_F(RenderFiles, CliWritesTheLibrarysImageAndJson) {
     auto r = run_cli("render " + volume_ + " --alpha-range 60:255 --out " + out +
                      " --size 40x30 --camera 10,20,4 --skip grid --threads 2 --repeat 2 --json --shading");
     ASSERT_EQ(r.status, 0) << r.err;
-    EXPECT_EQ(r.err, "");
+    // stderr: only the progress of the repeated frames, one line each.
+    std::istringstream lines(r.err);
+    int frames = 0;
+    for (std::string line; std::getline(lines, line); ++frames)
+        EXPECT_TRUE(line.starts_with("kdskip render: frame " + std::to_string(frames + 1) + " of 2: ")) << line;
+    EXPECT_EQ(frames, 2) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     for (const char* key : {"frame_ms", "build_ms", "samples", "samples_occupied", "steps", "msamples_per_s",
                             "samples_per_occupied", "rays", "boxes"})

@@ -20,7 +20,9 @@ Volume random(const Dims& dims, ScalarType type, double density, double lo, doub
               std::uint32_t seed, double nan_rate = 0.0);
 
 // Trilinear resampling of a volume to new dims (same type), e.g. a real 256^3
-// volume to a synthetic 1024^3 one for benchmarks.
+// volume to a synthetic 1024^3 one for benchmarks. Inside the CLI's interrupt
+// scope (src/util/interrupt.hpp) a SIGINT/SIGTERM ends it early, with an
+// unfinished volume the caller discards.
 Volume resample(const Volume& volume, const Dims& dims, int threads = 1);
 
 }  // namespace kdskip::procedural

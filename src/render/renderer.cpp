@@ -13,6 +13,7 @@
 #include "render/macrocells.hpp"
 #include "render/march.hpp"
 #include "render/view.hpp"
+#include "util/format.hpp"
 #include "util/parallel.hpp"
 #include "util/simd.hpp"
 #include "util/timer.hpp"
@@ -41,13 +42,13 @@ void check_render_input(const Camera& c, const RenderOptions& o) {
         throw Error("image size must be 1..16384 pixels per side, got " + std::to_string(o.width) + "x" +
                     std::to_string(o.height));
     if (!(o.step >= 0.01 && o.step <= 64))
-        throw Error("step must be between 0.01 and 64 voxels, got " + std::to_string(o.step));
+        throw Error("step must be between 0.01 and 64 voxels, got " + format_number(o.step));
     if (!std::isfinite(c.azimuth) || !std::isfinite(c.elevation)) throw Error("camera angles must be finite");
     if (!(c.elevation >= -90 && c.elevation <= 90))
-        throw Error("camera elevation must be within -90..90 degrees, got " + std::to_string(c.elevation));
+        throw Error("camera elevation must be within -90..90 degrees, got " + format_number(c.elevation));
     if (c.distance && !(*c.distance > 0 && *c.distance <= 1e6))
         throw Error("camera distance must be positive (in bounding-sphere radii, at most 1e6), got " +
-                    std::to_string(*c.distance));
+                    format_number(*c.distance));
     if (!(c.fov > 0 && c.fov < 180)) throw Error("field of view must be between 0 and 180 degrees, exclusive");
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "util/interrupt.hpp"
 #include "util/parallel.hpp"
 
 namespace kdskip::procedural {
@@ -78,6 +79,7 @@ Volume resample(const Volume& src, const Dims& dims, int threads) {
         T* o = out.mutable_as<T>();
         auto at = [&](std::int64_t x, std::int64_t y, std::int64_t z) { return double(in[(z * s[1] + y) * s[0] + x]); };
         par::parallel_for(0, dims[2], threads, [&](std::int64_t z) {
+            if (interrupt::pending()) return;  // the caller's interrupt::Scope: it checks and discards the volume
             double fz = double(z) * scale[2];
             std::int64_t z0 = std::min<std::int64_t>(std::int64_t(fz), s[2] - 1), z1 = std::min<std::int64_t>(z0 + 1, s[2] - 1);
             double wz = fz - double(z0);

@@ -16,6 +16,10 @@
 
 namespace kdskip::report {
 
+std::string dump(const nlohmann::json& j, int indent) {
+    return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 nlohmann::json box_json(const Box& b) {
     return nlohmann::json::array({b.lo[0], b.lo[1], b.lo[2], b.hi[0], b.hi[1], b.hi[2]});
 }

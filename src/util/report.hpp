@@ -75,6 +75,7 @@ inline constexpr const char* version = "version";  // of kdskip
 // a bench run
 inline constexpr const char* results = "results";
 inline constexpr const char* builders_agree = "builders_agree";
+inline constexpr const char* complete = "complete";  // false: a run still going, or stopped by a signal
 // a rendered frame, and the renderer
 inline constexpr const char* frame_ms = "frame_ms";    // the median frame
 inline constexpr const char* frames_ms = "frames_ms";  // every timed frame
@@ -94,6 +95,11 @@ inline constexpr const char* out = "out";  // the file written
 // build --alternate
 inline constexpr const char* alternate = "alternate";
 }  // namespace field
+
+// The text of a JSON output. Strings that are not valid UTF-8 (a file name
+// in another encoding) have their bad bytes replaced by U+FFFD instead of
+// failing the dump; `indent` as nlohmann::json::dump's.
+std::string dump(const nlohmann::json& j, int indent = -1);
 
 nlohmann::json box_json(const Box& b);
 // The whole tree: grid_dims, occupied, root, nodes, leaves (the CLI

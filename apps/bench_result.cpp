@@ -76,9 +76,6 @@ Run merge_runs(const std::vector<std::string>& files) {
         if (j.is_discarded() || !j.is_object() || !j.contains(field::results) || !j[field::results].is_array() ||
             !j.contains(field::machine))
             throw Error(ErrorCode::Format, "--merge: " + f + " is not the output of kdskip bench --json");
-        check_machine(j[field::machine], f);
-        if (run.machine.is_null()) run.machine = j[field::machine];  // the first run's machine
-        if (j.contains(field::complete) && j[field::complete] == false) run.complete = false;
         // Every field, with its type, so that a hand-edited file fails here
         // with its name rather than deep in a report.
         for (const auto& r : j[field::results]) try {
@@ -87,6 +84,9 @@ Run merge_runs(const std::vector<std::string>& files) {
                 throw Error(ErrorCode::Format,
                             "--merge: " + f + ": a result lacks a field or has the wrong type (" + e.what() + ")");
             }
+        check_machine(j[field::machine], f);
+        if (run.machine.is_null()) run.machine = j[field::machine];  // the first run's machine
+        if (j.contains(field::complete) && j[field::complete] == false) run.complete = false;
     }
     return run;
 }

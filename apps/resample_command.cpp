@@ -21,12 +21,12 @@ int run_resample(const ResampleOptions& o) {
     // A raw name that says other dims or type would be misread later.
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->dims != dims)
         throw Error(o.out + ": the name says other dims than --dims " + o.dims);
-    check_output_file(o.out, false);  // before the work: never overwritten, never a device
     const Stopwatch clock;
     const Volume in = load_volume(o.in);
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->type != in.type())
         throw Error(o.out + ": the name says type " + std::string(scalar_name(named->type)) + ", the volume is " +
                     std::string(scalar_name(in.type())));
+    check_output_file(o.out, false);  // before the work: never overwritten, never a device
     {
         // SIGINT/SIGTERM stop the resampling between slices and nothing is
         // written (exit 130/143); during the writing, the signal waits until

@@ -471,7 +471,7 @@ TEST(Io, SaveRawRefusesToOverwriteAndReportsFailures) {
     expect_same(kdskip::load_volume(p), b);
 
     const fs::path nodir = tmp / "no" / "such" / "dir_4x4x4_uint8.raw";
-    EXPECT_IO_ERROR(kdskip::save_raw(a, nodir), nodir, "cannot open for writing");
+    EXPECT_IO_ERROR(kdskip::save_raw(a, nodir), nodir, "cannot create");
     EXPECT_FALSE(fs::exists(nodir));
     EXPECT_IO_ERROR(kdskip::save_raw(a, tmp.path(), true), tmp.path(), "is a directory");
     EXPECT_IO_ERROR(kdskip::save_raw(Volume(), tmp / "e.raw"), tmp / "e.raw", "empty");

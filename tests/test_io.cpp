@@ -466,12 +466,12 @@ TEST(Io, SaveRawRefusesToOverwriteAndReportsFailures) {
     const Volume b = sample(ScalarType::UInt8, {4, 4, 4});
     const fs::path p = tmp / "v_4x4x4_uint8.raw";
     kdskip::save_raw(a, p);
-    EXPECT_IO_ERROR(kdskip::save_raw(b, p), p, "exists; refusing to overwrite");
+    EXPECT_IO_ERROR(kdskip::save_raw(b, p), p, "already exists, not overwritten");
     EXPECT_NO_THROW(kdskip::save_raw(b, p, true));
     expect_same(kdskip::load_volume(p), b);
 
     const fs::path nodir = tmp / "no" / "such" / "dir_4x4x4_uint8.raw";
-    EXPECT_IO_ERROR(kdskip::save_raw(a, nodir), nodir, "cannot open for writing");
+    EXPECT_IO_ERROR(kdskip::save_raw(a, nodir), nodir, "cannot create");
     EXPECT_FALSE(fs::exists(nodir));
     EXPECT_IO_ERROR(kdskip::save_raw(a, tmp.path(), true), tmp.path(), "is a directory");
     EXPECT_IO_ERROR(kdskip::save_raw(Volume(), tmp / "e.raw"), tmp / "e.raw", "empty");

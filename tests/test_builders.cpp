@@ -82,6 +82,41 @@ TEST(Builders, MatchReferenceOnWideAndTallVolumes) {
     }
 }
 
+// Issue 12: on thin volumes the bricked builders (ser-split, par) cut the
+// grid into 32^3-cell bricks along every axis, so a 1048576x1x1 volume held
+// 32768 bricks of 32^3 cells (over 4 GB of tables for 1 MiB of voxels) and
+// every count summed over thousands of bricks (18-26 s for 65536x1x1).
+// Bricks now follow the grid's shape: the same trees, tables of a few
+// bytes per voxel. (Before the fix this test needed gigabytes and minutes.)
+TEST(Builders, ThinVolumesStaySmallAndMatch) {
+    const Dims shapes[] = {{40000, 1, 1}, {1, 1, 40000}, {1, 30000, 1}, {20000, 2, 2},
+                           {2, 2, 20000}, {700, 500, 1}, {3, 9000, 2}};
+    std::uint32_t seed = 1200;
+    for (const Dims& dims : shapes)
+        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+            const auto g = grid_dims(dims, mode);
+            if (g[0] * g[1] * g[2] == 0) continue;  // a flat grid: nothing to index
+            const Volume vol = procedural::random(dims, ScalarType::UInt8, 0.05, 0, 255, 0, seed++);
+            const auto tf = TransferFunction::alpha_range(128, 255);
+            const std::string what = std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" +
+                                     std::to_string(dims[2]) + " " + std::string(mode_name(mode));
+            auto ser = make_builder("ser", 1);  // O(1) counts from one full table: the expected tree
+            ser->prepare(vol, mode);
+            const Tree expected = ser->build(tf);
+            ASSERT_GT(expected.leaves.size(), 1u) << what;
+            for (const char* name : {"ser-split", "par", "fast"}) {
+                auto b = make_builder(name, 2);
+                b->prepare(vol, mode);
+                ASSERT_EQ(b->build(tf), expected) << name << " on " << what;
+                // swizzled voxels, occupancy and a 16-bit table: 4 bytes per
+                // cell, padding to a power of two on a short axis at most
+                // doubling it per axis.
+                EXPECT_LE(b->aux_bytes(), 32 * std::size_t(vol.voxel_count()) + (std::size_t(1) << 20))
+                    << name << " on " << what;
+            }
+        }
+}
+
 // The fast builder keeps its bits and block states from one build to the
 // next: prepared once, it must follow a TF dragged back and forth -- blocks
 // turning empty, full and mixed again -- on volumes large enough for its

@@ -126,5 +126,39 @@ TEST(ParaView, RejectsBadInputClearly) {
                  Error);
 }
 
+// Issue 12: a NUL byte ended nlohmann's input, so a preset followed by NUL
+// and garbage was accepted; and "[[[[..." megabytes long built a DOM of
+// millions of arrays (gigabytes, seconds) before its error.
+TEST(ParaView, RefusesTrailingBytesAfterANulAndDeepNesting) {
+    const std::string preset = "[{\"Points\": [0, 1, 0.5, 0]}]";
+    EXPECT_NO_THROW(TransferFunction::parse_paraview(preset + " \n\t"));
+    for (const std::string& tail : {std::string("\0garbage", 8), std::string("\0", 1), std::string(" x")}) {
+        try {
+            TransferFunction::parse_paraview(preset + tail, {}, "tf.json");
+            ADD_FAILURE() << "trailing bytes accepted";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::Format);
+            EXPECT_NE(std::string(e.what()).find("tf.json: malformed JSON"), std::string::npos) << e.what();
+        }
+    }
+    // 64 levels parse; deeper is refused as soon as it is met, whatever follows.
+    const auto nested = [](int depth) { return std::string(std::size_t(depth), '[') + std::string(std::size_t(depth), ']'); };
+    try {
+        TransferFunction::parse_paraview(nested(64), {}, "tf.json");
+        ADD_FAILURE() << "64 nested empty arrays are not a preset";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("a preset is not a JSON object"), std::string::npos) << e.what();
+    }
+    for (int depth : {65, 1 << 20}) {
+        try {
+            TransferFunction::parse_paraview(std::string(std::size_t(depth), '['), {}, "tf.json");
+            ADD_FAILURE() << depth << " levels accepted";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("nested deeper than 64 levels"), std::string::npos) << e.what();
+        }
+    }
+    EXPECT_THROW(TransferFunction::parse_paraview("[{\"Points\": [0, 1, 0.5, 0], \"x\": " + nested(70) + "}]"), Error);
+}
+
 }  // namespace
 }  // namespace kdskip

@@ -167,14 +167,31 @@ std::vector<double> number_array(const nlohmann::json& preset, const char* key, 
     return out;
 }
 
+// Arrays and objects nested deeper than this are refused.
+constexpr int kMaxJsonDepth = 64;
+
 }  // namespace
 
 TransferFunction TransferFunction::parse_paraview(std::string_view text, const std::optional<std::string>& name,
                                                   std::string_view source) {
     const std::string src(source);
+    // nlohmann's lexer takes a NUL byte for the end of the input, so
+    // "{...}\0garbage" would parse; JSON text holds no raw control bytes.
+    if (const std::size_t nul = text.find('\0'); nul != std::string_view::npos)
+        throw Error(ErrorCode::Format, src + ": malformed JSON (a NUL byte at offset " + std::to_string(nul) + ")");
+    // A preset is 3 levels deep (array, preset, "Points"); refusing deep
+    // nesting as it is met bounds the parser's memory and time ("[[[[..."
+    // megabytes long would otherwise build a DOM of millions of arrays).
+    const auto depth_limit = [&](int depth, nlohmann::json::parse_event_t event, nlohmann::json&) {
+        if ((event == nlohmann::json::parse_event_t::array_start ||
+             event == nlohmann::json::parse_event_t::object_start) && depth >= kMaxJsonDepth)
+            throw Error(ErrorCode::Format, src + ": malformed JSON (nested deeper than " +
+                                               std::to_string(kMaxJsonDepth) + " levels; a preset needs 3)");
+        return true;
+    };
     nlohmann::json doc;
     try {
-        doc = nlohmann::json::parse(text);
+        doc = nlohmann::json::parse(text, depth_limit);
     } catch (const nlohmann::json::exception& e) {
         std::string what = e.what();
         std::replace(what.begin(), what.end(), '\n', ' ');

@@ -654,6 +654,19 @@ TEST(Io, NrrdBadInputs) {
     expect_bad("NRRD0004\n" + std::string(2 << 20, 'a'), "longer than 1 MiB");
     expect_bad(nrrd_header("short", "4 3 2", "data file: slice%03d.raw 1 10 1\n"), "several files");
     expect_bad(nrrd_header("short", "4 3 2", "data file: LIST\n"), "several files");
+    // the lines after "data file: LIST" are file names, not header fields
+    expect_bad(nrrd_header("short", "4 3 2", "data file: LIST\nslice1.raw\nslice2.raw\n"), "several files");
+    expect_bad(nrrd_header("short", "4 3 2", "datafile: LIST 2\nslice1.raw\n"), "several files");
+    // spacings whose extents overflow (1e308 rendered an empty image)
+    expect_bad(nrrd_header("short", "4 3 2", "spacings: 1e308 1e308 1e308\n\n") + data,
+               "spacing 1e+308 on axis x is outside the supported range");
+    expect_bad(nrrd_header("short", "4 3 2", "spacings: 1 1e-200 1\n\n") + data, "on axis y is outside");
+    expect_bad(nrrd_header("short", "4 3 2", "space directions: (1e150,0,0) (0,1,0) (0,0,1)\n\n") + data,
+               "outside the supported range");
+    expect_bad(nrrd_header("short", "4 3 2", "space directions: (1e200,0,0) (0,1,0) (0,0,1)\n\n") + data,
+               "spacing 1e+200 on axis x is outside");
+    expect_bad(nrrd_header("short", "4 3 2", "spacings: 1 inf 1\n\n") + data, "spacing inf on axis y is not a positive finite number");
+    expect_bad(nrrd_header("short", "4 3 2", "spacings: 1 1 1e309\n\n") + data, "spacings");  // not a double
 
     // a detached header whose data file is missing, or wrong
     const fs::path h = tmp / "bad.nhdr";
@@ -793,6 +806,105 @@ TEST(Io, NiftiBadInputs) {
     // claiming 4096^3 float64 over a tiny stream: truncated, nothing big allocated
     write_file(gz, gzip(NiftiHeader({4096, 4096, 4096}, 64, 64, false).file(data)));
     EXPECT_IO_ERROR(kdskip::load_volume(gz), gz, "truncated gzip data");
+}
+
+// scl_slope / scl_inter: the values a NIfTI file means are raw * slope +
+// inter (as nibabel reads them); slope 0, or 1 with inter 0, is no scaling.
+TEST(Io, NiftiScalingIsApplied) {
+    TempDir tmp;
+    const Volume raw = sample(ScalarType::UInt8, {4, 3, 2});
+    NiftiHeader hdr({4, 3, 2}, 2, 8, false);
+    hdr.put<float>(112, 2.0f);     // scl_slope
+    hdr.put<float>(116, 1000.0f);  // scl_inter
+    for (bool gz : {false, true}) {
+        const fs::path p = tmp / (gz ? "s.nii.gz" : "s.nii");
+        write_file(p, gz ? gzip(hdr.file(file_bytes(raw))) : hdr.file(file_bytes(raw)));
+        const Volume got = kdskip::load_volume(p);
+        ASSERT_EQ(got.type(), ScalarType::Float32);
+        ASSERT_EQ(got.dims(), raw.dims());
+        for (std::int64_t z = 0; z < 2; ++z)
+            for (std::int64_t y = 0; y < 3; ++y)
+                for (std::int64_t x = 0; x < 4; ++x)
+                    EXPECT_EQ(got.value(x, y, z), raw.value(x, y, z) * 2 + 1000) << x << "," << y << "," << z;
+    }
+    // Float32 arithmetic, each step rounded, as numpy's raw * slope + inter.
+    const Volume i16 = sample(ScalarType::Int16, {5, 4, 3});
+    NiftiHeader h16({5, 4, 3}, 4, 16, true);
+    h16.put<float>(112, 0.1f);
+    h16.put<float>(116, -3.3f);
+    write_file(tmp / "i16.nii", h16.file(file_bytes(i16, true)));
+    const Volume s16 = kdskip::load_volume(tmp / "i16.nii");
+    ASSERT_EQ(s16.type(), ScalarType::Float32);
+    for (std::int64_t i = 0; i < i16.voxel_count(); ++i) {
+        const float want = float(float(i16.as<std::int16_t>()[i]) * 0.1f) + -3.3f;
+        EXPECT_EQ(s16.as<float>()[i], want) << "voxel " << i;
+    }
+    // int32 and float64 data become float64 (numpy promotes int32 * float32).
+    for (auto [type, code] : {std::pair{ScalarType::Int32, std::int16_t(8)}, std::pair{ScalarType::Float64, std::int16_t(64)}}) {
+        const Volume v = sample(type, {3, 2, 2});
+        NiftiHeader h({3, 2, 2}, code, bitpix(type), false);
+        h.put<float>(112, 0.5f);
+        h.put<float>(116, 7.0f);
+        write_file(tmp / "w.nii", h.file(file_bytes(v)));
+        const Volume got = kdskip::load_volume(tmp / "w.nii");
+        ASSERT_EQ(got.type(), ScalarType::Float64) << scalar_name(type);
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i)
+            EXPECT_EQ(got.as<double>()[i], v.value(i % 3, (i / 3) % 2, i / 6) * 0.5 + 7.0) << scalar_name(type);
+    }
+    // A uint16 slope so large that float32 would overflow: float64.
+    NiftiHeader huge({4, 3, 2}, 512, 16, false);
+    huge.put<float>(112, 1e35f);
+    const Volume u16 = sample(ScalarType::UInt16, {4, 3, 2});
+    write_file(tmp / "huge.nii", huge.file(file_bytes(u16)));
+    const Volume wide = kdskip::load_volume(tmp / "huge.nii");
+    EXPECT_EQ(wide.type(), ScalarType::Float64);
+    EXPECT_EQ(wide.value(3, 2, 1), 65535.0 * double(1e35f));
+    // No scaling: slope 0 (NIfTI's "unscaled"), NaN, or 1 with inter 0.
+    for (float slope : {0.0f, std::numeric_limits<float>::quiet_NaN(), 1.0f}) {
+        NiftiHeader h({4, 3, 2}, 4, 16, false);
+        h.put<float>(112, slope);
+        if (slope == 0) h.put<float>(116, 50.0f);  // ignored with slope 0
+        const Volume v = sample(ScalarType::Int16, {4, 3, 2});
+        write_file(tmp / "plain.nii", h.file(file_bytes(v)));
+        expect_same(kdskip::load_volume(tmp / "plain.nii"), v);
+    }
+    // slope 1 with an intercept alone is a scaling too
+    NiftiHeader shift({4, 3, 2}, 2, 8, false);
+    shift.put<float>(116, -0.5f);
+    write_file(tmp / "shift.nii", shift.file(file_bytes(raw)));
+    EXPECT_EQ(kdskip::load_volume(tmp / "shift.nii").value(1, 0, 0), raw.value(1, 0, 0) - 0.5);
+    // a valid slope with a non-finite intercept is refused, as nibabel does
+    NiftiHeader bad({4, 3, 2}, 2, 8, false);
+    bad.put<float>(112, 2.0f);
+    bad.put<float>(116, std::numeric_limits<float>::infinity());
+    write_file(tmp / "bad.nii", bad.file(file_bytes(raw)));
+    EXPECT_IO_ERROR(kdskip::load_volume(tmp / "bad.nii"), tmp / "bad.nii", "non-finite scl_inter");
+}
+
+// A .nii.gz cut before its gzip trailer (CRC and length) is refused, as a
+// .raw.gz is, even though all the voxels are there; a 4-D file is checked
+// to the end of its stream too.
+TEST(Io, NiftiGzipWithoutTrailerIsRefused) {
+    TempDir tmp;
+    const Volume v = sample(ScalarType::Int16, {4, 3, 2});
+    for (int volumes : {1, 3}) {
+        SCOPED_TRACE(volumes);
+        const NiftiHeader hdr({4, 3, 2, std::int16_t(volumes)}, 4, 16, false);
+        std::string data;
+        for (int i = 0; i < volumes; ++i) data += file_bytes(v);
+        const std::string packed = gzip(hdr.file(data));
+        const fs::path p = tmp / "cut.nii.gz";
+        write_file(p, packed.substr(0, packed.size() - 8));  // the whole trailer
+        EXPECT_IO_ERROR(kdskip::load_volume(p), p, "truncated gzip data");
+        write_file(p, packed.substr(0, packed.size() - 1));
+        EXPECT_IO_ERROR(kdskip::load_volume(p), p, "truncated gzip data");
+        std::string bad_crc = packed;
+        bad_crc[bad_crc.size() - 8] ^= 1;
+        write_file(p, bad_crc);
+        EXPECT_IO_ERROR(kdskip::load_volume(p), p, "broken gzip data");
+        write_file(p, packed);
+        expect_same(kdskip::load_volume(p), v);
+    }
 }
 
 // ---------------------------------------------------------------- real data

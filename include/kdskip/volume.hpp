@@ -59,6 +59,19 @@ inline constexpr std::int64_t kMaxVoxels = (std::int64_t{1} << 36);
 // Throws kdskip::Error if any extent is < 1 or the volume is absurdly large.
 void check_dims(const Dims& dims, std::string_view where);
 
+// Voxel spacings accepted by the readers and the renderer: each finite and in
+// [kMinSpacing, kMaxSpacing]. Far beyond any physical scale, yet narrow
+// enough that extents (up to 2^30 spacings), their squares and the
+// renderer's arithmetic stay finite and normal (1e308 overflowed to an empty
+// image).
+inline constexpr double kMinSpacing = 1e-100;
+inline constexpr double kMaxSpacing = 1e100;
+// What is wrong with `spacing` ("spacing 1e+308 on axis x is outside ..."),
+// or nullopt if it is usable.
+std::optional<std::string> spacing_problem(const std::array<double, 3>& spacing);
+// Throws kdskip::Error ("where: " + spacing_problem) if it is not usable.
+void check_spacing(const std::array<double, 3>& spacing, std::string_view where);
+
 class Volume {
 public:
     Volume() = default;

@@ -146,7 +146,11 @@ std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, co
         } else if (p.exact) {
             room = 1;  // everything expected is here: is there more?
         } else {
-            break;
+            // Everything expected is here, and more may follow (later volumes
+            // of a 4-D NIfTI): inflate it into the sink, to reach the trailer
+            // whose CRC and length tell a complete stream from a cut one.
+            if (!p.check_end) break;
+            room = sink.size();
         }
         room = std::min<std::size_t>(room, UINT_MAX);
         refill();
@@ -158,7 +162,7 @@ std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, co
             skipped += got;
         } else if (produced < size) {
             produced += got;
-        } else if (got > 0) {
+        } else if (got > 0 && p.exact) {
             fail(where, "gzip data longer than expected: more than " + expected_text(p.skip, size, what));
         }
         if (ret == Z_STREAM_END) {
@@ -173,7 +177,8 @@ std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, co
     if (skipped < p.skip || produced < size)
         fail(where, "truncated gzip data: it holds " + std::to_string(skipped + produced) + " bytes, expected " +
                         expected_text(p.skip, size, what));
-    if (p.exact && !stream_end) fail(where, "truncated gzip data: the stream ends before its trailer");
+    if ((p.exact || p.check_end) && !stream_end)
+        fail(where, "truncated gzip data: the stream ends before its trailer");
     return out;
 }
 

@@ -45,6 +45,10 @@ struct Payload {
     std::uint64_t skip = 0;
     bool gzip = false;
     bool exact = true;  // data after the block is an error ("longer than expected")
+    // gzip: inflate past the block to the end of the stream, so that a cut
+    // stream (no trailer, a bad CRC) is refused even when data may follow
+    // the block (!exact); false only to peek at a header.
+    bool check_end = true;
 };
 
 // Reads the `size` bytes of `payload` from `path`. `what` names them for

@@ -4,6 +4,8 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 #include "io/detail.hpp"
 
@@ -63,6 +65,43 @@ const char* unsupported_type_name(int code) {
     }
 }
 
+// The values the header means, raw * scl_slope + scl_inter, as nibabel's
+// img.dataobj gives them (ArrayProxy, apply_read_scaling and numpy's type
+// promotion): float32 arithmetic for 8- and 16-bit integers and float32 data,
+// float64 for int32 and float64 data and for integers whose type's extremes,
+// scaled, overflow float32 (int_scinter_ftype). Each step rounds to that
+// type, as numpy's `raw * slope + inter` does.
+template <class F, class T>
+Volume scaled_volume(const Dims& dims, const std::vector<std::byte>& raw, float slope, float inter,
+                     const std::array<double, 3>& spacing) {
+    const std::size_t n = raw.size() / sizeof(T);
+    std::vector<std::byte> out(n * sizeof(F));
+    const F s = slope, i0 = inter;
+    for (std::size_t i = 0; i < n; ++i) {
+        T v;
+        std::memcpy(&v, raw.data() + i * sizeof(T), sizeof(T));
+        const F product = static_cast<F>(v) * s;  // rounded to F, then the sum rounded again
+        const F value = product + i0;
+        std::memcpy(out.data() + i * sizeof(F), &value, sizeof(F));
+    }
+    return Volume(dims, scalar_type_of<F>(), std::move(out), spacing);
+}
+
+Volume apply_scaling(const Dims& dims, ScalarType type, const std::vector<std::byte>& raw, float slope, float inter,
+                     const std::array<double, 3>& spacing) {
+    return dispatch_scalar(type, [&](auto t) {
+        using T = decltype(t);
+        bool wide = std::is_same_v<T, double> || std::is_same_v<T, std::int32_t>;
+        if constexpr (std::is_integral_v<T>) {
+            const float lo = static_cast<float>(std::numeric_limits<T>::min()) * slope + inter;
+            const float hi = static_cast<float>(std::numeric_limits<T>::max()) * slope + inter;
+            wide = wide || !std::isfinite(lo) || !std::isfinite(hi);
+        }
+        return wide ? scaled_volume<double, T>(dims, raw, slope, inter, spacing)
+                    : scaled_volume<float, T>(dims, raw, slope, inter, spacing);
+    });
+}
+
 }  // namespace
 
 Volume load_nifti(const fs::path& path) {
@@ -71,7 +110,7 @@ Volume load_nifti(const fs::path& path) {
     // bytes, not the name (sizeof_hdr = 348 never starts with 1f 8b).
     const bool gzip = has_gzip_magic(path);
     const std::vector<std::byte> bytes =
-        read_payload(path, where, Payload{.gzip = gzip, .exact = false}, kHeaderSize, "the NIfTI-1 header");
+        read_payload(path, where, Payload{.gzip = gzip, .exact = false, .check_end = false}, kHeaderSize, "the NIfTI-1 header");
 
     // sizeof_hdr is 348 in the file's byte order: that tells the order.
     HeaderView h{bytes, true};
@@ -114,9 +153,12 @@ Volume load_nifti(const fs::path& path) {
         const double v = std::abs(h.f32(80 + 4 * a));  // pixdim[1..3]
         spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;
     }
-    // scl_slope/scl_inter (offsets 112, 116) are ignored on purpose: we keep
-    // the stored type and values, which is what empty-space skipping works
-    // on; applying them would force a float volume for every scaled file.
+
+    const float slope = h.f32(112), inter = h.f32(116);  // scl_slope, scl_inter
+    // As NIfTI-1 and nibabel: a slope of 0 (or NaN, inf) means unscaled.
+    const bool scaled = std::isfinite(slope) && slope != 0 && !(slope == 1 && inter == 0);
+    if (scaled && !std::isfinite(inter))
+        fail(where, "bad NIfTI header: scl_slope " + std::to_string(slope) + " with a non-finite scl_inter");
 
     const std::size_t size = voxel_bytes(dims, *type, where);
     // Only the first volume of a 4-D image is read; later ones may follow.
@@ -124,6 +166,7 @@ Volume load_nifti(const fs::path& path) {
         read_payload(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
                      size, describe(dims, *type));
     to_host_order(data, scalar_size(*type), h.little);
+    if (scaled) return apply_scaling(dims, *type, data, slope, inter, spacing);
     return Volume(dims, *type, std::move(data), spacing);
 }
 

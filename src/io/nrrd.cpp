@@ -122,8 +122,11 @@ Header read_header(const fs::path& path, const std::string& where) {
                             " (expected 'field: value')");
         std::string key = normalized(std::string_view(line).substr(0, colon));
         if (key == "datafile") key = "data file";
-        if (!h.fields.emplace(key, std::string(trim(std::string_view(line).substr(colon + 2)))).second)
-            fail(where, "NRRD field " + quote(key) + " appears twice");
+        const std::string value(trim(std::string_view(line).substr(colon + 2)));
+        if (!h.fields.emplace(key, value).second) fail(where, "NRRD field " + quote(key) + " appears twice");
+        // "data file: LIST" ends the header: the lines after it name the
+        // data files (load_nrrd refuses them with its own message).
+        if (key == "data file" && value.starts_with("LIST")) break;
     }
     return h;
 }
@@ -150,15 +153,17 @@ std::vector<double> per_axis(const std::string& where, const std::string& field,
         if (value.front() != '(' || close == std::string_view::npos)
             fail(where, "NRRD space directions " + quote(value) + " are not (x,y,z) vectors");
         double sum = 0;
+        double length = 0;  // by hypot, for when the squares overflow: (1e200,0,0)
         for (std::string_view inner = value.substr(1, close - 1); ;) {
             const std::size_t comma = inner.find(',');
             const auto v = number<double>(inner.substr(0, comma));
             if (!v) fail(where, "NRRD space directions " + quote(value) + " are not (x,y,z) vectors");
             sum += *v * *v;
+            length = std::hypot(length, *v);
             if (comma == std::string_view::npos) break;
             inner.remove_prefix(comma + 1);
         }
-        out.push_back(std::sqrt(sum));
+        out.push_back(std::isfinite(sum) ? std::sqrt(sum) : length);
         value.remove_prefix(close + 1);
     }
     return out;
@@ -224,8 +229,10 @@ Volume load_nrrd(const fs::path& path) {
                             std::to_string(*dimension) + " values");
         for (int a = 0; a < 3; ++a) {
             const double v = std::abs(s[first + a]);
-            spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;  // nan, "none", 0: no spacing
+            spacing[a] = std::isnan(v) || v == 0 ? 1.0 : v;  // nan, "none", 0: no spacing; inf is refused below
         }
+        if (const auto why = spacing_problem(spacing))
+            fail(where, "NRRD " + std::string(key) + " " + quote(*value) + ": " + *why);
         break;  // spacings win over space directions (the format allows only one)
     }
 

@@ -2,6 +2,8 @@
 // Scalar type helpers, dims validation and the Volume container.
 #include "kdskip/volume.hpp"
 
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -55,6 +57,26 @@ void check_dims(const Dims& dims, std::string_view where) {
     if (xy > kMaxVoxels || xy > kMaxVoxels / dims[2])
         throw Error(prefix + "dims " + dims_string(dims) + " are too large (more than " +
                     std::to_string(kMaxVoxels) + " voxels)");
+}
+
+std::optional<std::string> spacing_problem(const std::array<double, 3>& spacing) {
+    for (int a = 0; a < 3; ++a) {
+        const double s = spacing[std::size_t(a)];
+        if (s >= kMinSpacing && s <= kMaxSpacing) continue;  // false for NaN too
+        char text[64];
+        std::snprintf(text, sizeof text, "%g", s);
+        char range[64];
+        std::snprintf(range, sizeof range, "[%g, %g]", kMinSpacing, kMaxSpacing);
+        return std::string("spacing ") + text + " on axis " + "xyz"[a] +
+               (std::isfinite(s) && s > 0 ? std::string(" is outside the supported range ") + range
+                                          : std::string(" is not a positive finite number"));
+    }
+    return std::nullopt;
+}
+
+void check_spacing(const std::array<double, 3>& spacing, std::string_view where) {
+    if (const auto why = spacing_problem(spacing))
+        throw Error(ErrorCode::Argument, (where.empty() ? std::string() : std::string(where) + ": ") + *why);
 }
 
 Volume::Volume(Dims dims, ScalarType type, std::vector<std::byte> voxels, std::array<double, 3> spacing)

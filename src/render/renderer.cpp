@@ -148,8 +148,7 @@ Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_vie
     for (auto n : volume.dims())
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
     if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");
-    for (double s : volume.spacing())
-        if (!(s > 0 && std::isfinite(s))) throw Error("voxel spacing must be positive and finite to render");
+    check_spacing(volume.spacing(), "render");
     // KDSKIP_SIMD is read here, outside any parallel region: a bad value
     // throws to the caller instead of out of an OpenMP worker.
     simd::init();

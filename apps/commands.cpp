@@ -221,15 +221,18 @@ int run_info(const InfoOptions& o) {
     if (o.json) throw Error("info --json is for tree files; " + in.volume + " is not one");
     const Volume v = in.load();
     const auto& d = v.dims();
+    // The range and histogram are of the finite values; NaN and +-inf
+    // voxels are counted apart (an infinite end would make every bin edge
+    // NaN and put every count in one bin).
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    std::int64_t nans = 0;
+    std::int64_t nans = 0, pos_inf = 0, neg_inf = 0;
     dispatch_scalar(v.type(), [&](auto t) {
         using T = decltype(t);
         const T* p = v.as<T>();
         for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
             double x = double(p[i]);
-            if (std::isnan(x)) {
-                ++nans;
+            if (!std::isfinite(x)) {
+                ++(std::isnan(x) ? nans : x > 0 ? pos_inf : neg_inf);
                 continue;
             }
             lo = std::min(lo, x);
@@ -241,22 +244,32 @@ int run_info(const InfoOptions& o) {
                 (long long)d[2], std::string(scalar_name(v.type())).c_str(), (long long)v.voxel_count(),
                 double(v.byte_size()) / (1024.0 * 1024.0));
     std::printf("spacing %g %g %g\n", v.spacing()[0], v.spacing()[1], v.spacing()[2]);
+    std::string others;  // ", 3 NaN, 2 +inf voxels"
+    for (const auto& [count, name] : {std::pair{nans, "NaN"}, std::pair{pos_inf, "+inf"}, std::pair{neg_inf, "-inf"}})
+        if (count) others += ", " + std::to_string(count) + " " + name;
+    if (!others.empty()) others += " voxels";
     if (lo > hi) {
-        std::printf("value range: none (all %lld voxels are NaN)\n", (long long)nans);
+        std::printf("value range: none (no finite values: %s)\n", others.substr(2).c_str());
         return 0;
     }
-    std::printf("value range %g .. %g%s\n", lo, hi,
-                nans ? (", " + std::to_string(nans) + " NaN voxels").c_str() : "");
+    std::printf("value range %g .. %g%s\n", lo, hi, others.empty() ? "" : (" (finite values)" + others).c_str());
     constexpr int kBins = 16;
     std::vector<std::int64_t> bins(kBins, 0);
+    // A float64 range wider than the largest double (hi - lo = inf) is
+    // binned in sixteenths, which cannot overflow.
     const double width = (hi - lo) / kBins;
+    const bool wide = !std::isfinite(width);
+    const double scaled_width = hi / kBins - lo / kBins;
+    const auto edge = [&](int b) {
+        return wide ? lo * (1 - double(b) / kBins) + hi * (double(b) / kBins) : lo + b * width;
+    };
     dispatch_scalar(v.type(), [&](auto t) {
         using T = decltype(t);
         const T* p = v.as<T>();
         for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
             double x = double(p[i]);
-            if (std::isnan(x)) continue;
-            int b = width > 0 ? int((x - lo) / width) : 0;
+            if (!std::isfinite(x)) continue;
+            int b = wide ? int((x / kBins - lo / kBins) / (scaled_width / kBins)) : width > 0 ? int((x - lo) / width) : 0;
             bins[std::size_t(std::clamp(b, 0, kBins - 1))]++;
         }
     });
@@ -264,7 +277,7 @@ int run_info(const InfoOptions& o) {
     std::printf("histogram (%d bins, bar length ~ log of count):\n", kBins);
     for (int b = 0; b < kBins; ++b) {
         int bar = bins[b] ? int(std::lround(40.0 * std::log1p(double(bins[b])) / std::log1p(double(peak)))) : 0;
-        std::printf("  [%12.6g, %12.6g%c %12lld %s\n", lo + b * width, lo + (b + 1) * width, b + 1 == kBins ? ']' : ')',
+        std::printf("  [%12.6g, %12.6g%c %12lld %s\n", edge(b), edge(b + 1), b + 1 == kBins ? ']' : ')',
                     (long long)bins[b], std::string(std::size_t(bar), '#').c_str());
     }
     return 0;

@@ -96,18 +96,27 @@ TEST(Builders, ThinVolumesStaySmallAndMatch) {
         for (Mode mode : {Mode::Voxel, Mode::Cell}) {
             const auto g = grid_dims(dims, mode);
             if (g[0] * g[1] * g[2] == 0) continue;  // a flat grid: nothing to index
-            const Volume vol = procedural::random(dims, ScalarType::UInt8, 0.05, 0, 255, 0, seed++);
+            // Slabs of mostly visible voxels across every axis, so that
+            // splits pay and the trees have many nodes.
+            Volume vol = Volume::zeros(dims, ScalarType::UInt8);
+            std::mt19937 rng(seed++);
+            std::uint8_t* v = vol.mutable_as<std::uint8_t>();
+            for (std::int64_t z = 0, i = 0; z < dims[2]; ++z)
+                for (std::int64_t y = 0; y < dims[1]; ++y)
+                    for (std::int64_t x = 0; x < dims[0]; ++x, ++i)
+                        if ((x / 37 + y / 23 + z / 29) % 5 == 0 && rng() % 10 < 7) v[i] = 200;
             const auto tf = TransferFunction::alpha_range(128, 255);
+            const TreeParams params{4, 1000, 1000};  // deep trees: small gains and leaves accepted
             const std::string what = std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" +
                                      std::to_string(dims[2]) + " " + std::string(mode_name(mode));
             auto ser = make_builder("ser", 1);  // O(1) counts from one full table: the expected tree
             ser->prepare(vol, mode);
-            const Tree expected = ser->build(tf);
-            ASSERT_GT(expected.leaves.size(), 1u) << what;
+            const Tree expected = ser->build(tf, params);
+            ASSERT_GT(expected.leaves.size(), 20u) << what;
             for (const char* name : {"ser-split", "par", "fast"}) {
                 auto b = make_builder(name, 2);
                 b->prepare(vol, mode);
-                ASSERT_EQ(b->build(tf), expected) << name << " on " << what;
+                ASSERT_EQ(b->build(tf, params), expected) << name << " on " << what;
                 // swizzled voxels, occupancy and a 16-bit table: 4 bytes per
                 // cell, padding to a power of two on a short axis at most
                 // doubling it per axis.

@@ -827,7 +827,8 @@ TEST(Io, NiftiScalingIsApplied) {
                 for (std::int64_t x = 0; x < 4; ++x)
                     EXPECT_EQ(got.value(x, y, z), raw.value(x, y, z) * 2 + 1000) << x << "," << y << "," << z;
     }
-    // Float32 arithmetic, each step rounded, as numpy's raw * slope + inter.
+    // Double arithmetic as nibabel's (the product and the sum each rounded),
+    // then the nearest float32.
     const Volume i16 = sample(ScalarType::Int16, {5, 4, 3});
     NiftiHeader h16({5, 4, 3}, 4, 16, true);
     h16.put<float>(112, 0.1f);
@@ -836,10 +837,11 @@ TEST(Io, NiftiScalingIsApplied) {
     const Volume s16 = kdskip::load_volume(tmp / "i16.nii");
     ASSERT_EQ(s16.type(), ScalarType::Float32);
     for (std::int64_t i = 0; i < i16.voxel_count(); ++i) {
-        const float want = float(float(i16.as<std::int16_t>()[i]) * 0.1f) + -3.3f;
+        const double product = double(i16.as<std::int16_t>()[i]) * double(0.1f);
+        const float want = float(product + double(-3.3f));
         EXPECT_EQ(s16.as<float>()[i], want) << "voxel " << i;
     }
-    // int32 and float64 data become float64 (numpy promotes int32 * float32).
+    // int32 and float64 data become float64 (float32 would round their raw values).
     for (auto [type, code] : {std::pair{ScalarType::Int32, std::int16_t(8)}, std::pair{ScalarType::Float64, std::int16_t(64)}}) {
         const Volume v = sample(type, {3, 2, 2});
         NiftiHeader h({3, 2, 2}, code, bitpix(type), false);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // NIfTI-1 reader (https://nifti.nimh.nih.gov/nifti-1): single-file .nii and
-// .nii.gz, either byte order, 3-D or the first volume of 4-D images.
+// .nii.gz, either byte order, 3-D or the first volume of 4-D images, with
+// scl_slope/scl_inter applied.
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -65,40 +66,40 @@ const char* unsupported_type_name(int code) {
     }
 }
 
-// The values the header means, raw * scl_slope + scl_inter, as nibabel's
-// img.dataobj gives them (ArrayProxy, apply_read_scaling and numpy's type
-// promotion): float32 arithmetic for 8- and 16-bit integers and float32 data,
-// float64 for int32 and float64 data and for integers whose type's extremes,
-// scaled, overflow float32 (int_scinter_ftype). Each step rounds to that
-// type, as numpy's `raw * slope + inter` does.
+// The values the header means, raw * scl_slope + scl_inter, computed as
+// nibabel computes them (img.dataobj, get_fdata: in double, the product and
+// the sum each rounded), stored as float32 where that holds every raw value
+// exactly and the scaled range fits (8- and 16-bit integers, float32 data):
+// then the float32 nearest nibabel's value. int32 and float64 data, or a
+// scaled range beyond float32, give float64: nibabel's values exactly.
 template <class F, class T>
-Volume scaled_volume(const Dims& dims, const std::vector<std::byte>& raw, float slope, float inter,
+Volume scaled_volume(const Dims& dims, const std::vector<std::byte>& raw, double slope, double inter,
                      const std::array<double, 3>& spacing) {
     const std::size_t n = raw.size() / sizeof(T);
     std::vector<std::byte> out(n * sizeof(F));
-    const F s = slope, i0 = inter;
     for (std::size_t i = 0; i < n; ++i) {
         T v;
         std::memcpy(&v, raw.data() + i * sizeof(T), sizeof(T));
-        const F product = static_cast<F>(v) * s;  // rounded to F, then the sum rounded again
-        const F value = product + i0;
+        const double product = static_cast<double>(v) * slope;
+        const F value = static_cast<F>(product + inter);
         std::memcpy(out.data() + i * sizeof(F), &value, sizeof(F));
     }
     return Volume(dims, scalar_type_of<F>(), std::move(out), spacing);
 }
 
-Volume apply_scaling(const Dims& dims, ScalarType type, const std::vector<std::byte>& raw, float slope, float inter,
+Volume apply_scaling(const Dims& dims, ScalarType type, const std::vector<std::byte>& raw, double slope, double inter,
                      const std::array<double, 3>& spacing) {
     return dispatch_scalar(type, [&](auto t) {
         using T = decltype(t);
-        bool wide = std::is_same_v<T, double> || std::is_same_v<T, std::int32_t>;
+        bool narrow = std::is_same_v<T, float> || (std::is_integral_v<T> && sizeof(T) <= 2);
         if constexpr (std::is_integral_v<T>) {
-            const float lo = static_cast<float>(std::numeric_limits<T>::min()) * slope + inter;
-            const float hi = static_cast<float>(std::numeric_limits<T>::max()) * slope + inter;
-            wide = wide || !std::isfinite(lo) || !std::isfinite(hi);
+            constexpr double kFloatMax = std::numeric_limits<float>::max();
+            const double lo = static_cast<double>(std::numeric_limits<T>::min()) * slope + inter;
+            const double hi = static_cast<double>(std::numeric_limits<T>::max()) * slope + inter;
+            narrow = narrow && std::abs(lo) <= kFloatMax && std::abs(hi) <= kFloatMax;
         }
-        return wide ? scaled_volume<double, T>(dims, raw, slope, inter, spacing)
-                    : scaled_volume<float, T>(dims, raw, slope, inter, spacing);
+        return narrow ? scaled_volume<float, T>(dims, raw, slope, inter, spacing)
+                      : scaled_volume<double, T>(dims, raw, slope, inter, spacing);
     });
 }
 

@@ -25,6 +25,10 @@ Transfer functions (``tf=``), all turned into a :class:`TransferFunction`:
 
 or instead ``alpha_range=(lo, hi)``: opacity 1 on [lo, hi], else 0.
 
+File paths may be str, bytes or os.PathLike, encoded as os.fsencode does
+(so that names which are not UTF-8 open too); a path with a NUL byte is a
+ValueError.
+
 Builds release the GIL. Bad input raises an exception carrying the library's
 message, its type chosen by the library's error code (also in the exception's
 ``code`` attribute): ValueError for a bad argument ("argument") or a
@@ -37,6 +41,7 @@ argument type.
 from __future__ import annotations
 
 import json
+import math
 import operator
 import os
 from typing import Any, Dict, Optional, Sequence, Tuple
@@ -133,6 +138,15 @@ def _volume_array(volume: Any) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+def _range_end(value: Any) -> float:
+    """An end of a value range as a float; an int beyond the doubles (such as
+    10**400, which float() refuses) is infinite, as the literal 1e400 is."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
 def _table_tf(table: Any, value_range: Any) -> TransferFunction:
     """An (N, 4) RGBA lookup table over [lo, hi] as control points."""
     t = np.asarray(table)
@@ -146,6 +160,8 @@ def _table_tf(table: Any, value_range: Any) -> TransferFunction:
         raise TypeError(f"an RGBA lookup table must hold numbers, got dtype {t.dtype}")
     try:
         lo, hi = (float(v) for v in value_range)
+    except OverflowError:  # an int beyond the doubles: not finite either
+        raise ValueError(f"lookup table value range: need finite lo < hi, got {value_range!r}") from None
     except (TypeError, ValueError):
         raise ValueError(f"a lookup table needs a value range (lo, hi), got {value_range!r}") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
@@ -169,19 +185,22 @@ def transfer_function(tf: Any = None, alpha_range: Optional[Sequence[float]] = N
         raise ValueError("give exactly one of tf and alpha_range")
     if alpha_range is not None:
         try:
-            lo, hi = (float(v) for v in alpha_range)
+            lo, hi = alpha_range
+            lo, hi = _range_end(lo), _range_end(hi)
         except (TypeError, ValueError):
             raise ValueError(f"alpha_range must be (lo, hi), got {alpha_range!r}") from None
         return TransferFunction.alpha_range(lo, hi)
     if isinstance(tf, TransferFunction):
         return tf
-    if isinstance(tf, (str, os.PathLike)):
+    if isinstance(tf, (str, bytes, os.PathLike)):
         return TransferFunction.load_paraview(os.fspath(tf), name)
     if isinstance(tf, (dict, list)):
         try:
             text = json.dumps(tf)
         except (TypeError, ValueError) as e:
             raise ValueError(f"preset: not JSON-serializable ({e})") from None
+        except RecursionError:  # json.dumps of a list nested thousands deep
+            raise ValueError("preset: malformed (nested too deeply; a preset is 3 levels deep)") from None
         return TransferFunction.parse_paraview(text, name, "preset")
     if isinstance(tf, tuple) and len(tf) == 2:
         return _table_tf(*tf)

@@ -23,7 +23,9 @@ RENDER_TREE_PARAMS: Dict[str, int]
 class UnsupportedError(ValueError, NotImplementedError):
     """Valid input that kdskip does not handle (a file type, encoding or version)."""
 
-_Path = Union[str, "os.PathLike[str]"]
+# os.fsencode's inputs: str names that are not UTF-8 (surrogate escapes, as
+# os.listdir gives them) and bytes open the file of those bytes.
+_Path = Union[str, bytes, "os.PathLike[str]", "os.PathLike[bytes]"]
 _Preset = Union[Dict[str, Any], List[Dict[str, Any]]]
 _Table = Tuple[npt.ArrayLike, Tuple[float, float]]
 _TFLike = Union[_Path, _Preset, _Table, "TransferFunction"]
@@ -39,7 +41,7 @@ class TransferFunction:
     def parse_paraview(json: str, name: Optional[str] = None,
                        source: str = "transfer function") -> TransferFunction: ...
     @staticmethod
-    def load_paraview(path: str, name: Optional[str] = None) -> TransferFunction: ...
+    def load_paraview(path: _Path, name: Optional[str] = None) -> TransferFunction: ...
     def alpha(self, value: float) -> float: ...
     def color(self, value: float) -> List[float]: ...
     def visible_at(self, value: float) -> bool: ...

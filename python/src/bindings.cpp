@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -73,7 +74,13 @@ void translate_error(const std::exception_ptr& p, void*) {
         std::rethrow_exception(p);
     } catch (const kdskip::Error& e) {
         PyObject* type = exception_type(e.code());
-        PyObject* value = PyObject_CallFunction(type, "s", e.what());
+        // Messages may quote file names that are not UTF-8: escape those
+        // bytes (\xff) rather than fail to make the exception at all.
+        const std::string_view what = e.what();
+        PyObject* message = PyUnicode_DecodeUTF8(what.data(), Py_ssize_t(what.size()), "backslashreplace");
+        if (!message) return;
+        PyObject* value = PyObject_CallFunctionObjArgs(type, message, nullptr);
+        Py_DECREF(message);
         if (!value) return;  // the constructor's own error is set
         const std::string_view name = kdskip::error_code_name(e.code());
         PyObject* code = PyUnicode_FromStringAndSize(name.data(), Py_ssize_t(name.size()));
@@ -83,6 +90,36 @@ void translate_error(const std::exception_ptr& p, void*) {
         Py_DECREF(value);
     }
 }
+
+// A file path from Python: a str, bytes or os.PathLike, encoded as
+// os.fsencode does (str names that are not UTF-8, as os.listdir returns
+// them with surrogate escapes, become their original bytes), so that every
+// file the OS can name can be opened. A NUL cannot be in a path.
+class FsPath {
+public:
+    explicit FsPath(nb::handle object) {
+        PyObject* fspath = PyOS_FSPath(object.ptr());  // str or bytes; TypeError for anything else
+        if (!fspath) throw nb::python_error();
+        PyObject* bytes = PyUnicode_Check(fspath) ? PyUnicode_EncodeFSDefault(fspath) : (Py_INCREF(fspath), fspath);
+        Py_DECREF(fspath);
+        if (!bytes) throw nb::python_error();
+        char* data = nullptr;
+        Py_ssize_t size = 0;
+        PyBytes_AsStringAndSize(bytes, &data, &size);
+        const std::string text(data, std::size_t(size));
+        Py_DECREF(bytes);
+        if (text.find('\0') != std::string::npos) {
+            std::string shown;
+            for (char c : text) shown += c == '\0' ? std::string("\\0") : std::string(1, c);
+            throw kdskip::Error(kdskip::ErrorCode::Argument, shown + ": a path cannot contain a NUL byte");
+        }
+        path_ = std::filesystem::path(text);
+    }
+    const std::filesystem::path& operator*() const { return path_; }
+
+private:
+    std::filesystem::path path_;
+};
 
 std::optional<ScalarType> scalar_type_of(nb::dlpack::dtype d) {
     using C = nb::dlpack::dtype_code;
@@ -303,8 +340,9 @@ private:
 #endif
 
 // load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
-nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3>> dims,
+nb::tuple load(nb::handle path_object, std::optional<std::array<std::int64_t, 3>> dims,
                std::optional<std::string> type) {
+    const FsPath path(path_object);
     kdskip::LoadOptions opt;
     if (dims.has_value() != type.has_value())
         throw kdskip::Error("load: dims and dtype go together: give both or neither");
@@ -317,7 +355,7 @@ nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3
     nb::capsule owner(volume, [](void* p) noexcept { delete static_cast<kdskip::Volume*>(p); });
     {
         nb::gil_scoped_release release;
-        *volume = kdskip::load_volume(path, opt);
+        *volume = kdskip::load_volume(*path, opt);
     }
     const auto& d = volume->dims();
     nb::object array = kdskip::dispatch_scalar(volume->type(), [&](auto t) -> nb::object {
@@ -406,8 +444,8 @@ NB_MODULE(_kdskip, m) {
             "A ParaView JSON preset (array of presets or one preset object), the first unless `name` picks one.")
         .def_static(
             "load_paraview",
-            [](const std::string& path, std::optional<std::string> name) {
-                return kdskip::TransferFunction::load_paraview(path, name);
+            [](nb::handle path, std::optional<std::string> name) {
+                return kdskip::TransferFunction::load_paraview(*FsPath(path), name);
             },
             "path"_a, "name"_a = nb::none(), "A ParaView JSON preset file.")
         .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
@@ -448,9 +486,10 @@ NB_MODULE(_kdskip, m) {
     nb::class_<kdskip::Tree>(m, "Tree", "A k-d tree as the C++ library holds it (kdskip.Tree wraps it).")
         .def_static(
             "load",
-            [](const std::string& path) {
+            [](nb::handle path_object) {
+                const FsPath path(path_object);
                 nb::gil_scoped_release release;
-                return kdskip::Tree::load(path);
+                return kdskip::Tree::load(*path);
             },
             "path"_a, "Read a tree file (docs/tree-format.md); every check of the format applies.")
         .def_static(
@@ -462,9 +501,10 @@ NB_MODULE(_kdskip, m) {
             "data"_a, "where"_a = "tree bytes", "A tree from the bytes of a tree file.")
         .def(
             "save",
-            [](const kdskip::Tree& t, const std::string& path, bool overwrite) {
+            [](const kdskip::Tree& t, nb::handle path_object, bool overwrite) {
+                const FsPath path(path_object);
                 nb::gil_scoped_release release;
-                t.save(path, overwrite);
+                t.save(*path, overwrite);
             },
             "path"_a, "overwrite"_a = false, "Write a tree file (atomically; never replaces a file unless overwrite).")
         .def(

@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 // NIfTI-1 reader (https://nifti.nimh.nih.gov/nifti-1): single-file .nii and
-// .nii.gz, either byte order, 3-D or the first volume of 4-D images.
+// .nii.gz, either byte order, 3-D or the first volume of 4-D images, with
+// scl_slope/scl_inter applied.
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 #include "io/detail.hpp"
 
@@ -63,6 +66,43 @@ const char* unsupported_type_name(int code) {
     }
 }
 
+// The values the header means, raw * scl_slope + scl_inter, computed as
+// nibabel computes them (img.dataobj, get_fdata: in double, the product and
+// the sum each rounded), stored as float32 where that holds every raw value
+// exactly and the scaled range fits (8- and 16-bit integers, float32 data):
+// then the float32 nearest nibabel's value. int32 and float64 data, or a
+// scaled range beyond float32, give float64: nibabel's values exactly.
+template <class F, class T>
+Volume scaled_volume(const Dims& dims, const std::vector<std::byte>& raw, double slope, double inter,
+                     const std::array<double, 3>& spacing) {
+    const std::size_t n = raw.size() / sizeof(T);
+    std::vector<std::byte> out(n * sizeof(F));
+    for (std::size_t i = 0; i < n; ++i) {
+        T v;
+        std::memcpy(&v, raw.data() + i * sizeof(T), sizeof(T));
+        const double product = static_cast<double>(v) * slope;
+        const F value = static_cast<F>(product + inter);
+        std::memcpy(out.data() + i * sizeof(F), &value, sizeof(F));
+    }
+    return Volume(dims, scalar_type_of<F>(), std::move(out), spacing);
+}
+
+Volume apply_scaling(const Dims& dims, ScalarType type, const std::vector<std::byte>& raw, double slope, double inter,
+                     const std::array<double, 3>& spacing) {
+    return dispatch_scalar(type, [&](auto t) {
+        using T = decltype(t);
+        bool narrow = std::is_same_v<T, float> || (std::is_integral_v<T> && sizeof(T) <= 2);
+        if constexpr (std::is_integral_v<T>) {
+            constexpr double kFloatMax = std::numeric_limits<float>::max();
+            const double lo = static_cast<double>(std::numeric_limits<T>::min()) * slope + inter;
+            const double hi = static_cast<double>(std::numeric_limits<T>::max()) * slope + inter;
+            narrow = narrow && std::abs(lo) <= kFloatMax && std::abs(hi) <= kFloatMax;
+        }
+        return narrow ? scaled_volume<float, T>(dims, raw, slope, inter, spacing)
+                      : scaled_volume<double, T>(dims, raw, slope, inter, spacing);
+    });
+}
+
 }  // namespace
 
 Volume load_nifti(const fs::path& path) {
@@ -71,7 +111,7 @@ Volume load_nifti(const fs::path& path) {
     // bytes, not the name (sizeof_hdr = 348 never starts with 1f 8b).
     const bool gzip = has_gzip_magic(path);
     const std::vector<std::byte> bytes =
-        read_payload(path, where, Payload{.gzip = gzip, .exact = false}, kHeaderSize, "the NIfTI-1 header");
+        read_payload(path, where, Payload{.gzip = gzip, .exact = false, .check_end = false}, kHeaderSize, "the NIfTI-1 header");
 
     // sizeof_hdr is 348 in the file's byte order: that tells the order.
     HeaderView h{bytes, true};
@@ -114,9 +154,12 @@ Volume load_nifti(const fs::path& path) {
         const double v = std::abs(h.f32(80 + 4 * a));  // pixdim[1..3]
         spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;
     }
-    // scl_slope/scl_inter (offsets 112, 116) are ignored on purpose: we keep
-    // the stored type and values, which is what empty-space skipping works
-    // on; applying them would force a float volume for every scaled file.
+
+    const float slope = h.f32(112), inter = h.f32(116);  // scl_slope, scl_inter
+    // As NIfTI-1 and nibabel: a slope of 0 (or NaN, inf) means unscaled.
+    const bool scaled = std::isfinite(slope) && slope != 0 && !(slope == 1 && inter == 0);
+    if (scaled && !std::isfinite(inter))
+        fail(where, "bad NIfTI header: scl_slope " + std::to_string(slope) + " with a non-finite scl_inter");
 
     const std::size_t size = voxel_bytes(dims, *type, where);
     // Only the first volume of a 4-D image is read; later ones may follow.
@@ -124,6 +167,7 @@ Volume load_nifti(const fs::path& path) {
         read_payload(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
                      size, describe(dims, *type));
     to_host_order(data, scalar_size(*type), h.little);
+    if (scaled) return apply_scaling(dims, *type, data, slope, inter, spacing);
     return Volume(dims, *type, std::move(data), spacing);
 }
 

@@ -167,6 +167,24 @@ TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
             }
 }
 
+TEST(Render, IdenticalImagesOnLargeSparseVolumes) {
+    // A few blobs in a big box: long empty stretches, where hybrid leaps by
+    // its coarse 16^3 blocks and rays start at the occupied blocks' box.
+    Volume v = procedural::sparse_blobs({161, 143, 97}, 3, 9);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 47;
+    opt.height = 43;
+    for (const bool aniso : {false, true}) {
+        if (aniso) v.set_spacing({1.0, 0.8, 1.7});
+        for (std::size_t t = 0; t < 2; ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.step = t == 0 ? 0.5 : 1.3;
+                expect_identical(render_all(v, tfs[t], cam, opt), describe(name, t, opt) + (aniso ? ", anisotropic" : ""));
+            }
+    }
+}
+
 TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
     // float64 and int32 values are rounded to float for sampling: those
     // volumes gate every sample by the occupancy bits in every mode.

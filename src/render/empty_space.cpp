@@ -18,15 +18,14 @@ void min_max_row(std::uint8_t* __restrict o, const std::uint8_t* __restrict src,
 }
 
 // The 1-D step of the separable Chebyshev distance, out[i] = min over
-// |s| <= kMaxDistance of max(|s|, in[i + s]), entries beyond the line
+// |s| <= kMax of max(|s|, in[i + s]), entries beyond the line
 // counting as empty: one long vectorised min_max_row per offset s over
 // `count` entries at once. Element i of the line starts at i * stride
 // (count entries each, count <= stride); `len` elements per line. The y pass
 // runs it on a slice (count = stride = nx), the z pass on a slab of x-y
 // entries (stride = a slice).
 void chebyshev_lines(const std::uint8_t* in, std::uint8_t* out, std::int64_t count, std::int64_t stride,
-                     std::int64_t len) {
-    constexpr int kMax = BlockDistance::kMaxDistance;
+                     std::int64_t len, int kMax = BlockDistance::kMaxDistance) {
     if (count == stride) {  // contiguous: one row per offset
         std::fill(out, out + count * len, std::uint8_t(kMax));
         for (int s = -kMax; s <= kMax; ++s) {
@@ -49,7 +48,10 @@ void BlockDistance::build(const CellBitsView& bits, int threads) {
     const std::int64_t nx = n_[0], ny = n_[1], nz = n_[2], total = nx * ny * nz;
     dist_.assign(std::size_t(total + 3), 0);
     tmp_.resize(std::size_t(total + 3));
-    if (total == 0) return;
+    if (total == 0) {
+        build_coarse(bits.grid);
+        return;
+    }
     // Per z slice: occupancy per 4^3 block (a 32x4x4 bit block holds 8 of
     // them side by side in x, one nibble of each of its 16 rows each) as 0 or
     // kMaxDistance, then the x pass on each row, padded with empty entries,
@@ -84,6 +86,39 @@ void BlockDistance::build(const CellBitsView& bits, int threads) {
         chebyshev_lines(tmp_.data() + begin, dist_.data() + begin, size, slice, nz);
     });
     std::fill(dist_.begin() + total, dist_.end(), std::uint8_t(kMaxDistance));
+    build_coarse(bits.grid);
+}
+
+void BlockDistance::build_coarse(const std::array<std::int64_t, 3>& cells) {
+    for (int a = 0; a < 3; ++a) nc_[a] = (n_[a] + kCoarse - 1) / kCoarse;
+    const std::int64_t cx = nc_[0], cy = nc_[1], cz = nc_[2], total = std::int64_t(cx) * cy * cz;
+    constexpr int kMax = kMaxCoarseDistance;
+    coarse_.assign(std::size_t(total), std::uint8_t(kMax));
+    coarse_tmp_.resize(std::size_t(total));
+    std::array<std::int32_t, 3> lo{n_[0], n_[1], n_[2]}, hi{-1, -1, -1};
+    for (std::int32_t bz = 0; bz < n_[2]; ++bz)
+        for (std::int32_t by = 0; by < n_[1]; ++by) {
+            const std::uint8_t* row = dist_.data() + (std::int64_t(bz) * n_[1] + by) * n_[0];
+            std::uint8_t* coarse_row = coarse_.data() + ((bz / kCoarse) * cy + by / kCoarse) * cx;
+            for (std::int32_t bx = 0; bx < n_[0]; ++bx)
+                if (row[bx] == 0) {
+                    coarse_row[bx / kCoarse] = 0;
+                    lo = {std::min(lo[0], bx), std::min(lo[1], by), std::min(lo[2], bz)};
+                    hi = {std::max(hi[0], bx), std::max(hi[1], by), std::max(hi[2], bz)};
+                }
+        }
+    for (int a = 0; a < 3; ++a) {
+        box_lo_[a] = hi[a] < 0 ? 0 : lo[a] * kBlock;
+        box_hi_[a] = hi[a] < 0 ? 0 : std::int32_t(std::min<std::int64_t>((hi[a] + 1) * kBlock, cells[std::size_t(a)]));
+    }
+    if (total == 0) return;
+    // Separable, as the fine level, but small enough to do serially.
+    for (std::int64_t row = 0; row < cy * cz; ++row)
+        chebyshev_lines(coarse_.data() + row * cx, coarse_tmp_.data() + row * cx, 1, 1, cx, kMax);
+    for (std::int64_t z = 0; z < cz; ++z)
+        chebyshev_lines(coarse_tmp_.data() + z * cx * cy, coarse_.data() + z * cx * cy, cx, cx, cy, kMax);
+    chebyshev_lines(coarse_.data(), coarse_tmp_.data(), cx * cy, cx * cy, cz, kMax);
+    coarse_.swap(coarse_tmp_);
 }
 
 }  // namespace kdskip::detail

@@ -8,6 +8,13 @@
 // of 2r - 1 blocks per side) is empty, so a ray may leap over that cube.
 // Rebuilt after every TF change from the fast builder's per-cell bits, in
 // a fraction of a millisecond on 256^3.
+//
+// A coarse level on top, for the long empty stretches between the volume's
+// box and its visible parts: blocks of 4^3 of those blocks (16^3 cells), a
+// coarse block occupied when one of its blocks is at distance 0, and the
+// same Chebyshev distance over coarse blocks (capped at kMaxCoarseDistance):
+// one leap there crosses up to (2 * 15 - 1) * 16 cells. And the box of the
+// occupied blocks, to which the renderer clips its rays.
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -20,6 +27,9 @@ class BlockDistance {
 public:
     static constexpr std::int32_t kBlock = 4;         // cells per block edge (one x nibble of a bit row)
     static constexpr std::uint8_t kMaxDistance = 8;  // cap: leaps over at most 15 blocks per axis
+    static constexpr std::int32_t kCoarse = 4;             // blocks per coarse block edge
+    static constexpr std::int32_t kCoarseCells = kBlock * kCoarse;
+    static constexpr std::uint8_t kMaxCoarseDistance = 16;
 
     void build(const CellBitsView& bits, int threads);
 
@@ -32,9 +42,22 @@ public:
     // gathers at any block stay inside).
     const std::uint8_t* data() const { return dist_.data(); }
 
+    const std::array<std::int32_t, 3>& coarse_dims() const { return nc_; }
+    // Distance of coarse block (cx, cy, cz), in coarse blocks.
+    std::uint8_t coarse_distance(std::int32_t cx, std::int32_t cy, std::int32_t cz) const {
+        return coarse_[std::size_t((std::int64_t(cz) * nc_[1] + cy) * nc_[0] + cx)];
+    }
+    // The cells [lo, hi) of the blocks at distance 0, clipped to the cell
+    // grid (empty when no cell is occupied): no occupied cell lies outside.
+    const std::array<std::int32_t, 3>& occupied_lo() const { return box_lo_; }
+    const std::array<std::int32_t, 3>& occupied_hi() const { return box_hi_; }
+
 private:
-    std::array<std::int32_t, 3> n_{0, 0, 0};
-    std::vector<std::uint8_t> dist_, tmp_;
+    void build_coarse(const std::array<std::int64_t, 3>& cells);
+
+    std::array<std::int32_t, 3> n_{0, 0, 0}, nc_{0, 0, 0};
+    std::array<std::int32_t, 3> box_lo_{0, 0, 0}, box_hi_{0, 0, 0};
+    std::vector<std::uint8_t> dist_, tmp_, coarse_, coarse_tmp_;
 };
 
 }  // namespace kdskip::detail

@@ -10,11 +10,13 @@
 //            of the padded ray/leaf interval;
 //  - grid:   a 3-D DDA over the macrocells; each run of visible ones yields
 //            its k range rounded outwards, each k once (macrocells.hpp);
-//  - hybrid: kdtree, and inside a leaf only the k whose cell's occupancy bit
-//            is set; where a vector would start in an empty 4^3 block the ray
-//            leaps over the empty cube around it (empty_space.hpp): from k
-//            to the last k2 whose cell still lies in the cube, checked on the
-//            computed positions, so by monotonicity every k between is in it.
+//  - hybrid: the ray clipped to the box of the occupied 4^3 blocks, and
+//            there only the k whose cell's occupancy bit is set; where a
+//            vector would start in an empty block the ray leaps over the
+//            empty cube around it (empty_space.hpp: 4^3 blocks, or coarse
+//            16^3 ones farther from anything occupied): from k to the last k2
+//            whose cell still lies in the cube, checked on the computed
+//            positions, so by monotonicity every k between is in it.
 //
 // Monotonicity: along a ray each coordinate of float(k) * sv + p0 is
 // monotone in k (exact products and sums are, rounding is monotone), and so
@@ -100,38 +102,71 @@ bool cell_occupied_corners(const FrameContext& c, const std::int32_t cell[3]) {
     return c.tf->visible_in(lo, hi);
 }
 
-// Tries to leap from k (in [k, kb]) over the empty cube around k's block:
-// returns the last k leapt over (whose cell was checked to lie in the cube),
-// or -1 when k's block is occupied or no later k is proven to be in the cube.
-std::int64_t leap(const FrameContext& c, const Lattice& r, double inv_dt, std::int64_t k, std::int64_t kb,
-                  std::int64_t& steps) {
-    std::int32_t cell[3];
-    lattice_cell(c, r, k, cell);
-    ++steps;
-    const std::uint8_t dist = c.blocks->distance(cell[0] >> 2, cell[1] >> 2, cell[2] >> 2);
-    if (dist == 0) return -1;
-    const std::int32_t radius = dist - 1;
-    std::int32_t lo[3], hi[3];
-    double t_exit = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < 3; ++a) {
-        const std::int32_t b = cell[a] >> 2;
-        lo[a] = (b - radius) * detail::BlockDistance::kBlock;
-        hi[a] = (b + radius + 1) * detail::BlockDistance::kBlock;
-        if (r.d[a] > 0) t_exit = std::min(t_exit, (double(hi[a]) - r.o[a]) * r.inv_d[a]);
-        if (r.d[a] < 0) t_exit = std::min(t_exit, (double(lo[a]) - r.o[a]) * r.inv_d[a]);
+// Leaps along one ray over empty cubes of blocks (hybrid). The cube around
+// a sample's block: from the 4^3 blocks' distance map, or where that is at
+// its cap and the coarse map's cube reaches further, from the coarse blocks'.
+// The ray's exit from the cube is estimated in float, per sample index; the
+// estimate may be off by any amount, since only the check of the computed
+// cell of the sample leapt to proves the leap (by monotonicity every sample
+// between then lies in the cube).
+class Leaper {
+public:
+    Leaper(const FrameContext& c, const Lattice& r) : c_(c), r_(r) {
+        for (int a = 0; a < 3; ++a) {
+            dir_[a] = r.sv[a] > 0 ? 1 : r.sv[a] < 0 ? -1 : 0;
+            inv_sv_[a] = dir_[a] != 0 ? 1 / r.sv[a] : 0;
+        }
     }
-    const double kk = std::floor((t_exit - r.t0) * inv_dt);
-    if (!(kk > double(k))) return -1;
-    std::int64_t k2 = kk < double(kb) ? std::int64_t(kk) : kb;
-    for (int attempt = 0; attempt < 2 && k2 > k; ++attempt, --k2) {
-        std::int32_t e[3];
-        lattice_cell(c, r, k2, e);
-        ++steps;
-        if (e[0] >= lo[0] && e[0] < hi[0] && e[1] >= lo[1] && e[1] < hi[1] && e[2] >= lo[2] && e[2] < hi[2])
-            return k2;
+
+    // From sample k in [k, kb], whose computed cell is `cell`: the last k2 in
+    // (k, kb] whose cell lies in the empty cube around k's block, with
+    // `cell` set to k2's cell; k when k's block is occupied or no later
+    // sample is proven to be in the cube.
+    std::int64_t from(std::int64_t k, std::int64_t kb, std::int32_t cell[3], std::int64_t& steps) const {
+        using detail::BlockDistance;
+        const BlockDistance& blocks = *c_.blocks;
+        const std::uint8_t dist = blocks.distance(cell[0] >> 2, cell[1] >> 2, cell[2] >> 2);
+        if (dist == 0) return k;
+        static_assert(BlockDistance::kBlock == 4 && BlockDistance::kCoarseCells == 16);
+        std::int32_t radius = dist - 1, size = BlockDistance::kBlock, shift = 2;
+        if (dist == BlockDistance::kMaxDistance) {
+            const std::int32_t coarse = blocks.coarse_distance(cell[0] >> 4, cell[1] >> 4, cell[2] >> 4);
+            if ((coarse - 1) * BlockDistance::kCoarseCells > radius * BlockDistance::kBlock) {
+                radius = coarse - 1;
+                size = BlockDistance::kCoarseCells;
+                shift = 4;
+            }
+        }
+        std::int32_t lo[3], hi[3];
+        float k_exit = std::numeric_limits<float>::infinity();
+        for (int a = 0; a < 3; ++a) {
+            const std::int32_t b = cell[a] >> shift;
+            lo[a] = (b - radius) * size;
+            hi[a] = (b + radius + 1) * size;
+            if (dir_[a] == 0) continue;
+            const float t = (float(dir_[a] > 0 ? hi[a] : lo[a]) - r_.p0[a]) * inv_sv_[a];
+            if (t < k_exit) k_exit = t;  // (a NaN is ignored)
+        }
+        if (!(k_exit > float(k) + 1)) return k;
+        std::int64_t k2 = k_exit < float(kb) ? std::int64_t(k_exit) : kb;
+        for (int attempt = 0; attempt < 2 && k2 > k; ++attempt, --k2) {
+            std::int32_t e[3];
+            lattice_cell(c_, r_, k2, e);
+            ++steps;
+            if (e[0] >= lo[0] && e[0] < hi[0] && e[1] >= lo[1] && e[1] < hi[1] && e[2] >= lo[2] && e[2] < hi[2]) {
+                std::memcpy(cell, e, sizeof e);
+                return k2;
+            }
+        }
+        return k;
     }
-    return -1;
-}
+
+private:
+    const FrameContext& c_;
+    const Lattice& r_;
+    int dir_[3];
+    float inv_sv_[3];
+};
 
 // Corner pairs (x, x+1) at element offsets o of one row of the cell, as
 // floats. 8-bit volumes read one 32-bit word holding both bytes: the first
@@ -306,20 +341,26 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
     const VF base = hn::Set(df, tab.base), scale = hn::Set(df, tab.scale);
     const VI table_last = hn::Set(di, detail::kTableSize - 1);
     const VI iota = hn::Iota(di, 0);
-    alignas(HWY_MAX_BYTES) std::int32_t used[kMaxLanes];
+    alignas(HWY_MAX_BYTES) std::int32_t used[kMaxLanes];  // lane distances, after an empty vector
     alignas(HWY_MAX_BYTES) float ar[kMaxLanes], ag[kMaxLanes], ab[kMaxLanes], aa[kMaxLanes];
     alignas(HWY_MAX_BYTES) float px_[kMaxLanes], py_[kMaxLanes], pz_[kMaxLanes];
 
     // Leaps are tried where a segment starts and after a vector without an
-    // occupied lane (inside occupied regions they would rarely pay).
-    const double inv_dt = 1 / r.dt;
+    // occupied lane (inside occupied regions they would rarely pay), one
+    // after another from the sample each one reached.
+    const Leaper leaper(c, r);
     bool probe = s.leaps;
     std::int64_t k = std::max(s.ka, k_next);
     while (k <= s.kb) {
         if (probe) {
-            const std::int64_t k_to = leap(c, r, inv_dt, k, s.kb, acc.steps);
-            if (k_to >= k) {
-                k = k_to + 1;
+            probe = false;
+            std::int32_t cell[3];
+            lattice_cell(c, r, k, cell);
+            ++acc.steps;
+            std::int64_t at = k;
+            for (std::int64_t to; (to = leaper.from(at, s.kb, cell, acc.steps)) != at;) at = to;
+            if (at > k) {  // k .. at lie in empty cubes
+                k = at + 1;
                 k_next = std::max(k_next, k);
                 continue;
             }
@@ -369,15 +410,22 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         hn::Store(hn::GatherIndex(df, rgba, entry), df, ar);
         hn::Store(hn::GatherIndex(df, rgba + 1, entry), df, ag);
         hn::Store(hn::GatherIndex(df, rgba + 2, entry), df, ab);
-        hn::Store(hn::VecFromMask(di, mask), di, used);
         if (c.shading) {
             hn::Store(px, df, px_);
             hn::Store(py, df, py_);
             hn::Store(pz, df, pz_);
         }
-        for (std::size_t i = 0; i < n; ++i) {
-            if (!used[i]) continue;
-            ++acc.samples;
+        // The taken lanes (mask) and, among them, the visible ones, as bits:
+        // the loop visits only the visible lanes, in order.
+        std::uint8_t taken_bytes[8] = {}, vis_bytes[8] = {};
+        hn::StoreMaskBits(di, mask, taken_bytes);
+        hn::StoreMaskBits(df, vis, vis_bytes);
+        std::uint64_t taken = 0, visible_bits = 0;
+        std::memcpy(&taken, taken_bytes, sizeof taken);
+        std::memcpy(&visible_bits, vis_bytes, sizeof visible_bits);
+        acc.samples += std::int64_t(hwy::PopCount(taken));
+        for (; visible_bits; visible_bits &= visible_bits - 1) {
+            const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
             const float alpha = aa[i];
             if (!(alpha > 0)) continue;
             float rgb[3] = {ar[i], ag[i], ab[i]};
@@ -392,6 +440,8 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
             acc.a += w;
             if (acc.a >= detail::kOpaque) {
                 acc.done = true;
+                // Lanes after i were not needed.
+                acc.samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
                 acc.steps -= std::int64_t(n - 1 - i);
                 acc.k_end = k + std::int64_t(i);
                 return;
@@ -466,16 +516,35 @@ void trace(const FrameContext& c, const Lattice& r, Accum& acc) {
     std::int64_t k_next = 0;
     if (c.skip == Skip::None) {
         march<T>(c, r, all, k_next, acc);
+    } else if (c.skip == Skip::Hybrid) {
+        // The ray clipped to the occupied blocks' box, one cell wider all
+        // round (so that a flat axis' rounding cannot matter), padded as the
+        // tree's leaves are; inside, every k whose cell's bit is set.
+        const auto& lo = c.blocks->occupied_lo();
+        const auto& hi = c.blocks->occupied_hi();
+        Box box;
+        for (int a = 0; a < 3; ++a) {
+            box.lo[std::size_t(a)] = std::max(lo[std::size_t(a)] - 1, 0);
+            box.hi[std::size_t(a)] = std::min<std::int32_t>(hi[std::size_t(a)] + 1, std::int32_t(c.bits.grid[std::size_t(a)]));
+        }
+        double te = 0, tx = 0;
+        if (lo[0] < hi[0] && lo[1] < hi[1] && lo[2] < hi[2]) {
+            const TraversalRay ray = make_traversal_ray({r.o[0], r.o[1], r.o[2]}, {r.d[0], r.d[1], r.d[2]}, r.t0, r.t1, r.eps);
+            if (ray_meets_box(ray, c.bits.grid.data(), box, te, tx)) {
+                all.occupancy = all.leaps = true;
+                sample_range(r, te, tx, all.ka, all.kb);
+                march<T>(c, r, all, k_next, acc);
+            }
+        }
     } else if (c.skip == Skip::Grid) {
         walk_grid<T>(c, r, all, acc);
     } else if (!c.tree->empty()) {
-        const bool hybrid = c.skip == Skip::Hybrid;
         const TraversalRay ray = make_traversal_ray({r.o[0], r.o[1], r.o[2]}, {r.d[0], r.d[1], r.d[2]}, r.t0, r.t1, r.eps);
         LeafIterator it(c.tree->nodes.data(), std::int32_t(c.tree->nodes.size()), c.tree->grid_dims, ray);
         LeafInterval leaf;
         while (it.next(leaf)) {
             const Box& b = c.tree->nodes[std::size_t(leaf.node)].box;
-            Segment s{0, 0, {b.lo[0], b.lo[1], b.lo[2]}, {b.hi[0], b.hi[1], b.hi[2]}, hybrid || c.gate_by_bits, hybrid};
+            Segment s{0, 0, {b.lo[0], b.lo[1], b.lo[2]}, {b.hi[0], b.hi[1], b.hi[2]}, c.gate_by_bits, false};
             sample_range(r, leaf.t_enter, leaf.t_exit, s.ka, s.kb);
             march<T>(c, r, s, k_next, acc);
             if (acc.done) break;

@@ -15,6 +15,19 @@
 namespace kdskip {
 namespace {
 
+// Chebyshev distance from (bx, by, bz) to the nearest set entry of
+// `occupied` (n[0] x n[1] x n[2], x fastest), capped at `cap`.
+int brute_distance(const std::vector<std::uint8_t>& occupied, const std::array<std::int32_t, 3>& n, std::int32_t bx,
+                   std::int32_t by, std::int32_t bz, int cap) {
+    int best = cap;
+    for (std::int32_t z = 0; z < n[2]; ++z)
+        for (std::int32_t y = 0; y < n[1]; ++y)
+            for (std::int32_t x = 0; x < n[0]; ++x)
+                if (occupied[std::size_t((z * n[1] + y) * n[0] + x)])
+                    best = std::min(best, std::max({std::abs(x - bx), std::abs(y - by), std::abs(z - bz)}));
+    return best;
+}
+
 TEST(BlockDistance, MatchesBruteForce) {
     for (const Dims dims : {Dims{70, 37, 45}, Dims{130, 9, 17}, Dims{5, 66, 33}}) {
         const Volume v = procedural::random(dims, ScalarType::UInt8, 0.002, 100, 255, 0, std::uint32_t(dims[0]));
@@ -35,12 +48,7 @@ TEST(BlockDistance, MatchesBruteForce) {
             for (std::int32_t bz = 0; bz < n[2]; ++bz)
                 for (std::int32_t by = 0; by < n[1]; ++by)
                     for (std::int32_t bx = 0; bx < n[0]; ++bx) {
-                        int best = detail::BlockDistance::kMaxDistance;
-                        for (std::int32_t z = 0; z < n[2]; ++z)
-                            for (std::int32_t y = 0; y < n[1]; ++y)
-                                for (std::int32_t x = 0; x < n[0]; ++x)
-                                    if (occupied[std::size_t((z * n[1] + y) * n[0] + x)])
-                                        best = std::min(best, std::max({std::abs(x - bx), std::abs(y - by), std::abs(z - bz)}));
+                        const int best = brute_distance(occupied, n, bx, by, bz, detail::BlockDistance::kMaxDistance);
                         ASSERT_EQ(int(blocks.distance(bx, by, bz)), best)
                             << "block " << bx << "," << by << "," << bz << " of " << dims[0] << "x" << dims[1] << "x" << dims[2];
                         ++checked;
@@ -92,12 +100,7 @@ TEST(BlockDistance, CoarseLevelAndOccupiedBoxMatchBruteForce) {
             for (std::int32_t cz = 0; cz < nc[2]; ++cz)
                 for (std::int32_t cy = 0; cy < nc[1]; ++cy)
                     for (std::int32_t cx = 0; cx < nc[0]; ++cx) {
-                        int best = BlockDistance::kMaxCoarseDistance;
-                        for (std::int32_t z = 0; z < nc[2]; ++z)
-                            for (std::int32_t y = 0; y < nc[1]; ++y)
-                                for (std::int32_t x = 0; x < nc[0]; ++x)
-                                    if (coarse_occupied[std::size_t((z * nc[1] + y) * nc[0] + x)])
-                                        best = std::min(best, std::max({std::abs(x - cx), std::abs(y - cy), std::abs(z - cz)}));
+                        const int best = brute_distance(coarse_occupied, nc, cx, cy, cz, BlockDistance::kMaxCoarseDistance);
                         ASSERT_EQ(int(blocks.coarse_distance(cx, cy, cz)), best)
                             << "coarse block " << cx << "," << cy << "," << cz << ", lo " << lo;
                         beyond_one += best > 1;

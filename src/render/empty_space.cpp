@@ -96,16 +96,22 @@ void BlockDistance::build_coarse(const std::array<std::int64_t, 3>& cells) {
     coarse_.assign(std::size_t(total), std::uint8_t(kMax));
     coarse_tmp_.resize(std::size_t(total));
     std::array<std::int32_t, 3> lo{n_[0], n_[1], n_[2]}, hi{-1, -1, -1};
+    // Per row of blocks: its first and last block at distance 0 (most rows
+    // have none), then the coarse blocks holding one.
     for (std::int32_t bz = 0; bz < n_[2]; ++bz)
         for (std::int32_t by = 0; by < n_[1]; ++by) {
             const std::uint8_t* row = dist_.data() + (std::int64_t(bz) * n_[1] + by) * n_[0];
+            const std::uint8_t* end = row + n_[0];
+            const std::uint8_t* first = std::find(row, end, std::uint8_t(0));
+            if (first == end) continue;
+            const std::uint8_t* back = end - 1;
+            while (*back != 0) --back;  // stops at `first` at the latest
+            const std::int32_t last = std::int32_t(back - row);
+            lo = {std::min(lo[0], std::int32_t(first - row)), std::min(lo[1], by), std::min(lo[2], bz)};
+            hi = {std::max(hi[0], last), std::max(hi[1], by), std::max(hi[2], bz)};
             std::uint8_t* coarse_row = coarse_.data() + ((bz / kCoarse) * cy + by / kCoarse) * cx;
-            for (std::int32_t bx = 0; bx < n_[0]; ++bx)
-                if (row[bx] == 0) {
-                    coarse_row[bx / kCoarse] = 0;
-                    lo = {std::min(lo[0], bx), std::min(lo[1], by), std::min(lo[2], bz)};
-                    hi = {std::max(hi[0], bx), std::max(hi[1], by), std::max(hi[2], bz)};
-                }
+            for (std::int32_t bx = std::int32_t(first - row); bx <= last; ++bx)
+                if (row[bx] == 0) coarse_row[bx / kCoarse] = 0;
         }
     for (int a = 0; a < 3; ++a) {
         box_lo_[a] = hi[a] < 0 ? 0 : lo[a] * kBlock;

@@ -13,7 +13,7 @@
 // box and its visible parts: blocks of 4^3 of those blocks (16^3 cells), a
 // coarse block occupied when one of its blocks is at distance 0, and the
 // same Chebyshev distance over coarse blocks (capped at kMaxCoarseDistance):
-// one leap there crosses up to (2 * 15 - 1) * 16 cells. And the box of the
+// one leap there crosses up to 7 coarse blocks beyond its own. And the box of the
 // occupied blocks, to which the renderer clips its rays.
 #include <array>
 #include <cstdint>
@@ -29,7 +29,7 @@ public:
     static constexpr std::uint8_t kMaxDistance = 8;  // cap: leaps over at most 15 blocks per axis
     static constexpr std::int32_t kCoarse = 4;             // blocks per coarse block edge
     static constexpr std::int32_t kCoarseCells = kBlock * kCoarse;
-    static constexpr std::uint8_t kMaxCoarseDistance = 16;
+    static constexpr std::uint8_t kMaxCoarseDistance = 8;  // cubes of up to 15 coarse blocks (240 cells) a side
 
     void build(const CellBitsView& bits, int threads);
 

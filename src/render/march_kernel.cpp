@@ -321,6 +321,40 @@ void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rg
     for (int ch = 0; ch < 3; ++ch) rgb[ch] = float(double(rgb[ch]) * (kAmbient + kDiffuse * ndotv) + spec);
 }
 
+// Composites the visible lanes (bits over the lanes) of one vector into
+// acc, front to back, with the accumulators in registers; returns the lane
+// where the ray turned opaque, or -1.
+template <class T, bool kShading>
+HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t visible_bits,
+                         const float* const rgba[4], const float* const pos[3], Accum& acc) {
+    float cr = acc.r, cg = acc.g, cb = acc.b, ca = acc.a;
+    int opaque = -1;
+    for (; visible_bits; visible_bits &= visible_bits - 1) {
+        const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
+        const float alpha = rgba[3][i];
+        if (!(alpha > 0)) continue;
+        float rgb[3] = {rgba[0][i], rgba[1][i], rgba[2][i]};
+        if constexpr (kShading) {
+            const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};
+            shade<T>(c, r, p, rgb);
+        }
+        const float w = (1 - ca) * alpha;
+        cr += w * rgb[0];
+        cg += w * rgb[1];
+        cb += w * rgb[2];
+        ca += w;
+        if (ca >= detail::kOpaque) {
+            opaque = int(i);
+            break;
+        }
+    }
+    acc.r = cr;
+    acc.g = cg;
+    acc.b = cb;
+    acc.a = ca;
+    return opaque;
+}
+
 // The samples of segment s, from max(s.ka, k_next), into acc; k_next moves
 // past what a leap proved empty.
 template <class T>
@@ -344,6 +378,8 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
     alignas(HWY_MAX_BYTES) std::int32_t used[kMaxLanes];  // lane distances, after an empty vector
     alignas(HWY_MAX_BYTES) float ar[kMaxLanes], ag[kMaxLanes], ab[kMaxLanes], aa[kMaxLanes];
     alignas(HWY_MAX_BYTES) float px_[kMaxLanes], py_[kMaxLanes], pz_[kMaxLanes];
+    const float* const lanes_rgba[4] = {ar, ag, ab, aa};
+    const float* const pos[3] = {px_, py_, pz_};
 
     // Leaps are tried where a segment starts and after a vector without an
     // occupied lane (inside occupied regions they would rarely pay), one
@@ -424,28 +460,16 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         std::memcpy(&taken, taken_bytes, sizeof taken);
         std::memcpy(&visible_bits, vis_bytes, sizeof visible_bits);
         acc.samples += std::int64_t(hwy::PopCount(taken));
-        for (; visible_bits; visible_bits &= visible_bits - 1) {
-            const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
-            const float alpha = aa[i];
-            if (!(alpha > 0)) continue;
-            float rgb[3] = {ar[i], ag[i], ab[i]};
-            if (c.shading) {
-                const float pos[3] = {px_[i], py_[i], pz_[i]};
-                shade<T>(c, r, pos, rgb);
-            }
-            const float w = (1 - acc.a) * alpha;
-            acc.r += w * rgb[0];
-            acc.g += w * rgb[1];
-            acc.b += w * rgb[2];
-            acc.a += w;
-            if (acc.a >= detail::kOpaque) {
-                acc.done = true;
-                // Lanes after i were not needed.
-                acc.samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
-                acc.steps -= std::int64_t(n - 1 - i);
-                acc.k_end = k + std::int64_t(i);
-                return;
-            }
+        const int opaque = c.shading ? composite<T, true>(c, r, visible_bits, lanes_rgba, pos, acc)
+                                     : composite<T, false>(c, r, visible_bits, lanes_rgba, pos, acc);
+        if (opaque >= 0) {
+            const std::size_t i = std::size_t(opaque);
+            acc.done = true;
+            // Lanes after i were not needed.
+            acc.samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
+            acc.steps -= std::int64_t(n - 1 - i);
+            acc.k_end = k + std::int64_t(i);
+            return;
         }
         k += std::int64_t(n);
     }

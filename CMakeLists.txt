@@ -36,6 +36,8 @@ find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(hwy REQUIRED)  # Google Highway: SIMD with runtime dispatch (src/util/simd.hpp)
+find_package(TIFF REQUIRED)   # TIFF stacks (src/io/tiff.cpp)
+find_package(EXPAT REQUIRED)  # the XML of .vti files (src/io/vti.cpp)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(KDSKIP_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
@@ -68,7 +70,7 @@ kdskip_add_layer(kdskip_core core core)
 target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB)
+target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB TIFF::TIFF EXPAT::EXPAT)
 # The SIMD targets the kernels are compiled for (Highway's foreach_target):
 # scalar baseline, SSE4, AVX2, AVX-512. Not SSSE3: it would add a fifth copy
 # of every kernel (compile time) for CPUs older than 2008. Every target that

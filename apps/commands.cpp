@@ -22,6 +22,7 @@ Volume InputOptions::load() const {
         opt.type = parse_scalar_type(type);
         if (!opt.type) throw Error("--type: unknown scalar type \"" + type + "\"");
     }
+    opt.array = array;
     return load_volume(volume, opt);
 }
 

@@ -25,6 +25,7 @@ struct InputOptions {
     std::string volume;
     std::string dims;       // --dims X,Y,Z for raw files without a telling name
     std::string type;       // --type T
+    std::optional<std::string> array;  // --array NAME: the point-data array of a .vti file
     std::string tf;         // --tf FILE (ParaView preset JSON)
     std::optional<std::string> tf_name;
     std::string alpha_range;  // --alpha-range LO:HI
@@ -73,7 +74,8 @@ struct BenchOptions {
 };
 int run_bench(const BenchOptions& options);
 
-// `kdskip resample IN OUT --dims X,Y,Z`: synthetic large volumes for benchmarks.
+// `kdskip resample IN OUT --dims X,Y,Z`: synthetic large volumes for benchmarks;
+// OUT is .nrrd or name_XxYxZ_type.raw (.raw.gz), so that it reads back.
 struct ResampleOptions {
     std::string in, out, dims;
     std::optional<int> threads;

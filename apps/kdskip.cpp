@@ -10,9 +10,13 @@
 namespace {
 
 void add_input_options(CLI::App* cmd, kdskip::cli::InputOptions& in, bool with_tf) {
-    cmd->add_option("volume", in.volume, "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz)")->required();
+    cmd->add_option("volume", in.volume,
+                    "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz, .tif, .tiff, .vti), or a folder or "
+                    "quoted glob of TIFF slices")
+        ->required();
     cmd->add_option("--dims", in.dims, "dims X,Y,Z of a raw file whose name does not give them");
     cmd->add_option("--type", in.type, "scalar type of such a raw file (uint8, int8, uint16, int16, int32, float32, float64)");
+    cmd->add_option("--array", in.array, "point-data array of a .vti file (default: the first)")->type_name("NAME");
     if (!with_tf) return;
     auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset (JSON)");
     cmd->add_option("--tf-name", in.tf_name, "preset to use from the --tf file (default: the first)");
@@ -100,7 +104,8 @@ int main(int argc, char** argv) {
     kdskip::cli::ResampleOptions resample;
     auto* rs = app.add_subcommand("resample", "trilinear resampling to new dims (synthetic volumes for benchmarks)");
     rs->add_option("in", resample.in, "volume file")->required();
-    rs->add_option("out", resample.out, "raw file to write (never overwritten)")->required();
+    rs->add_option("out", resample.out, "file to write (never overwritten): .nrrd, or name_XxYxZ_type.raw (.raw.gz)")
+        ->required();
     rs->add_option("--dims", resample.dims, "new dims X,Y,Z")->required();
     rs->add_option("--threads", resample.threads, "threads (default: all cores)");
 

@@ -6,7 +6,14 @@
 //  - NRRD: attached (.nrrd) and detached (.nhdr) headers, raw and gzip
 //    encodings, either endianness, spacings;
 //  - NIfTI-1: .nii and .nii.gz, either byte order, the stored type, the first
-//    volume of a 4-D file, pixdim spacings.
+//    volume of a 4-D file, pixdim spacings;
+//  - TIFF stacks (libtiff): one multi-page .tif / .tiff, or a folder or glob
+//    pattern of single-slice files (natural order), one greyscale sample per
+//    pixel, 8/16-bit integers, 32-bit signed integers, 32/64-bit floats;
+//  - VTK XML image data (.vti): one piece, a 1-component point-data array in
+//    ascii, binary or appended (raw or base64) form, zlib or uncompressed,
+//    either byte order.
+// docs/formats.md says what each one reads and how spacing is found.
 // Every failure is a kdskip::Error naming the file and the problem.
 #include <filesystem>
 #include <optional>
@@ -22,6 +29,8 @@ namespace kdskip {
 struct LoadOptions {
     std::optional<Dims> dims;        // for raw files whose name does not say
     std::optional<ScalarType> type;  // (both or neither)
+    // For .vti files only: the point-data array to read (default: the first).
+    std::optional<std::string> array = {};  // (an initializer: {dims, type} stays complete)
 };
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options = {});
@@ -36,5 +45,12 @@ std::optional<RawName> parse_raw_name(const std::string& filename);
 // Writes a little-endian raw file (gzipped if the name ends in .gz). Refuses
 // to overwrite an existing file unless `overwrite`.
 void save_raw(const Volume& volume, const std::filesystem::path& path, bool overwrite = false);
+
+// Writes the format the name says: .nrrd (attached header, raw encoding,
+// the volume's spacing) or a raw file named name_XxYxZ_type.raw (.raw.gz);
+// any other name is refused (kdskip::Error, code Argument), since the file
+// could not be read back without its dims and type. Never over an existing
+// file unless `overwrite`.
+void save_volume(const Volume& volume, const std::filesystem::path& path, bool overwrite = false);
 
 }  // namespace kdskip

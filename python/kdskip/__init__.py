@@ -498,10 +498,14 @@ def load_tree(path: "str | os.PathLike[str]") -> Tree:
 
 
 def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
-         dtype: Any = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
+         dtype: Any = None, array: Optional[str] = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
     """Read a volume file: ``name_XxYxZ_type.raw`` (or ``.raw.gz``), NRRD
-    (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), or any raw file
+    (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), a TIFF stack
+    (a multi-page ``.tif`` / ``.tiff``, or a folder or glob pattern of
+    single-slice files, in natural order), VTK XML image data (``.vti``:
+    the point-data array named `array`, default the first), or any raw file
     with `dims` ``(nx, ny, nz)`` and `dtype` (both or neither).
+    docs/formats.md says what each format may hold.
 
     Returns:
         ``(array, spacing)``: the voxels as a new array of shape
@@ -523,7 +527,9 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
         dims = tuple(_int_arg("dims", v) for v in dims)
         if len(dims) != 3:
             raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")
-    return _kdskip.load(os.fspath(path), dims, type_name)
+    if array is not None and not isinstance(array, str):
+        raise TypeError(f"load: array must be a str (a .vti point-data array name), got {type(array).__name__}")
+    return _kdskip.load(os.fspath(path), dims, type_name, array)
 
 
 # --- rendering (when the library has the renderer) --------------------------

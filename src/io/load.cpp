@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
-// load_volume (format dispatch and raw files), parse_raw_name, save_raw.
+// load_volume and save_volume (format dispatch, raw files), parse_raw_name,
+// save_raw.
 #include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <fstream>
 
 #include "io/detail.hpp"
+#include "io/formats.hpp"
 #include "kdskip/io.hpp"
 
 namespace kdskip {
@@ -111,16 +113,28 @@ std::optional<RawName> parse_raw_name(const std::string& filename) {
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options) {
     const std::string where = path.empty() ? std::string("(empty path)") : path.string();
-    const std::uintmax_t file_size = checked_file_size(path, where);
     const std::string name = lowercase(path.filename().string());
+    const bool vti = name.ends_with(".vti");
+    if (options.array && !vti) fail(where, "an array name (--array) is only for .vti files", ErrorCode::Argument);
+    // A folder or a glob pattern is a stack of TIFF slices.
+    if (!path.empty())
+        if (const auto slices = tiff_slice_files(path)) return load_tiff(*slices, where);
+    const std::uintmax_t file_size = checked_file_size(path, where);
+    if (vti) return load_vti(path, options.array);
+    if (name.ends_with(".tif") || name.ends_with(".tiff")) return load_tiff({path}, where);
     if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path);
     if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path);
     const bool raw_named = name.ends_with(".raw") || name.ends_with(".raw.gz");
-    if (!raw_named && !(options.dims && options.type) && has_nrrd_magic(path)) return load_nrrd(path);
+    if (!raw_named && !(options.dims && options.type)) {
+        if (has_nrrd_magic(path)) return load_nrrd(path);
+        if (has_tiff_magic(path)) return load_tiff({path}, where);
+    }
     return load_raw(path, where, options, file_size);
 }
 
-void save_raw(const Volume& volume, const std::filesystem::path& path, bool overwrite) {
+namespace io_detail {
+
+void save_little_endian(const Volume& volume, const std::filesystem::path& path, bool overwrite, std::string_view header) {
     const std::string where = path.string();
     if (volume.empty()) fail(where, "cannot save an empty volume", ErrorCode::Argument);
     std::error_code ec;
@@ -130,7 +144,26 @@ void save_raw(const Volume& volume, const std::filesystem::path& path, bool over
     // Never truncate (or, on failure, remove) a device or other special file.
     if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st)) fail(where, "not a regular file", ErrorCode::Io);
     write_little_endian(path, volume.data(), volume.byte_size(), scalar_size(volume.type()),
-                        lowercase(path.filename().string()).ends_with(".gz"));
+                        lowercase(path.filename().string()).ends_with(".gz"), header);
+}
+
+}  // namespace io_detail
+
+void save_raw(const Volume& volume, const std::filesystem::path& path, bool overwrite) {
+    save_little_endian(volume, path, overwrite, {});
+}
+
+void save_volume(const Volume& volume, const std::filesystem::path& path, bool overwrite) {
+    const std::string name = lowercase(path.filename().string());
+    if (name.ends_with(".nrrd")) return save_nrrd(volume, path, overwrite);
+    const auto named = parse_raw_name(name);
+    if (!named)
+        fail(path.string(), "cannot tell the format to write: name it .nrrd, or name_XxYxZ_type.raw (.raw.gz)",
+             ErrorCode::Argument);
+    if (named->dims != volume.dims() || named->type != volume.type())
+        fail(path.string(), "the name says " + describe(named->dims, named->type) + ", the volume is " +
+                                describe(volume.dims(), volume.type()), ErrorCode::Argument);
+    save_raw(volume, path, overwrite);
 }
 
 }  // namespace kdskip

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // `kdskip resample IN OUT --dims X,Y,Z`: trilinear resampling to new dims, for
-// the synthetic large volumes of the benchmarks.
+// the synthetic large volumes of the benchmarks. OUT is NRRD (.nrrd) or a raw
+// file whose name says its dims and type, so that the output reads back.
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 
@@ -13,18 +15,46 @@ namespace kdskip::cli {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+bool ends_with_nocase(std::string s, std::string_view suffix) {
+    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s.ends_with(suffix);
+}
+
+// The raw name that says dims and type: "small.raw" -> "small_64x64x64_uint8.raw".
+std::string raw_name_for(const std::string& out, const Dims& dims, ScalarType type) {
+    const fs::path p(out);
+    std::string stem = p.filename().string();
+    const bool gz = ends_with_nocase(stem, ".gz");
+    if (gz) stem.resize(stem.size() - 3);
+    if (const std::size_t dot = stem.rfind('.'); dot != std::string::npos && dot > 0) stem.resize(dot);
+    const std::string name = stem + "_" + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" +
+                             std::to_string(dims[2]) + "_" + std::string(scalar_name(type)) + ".raw" + (gz ? ".gz" : "");
+    return (p.parent_path() / name).string();
+}
+
+}  // namespace
+
 int run_resample(const ResampleOptions& o) {
     const Dims dims = report::parse_dims(o.dims);
     const int threads = resolve_threads(o.threads);
+    const bool nrrd = ends_with_nocase(o.out, ".nrrd");
+    const auto named = nrrd ? std::nullopt : parse_raw_name(fs::path(o.out).filename().string());
     // A raw name that says other dims or type would be misread later.
-    if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->dims != dims)
-        throw Error(o.out + ": the name says other dims than --dims " + o.dims);
+    if (named && named->dims != dims) throw Error(o.out + ": the name says other dims than --dims " + o.dims);
     const Stopwatch clock;
     const Volume in = load_volume(o.in);
-    if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->type != in.type())
+    if (!nrrd && !named)
+        throw Error(o.out + ": a raw output must say its dims and type in its name to be read back; did you mean " +
+                    raw_name_for(o.out, dims, in.type()) + "? (or write a .nrrd file)");
+    if (named && named->type != in.type())
         throw Error(o.out + ": the name says type " + std::string(scalar_name(named->type)) + ", the volume is " +
                     std::string(scalar_name(in.type())));
-    save_raw(procedural::resample(in, dims, threads), o.out);
+    // Before the work, not after it (save_volume checks again when it writes).
+    std::error_code ec;
+    if (fs::exists(fs::symlink_status(o.out, ec))) throw Error(o.out + ": exists; refusing to overwrite");
+    save_volume(procedural::resample(in, dims, threads), o.out);
     std::printf("%s: %lldx%lldx%lld %s resampled from %s (trilinear, synthetic), %.1f s\n", o.out.c_str(),
                 (long long)dims[0], (long long)dims[1], (long long)dims[2], std::string(scalar_name(in.type())).c_str(),
                 o.in.c_str(), clock.ms() / 1000);

@@ -252,12 +252,14 @@ void write_stream(std::ofstream& out, const std::string& where, const std::byte*
 }  // namespace
 
 void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
-                         bool gzip) {
+                         bool gzip, std::string_view header) {
     const std::string where = path.string();
     errno = 0;
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     if (!out) fail(where, std::string("cannot open for writing: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
     try {
+        if (!out.write(header.data(), static_cast<std::streamsize>(header.size())))
+            fail(where, std::string("write failed: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);
         write_stream(out, where, data, size, width, gzip);
         out.close();
         if (out.fail()) fail(where, std::string("write failed on close: ") + (errno ? std::strerror(errno) : "unknown error"), ErrorCode::Io);

@@ -58,8 +58,13 @@ void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is
 
 // Writes `size` bytes of `width`-byte host-order elements to `path` in
 // little-endian order, gzipped if `gzip`. Removes the partial file on failure.
+// `header` (a NRRD header), if any, is written as it is before the data.
 void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
-                         bool gzip);
+                         bool gzip, std::string_view header = {});
+
+// save_raw's checks (not over a directory, an existing file only with
+// `overwrite`), then write_little_endian of the volume after `header`.
+void save_little_endian(const Volume& volume, const fs::path& path, bool overwrite, std::string_view header);
 
 Volume load_nrrd(const fs::path& path);
 Volume load_nifti(const fs::path& path);

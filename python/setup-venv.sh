@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
 # Creates the virtual environment the Python tests run in (`make test-python`)
-# if it is missing, as on a fresh CI machine, with numpy and pytest in it.
+# if it is missing, as on a fresh CI machine, with numpy, pytest and tifffile in it.
 # Usage: python/setup-venv.sh PYTHON VENV
 set -euo pipefail
 python=${1:-python3}
@@ -29,4 +29,5 @@ if ! "$venv/bin/python" -c 'import os, sys, sysconfig
 sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
   apt_install python3-dev
 fi
-"$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest
+# tifffile writes the TIFF stacks of the format tests (python/tests/test_formats.py).
+"$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest tifffile

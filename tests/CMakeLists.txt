@@ -23,7 +23,7 @@ add_executable(kdskip_tests ${KDSKIP_TEST_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/r
 # White-box: the tests may include any header of src/.
 target_include_directories(kdskip_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(kdskip_tests PRIVATE kdskip_core kdskip_render kdskip_tools
-                      GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json ZLIB::ZLIB)
+                      GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json ZLIB::ZLIB TIFF::TIFF)
 # Where the tests find the CLI, the real volumes (KDSKIP_DATA_DIR; the
 # environment variable of that name overrides it, tests/real_data.hpp) and
 # fixtures.
@@ -51,4 +51,14 @@ if(KDSKIP_INSTALL AND NOT KDSKIP_SANITIZE)
                    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test -DCXX=${CMAKE_CXX_COMPILER}
                    -P ${PROJECT_SOURCE_DIR}/cmake/test_install.cmake)
   set_tests_properties(install_example PROPERTIES LABELS package TIMEOUT 900)
+endif()
+
+# The data table of scripts/fetch-data.py (docs/data.md) against the real
+# volumes: sizes and SHA-256 of those present. Skipped (77) without the folder.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME fetch_data_verify
+           COMMAND sh -c "exec \"$0\" \"$1\" --verify --dir \"\${KDSKIP_DATA_DIR:-$2}\""
+                   ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/fetch-data.py ${KDSKIP_DATA_DIR})
+  set_tests_properties(fetch_data_verify PROPERTIES SKIP_RETURN_CODE 77)
 endif()

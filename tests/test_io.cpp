@@ -23,6 +23,7 @@
 #include "kdskip/io.hpp"
 #include "kdskip/volume.hpp"
 #include "real_data.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 using kdskip::Dims;
@@ -78,25 +79,7 @@ std::string gzip(const std::string& in) {
     return out;
 }
 
-// A volume of the given type whose values cover the type's range, its
-// extremes included, so byte order and sign mistakes show.
-Volume sample(ScalarType type, Dims dims = {5, 4, 3}) {
-    Volume v = Volume::zeros(dims, type);
-    kdskip::dispatch_scalar(type, [&](auto t) {
-        using T = decltype(t);
-        T* p = v.mutable_as<T>();
-        const std::int64_t n = v.voxel_count();
-        for (std::int64_t i = 0; i < n; ++i) {
-            if constexpr (std::is_floating_point_v<T>)
-                p[i] = static_cast<T>(static_cast<double>(i - n / 2) * 0.375);
-            else
-                p[i] = static_cast<T>(i * 977 - 30000);  // wraps for narrow types (defined in C++20)
-        }
-        p[0] = std::numeric_limits<T>::lowest();
-        p[n - 1] = std::numeric_limits<T>::max();
-    });
-    return v;
-}
+Volume sample(ScalarType type, Dims dims = {5, 4, 3}) { return kdskip::testing::full_range_volume(type, dims); }
 
 // The voxels as a file would hold them, in either byte order.
 std::string file_bytes(const Volume& v, bool big_endian = false) {

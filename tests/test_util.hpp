@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -148,6 +149,27 @@ inline void expect_invariants(const Tree& tree, const std::vector<std::uint8_t>&
         }
     }
     EXPECT_EQ(leaf, tree.leaves.size());
+}
+
+// A volume of the given type whose values cover the type's range, its
+// extremes included, so that byte order, sign and width mistakes of a reader
+// or writer show.
+inline Volume full_range_volume(ScalarType type, Dims dims) {
+    Volume v = Volume::zeros(dims, type);
+    dispatch_scalar(type, [&](auto t) {
+        using T = decltype(t);
+        T* p = v.mutable_as<T>();
+        const std::int64_t n = v.voxel_count();
+        for (std::int64_t i = 0; i < n; ++i) {
+            if constexpr (std::is_floating_point_v<T>)
+                p[i] = static_cast<T>(static_cast<double>(i - n / 2) * 0.375);
+            else
+                p[i] = static_cast<T>(i * 977 - 30000);  // wraps for narrow types (defined in C++20)
+        }
+        p[0] = std::numeric_limits<T>::lowest();
+        p[n - 1] = std::numeric_limits<T>::max();
+    });
+    return v;
 }
 
 // A test with a folder of its own (per process and test, removed after it)

@@ -1,0 +1,521 @@
+// SPDX-License-Identifier: Apache-2.0
+// TIFF stacks and VTK XML image data (.vti), written here (libtiff, and a
+// small writer of vtkXMLImageDataWriter's byte format), read back exactly;
+// every kind of bad file; and resample's outputs reading back.
+#include <gtest/gtest.h>
+#include <tiffio.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "test_util.hpp"
+
+namespace kdskip {
+namespace {
+
+using testing::run_cli;
+namespace fs = std::filesystem;
+
+const ScalarType kAllTypes[] = {ScalarType::UInt8, ScalarType::Int8,    ScalarType::UInt16, ScalarType::Int16,
+                                ScalarType::Int32, ScalarType::Float32, ScalarType::Float64};
+
+Volume ramp(ScalarType type, Dims dims) { return testing::full_range_volume(type, dims); }
+
+void expect_same_voxels(const Volume& got, const Volume& want) {
+    ASSERT_EQ(got.dims(), want.dims());
+    ASSERT_EQ(got.type(), want.type());
+    EXPECT_EQ(std::memcmp(got.data(), want.data(), want.byte_size()), 0) << "voxel values differ";
+}
+
+// The error of loading `path` (with `options`): one line naming the file and
+// containing `word`.
+void expect_load_error(const fs::path& path, const std::string& word, const LoadOptions& options = {}) {
+    try {
+        load_volume(path, options);
+        ADD_FAILURE() << path << " loaded, expected an error containing '" << word << "'";
+    } catch (const Error& e) {
+        const std::string msg = e.what();
+        EXPECT_NE(msg.find(path.string()), std::string::npos) << msg;
+        EXPECT_NE(msg.find(word), std::string::npos) << "lacks '" << word << "': " << msg;
+        EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    }
+}
+
+// --- TIFF, written with libtiff ----------------------------------------------
+
+struct TiffLayout {
+    std::uint16_t compression = COMPRESSION_NONE;
+    std::uint32_t tile = 0;  // tile width and length (multiple of 16), 0: strips
+    std::uint32_t rows_per_strip = 3;
+    std::uint16_t samples = 1;
+    bool big_endian = false;
+};
+
+void tiff_format(ScalarType t, std::uint16_t& bits, std::uint16_t& format) {
+    bits = static_cast<std::uint16_t>(8 * scalar_size(t));
+    format = t == ScalarType::Float32 || t == ScalarType::Float64   ? SAMPLEFORMAT_IEEEFP
+             : t == ScalarType::UInt8 || t == ScalarType::UInt16 ? SAMPLEFORMAT_UINT
+                                                                  : SAMPLEFORMAT_INT;
+}
+
+// Writes slices [z0, z1) of `v` as the pages of one TIFF file.
+void write_tiff(const fs::path& path, const Volume& v, std::int64_t z0, std::int64_t z1, const TiffLayout& layout = {},
+                const char* description = nullptr, float resolution = 0) {
+    TIFF* tif = TIFFOpen(path.string().c_str(), layout.big_endian ? "wb" : "wl");
+    ASSERT_NE(tif, nullptr) << path;
+    const auto& d = v.dims();
+    const std::size_t sample = scalar_size(v.type());
+    const std::size_t row = static_cast<std::size_t>(d[0]) * sample * layout.samples;
+    std::uint16_t bits, format;
+    tiff_format(v.type(), bits, format);
+    for (std::int64_t z = z0; z < z1; ++z) {
+        TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, std::uint32_t(d[0]));
+        TIFFSetField(tif, TIFFTAG_IMAGELENGTH, std::uint32_t(d[1]));
+        TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, bits);
+        TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, format);
+        TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, layout.samples);
+        TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, layout.samples == 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK);
+        TIFFSetField(tif, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+        TIFFSetField(tif, TIFFTAG_COMPRESSION, layout.compression);
+        if (description && z == z0) TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description);
+        if (resolution > 0) {
+            TIFFSetField(tif, TIFFTAG_XRESOLUTION, resolution);
+            TIFFSetField(tif, TIFFTAG_YRESOLUTION, resolution / 2);
+            TIFFSetField(tif, TIFFTAG_RESOLUTIONUNIT, RESUNIT_NONE);
+        }
+        if (z1 - z0 > 1) {
+            TIFFSetField(tif, TIFFTAG_SUBFILETYPE, FILETYPE_PAGE);
+            TIFFSetField(tif, TIFFTAG_PAGENUMBER, std::uint16_t(z - z0), std::uint16_t(z1 - z0));
+        }
+        const auto* slice = v.data() + static_cast<std::size_t>(z * d[0] * d[1]) * sample;
+        std::vector<std::byte> rgb;
+        if (layout.samples != 1) {  // every sample the grey value
+            rgb.resize(static_cast<std::size_t>(d[0] * d[1]) * sample * layout.samples);
+            for (std::size_t i = 0; i < static_cast<std::size_t>(d[0] * d[1]); ++i)
+                for (std::uint16_t s = 0; s < layout.samples; ++s)
+                    std::memcpy(&rgb[(i * layout.samples + s) * sample], slice + i * sample, sample);
+            slice = rgb.data();
+        }
+        if (layout.tile) {
+            TIFFSetField(tif, TIFFTAG_TILEWIDTH, layout.tile);
+            TIFFSetField(tif, TIFFTAG_TILELENGTH, layout.tile);
+            std::vector<std::byte> tile(std::size_t{layout.tile} * layout.tile * sample, std::byte{0});
+            for (std::uint32_t y = 0; y < d[1]; y += layout.tile)
+                for (std::uint32_t x = 0; x < d[0]; x += layout.tile) {
+                    std::fill(tile.begin(), tile.end(), std::byte{0});
+                    for (std::uint32_t r = 0; r < layout.tile && y + r < d[1]; ++r)
+                        std::memcpy(&tile[std::size_t{r} * layout.tile * sample], slice + (y + r) * row + x * sample,
+                                    std::min<std::size_t>(layout.tile, std::size_t(d[0]) - x) * sample);
+                    ASSERT_GE(TIFFWriteTile(tif, tile.data(), x, y, 0, 0), 0);
+                }
+        } else {
+            TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, layout.rows_per_strip);
+            std::vector<std::byte> line(row);  // libtiff byte-swaps what it is given in place
+            for (std::uint32_t y = 0; y < d[1]; ++y) {
+                std::memcpy(line.data(), slice + y * row, row);
+                ASSERT_EQ(TIFFWriteScanline(tif, line.data(), y, 0), 1);
+            }
+        }
+        ASSERT_TRUE(TIFFWriteDirectory(tif));
+    }
+    TIFFClose(tif);
+}
+
+class Tiff : public testing::TempDirTest {};
+
+TEST_F(Tiff, MultiPageEveryTypeAndCompression) {
+    const Dims dims{19, 13, 5};
+    const std::pair<const char*, TiffLayout> layouts[] = {
+        {"plain", {}},
+        {"lzw", {.compression = COMPRESSION_LZW}},
+        {"deflate", {.compression = COMPRESSION_ADOBE_DEFLATE, .rows_per_strip = 64}},
+        {"packbits", {.compression = COMPRESSION_PACKBITS, .rows_per_strip = 1}},
+        {"tiled", {.compression = COMPRESSION_LZW, .tile = 16}},
+        {"big-endian", {.big_endian = true}},
+    };
+    for (ScalarType t : kAllTypes)
+        for (const auto& [name, layout] : layouts) {
+            SCOPED_TRACE(std::string(scalar_name(t)) + " " + name);
+            const Volume v = ramp(t, dims);
+            const fs::path path = dir_ / (std::string(name) + "_" + std::string(scalar_name(t)) + ".tif");
+            write_tiff(path, v, 0, dims[2], layout);
+            const Volume got = load_volume(path);
+            expect_same_voxels(got, v);
+            EXPECT_EQ(got.spacing(), (std::array<double, 3>{1, 1, 1}));
+        }
+}
+
+TEST_F(Tiff, FolderAndGlobOfSlicesInNaturalOrder) {
+    const Volume v = ramp(ScalarType::UInt16, {7, 6, 12});
+    fs::create_directories(dir_ / "slices");
+    for (int z = 0; z < 12; ++z)  // z1 .. z12: z10 sorts after z9, not after z1
+        write_tiff(dir_ / "slices" / ("z" + std::to_string(z + 1) + ".tif"), v, z, z + 1);
+    std::ofstream(dir_ / "slices" / "notes.txt") << "not a slice";
+    expect_same_voxels(load_volume(dir_ / "slices"), v);
+    expect_same_voxels(load_volume(dir_ / "slices" / "z*.tif"), v);
+    // The CLI takes a folder as any other volume.
+    const auto r = run_cli("info " + (dir_ / "slices").string());
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("dims 7 x 6 x 12, uint16"), std::string::npos) << r.out;
+}
+
+TEST_F(Tiff, SpacingFromResolutionAndImageJ) {
+    const Volume v = ramp(ScalarType::UInt8, {8, 8, 3});
+    write_tiff(dir_ / "res.tif", v, 0, 3, {}, nullptr, 4.0f);  // x 1/4, y 1/2 per pixel
+    const Volume a = load_volume(dir_ / "res.tif");
+    EXPECT_EQ(a.spacing(), (std::array<double, 3>{0.25, 0.5, 0.25}));  // z: cubic voxels assumed
+    write_tiff(dir_ / "imagej.tif", v, 0, 3, {}, "ImageJ=1.53t\nimages=3\nslices=3\nunit=micron\nspacing=1.5\n", 4.0f);
+    const Volume b = load_volume(dir_ / "imagej.tif");
+    EXPECT_EQ(b.spacing(), (std::array<double, 3>{0.25, 0.5, 1.5}));
+    expect_same_voxels(b, v);
+}
+
+TEST_F(Tiff, BadStacksAreRefusedClearly) {
+    const Volume v8 = ramp(ScalarType::UInt8, {8, 6, 2});
+    write_tiff(dir_ / "rgb.tif", v8, 0, 2, {.samples = 3});
+    expect_load_error(dir_ / "rgb.tif", "3 samples per pixel (RGB");
+
+    fs::create_directories(dir_ / "mixed_size");
+    write_tiff(dir_ / "mixed_size" / "a1.tif", v8, 0, 1);
+    write_tiff(dir_ / "mixed_size" / "a2.tif", ramp(ScalarType::UInt8, {8, 5, 1}), 0, 1);
+    expect_load_error(dir_ / "mixed_size", "same size and type");
+
+    fs::create_directories(dir_ / "mixed_type");
+    write_tiff(dir_ / "mixed_type" / "a1.tif", v8, 0, 1);
+    write_tiff(dir_ / "mixed_type" / "a2.tif", ramp(ScalarType::UInt16, {8, 6, 1}), 0, 1);
+    expect_load_error(dir_ / "mixed_type", "is 8x6 uint16, but the stack's first page is 8x6 uint8");
+
+    // 32-bit unsigned: no kdskip type holds it.
+    TIFF* tif = TIFFOpen((dir_ / "u32.tif").string().c_str(), "w");
+    const std::uint32_t row[4] = {1, 2, 3, 4};
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, 4u);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, 1u);
+    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 32);
+    TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
+    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFWriteScanline(tif, const_cast<std::uint32_t*>(row), 0, 0);
+    TIFFClose(tif);
+    expect_load_error(dir_ / "u32.tif", "32-bit unsigned integer");
+
+    // Cut short: the directory or the strips are missing.
+    const Volume big = ramp(ScalarType::UInt16, {64, 64, 4});
+    write_tiff(dir_ / "whole.tif", big, 0, 4);
+    std::ifstream in(dir_ / "whole.tif", std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (std::size_t keep : {std::size_t{6}, bytes.size() / 3, bytes.size() - 40}) {
+        const fs::path cut = dir_ / ("cut" + std::to_string(keep) + ".tif");
+        std::ofstream(cut, std::ios::binary) << bytes.substr(0, keep);
+        EXPECT_THROW(load_volume(cut), Error) << keep;
+        expect_load_error(cut, "TIFF");
+    }
+
+    fs::create_directories(dir_ / "empty");
+    expect_load_error(dir_ / "empty", "without .tif or .tiff files");
+    expect_load_error(dir_ / "nothing*.tif", "no files match");
+    std::ofstream(dir_ / "text.tif") << "hello";
+    expect_load_error(dir_ / "text.tif", "not a readable TIFF file");
+
+    // The CLI: one line, exit status 2.
+    for (const fs::path& p : {dir_ / "rgb.tif", dir_ / "mixed_size", dir_ / "cut6.tif"}) {
+        const auto r = run_cli("info " + p.string());
+        EXPECT_EQ(r.status, 2) << p;
+        EXPECT_EQ(r.err.rfind("kdskip: error: ", 0), 0u) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    }
+}
+
+// --- VTK XML image data, in vtkXMLImageDataWriter's byte format -----------
+
+std::string base64(const std::string& in) {
+    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (std::size_t i = 0; i < in.size(); i += 3) {
+        const std::size_t n = std::min<std::size_t>(3, in.size() - i);
+        std::uint32_t b = 0;
+        for (std::size_t j = 0; j < 3; ++j) b = b << 8 | (j < n ? static_cast<unsigned char>(in[i + j]) : 0u);
+        for (std::size_t j = 0; j < 4; ++j) out += j <= n ? k[(b >> (18 - 6 * j)) & 63] : '=';
+    }
+    return out;
+}
+
+struct VtiStyle {
+    std::string format = "appended";  // ascii, binary, appended
+    std::string encoding = "raw";     // of appended data: raw, base64
+    bool zlib = false;
+    bool header64 = false;
+    bool big_endian = false;
+    std::size_t block = 100;  // bytes per zlib block (small: several blocks)
+};
+
+struct VtiArray {
+    std::string name, type;
+    int components = 1;
+    std::string bytes;  // host order
+    std::size_t width = 1;
+    std::string ascii;  // the values as text, for format ascii
+};
+
+std::string swapped(std::string s, std::size_t width, bool swap) {
+    if (swap && width > 1)
+        for (std::size_t i = 0; i + width <= s.size(); i += width)
+            std::reverse(s.begin() + static_cast<std::ptrdiff_t>(i), s.begin() + static_cast<std::ptrdiff_t>(i + width));
+    return s;
+}
+
+std::string header_uint(std::uint64_t v, const VtiStyle& st) {
+    std::string s;
+    const std::size_t w = st.header64 ? 8 : 4;
+    for (std::size_t i = 0; i < w; ++i) s += static_cast<char>((v >> (8 * i)) & 0xff);
+    return swapped(s, w, st.big_endian);
+}
+
+// The two parts of a binary array: its header, and its (compressed) bytes.
+std::pair<std::string, std::string> binary_parts(const VtiArray& a, const VtiStyle& st) {
+    const std::string data = swapped(a.bytes, a.width, st.big_endian);
+    if (!st.zlib) return {header_uint(data.size(), st), data};
+    const std::size_t blocks = (data.size() + st.block - 1) / st.block;
+    std::string head = header_uint(blocks, st) + header_uint(st.block, st) + header_uint(data.size() % st.block, st);
+    std::string body;
+    for (std::size_t b = 0; b < blocks; ++b) {
+        const std::string chunk = data.substr(b * st.block, st.block);
+        uLongf n = compressBound(chunk.size());
+        std::string packed(n, '\0');
+        EXPECT_EQ(compress2(reinterpret_cast<Bytef*>(packed.data()), &n, reinterpret_cast<const Bytef*>(chunk.data()),
+                            chunk.size(), 6), Z_OK);
+        packed.resize(n);
+        head += header_uint(n, st);
+        body += packed;
+    }
+    return {head, body};
+}
+
+// What the writer puts for one array: raw bytes, or base64 with the header
+// encoded on its own when compressed (as VTK does).
+std::string encoded(const VtiArray& a, const VtiStyle& st, bool text) {
+    const auto [head, body] = binary_parts(a, st);
+    if (!text) return head + body;
+    return st.zlib ? base64(head) + base64(body) : base64(head + body);
+}
+
+std::string vti(const std::vector<VtiArray>& arrays, Dims dims, const VtiStyle& st, const std::string& image_extra = "") {
+    const std::string extent = "0 " + std::to_string(dims[0] - 1) + " 0 " + std::to_string(dims[1] - 1) + " 0 " +
+                               std::to_string(dims[2] - 1);
+    std::string xml = "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"" +
+                      std::string(st.big_endian ? "BigEndian" : "LittleEndian") + "\" header_type=\"" +
+                      (st.header64 ? "UInt64" : "UInt32") + "\"" +
+                      (st.zlib ? " compressor=\"vtkZLibDataCompressor\"" : "") + ">\n  <ImageData WholeExtent=\"" +
+                      extent + "\" Origin=\"0 0 0\" Spacing=\"0.5 1 2\"" + image_extra + ">\n  <Piece Extent=\"" +
+                      extent + "\">\n    <PointData Scalars=\"" + arrays.front().name + "\">\n";
+    std::string appended;
+    for (const VtiArray& a : arrays) {
+        xml += "      <DataArray type=\"" + a.type + "\" Name=\"" + a.name + "\" NumberOfComponents=\"" +
+               std::to_string(a.components) + "\" format=\"" + st.format + "\"";
+        if (st.format == "appended") {
+            xml += " offset=\"" + std::to_string(appended.size()) + "\"/>\n";
+            appended += encoded(a, st, st.encoding == "base64");
+        } else {
+            xml += ">\n        " + (st.format == "ascii" ? a.ascii : encoded(a, st, true)) + "\n      </DataArray>\n";
+        }
+    }
+    xml += "    </PointData>\n    <CellData>\n    </CellData>\n  </Piece>\n  </ImageData>\n";
+    if (st.format == "appended")
+        xml += "  <AppendedData encoding=\"" + st.encoding + "\">\n   _" + appended + "\n  </AppendedData>\n";
+    return xml + "</VTKFile>\n";
+}
+
+const char* vtk_name(ScalarType t) {
+    switch (t) {
+        case ScalarType::UInt8: return "UInt8";
+        case ScalarType::Int8: return "Int8";
+        case ScalarType::UInt16: return "UInt16";
+        case ScalarType::Int16: return "Int16";
+        case ScalarType::Int32: return "Int32";
+        case ScalarType::Float32: return "Float32";
+        case ScalarType::Float64: break;
+    }
+    return "Float64";
+}
+
+VtiArray array_of(const Volume& v, const std::string& name) {
+    VtiArray a{name, vtk_name(v.type()), 1, std::string(reinterpret_cast<const char*>(v.data()), v.byte_size()),
+               scalar_size(v.type()), ""};
+    dispatch_scalar(v.type(), [&](auto t) {
+        using T = decltype(t);
+        const T* p = v.as<T>();
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+            char buf[64];
+            const auto r = std::to_chars(buf, buf + sizeof buf, p[i]);  // shortest exact form
+            a.ascii.append(buf, r.ptr).append(i % 7 == 6 ? "\n        " : " ");
+        }
+    });
+    return a;
+}
+
+class Vti : public testing::TempDirTest {
+protected:
+    fs::path put(const std::string& name, const std::string& bytes) const { return fs::path(write(name, bytes)); }
+};
+
+TEST_F(Vti, EveryTypeFormatEncodingCompressionHeaderAndByteOrder) {
+    const Dims dims{9, 7, 5};
+    std::vector<VtiStyle> styles;
+    for (bool big : {false, true})
+        for (bool h64 : {false, true}) {
+            styles.push_back({.format = "ascii", .header64 = h64, .big_endian = big});
+            for (bool z : {false, true}) {
+                styles.push_back({.format = "binary", .zlib = z, .header64 = h64, .big_endian = big});
+                styles.push_back({.format = "appended", .encoding = "raw", .zlib = z, .header64 = h64, .big_endian = big});
+                styles.push_back({.format = "appended", .encoding = "base64", .zlib = z, .header64 = h64, .big_endian = big});
+            }
+        }
+    int n = 0;
+    for (ScalarType t : kAllTypes) {
+        const Volume v = ramp(t, dims);
+        for (const VtiStyle& st : styles) {
+            SCOPED_TRACE(std::string(scalar_name(t)) + " " + st.format + " " + st.encoding + (st.zlib ? " zlib" : "") +
+                         (st.header64 ? " UInt64" : " UInt32") + (st.big_endian ? " big" : " little"));
+            const fs::path p = put("v" + std::to_string(n++) + ".vti", vti({array_of(v, "density")}, dims, st));
+            const Volume got = load_volume(p);
+            expect_same_voxels(got, v);
+            EXPECT_EQ(got.spacing(), (std::array<double, 3>{0.5, 1, 2}));
+        }
+    }
+}
+
+TEST_F(Vti, ArrayChosenByName) {
+    const Dims dims{6, 5, 4};
+    const Volume a = ramp(ScalarType::UInt8, dims), b = ramp(ScalarType::Float32, dims);
+    for (const char* format : {"appended", "binary", "ascii"}) {
+        const VtiStyle st{.format = format, .zlib = true};
+        const fs::path p = put(std::string("two_") + format + ".vti", vti({array_of(a, "first"), array_of(b, "second")}, dims, st));
+        expect_same_voxels(load_volume(p), a);  // the first by default
+        LoadOptions o;
+        o.array = "second";
+        expect_same_voxels(load_volume(p, o), b);
+        o.array = "third";
+        expect_load_error(p, "no PointData array named 'third' (it has 'first', 'second')", o);
+    }
+    const fs::path p = put("cli.vti", vti({array_of(a, "first"), array_of(b, "second")}, dims, {}));
+    const auto r = run_cli("info " + p.string() + " --array second");
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("float32"), std::string::npos) << r.out;
+    const auto bad = run_cli("info " + (dir_ / "x_2x2x2_uint8.raw").string() + " --array second");
+    EXPECT_EQ(bad.status, 2);
+    EXPECT_NE(bad.err.find("only for .vti files"), std::string::npos) << bad.err;
+}
+
+TEST_F(Vti, BadFilesAreRefusedClearly) {
+    const Dims dims{8, 6, 4};
+    const Volume v = ramp(ScalarType::Int16, dims);
+    const VtiArray good = array_of(v, "density");
+    VtiArray vector3 = array_of(ramp(ScalarType::Int16, {8 * 3, 6, 4}), "velocity");
+    vector3.components = 3;
+    VtiArray u32 = good;
+    u32.type = "UInt32";
+    u32.bytes += u32.bytes;
+    u32.width = 4;
+
+    const auto replace = [](std::string s, const std::string& from, const std::string& to) {
+        const std::size_t at = s.find(from);
+        EXPECT_NE(at, std::string::npos) << from;
+        return at == std::string::npos ? s : s.replace(at, from.size(), to);
+    };
+    const std::string raw = vti({good}, dims, {});
+    const std::string zraw = vti({good}, dims, {.zlib = true});
+    const std::string b64 = vti({good}, dims, {.format = "binary"});
+    const std::string zb64 = vti({good}, dims, {.format = "binary", .zlib = true});
+    const auto appended_at = [](const std::string& file) { return file.find("\n   _") + 5; };  // after the '_'
+    const std::size_t data_at = appended_at(zraw);
+    std::string broken_zlib = zraw;
+    const std::size_t first_block = data_at + 4 * (3 + (v.byte_size() + 99) / 100);
+    broken_zlib[first_block + 2] = static_cast<char>(~broken_zlib[first_block + 2]);  // inside the deflate stream
+    std::string bad_zlib_header = zraw;
+    bad_zlib_header[data_at + 4] = 7;  // block size 7: does not add up
+
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {raw.substr(0, raw.size() / 2), "truncated"},                             // cut inside the XML
+        {raw.substr(0, appended_at(raw) + 40), "truncated"},                         // cut inside the appended bytes
+        {zraw.substr(0, zraw.size() - 60), "truncated"},                          // cut inside a zlib block
+        {vti({vector3}, dims, {}), "has 3 components"},                           // not a scalar array
+        {vti({u32}, dims, {}), "unsupported VTK data type 'UInt32'"},             // no kdskip type for it
+        {replace(raw, "<DataArray", "<Skip"), "no PointData arrays"},             // no array at all
+        {replace(b64, "binary\">\n        g", "binary\">\n        *"), "bad base64 data"},  // not base64
+        {replace(zb64, "==", "=A"), "bad base64 data"},                           // misplaced padding
+        {broken_zlib, "bad zlib data in block 0"},                                // corrupt deflate stream
+        {bad_zlib_header, "bad zlib block header"},                               // blocks do not add up
+        {replace(raw, "ImageData\" version", "RectilinearGrid\" version"), "kdskip reads ImageData"},
+        {replace(raw, "LittleEndian", "MiddleEndian"), "bad byte_order"},
+        {replace(raw, "UInt32\">", "UInt16\">"), "bad header_type"},
+        {replace(zraw, "vtkZLibDataCompressor", "vtkLZ4DataCompressor"), "unsupported compressor"},
+        {replace(raw, "WholeExtent=\"0 7", "WholeExtent=\"0 8"), "is not the WholeExtent"},
+        {replace(raw, "</Piece>", "</Piece><Piece Extent=\"0 7 0 5 0 3\"></Piece>"), "in 2 pieces"},
+        {replace(raw, "\n   _", "\n   x"), "does not start with '_'"},
+        {replace(raw, "<AppendedData encoding=\"raw\">", "<Other>"), "malformed XML"},
+        {replace(vti({good}, dims, {.format = "ascii"}), "-32768", "-32769"), "bad ascii value '-32769'"},
+        {replace(vti({good}, dims, {.format = "ascii"}), "-32768", ""), "holds 191 values, expected 192"},
+        {"<html><body>no</body></html>", "not a VTK XML file"},
+        {"", "expected a VTK XML file"},
+    };
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+        const auto& [bytes, word] = cases[i];
+        SCOPED_TRACE(word);
+        const fs::path p = put("bad" + std::to_string(i) + ".vti", bytes);
+        expect_load_error(p, word);
+        const auto r = run_cli("info " + p.string());
+        EXPECT_EQ(r.status, 2) << r.err;
+        EXPECT_EQ(r.err.rfind("kdskip: error: ", 0), 0u) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    }
+}
+
+// --- resample's outputs read back -------------------------------------------
+
+class ResampleOutput : public testing::TempDirTest {};
+
+TEST_F(ResampleOutput, NrrdAndNamedRawReadBackWithTheSameValues) {
+    const std::string in = blobs({24, 20, 16}, 3, 5);
+    const fs::path nrrd = dir_ / "small.nrrd", raw = dir_ / "small_12x10x8_uint8.raw";
+    ASSERT_EQ(run_cli("resample " + in + " " + nrrd.string() + " --dims 12,10,8").status, 0);
+    ASSERT_EQ(run_cli("resample " + in + " " + raw.string() + " --dims 12,10,8").status, 0);
+    const Volume a = load_volume(nrrd), b = load_volume(raw);
+    EXPECT_EQ(a.dims(), (Dims{12, 10, 8}));
+    expect_same_voxels(a, b);
+    EXPECT_EQ(a.spacing(), load_volume(in).spacing());
+
+    // A raw name that cannot be read back is refused, with the name it needs.
+    const auto r = run_cli("resample " + in + " " + (dir_ / "small.raw").string() + " --dims 12,10,8");
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("did you mean " + (dir_ / "small_12x10x8_uint8.raw").string() + "?"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "small.raw"));
+    const auto again = run_cli("resample " + in + " " + nrrd.string() + " --dims 12,10,8");
+    EXPECT_EQ(again.status, 2);
+    EXPECT_NE(again.err.find("refusing to overwrite"), std::string::npos) << again.err;
+}
+
+TEST_F(ResampleOutput, SaveVolumeKeepsEveryTypeAndSpacingInNrrd) {
+    for (ScalarType t : kAllTypes) {
+        Volume v = ramp(t, {5, 4, 3});
+        v.set_spacing({0.1, 2.5, 1.0 / 3});
+        const fs::path p = dir_ / ("v_" + std::string(scalar_name(t)) + ".nrrd");
+        save_volume(v, p);
+        const Volume got = load_volume(p);
+        expect_same_voxels(got, v);
+        EXPECT_EQ(got.spacing(), v.spacing());
+        EXPECT_THROW(save_volume(v, p), Error);  // never over an existing file
+    }
+    const Volume v = ramp(ScalarType::UInt8, {5, 4, 3});
+    EXPECT_THROW(save_volume(v, dir_ / "plain.raw"), Error);
+    EXPECT_THROW(save_volume(v, dir_ / "v_5x4x4_uint8.raw"), Error);
+    EXPECT_THROW(save_volume(v, dir_ / "v_5x4x3_int8.raw"), Error);
+    save_volume(v, dir_ / "v_5x4x3_uint8.raw.gz");
+    expect_same_voxels(load_volume(dir_ / "v_5x4x3_uint8.raw.gz"), v);
+}
+
+}  // namespace
+}  // namespace kdskip

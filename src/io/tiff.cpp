@@ -290,7 +290,9 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where) {
     }
     const Dims dims{format->width, format->height, pages};
     const std::size_t size = voxel_bytes(dims, format->type, where);
-    std::vector<std::byte> data(size);
+    // Grown page by page (geometrically), so that headers promising more
+    // than the files hold cost only the pages that really decode.
+    std::vector<std::byte> data;
     const std::size_t slice = static_cast<std::size_t>(format->width * format->height) * scalar_size(format->type);
     std::size_t z = 0;
     for (const fs::path& file : files) {
@@ -299,6 +301,8 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where) {
         int page = 0;
         do {
             if (z == static_cast<std::size_t>(pages)) fail(file.string(), "the file changed while it was read", ErrorCode::Io);
+            if (data.capacity() < (z + 1) * slice) data.reserve(std::min(size, std::max((z + 1) * slice, 2 * data.capacity())));
+            data.resize((z + 1) * slice);
             read_page(tif.get(), *format, data.data() + z * slice, page_name(file, page, several), m);
             ++z;
             ++page;

@@ -297,6 +297,8 @@ std::vector<std::byte> read_binary(Bytes& in, const std::string& where, std::siz
         if (n != size)
             fail(where, "the array's header says " + std::to_string(n) + " bytes, expected " + std::to_string(size) +
                             " for " + what);
+        // Before allocating: a small file cannot hold what its header claims.
+        if (size > in.left()) fail(where, "truncated: the data end before the " + std::to_string(size) + " bytes of " + what);
         out.resize(size);
         in.read(out.data(), size);
         return out;
@@ -311,7 +313,16 @@ std::vector<std::byte> read_binary(Bytes& in, const std::string& where, std::siz
                         what);
     if (blocks * static_cast<std::uint64_t>(width) > in.left()) fail(where, "truncated: the zlib block header is cut off");
     std::vector<std::uint64_t> packed(blocks);
-    for (auto& p : packed) p = read_uint(in, width, little);
+    std::uint64_t packed_total = 0;
+    for (auto& p : packed) {
+        p = read_uint(in, width, little);
+        packed_total += std::min<std::uint64_t>(p, std::uint64_t{1} << 40);
+    }
+    // Deflate expands at most about 1032 to 1: refuse before allocating what
+    // the blocks could never hold.
+    if (packed_total < size / 1032)
+        fail(where, "bad zlib block header: " + std::to_string(packed_total) + " compressed bytes cannot hold the " +
+                        std::to_string(size) + " bytes of " + what);
     out.resize(size);
     std::vector<std::byte> buf;
     for (std::uint64_t b = 0; b < blocks; ++b) {
@@ -444,9 +455,12 @@ Volume load_vti(const fs::path& path, const std::optional<std::string>& wanted) 
 
     std::vector<std::byte> data;
     if (a.format == "ascii") {
+        const auto count = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
+        if (a.text.size() + 1 < 2 * count)  // each value at least a character and a separator
+            fail(array_where, "truncated: the ascii array is too short for the " + std::to_string(count) + " values of the extent");
         data.resize(size);
         dispatch_scalar(type, [&](auto t) {
-            parse_ascii_values<decltype(t)>(array_where, a.text, data, static_cast<std::size_t>(dims[0] * dims[1] * dims[2]));
+            parse_ascii_values<decltype(t)>(array_where, a.text, data, count);
         });
         return Volume(dims, type, std::move(data), spacing);  // already host order
     }

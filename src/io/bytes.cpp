@@ -253,8 +253,9 @@ void write_stream(AtomicFile& out, const std::string& where, const std::byte* da
 }  // namespace
 
 void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
-                         bool gzip, bool overwrite) {
+                         bool gzip, bool overwrite, std::string_view header) {
     AtomicFile out(path, overwrite);  // whole or not at all: a failure leaves no half-written volume
+    out.write(header);
     write_stream(out, path.string(), data, size, width, gzip);
     out.commit();
 }

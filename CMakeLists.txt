@@ -30,7 +30,7 @@ else()
 endif()
 option(KDSKIP_INSTALL "Install rules for the C++ package" ${kdskip_install_default})
 
-find_package(OpenMP REQUIRED)
+find_package(Threads REQUIRED)  # the thread pool of src/util/thread_pool.cpp
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -68,7 +68,7 @@ kdskip_add_layer(kdskip_core core core)
 target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(kdskip_core PUBLIC OpenMP::OpenMP_CXX PRIVATE hwy::hwy ZLIB::ZLIB)
+target_link_libraries(kdskip_core PUBLIC Threads::Threads PRIVATE hwy::hwy ZLIB::ZLIB)
 # The SIMD targets the kernels are compiled for (Highway's foreach_target):
 # scalar baseline, SSE4, AVX2, AVX-512. Not SSSE3: it would add a fifth copy
 # of every kernel (compile time) for CPUs older than 2008. Every target that

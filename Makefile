@@ -69,5 +69,12 @@ bench: build bench-render
 bench-render: build
 	BUILD=$(BUILD) bench/render_study.sh
 
+# Rebuilds and renders with 0, 1 and 2 other processes keeping cores busy
+# (issue 12): rewrites the under-load section of docs/reliability.md (a few
+# minutes). BASE=/path/to/kdskip also times another binary side by side.
+.PHONY: bench-load
+bench-load: build
+	BUILD=$(BUILD) bench/under_load.sh
+
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD)

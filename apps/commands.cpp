@@ -37,7 +37,7 @@ TransferFunction InputOptions::transfer_function() const {
 
 int resolve_threads(std::optional<int> requested) {
     if (!requested) return default_threads();
-    if (*requested < 1) throw Error("--threads must be at least 1, got " + std::to_string(*requested));
+    check_threads(*requested, "--threads");
     return *requested;
 }
 

@@ -6,7 +6,6 @@
 //   with the builder's own phase times.
 // Run: build/bench/kdskip_micro [--benchmark_filter=REGEX]
 #include <benchmark/benchmark.h>
-#include <omp.h>
 
 #include <map>
 #include <random>
@@ -113,7 +112,7 @@ BENCHMARK(BM_SplitSweep)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond);
 // A whole rebuild of every registered builder on 128^3 blobs, all cores;
 // the builder's own phase times as counters (mean ms per rebuild).
 void BM_Rebuild(benchmark::State& state, const std::string& name) {
-    auto b = make_builder(name, omp_get_num_procs());
+    auto b = make_builder(name, default_threads());
     b->prepare(blobs(128), Mode::Voxel);
     const auto tf = TransferFunction::alpha_range(40, 255);
     double classify = 0, index = 0, split = 0;

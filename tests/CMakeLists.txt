@@ -33,10 +33,7 @@ target_compile_definitions(kdskip_tests PRIVATE
   KDSKIP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(kdskip_tests kdskip_cli)
 include(GoogleTest)
-# ctest runs tests side by side on few cores: sleeping, not spinning, OpenMP
-# waits keep the par builder's thousands of small parallel regions from
-# stalling behind a descheduled spinner. (Benchmarks keep the default.)
-gtest_discover_tests(kdskip_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+gtest_discover_tests(kdskip_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
 
 # Checks of the package rather than of the code (label "package"; the
 # baseline-SIMD rerun of the suite leaves them out): the includes respect the

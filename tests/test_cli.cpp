@@ -207,6 +207,34 @@ TEST_F(Cli, BadInputGivesOneLineAndStatusTwo) {
     }
 }
 
+// --threads above kMaxThreads (it once crashed inside the OpenMP runtime) is
+// a one-line error in every command that takes it, before any output; the
+// most is accepted and builds the same tree as one thread.
+TEST_F(Cli, TooManyThreadsIsOneLineError) {
+    const std::string out = dir_.string() + "/out";
+    for (const int threads : {kMaxThreads + 1, 50000, 100000}) {
+        const std::string t = " --threads " + std::to_string(threads);
+        for (const std::string& args : {"build " + volume_ + " --alpha-range 40:255" + t,
+                                        "render " + volume_ + " --alpha-range 40:255 --size 8x8 --out " + out + ".png" + t,
+                                        "bench " + volume_ + " --alpha-range 40:255 --repeat 1" + t, "demo" + t,
+                                        "resample " + volume_ + " " + out + "_8x8x8_uint8.raw --dims 8,8,8" + t}) {
+            const CliRun r = run_cli(args);
+            EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+            EXPECT_EQ(r.out, "") << args;
+            EXPECT_EQ(r.err, "kdskip: error: --threads must be at most " + std::to_string(kMaxThreads) + ", got " +
+                                 std::to_string(threads) + "\n")
+                << args;
+        }
+    }
+    EXPECT_FALSE(std::filesystem::exists(out + ".png"));
+    EXPECT_FALSE(std::filesystem::exists(out + "_8x8x8_uint8.raw"));
+    const CliRun most = run_cli("build " + volume_ + " --alpha-range 40:255 --json --threads " + std::to_string(kMaxThreads));
+    ASSERT_EQ(most.status, 0) << most.err;
+    const CliRun one = run_cli("build " + volume_ + " --alpha-range 40:255 --json --threads 1");
+    ASSERT_EQ(one.status, 0) << one.err;
+    EXPECT_EQ(nlohmann::json::parse(most.out)["leaves"], nlohmann::json::parse(one.out)["leaves"]);
+}
+
 TEST_F(Cli, DemoRunsAndAgrees) {
     CliRun r = run_cli("demo --threads 2");
     ASSERT_EQ(r.status, 0) << r.err;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "kdskip/diagnostics.hpp"
+#include "kdskip/threads.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "kdskip/tree.hpp"
 #include "kdskip/volume.hpp"
@@ -71,9 +72,8 @@ inline constexpr std::string_view kDefaultBuilder = "fast";
 // The mode of `kdskip build`, `bench` and kdskip.build unless one is asked
 // for: the paper's (the renderer always uses Mode::Cell).
 inline constexpr Mode kDefaultMode = Mode::Voxel;
-// Threads used unless a number is asked for: all processors.
-int default_threads();
-// Throws kdskip::Error for an unknown name or threads < 1.
+// Throws kdskip::Error for an unknown name or a thread count check_threads
+// rejects (kdskip/threads.hpp: 1 to kMaxThreads; default_threads() there).
 std::unique_ptr<Builder> make_builder(std::string_view name, int threads);
 
 // Throws kdskip::Error unless dl, leaf_div and gain_div are all >= 1.

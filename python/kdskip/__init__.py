@@ -393,7 +393,7 @@ class Builder:
         mode: ``"voxel"`` (a cell per voxel) or ``"cell"`` (cells between
             voxels, conservative for trilinear interpolation).
         builder: one of :data:`BUILDERS` (default :data:`DEFAULT_BUILDER`).
-        threads: OpenMP threads (default: all processors).
+        threads: threads, 1 to ``DEFAULTS["max_threads"]`` (default: all processors).
     """
 
     def __init__(self, volume: Any, mode: str = _BUILD["mode"], builder: Optional[str] = None,
@@ -474,7 +474,7 @@ def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = 
         alpha_range: ``(lo, hi)``: opacity 1 on [lo, hi] (instead of `tf`).
         mode: ``"voxel"`` or ``"cell"``.
         builder: one of :data:`BUILDERS` (default :data:`DEFAULT_BUILDER`).
-        threads: OpenMP threads (default: all processors).
+        threads: threads, 1 to ``DEFAULTS["max_threads"]`` (default: all processors).
         dl, leaf_div, gain_div: plane spacing, leaf and gain divisors (>= 1;
             defaults: ``DEFAULTS["build"]``).
 

@@ -343,6 +343,7 @@ nb::dict defaults() {
     tree(build, kdskip::TreeParams{});
     nb::dict d;
     d["builder"] = std::string(kdskip::kDefaultBuilder);
+    d["max_threads"] = kdskip::kMaxThreads;
     d["build"] = build;
 #ifdef KDSKIP_HAVE_RENDER
     const kdskip::Camera camera;

@@ -70,6 +70,25 @@ def test_bad_builder_mode_threads():
         kdskip.build(VOL, alpha_range=(1, 2), mode=1)
 
 
+@pytest.mark.parametrize("threads", [kdskip.DEFAULTS["max_threads"] + 1, 50000, 100000])
+def test_too_many_threads(threads):
+    # Once a crash inside the OpenMP runtime; now the library's ValueError.
+    most = kdskip.DEFAULTS["max_threads"]
+    with pytest.raises(ValueError, match=f"threads must be at most {most}, got {threads}"):
+        kdskip.build(VOL, alpha_range=(1, 2), threads=threads)
+    with pytest.raises(ValueError, match=f"threads must be at most {most}"):
+        kdskip.Builder(VOL, threads=threads)
+    if kdskip.HAVE_RENDER:
+        with pytest.raises(ValueError, match=f"threads must be at most {most}"):
+            kdskip.Renderer(VOL, threads=threads)
+
+
+def test_most_threads_builds_the_one_thread_tree():
+    most = kdskip.DEFAULTS["max_threads"]
+    assert most >= kdskip.Builder(VOL).threads
+    assert kdskip.build(VOL, alpha_range=(1, 2), threads=most) == kdskip.build(VOL, alpha_range=(1, 2), threads=1)
+
+
 def test_preset_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such file"):
         kdskip.build(VOL, tf=str(tmp_path / "missing.json"))

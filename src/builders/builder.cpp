@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "kdskip/builder.hpp"
 
-#include <omp.h>
 
 #include "builders/registry.hpp"
 #include "util/timer.hpp"
@@ -40,8 +39,6 @@ void check_params(const TreeParams& p) {
     if (p.gain_div < 1) throw Error("parameter gain-div must be at least 1");
 }
 
-int default_threads() { return omp_get_num_procs(); }
-
 std::array<std::int64_t, 3> grid_dims(const Dims& d, Mode mode) {
     if (mode == Mode::Voxel) return {d[0], d[1], d[2]};
     auto less = [](std::int64_t n) { return n > 0 ? n - 1 : 0; };
@@ -58,7 +55,7 @@ const std::vector<std::string>& builder_names() {
 }
 
 std::unique_ptr<Builder> make_builder(std::string_view name, int threads) {
-    if (threads < 1) throw Error("threads must be at least 1");
+    check_threads(threads);
     for (const auto& e : detail::builder_registry())
         if (e.name == name) return e.make(threads);
     std::string known;

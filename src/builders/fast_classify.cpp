@@ -7,7 +7,6 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 
 #include <hwy/highway.h>
-#include <omp.h>
 
 #include <algorithm>
 #include <functional>
@@ -112,7 +111,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
             CellBitGrid::Block* out = grid.column_blocks(column);
             // 1. Decide every block of the column; zero and full blocks are
             //    written at once (unless their bits are right already).
-            auto& mixed = mixed_lists[std::size_t(omp_get_thread_num())];
+            auto& mixed = mixed_lists[std::size_t(par::this_worker())];
             mixed.clear();
             for (std::int64_t bx = 0; bx < blocks[0]; ++bx) {
                 const std::size_t b = std::size_t(column * blocks[0] + bx);

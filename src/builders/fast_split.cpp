@@ -6,7 +6,6 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 
 #include <hwy/highway.h>
-#include <omp.h>
 
 #include <algorithm>
 #include <bit>
@@ -16,6 +15,7 @@
 #include "builders/fast_tuning.hpp"
 #include "builders/split.hpp"
 #include "occupancy/cell_bit_grid-inl.h"
+#include "util/parallel.hpp"
 
 HWY_BEFORE_NAMESPACE();
 namespace kdskip::HWY_NAMESPACE {
@@ -213,7 +213,8 @@ void sweep_slices(const Box& b, int a, Scratch& s) {
 
 // With s.slices the sweep of n along axis a: prefix and suffix unions of the
 // slices at every candidate plane, the spec's choice, the children.
-void choose_children(Splitter& sp, TmpNode* n, int a, Scratch& s, const TreeParams& params) {
+// New nodes come from the arena of participant `worker`.
+void choose_children(Splitter& sp, TmpNode* n, int a, Scratch& s, const TreeParams& params, int worker) {
     const Box& b = n->box;
     const std::int32_t len = b.extent(a), planes = len / params.dl;
     s.lower.assign(std::size_t(std::max(planes, 1)), kNoCells);
@@ -242,59 +243,65 @@ void choose_children(Splitter& sp, TmpNode* n, int a, Scratch& s, const TreePara
     if (!choice.found) return;
     n->axis = a;
     n->split = choice.plane;
-    const int thread = omp_get_thread_num();
-    if (!choice.lower.empty()) n->child[0] = sp.new_node(choice.lower, thread);
-    if (!choice.upper.empty()) n->child[1] = sp.new_node(choice.upper, thread);
+    if (!choice.lower.empty()) n->child[0] = sp.new_node(choice.lower, worker);
+    if (!choice.upper.empty()) n->child[1] = sp.new_node(choice.upper, worker);
 }
 
-// Run by each thread of the split (or by one, outside any parallel region:
-// the worksharing constructs then bind to a team of one). Three barriers a
-// level.
-void split_level_loop(Splitter& sp, const CellBitGrid& grid, int threads, const TreeParams& params, std::int64_t v_root) {
+// The sweeps of the level in sp.level and their shares (block layers of
+// one sweep); none once every node is a leaf.
+void plan_level(Splitter& sp, int threads, const TreeParams& params, std::int64_t v_root) {
     using namespace detail::fast_tuning;
+    sp.sweeps.clear();
+    sp.shares.clear();
+    for (TmpNode* n : sp.level) {
+        const int a = split_axis(n->box);
+        if (detail::leaf_before_planes(n->box, a, v_root, params)) continue;
+        const std::int32_t bz0 = n->box.lo[2] / kBlockZ, bz1 = (n->box.hi[2] - 1) / kBlockZ + 1;
+        const std::int64_t columns = std::int64_t(bz1 - bz0) * ((n->box.hi[1] - 1) / kBlockY - n->box.lo[1] / kBlockY + 1);
+        const std::int64_t cut = threads == 1 ? 1
+                                              : std::clamp<std::int64_t>(columns / kColumnsPerShare, 1,
+                                                                         std::min<std::int64_t>(bz1 - bz0, kMaxSharesPerThread * threads));
+        sp.sweeps.push_back(Splitter::Sweep{n, a});
+        for (std::int64_t k = 0; k < cut; ++k)
+            sp.shares.push_back(Splitter::Share{std::int32_t(sp.sweeps.size() - 1), std::int32_t(bz0 + (bz1 - bz0) * k / cut),
+                                                std::int32_t(bz0 + (bz1 - bz0) * (k + 1) / cut)});
+    }
+    // One scratch per (sweep, participant): a participant accumulates all
+    // its shares of a sweep into one, so a sweep merges at most `threads`.
+    const std::size_t slots = sp.sweeps.size() * std::size_t(threads);
+    if (sp.scratch.size() < slots) sp.scratch.resize(slots);
+    sp.scratch_used.assign(slots, 0);
+}
+
+// Every node of a level is swept at once, large nodes cut into shares of
+// block layers, so that all threads stay busy whether a level holds one
+// large node or many small ones: two parallel loops a level (the shares,
+// then per sweep the merge and the choice of children), whose chunks any
+// participant may claim, so that a thread the system deschedules holds up
+// no level.
+void SplitLevels(Splitter& sp, const CellBitGrid& grid, TmpNode* root, const TreeParams& params, int threads) {
+    const std::int64_t v_root = root->box.volume();
+    // Levels of a small tree hold less work than the handing out costs.
+    if (v_root < detail::fast_tuning::kMinRootCellsForThreads) threads = 1;
+    sp.level.assign(1, root);
     while (true) {
-#pragma omp single
-        {
-            // The sweeps of this level and their shares.
-            sp.sweeps.clear();
-            sp.shares.clear();
-            for (TmpNode* n : sp.level) {
-                const int a = split_axis(n->box);
-                if (detail::leaf_before_planes(n->box, a, v_root, params)) continue;
-                const std::int32_t bz0 = n->box.lo[2] / kBlockZ, bz1 = (n->box.hi[2] - 1) / kBlockZ + 1;
-                const std::int64_t columns = std::int64_t(bz1 - bz0) * ((n->box.hi[1] - 1) / kBlockY - n->box.lo[1] / kBlockY + 1);
-                const std::int64_t cut = threads == 1 ? 1
-                                                      : std::clamp<std::int64_t>(columns / kColumnsPerShare, 1,
-                                                                                 std::min<std::int64_t>(bz1 - bz0, kMaxSharesPerThread * threads));
-                sp.sweeps.push_back(Splitter::Sweep{n, a});
-                for (std::int64_t k = 0; k < cut; ++k)
-                    sp.shares.push_back(Splitter::Share{std::int32_t(sp.sweeps.size() - 1), std::int32_t(bz0 + (bz1 - bz0) * k / cut),
-                                                        std::int32_t(bz0 + (bz1 - bz0) * (k + 1) / cut)});
-            }
-            // One scratch per (sweep, thread): a thread accumulates all its
-            // shares of a sweep into one, so a sweep merges at most `threads`.
-            const std::size_t slots = sp.sweeps.size() * std::size_t(threads);
-            if (sp.scratch.size() < slots) sp.scratch.resize(slots);
-            sp.scratch_used.assign(slots, 0);
-        }
-        if (sp.sweeps.empty()) break;  // every thread sees the same (after the single's barrier)
-#pragma omp for schedule(dynamic, 1)
-        for (std::size_t i = 0; i < sp.shares.size(); ++i) {
-            const Splitter::Share& sh = sp.shares[i];
+        plan_level(sp, threads, params, v_root);
+        if (sp.sweeps.empty()) break;
+        par::parallel_for(0, std::int64_t(sp.shares.size()), threads, [&](std::int64_t i) {
+            const Splitter::Share& sh = sp.shares[std::size_t(i)];
             const Splitter::Sweep& sw = sp.sweeps[std::size_t(sh.sweep)];
-            const std::size_t slot = std::size_t(sh.sweep) * std::size_t(threads) + std::size_t(omp_get_thread_num());
+            const std::size_t slot = std::size_t(sh.sweep) * std::size_t(threads) + std::size_t(par::this_worker());
             if (!sp.scratch_used[slot]) {
                 sweep_init(sw.node->box, sw.axis, sp.scratch[slot]);
                 sp.scratch_used[slot] = 1;
             }
             sweep_blocks(grid, sw.node->box, sw.axis, sp.scratch[slot], sh.bz_begin, sh.bz_end);
-        }
-#pragma omp for schedule(dynamic, 1)
-        for (std::size_t i = 0; i < sp.sweeps.size(); ++i) {
-            const Splitter::Sweep& sw = sp.sweeps[i];
+        });
+        par::parallel_for(0, std::int64_t(sp.sweeps.size()), threads, [&](std::int64_t i) {
+            const Splitter::Sweep& sw = sp.sweeps[std::size_t(i)];
             Scratch* s = nullptr;  // the first slot used; the others merged into it
             for (std::size_t t = 0; t < std::size_t(threads); ++t) {
-                const std::size_t slot = i * std::size_t(threads) + t;
+                const std::size_t slot = std::size_t(i) * std::size_t(threads) + t;
                 if (!sp.scratch_used[slot]) continue;
                 if (s)
                     sweep_merge(sp.scratch[slot], *s, sw.axis);
@@ -302,33 +309,12 @@ void split_level_loop(Splitter& sp, const CellBitGrid& grid, int threads, const 
                     s = &sp.scratch[slot];
             }
             sweep_slices(sw.node->box, sw.axis, *s);
-            choose_children(sp, sw.node, sw.axis, *s, params);
-        }
-#pragma omp single
-        {
-            sp.level.clear();
-            for (const Splitter::Sweep& sw : sp.sweeps)
-                for (TmpNode* child : sw.node->child)
-                    if (child) sp.level.push_back(child);
-        }
-    }
-}
-
-// Every node of a level is swept at once, large nodes cut into shares of
-// block layers, so that all threads stay busy whether a level holds one
-// large node or many small ones: one parallel region, no fork or join.
-void SplitLevels(Splitter& sp, const CellBitGrid& grid, TmpNode* root, const TreeParams& params, int threads) {
-    const std::int64_t v_root = root->box.volume();
-    // Levels of a small tree hold less work than the barriers between them cost.
-    if (v_root < detail::fast_tuning::kMinRootCellsForThreads) threads = 1;
-    sp.level.assign(1, root);
-    // One thread runs outside any parallel region: a parallel region of one
-    // thread still costs a futex call or two in libgomp.
-    if (threads > 1) {
-#pragma omp parallel num_threads(threads)
-        split_level_loop(sp, grid, threads, params, v_root);
-    } else {
-        split_level_loop(sp, grid, 1, params, v_root);
+            choose_children(sp, sw.node, sw.axis, *s, params, par::this_worker());
+        });
+        sp.level.clear();
+        for (const Splitter::Sweep& sw : sp.sweeps)
+            for (TmpNode* child : sw.node->child)
+                if (child) sp.level.push_back(child);
     }
 }
 

@@ -144,7 +144,7 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
 
 Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder)
     : volume_(&volume), skip_(skip), threads_(threads) {
-    if (threads < 1) throw Error("threads must be at least 1");
+    check_threads(threads);
     for (auto n : volume.dims())
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
     if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "kdskip/threads.hpp"
 #include "util/parallel.hpp"
 
 namespace kdskip::procedural {
@@ -67,6 +68,7 @@ Volume random(const Dims& dims, ScalarType type, double density, double lo, doub
 }
 
 Volume resample(const Volume& src, const Dims& dims, int threads) {
+    check_threads(threads);
     check_dims(dims, "resampled volume");
     Volume out = Volume::zeros(dims, src.type(), src.spacing());
     const Dims& s = src.dims();

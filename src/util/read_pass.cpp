@@ -6,7 +6,6 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 
 #include <hwy/highway.h>
-#include <omp.h>
 
 #include <algorithm>
 #include <vector>
@@ -45,7 +44,7 @@ std::int64_t read_pass(const Volume& volume, Mode mode, const ClassifiedBlocks& 
         [&](std::int64_t column) {
             const std::int64_t by = column % cb.blocks[1], bz = column / cb.blocks[1];
             std::int64_t acc = 0;
-            auto& classified = lists[std::size_t(omp_get_thread_num())];
+            auto& classified = lists[std::size_t(par::this_worker())];
             classified.clear();
             for (std::int64_t bx = 0; bx < cb.blocks[0]; ++bx)
                 if (cb.classified[std::size_t(column * cb.blocks[0] + bx)]) classified.push_back(std::int32_t(bx));

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "util/report.hpp"
 
-#include <omp.h>
 #include <sys/utsname.h>
 #include <unistd.h>
 
@@ -13,6 +12,7 @@
 
 #include "kdskip/render.hpp"
 #include "kdskip/version.hpp"
+#include "util/thread_pool.hpp"
 
 namespace kdskip::report {
 
@@ -86,7 +86,7 @@ nlohmann::json machine_json() {
     const std::time_t now = std::time(nullptr);
     std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
     return {{field::cpu, cpu},
-            {field::cores, omp_get_num_procs()},
+            {field::cores, par::detail::available_cores()},
             {field::memory_bytes, std::int64_t(::sysconf(_SC_PHYS_PAGES)) * ::sysconf(_SC_PAGE_SIZE)},
             {field::compiler, std::string("g++ ") + __VERSION__},
             {field::os, std::string(u.sysname) + " " + u.release},

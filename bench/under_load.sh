@@ -3,7 +3,7 @@
 # Rebuilds and renders on a loaded machine (issue 12): the fast and par
 # rebuilds and a render, on the default threads and on --threads 1, with 0,
 # 1 and 2 other processes keeping cores busy (bounded busy loops started and
-# stopped here). Writes the medians and the ratio default / 1 thread into the
+# stopped here), and beside a second kdskip process. Writes the medians and the ratio default / 1 thread into the
 # under-load section of docs/reliability.md (only that section).
 #
 # Target: with one core busy, default threads at most 1.5x the --threads 1
@@ -16,10 +16,15 @@
 # Environment: BUILD (build), KDSKIP (its kdskip), BASE (another kdskip
 # binary timed side by side, e.g. one built from an older commit), VOLUME
 # (aneurism in KDSKIP_DATA_DIR), RUNS (3: runs per cell, median), LOADS
-# ("0 1 2": busy processes), DOC (docs/reliability.md; "-" prints the table
-# instead). About 2-4 minutes on a 2-core machine.
+# ("0 1 2 kdskip": busy processes; kdskip: a second kdskip process
+# rebuilding the same volume on the default threads, over and over), DOC (docs/reliability.md; "-" prints the table
+# instead), SAVE / FROM (below). About 2-4 minutes on a 2-core machine
+# (longer with BASE if that binary stalls under load).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The whole script is one block, read before it runs (editing it while it
+# runs does not change the run).
+{
 
 BUILD=${BUILD:-build}
 KDSKIP=${KDSKIP:-$BUILD/kdskip}
@@ -27,10 +32,14 @@ BASE=${BASE:-}
 DATA=${KDSKIP_DATA_DIR:-../shared/data}
 VOLUME=${VOLUME:-$DATA/aneurism_256x256x256_uint8.raw}
 RUNS=${RUNS:-3}
-LOADS=${LOADS:-0 1 2}
+LOADS=${LOADS:-0 1 2 kdskip}
 DOC=${DOC:-docs/reliability.md}
 # No command may hang the script: one that runs longer is reported as such.
 LIMIT_S=${LIMIT_S:-60}
+# SAVE=FILE keeps the raw times (TSV); FROM="FILE..." makes the table from
+# saved ones instead of measuring (e.g. runs of different LOADS together).
+SAVE=${SAVE:-}
+FROM=${FROM:-}
 
 [[ -x $KDSKIP ]] || { echo "under_load: no $KDSKIP (make build first)" >&2; exit 2; }
 [[ -f $VOLUME ]] || { echo "under_load: no volume $VOLUME (set VOLUME or KDSKIP_DATA_DIR)" >&2; exit 2; }
@@ -46,8 +55,14 @@ stop_busy() {
 }
 trap 'stop_busy; rm -rf "$tmp"' EXIT
 trap 'exit 130' INT TERM
-start_busy() {  # $1 busy loops, each ending by itself after 15 minutes at most
+start_busy() {  # $1 busy loops (or "kdskip": a second kdskip rebuilding), each ending by itself after 15 minutes at most
     local i
+    if [[ $1 == kdskip ]]; then
+        timeout 900 bash -c 'while :; do "$0" build "$1" --alpha-range 40:255 --repeat 500 >/dev/null; done' "$KDSKIP" "$VOLUME" &
+        busy+=($!)
+        sleep 0.5
+        return
+    fi
     for ((i = 0; i < $1; ++i)); do
         timeout 900 bash -c 'while :; do :; done' &
         busy+=($!)
@@ -96,7 +111,13 @@ binaries=("$KDSKIP")
 [[ -n $BASE ]] && binaries+=("$BASE")
 results="$tmp/results.tsv"  # load binary case threads run ms
 : >"$results"
-for load in $LOADS; do
+if [[ -n $FROM ]]; then  # no measuring: the table of earlier SAVE files
+    # shellcheck disable=SC2086
+    cat $FROM >"$results"
+    LOADS=$(cut -f1 "$results" | awk '!seen[$0]++' | tr '\n' ' ')
+    RUNS=$(cut -f5 "$results" | sort -u | wc -l)
+fi
+[[ -n $FROM ]] || for load in $LOADS; do
     start_busy "$load"
     echo "under_load: $load busy process(es)" >&2
     for ((run = 0; run < RUNS; ++run)); do
@@ -113,10 +134,11 @@ for load in $LOADS; do
     done
     stop_busy
 done
+[[ -z $SAVE ]] || cp "$results" "$SAVE"
 
 cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//' || true)
 cores=$(nproc)
-default_threads=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["threads"])' "$tmp/default.json" 2>/dev/null || echo "$cores")
+default_threads=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["threads"])' "$tmp/default.json" 2>/dev/null || echo "$(nproc)")
 labels=""
 for c in "${cases[@]}"; do labels+="$c=$(case_label "$c")"$'\n'; done
 names="0=this build ($KDSKIP)"
@@ -141,10 +163,10 @@ def fmt(ms):
     if ms is None:
         return f"> {limit} s"
     return f"{ms:.3g}" if ms < 100 else f"{ms:.0f}"
-busy = {"0": "idle", "1": "1 core busy", "2": "2 cores busy"}
+busy = {"0": "idle", "1": "1 core busy", "2": "2 cores busy", "kdskip": "another kdskip rebuilding"}
 out = []
 out.append(f"Measured by `bench/under_load.sh` on {cpu or 'this CPU'}, {cores} cores, default threads "
-           f"{dthreads}: other processes busy-looping (`0`, `1`, `2` of them) while kdskip runs; each cell is the median "
+           f"{dthreads}: other processes busy-looping (none, 1, 2; or a second kdskip process rebuilding on the default threads) while kdskip runs; each cell is the median "
            f"of {runs} run{'s' if runs != '1' else ''} of the command's own median, as *default threads / `--threads 1`* in ms, and their ratio. "
            "Both sides of a ratio ran side by side (interleaved) under the same load, so the ratios hold on a "
            "noisy machine where the times themselves do not. Target: at most 1.5x with one core busy.")
@@ -192,3 +214,5 @@ _, tail = rest.split(end, 1)
 open(path, "w").write(head + begin + "\n" + table + "\n" + end + tail)
 EOF
 echo "under_load: wrote the under-load section of $DOC" >&2
+exit 0
+}

@@ -171,9 +171,12 @@ private:
     // Worker `index` is participant index + 1 of every call it is asked to.
     void worker_loop(int index) {
         std::atomic<std::uint32_t>& wake = wake_[index].generation;
+        // Workers beyond the cores (more threads asked than there are) go
+        // straight to sleep: their polling could only take a core away.
+        const bool may_spin = index + 1 < available_cores();
         std::uint32_t seen = 0;
         while (true) {
-            if (!spin_until([&] { return wake.load(std::memory_order_acquire) != seen; }))
+            if (!may_spin || !spin_until([&] { return wake.load(std::memory_order_acquire) != seen; }))
                 while (wake.load(std::memory_order_acquire) == seen) wake.wait(seen, std::memory_order_acquire);
             seen = wake.load(std::memory_order_acquire);
             work(seen, index + 1);

@@ -8,9 +8,10 @@
 //    participants claim one at a time from one atomic counter, and the
 //    calling thread claims too, so chunks a descheduled worker never got to
 //    are run by the others; a call waits only for chunks already begun;
-//  - a waiting thread spins for at most kSpinMicroseconds, then sleeps on a
+//  - a waiting thread polls for at most 50 us (kSpin), then sleeps on a
 //    futex (std::atomic::wait): a worker that is not running costs nothing,
-//    and no thread burns a core another process needs.
+//    and no thread burns a core another process needs (workers beyond the
+//    cores do not poll at all).
 #include <cstdint>
 
 namespace kdskip::par::detail {

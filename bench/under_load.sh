@@ -40,6 +40,7 @@ LIMIT_S=${LIMIT_S:-60}
 # saved ones instead of measuring (e.g. runs of different LOADS together).
 SAVE=${SAVE:-}
 FROM=${FROM:-}
+NOTE=${NOTE:-}  # a sentence for the section (e.g. what else ran on the machine)
 
 [[ -x $KDSKIP ]] || { echo "under_load: no $KDSKIP (make build first)" >&2; exit 2; }
 [[ -f $VOLUME ]] || { echo "under_load: no volume $VOLUME (set VOLUME or KDSKIP_DATA_DIR)" >&2; exit 2; }
@@ -93,10 +94,14 @@ case_label() {
 time_ms() {
     local extra=""
     [[ $3 == 1 ]] && extra="--threads 1"
+    local status=0
     # shellcheck disable=SC2046
-    if ! timeout "$LIMIT_S" "$1" $(case_args "$2") $extra >"$tmp/out.json" 2>"$tmp/err"; then
-        if [[ $? -eq 124 ]]; then echo timeout; return; fi
-        echo "under_load: $1 $(case_args "$2") $extra failed:" >&2
+    timeout "$LIMIT_S" "$1" $(case_args "$2") $extra >"$tmp/out.json" 2>"$tmp/err" || status=$?
+    if [[ $status -eq 124 ]]; then
+        echo timeout
+        return
+    elif [[ $status -ne 0 ]]; then
+        echo "under_load: $1 $(case_args "$2") $extra failed (exit $status):" >&2
         cat "$tmp/err" >&2
         exit 1
     fi
@@ -144,10 +149,10 @@ for c in "${cases[@]}"; do labels+="$c=$(case_label "$c")"$'\n'; done
 names="0=this build ($KDSKIP)"
 [[ -n $BASE ]] && names+=$'\n'"1=BASE ($BASE)"
 
-table=$(python3 - "$results" "$LOADS" "$RUNS" "$cpu" "$cores" "$default_threads" "$LIMIT_S" "$labels" "$names" <<'EOF'
+table=$(python3 - "$results" "$LOADS" "$RUNS" "$cpu" "$cores" "$default_threads" "$LIMIT_S" "$labels" "$names" "$NOTE" <<'EOF'
 import statistics, sys
 from collections import defaultdict
-path, loads, runs, cpu, cores, dthreads, limit, labels, names = sys.argv[1:]
+path, loads, runs, cpu, cores, dthreads, limit, labels, names, note = sys.argv[1:]
 loads = loads.split()
 labels = dict(l.split("=", 1) for l in labels.splitlines() if l)
 names = dict(l.split("=", 1) for l in names.splitlines() if l)
@@ -163,10 +168,10 @@ def fmt(ms):
     if ms is None:
         return f"> {limit} s"
     return f"{ms:.3g}" if ms < 100 else f"{ms:.0f}"
-busy = {"0": "idle", "1": "1 core busy", "2": "2 cores busy", "kdskip": "another kdskip rebuilding"}
+busy = {"0": "idle", "1": "1 core busy", "2": "2 cores busy", "kdskip": "a second kdskip rebuilding"}
 out = []
 out.append(f"Measured by `bench/under_load.sh` on {cpu or 'this CPU'}, {cores} cores, default threads "
-           f"{dthreads}: other processes busy-looping (none, 1, 2; or a second kdskip process rebuilding on the default threads) while kdskip runs; each cell is the median "
+           f"{dthreads}: other processes busy-looping (none, 1, 2; or a second kdskip process, this build, rebuilding on the default threads) while kdskip runs; each cell is the median "
            f"of {runs} run{'s' if runs != '1' else ''} of the command's own median, as *default threads / `--threads 1`* in ms, and their ratio. "
            "Both sides of a ratio ran side by side (interleaved) under the same load, so the ratios hold on a "
            "noisy machine where the times themselves do not. Target: at most 1.5x with one core busy.")
@@ -189,6 +194,9 @@ for case, b in cases:
 if len(names) > 1:
     out.append("")
     out.append("Binaries: " + "; ".join(names.values()) + ".")
+if note:
+    out.append("")
+    out.append(note)
 print("\n".join(out))
 EOF
 )
@@ -211,7 +219,7 @@ path, begin, end, table = sys.argv[1:]
 text = open(path).read()
 head, rest = text.split(begin, 1)
 _, tail = rest.split(end, 1)
-open(path, "w").write(head + begin + "\n" + table + "\n" + end + tail)
+open(path, "w").write(head + begin + "\n" + table + "\n" + end + (tail or "\n"))
 EOF
 echo "under_load: wrote the under-load section of $DOC" >&2
 exit 0

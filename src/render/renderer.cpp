@@ -145,13 +145,13 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
 
 Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder)
     : volume_(&volume), skip_(skip), threads_(threads) {
-    if (threads < 1) throw Error("threads must be at least 1");
+    check_threads(threads);
     for (auto n : volume.dims())
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
     if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");
     check_spacing(volume.spacing(), "render");
     // KDSKIP_SIMD is read here, outside any parallel region: a bad value
-    // throws to the caller instead of out of an OpenMP worker.
+    // throws to the caller instead of out of a pool worker.
     simd::init();
     Stopwatch clock;
     // int32 and float64 values are rounded to float for sampling, so the

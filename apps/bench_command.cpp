@@ -23,23 +23,25 @@ namespace fs = std::filesystem;
 
 struct NamedTf {
     std::string label;  // as the reports show it: "40:255" or the file name
-    TransferFunction tf;
+    TransferFunction tf;  // before --tf-range places it on a volume (for_volume)
+    TfRange range;        // --tf-range for presets; alpha ranges are in the volume's values already
 };
 
-std::vector<NamedTf> load_tfs(const std::vector<std::string>& specs) {
+std::vector<NamedTf> load_tfs(const std::vector<std::string>& specs, const std::string& tf_range) {
     std::vector<NamedTf> out;
     for (const auto& spec : specs) {
         InputOptions in;
         std::string label;
         if (spec.starts_with("file:")) {
             in.tf = spec.substr(5);
+            in.tf_range = tf_range;
             label = fs::path(in.tf).filename().string();
         } else {
             in.alpha_range = label = spec.substr(6);  // "range:LO:HI"
         }
         for (const auto& t : out)
             if (t.label == label) throw Error("transfer function " + label + " is given twice");
-        out.push_back({label, in.transfer_function()});
+        out.push_back({label, in.transfer_function(), in.range()});
     }
     return out;
 }
@@ -100,7 +102,8 @@ int run_bench(const BenchOptions& o) {
 
     if (o.volumes.empty()) throw Error("bench: no volume given");
     if (o.tfs.empty()) throw Error("bench: a transfer function is required: --tf FILE or --alpha-range LO:HI (repeatable)");
-    const auto tfs = load_tfs(o.tfs);  // the TFs first: their errors are cheaper to find than a volume's
+    TfRange::parse(o.tf_range, "--tf-range");  // checked even when every TF is an alpha range
+    const auto tfs = load_tfs(o.tfs, o.tf_range);  // the TFs first: their errors are cheaper to find than a volume's
     std::vector<std::string> names;
     for (const auto& v : o.volumes) {
         names.push_back(volume_name(v));
@@ -119,9 +122,7 @@ int run_bench(const BenchOptions& o) {
     std::size_t step = 0;
     const Stopwatch clock;
     for (std::size_t vi = 0; vi < o.volumes.size(); ++vi) {
-        InputOptions in;
-        in.volume = o.volumes[vi];
-        const Volume volume = in.load();
+        const Volume volume = o.source.load(o.volumes[vi]);
         const auto& d = volume.dims();
         std::fprintf(stderr, "kdskip bench: loaded %s (%lldx%lldx%lld %s), %.1f s elapsed\n", names[vi].c_str(),
                      (long long)d[0], (long long)d[1], (long long)d[2], std::string(scalar_name(volume.type())).c_str(),
@@ -131,6 +132,8 @@ int run_bench(const BenchOptions& o) {
         // only one builder's memory is held at a time.
         std::vector<bench::Result> slots(tfs.size() * builders.size() * thread_counts.size());
         std::vector<std::optional<Tree>> first(tfs.size());
+        std::vector<TransferFunction> placed;  // each TF on this volume's values
+        for (const auto& t : tfs) placed.push_back(for_volume(t.tf, t.range, volume));
         for (std::size_t bi = 0; bi < builders.size(); ++bi)
             for (std::size_t ci = 0; ci < thread_counts.size(); ++ci) {
                 auto builder = make_builder(builders[bi], thread_counts[ci]);
@@ -139,7 +142,7 @@ int run_bench(const BenchOptions& o) {
                     std::vector<PhaseTimes> runs;
                     Tree tree;
                     for (int r = 0; r < o.repeat; ++r) {
-                        tree = builder->build(tfs[ti].tf);
+                        tree = builder->build(placed[ti]);
                         runs.push_back(builder->last_times());
                     }
                     const PhaseTimes t = report::median_times(runs);

@@ -16,6 +16,7 @@ using nlohmann::json;
 // The spec: {"title": T, "y_label": Y, "series": [S...], "groups": [{"label": G,
 // "bars": [{"label": B, "segments": [v per series], "top": text (optional)}]}]}.
 int run_chart(const ChartOptions& o) {
+    check_png_out(o.out, o.force);
     std::ifstream in(o.spec);
     if (!in) throw Error(ErrorCode::Io, o.spec + ": cannot read");
     const json j = json::parse(in, nullptr, false);

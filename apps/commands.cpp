@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "commands.hpp"
 
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,25 +18,99 @@
 
 namespace kdskip::cli {
 
-Volume InputOptions::load() const {
+LoadOptions VolumeSource::options() const {
     LoadOptions opt;
-    if (dims.empty() != type.empty()) throw Error("--dims and --type go together: give both or neither");
+    if (dims.empty() != type.empty())
+        throw Error(prefix + "dims and " + prefix + "type go together: give both (" + prefix + "dims X,Y,Z " + prefix +
+                    "type T) or neither");
     if (!dims.empty()) {
-        opt.dims = report::parse_dims(dims);
+        opt.dims = report::parse_dims(dims, prefix + "dims");
         opt.type = parse_scalar_type(type);
-        if (!opt.type) throw Error("--type: unknown scalar type \"" + type + "\"");
+        if (!opt.type)
+            throw Error(prefix + "type: unknown scalar type \"" + type +
+                        "\" (uint8, int8, uint16, int16, int32, float32 or float64)");
     }
-    return load_volume(volume, opt);
+    return opt;
 }
+
+Volume VolumeSource::load(const std::string& path) const { return load_volume(path, options()); }
+
+void add_volume_source_options(CLI::App* cmd, VolumeSource& source) {
+    const std::string& p = source.prefix;
+    cmd->add_option(p + "dims", source.dims, "dims of a raw file whose name does not give them (with " + p + "type)")
+        ->type_name("X,Y,Z|XxYxZ");
+    one_of(cmd->add_option(p + "type", source.type, "scalar type of such a raw file (with " + p + "dims)"),
+           "scalar type", {"uint8", "int8", "uint16", "int16", "int32", "float32", "float64"});
+}
+
+Volume InputOptions::load() const { return source.load(volume); }
 
 TransferFunction InputOptions::transfer_function() const {
     if (!tf.empty()) return TransferFunction::load_paraview(tf, tf_name);
     if (tf_name) throw Error("--tf-name needs --tf");
     if (!alpha_range.empty()) {
+        if (range().kind != TfRange::Kind::Auto && range().kind != TfRange::Kind::Preset)
+            throw Error("--tf-range " + tf_range + " needs --tf: an alpha range is in the volume's values already");
         auto r = report::parse_alpha_range(alpha_range);
         return TransferFunction::alpha_range(r[0], r[1]);
     }
     throw Error("a transfer function is required: --tf FILE or --alpha-range LO:HI");
+}
+
+TfRange InputOptions::range() const { return TfRange::parse(tf_range, "--tf-range"); }
+
+std::string tf_range_help() {
+    return "where the --tf preset's points lie: data (spread from their own first..last over the volume's min..max, "
+           "as ParaView applies a preset), preset (the file's values as they are), LO:HI (spread over LO..HI), or "
+           "auto: data for presets whose points all lie in [0, 1] (ParaView's colour maps), preset otherwise";
+}
+
+void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf) {
+    cmd->add_option("volume", in.volume, "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz)")->required();
+    add_volume_source_options(cmd, in.source);
+    if (!with_tf) return;
+    auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset file (JSON)")->type_name("FILE");
+    cmd->add_option("--tf-name", in.tf_name, "preset to use from the --tf file, by \"Name\", any case (default: the first)")
+        ->type_name("NAME");
+    cmd->add_option("--tf-range", in.tf_range, tf_range_help())
+        ->type_name("data|preset|auto|LO:HI")
+        ->capture_default_str();
+    auto* range = cmd->add_option("--alpha-range", in.alpha_range, "opacity 1 for LO <= value <= HI, else 0")
+                      ->type_name("LO:HI");
+    tf->excludes(range);
+    range->excludes(tf);
+}
+
+void warn(const std::string& message) {
+    std::string line;
+    for (char c : message) line += c == '\n' ? std::string("\\n") : std::string(1, c);
+    std::fprintf(stderr, "kdskip: warning: %s\n", line.c_str());
+}
+
+TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume) {
+    const auto values = value_range(volume);
+    TransferFunction placed = tf.mapped(range, values);
+    if (!values)
+        warn("every voxel is NaN: nothing is visible");
+    else if (const std::string w = placed.visibility_warning(*values); !w.empty())
+        warn(w);
+    return placed;
+}
+
+void check_png_out(const std::string& path, bool force, const std::string& option) {
+    namespace fs = std::filesystem;
+    const fs::path p(path);
+    std::string ext = p.extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (ext != ".png")
+        throw Error(option + ": " + path + ": kdskip writes PNG images only; give a name ending in .png");
+    std::error_code ec;
+    const auto st = fs::status(p, ec);
+    if (fs::is_directory(st)) throw Error(option + ": " + path + " is a directory");
+    if (fs::exists(st) && !force) throw Error(option + ": " + path + " already exists; pass --force to overwrite it");
+    const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+    if (!fs::is_directory(dir, ec)) throw Error(option + ": " + path + ": no such folder " + dir.string());
+    if (::access(dir.c_str(), W_OK) != 0) throw Error(option + ": " + path + ": folder " + dir.string() + " is not writable");
 }
 
 int resolve_threads(std::optional<int> requested) {
@@ -45,6 +123,32 @@ std::string builder_list() {
     std::string all;
     for (const auto& n : builder_names()) all += (all.empty() ? "" : ", ") + n;
     return all;
+}
+
+std::vector<std::string> mode_names() {
+    std::vector<std::string> out;
+    for (Mode m : {Mode::Voxel, Mode::Cell}) out.emplace_back(mode_name(m));
+    return out;
+}
+
+std::vector<std::string> skip_names() {
+    std::vector<std::string> out;
+    for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid}) out.emplace_back(skip_name(s));
+    return out;
+}
+
+CLI::Option* one_of(CLI::Option* option, const std::string& what, const std::vector<std::string>& names) {
+    std::string braces, words;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        braces += (i ? "," : "") + names[i];
+        words += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+    }
+    return option->check(CLI::Validator(
+        [=](std::string& value) -> std::string {
+            if (std::find(names.begin(), names.end(), value) != names.end()) return {};
+            return "unknown " + what + " \"" + value + "\" (" + words + ")";
+        },
+        "{" + braces + "}"));
 }
 
 Mode resolve_mode(const std::string& name) {
@@ -142,8 +246,10 @@ int run_build(const BuildOptions& o) {
     auto builder = make_builder(o.builder, threads);
     const TreeParams params = o.tree;
     // The TF first: its errors are cheaper to find than a volume's.
-    const TransferFunction tf = o.input.transfer_function();
+    const TfRange tf_range = o.input.range();
+    const TransferFunction preset = o.input.transfer_function();
     const Volume volume = o.input.load();
+    const TransferFunction tf = for_volume(preset, tf_range, volume);
 
     std::optional<TransferFunction> other;
     if (!o.alternate.empty()) {
@@ -215,7 +321,8 @@ int run_build(const BuildOptions& o) {
 int run_info(const InfoOptions& o) {
     const InputOptions& in = o.input;
     if (is_tree_file(in.volume)) {
-        if (!in.dims.empty() || !in.type.empty()) throw Error("--dims and --type are for raw volumes, not tree files");
+        if (!in.source.dims.empty() || !in.source.type.empty())
+            throw Error("--dims and --type are for raw volumes, not tree files");
         return print_tree_info(in.volume, o.json);
     }
     if (o.json) throw Error("info --json is for tree files; " + in.volume + " is not one");

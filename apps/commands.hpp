@@ -12,6 +12,7 @@
 
 namespace CLI {
 class App;
+class Option;
 }
 
 namespace kdskip::cli {
@@ -20,18 +21,50 @@ namespace kdskip::cli {
 // kDefaultBuilder, TreeParams, kRenderTreeParams, kDefaultSkip, Camera,
 // kdskip::RenderOptions), which --help shows (apps/kdskip.cpp captures them).
 
+// --dims and --type: what a raw file whose name does not say them needs.
+// Every command that reads volumes takes them (resample as --in-dims and
+// --in-type, its --dims being the new dims).
+struct VolumeSource {
+    std::string dims;  // "X,Y,Z" or "XxYxZ"
+    std::string type;  // "uint8", ...
+    std::string prefix = "--";  // of the option names in messages
+
+    LoadOptions options() const;
+    Volume load(const std::string& path) const;
+};
+void add_volume_source_options(CLI::App* cmd, VolumeSource& source);
+
 // Options every command that reads a volume and a TF shares.
 struct InputOptions {
     std::string volume;
-    std::string dims;       // --dims X,Y,Z for raw files without a telling name
-    std::string type;       // --type T
-    std::string tf;         // --tf FILE (ParaView preset JSON)
+    VolumeSource source;      // --dims X,Y,Z --type T for raw files without a telling name
+    std::string tf;           // --tf FILE (ParaView preset JSON)
     std::optional<std::string> tf_name;
+    std::string tf_range = TfRange{kDefaultTfRange}.str();  // --tf-range data|preset|auto|LO:HI
     std::string alpha_range;  // --alpha-range LO:HI
 
     Volume load() const;
+    // The TF as the options give it, before --tf-range places it on a
+    // volume's values (for_volume).
     TransferFunction transfer_function() const;
+    TfRange range() const;
 };
+// Declares the volume argument, --dims and --type, and with_tf the TF
+// options (--tf, --tf-name, --tf-range, --alpha-range) on a subcommand.
+void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf);
+// The help text of --tf-range (build, render and bench take it).
+std::string tf_range_help();
+
+// The TF `range` places on the volume's values (TransferFunction::mapped),
+// with a `kdskip: warning:` line on stderr when it makes nothing or every
+// voxel visible.
+TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume);
+// "kdskip: warning: MESSAGE" on stderr (one line: newlines escaped).
+void warn(const std::string& message);
+// Fails before any work when `path` cannot take a PNG: a missing or
+// unwritable folder, a directory, another extension, or (without force) an
+// existing file. `option` names it in the message.
+void check_png_out(const std::string& path, bool force, const std::string& option = "--out");
 
 struct BuildOptions {
     InputOptions input;
@@ -62,6 +95,8 @@ int run_demo(std::optional<int> threads);
 // TF) pair, or reports from the JSON of earlier runs (`merge`).
 struct BenchOptions {
     std::vector<std::string> volumes;
+    VolumeSource source;  // --dims, --type for raw volumes without telling names
+    std::string tf_range = TfRange{kDefaultTfRange}.str();
     std::vector<std::string> tfs;  // in command-line order: "file:PATH" or "range:LO:HI"
     std::vector<std::string> merge;  // earlier `bench --json` outputs instead of volumes
     std::string builders;            // comma-separated; empty: all
@@ -76,6 +111,7 @@ int run_bench(const BenchOptions& options);
 // `kdskip resample IN OUT --dims X,Y,Z`: synthetic large volumes for benchmarks.
 struct ResampleOptions {
     std::string in, out, dims;
+    VolumeSource source{"", "", "--in-"};  // --in-dims, --in-type of a raw IN
     std::optional<int> threads;
 };
 int run_resample(const ResampleOptions& options);
@@ -114,5 +150,11 @@ int resolve_threads(std::optional<int> requested);
 Mode resolve_mode(const std::string& name);
 // "ser, ser-split, par, fast": the builders, for help texts and messages.
 std::string builder_list();
+// The choices of --mode and --skip, from the library's enums.
+std::vector<std::string> mode_names();
+std::vector<std::string> skip_names();
+// Restricts `option` to `names`, which --help then lists ("{a,b,c}"); any
+// other value is `unknown WHAT "x" (a, b or c)`.
+CLI::Option* one_of(CLI::Option* option, const std::string& what, const std::vector<std::string>& names);
 
 }  // namespace kdskip::cli

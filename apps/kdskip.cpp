@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // kdskip: k-d trees for empty-space skipping in direct volume rendering.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 
@@ -9,17 +10,43 @@
 
 namespace {
 
-void add_input_options(CLI::App* cmd, kdskip::cli::InputOptions& in, bool with_tf) {
-    cmd->add_option("volume", in.volume, "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz)")->required();
-    cmd->add_option("--dims", in.dims, "dims X,Y,Z of a raw file whose name does not give them");
-    cmd->add_option("--type", in.type, "scalar type of such a raw file (uint8, int8, uint16, int16, int32, float32, float64)");
-    if (!with_tf) return;
-    auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset (JSON)");
-    cmd->add_option("--tf-name", in.tf_name, "preset to use from the --tf file (default: the first)");
-    auto* range = cmd->add_option("--alpha-range", in.alpha_range, "opacity 1 for LO <= value <= HI, else 0")
-                      ->type_name("LO:HI");
-    tf->excludes(range);
-    range->excludes(tf);
+// Edit distance, for "did you mean" on a mistyped subcommand.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        std::size_t diagonal = row[0];
+        row[0] = i;
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+            const std::size_t up = row[j];
+            row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+            diagonal = up;
+        }
+    }
+    return row[b.size()];
+}
+
+// CLI11 answers an unknown first word with "A subcommand is required";
+// this names the word and the closest command instead.
+void check_command(const CLI::App& app, int argc, char** argv) {
+    if (argc < 2 || argv[1][0] == '-') return;
+    const std::string word = argv[1];
+    std::vector<std::string> names;
+    for (const CLI::App* sub : app.get_subcommands({})) names.push_back(sub->get_name());
+    if (std::find(names.begin(), names.end(), word) != names.end()) return;
+    std::string best, all;
+    std::size_t best_distance = std::string::npos;
+    for (const auto& n : names) {
+        all += (all.empty() ? "" : ", ") + n;
+        const std::size_t d = edit_distance(word, n);
+        if (d < best_distance) best_distance = d, best = n;
+    }
+    std::string message = "unknown command \"" + word + "\"";
+    if (best_distance <= std::max<std::size_t>(2, word.size() / 3))
+        message += "; did you mean \"" + best + "\"?";
+    else
+        message += "; commands: " + all;
+    throw kdskip::Error(message);
 }
 
 }  // namespace
@@ -31,11 +58,15 @@ int main(int argc, char** argv) {
 
     kdskip::cli::BuildOptions build;
     auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
-    add_input_options(b, build.input, true);
+    kdskip::cli::add_input_options(b, build.input, true);
     // [defaults] in --help are the options' initial values (commands.hpp).
-    b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)")
+    kdskip::cli::one_of(
+        b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)"),
+        "mode", kdskip::cli::mode_names())
         ->capture_default_str();
-    b->add_option("--builder", build.builder, kdskip::cli::builder_list())->capture_default_str();
+    kdskip::cli::one_of(b->add_option("--builder", build.builder, "k-d tree builder (all give the same tree)"),
+                        "builder", kdskip::builder_names())
+        ->capture_default_str();
     b->add_option("--threads", build.threads, "threads (default: all cores)");
     b->add_option("--dl", build.tree.dl, "candidate plane spacing")->capture_default_str();
     b->add_option("--leaf-div", build.tree.leaf_div, "leaf divisor Dleaf")->capture_default_str();
@@ -55,7 +86,7 @@ int main(int argc, char** argv) {
     kdskip::cli::InfoOptions info;
     auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume, or the header "
                                          "and counts of a tree file");
-    add_input_options(i, info.input, false);
+    kdskip::cli::add_input_options(i, info.input, false);
     i->add_flag("--json", info.json, "print one JSON object (tree files)");
 
     std::optional<int> demo_threads;
@@ -64,12 +95,13 @@ int main(int argc, char** argv) {
 
     kdskip::cli::RenderOptions render;
     auto* r = app.add_subcommand("render", "ray-cast an image of a volume, with lossless empty-space skipping");
-    add_input_options(r, render.input, true);
+    kdskip::cli::add_input_options(r, render.input, true);
     kdskip::cli::add_render_options(r, render);
 
     kdskip::cli::BenchOptions bench;
     auto* bn = app.add_subcommand("bench", "time every builder on every (volume, TF) pair; tables, CSV, charts");
     bn->add_option("volume", bench.volumes, "volume files");
+    kdskip::cli::add_volume_source_options(bn, bench.source);
     // Repeatable, and kept in command-line order across both options.
     bn->add_option_function<std::string>("--tf", [&](const std::string& v) { bench.tfs.push_back("file:" + v); },
                                          "ParaView transfer function preset (JSON); repeatable")
@@ -80,8 +112,13 @@ int main(int argc, char** argv) {
         ->type_name("LO:HI")
         ->trigger_on_parse()
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    bn->add_option("--tf-range", bench.tf_range, kdskip::cli::tf_range_help() + "; for every --tf")
+        ->type_name("data|preset|auto|LO:HI")
+        ->capture_default_str();
     bn->add_option("--builders", bench.builders, "comma-separated builders: " + kdskip::cli::builder_list() + " (default: all)");
-    bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell")->capture_default_str();
+    kdskip::cli::one_of(bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell"), "mode",
+                        kdskip::cli::mode_names())
+        ->capture_default_str();
     bn->add_option("--threads", bench.threads, "threads (default: all cores)");
     bn->add_flag("--scaling", bench.scaling, "also run every builder on 1 thread");
     bn->add_option("--repeat", bench.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
@@ -100,12 +137,17 @@ int main(int argc, char** argv) {
     kdskip::cli::ResampleOptions resample;
     auto* rs = app.add_subcommand("resample", "trilinear resampling to new dims (synthetic volumes for benchmarks)");
     rs->add_option("in", resample.in, "volume file")->required();
+    kdskip::cli::add_volume_source_options(rs, resample.source);
     rs->add_option("out", resample.out, "raw file to write (never overwritten)")->required();
-    rs->add_option("--dims", resample.dims, "new dims X,Y,Z")->required();
+    rs->add_option("--dims", resample.dims, "new dims")->type_name("X,Y,Z|XxYxZ")->required();
     rs->add_option("--threads", resample.threads, "threads (default: all cores)");
 
     try {
+        check_command(app, argc, argv);
         app.parse(argc, argv);
+    } catch (const kdskip::Error& e) {
+        std::fprintf(stderr, "kdskip: error: %s\n", e.what());
+        return 2;
     } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {

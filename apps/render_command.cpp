@@ -29,7 +29,7 @@ std::string RenderOptions::default_camera() {
 // [defaults] in --help are the options' initial values, from the library's
 // constants (commands.hpp).
 void add_render_options(CLI::App* r, RenderOptions& o) {
-    r->add_option("--out", o.out, "PNG file to write (RGBA)")->required();
+    r->add_option("--out", o.out, "PNG file to write (RGBA; its folder must exist)")->type_name("FILE.png")->required();
     r->add_option("--size", o.size, "image size")->type_name("WxH")->capture_default_str();
     r->add_option("--camera", o.camera,
                   "orbit camera: azimuth and elevation in degrees, distance in bounding-sphere radii"
@@ -43,11 +43,13 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
     ortho->excludes(fov);
     r->add_option("--step", o.step, "sample spacing in voxels")->capture_default_str();
     r->add_flag("--shading", o.shading, "Blinn-Phong shading with central-difference gradients");
-    r->add_option("--skip", o.skip,
-                  "empty-space skipping: none, kdtree, grid, hybrid (the tree, and inside its leaves per-cell bits "
-                  "and a 4^3-block distance map)")
+    one_of(r->add_option("--skip", o.skip,
+                         "empty-space skipping (the same image with each): none, kdtree, grid (macrocells), hybrid "
+                         "(the tree, and inside its leaves per-cell bits and a 4^3-block distance map)"),
+           "skip mode", skip_names())
         ->capture_default_str();
-    r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree (hybrid needs fast): " + builder_list())
+    one_of(r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree (hybrid needs fast)"), "builder",
+           builder_names())
         ->capture_default_str();
     r->add_option("--dl", o.tree.dl, "tree (cell mode): candidate plane spacing")->capture_default_str();
     r->add_option("--leaf-div", o.tree.leaf_div,
@@ -124,11 +126,11 @@ int run_render(const RenderOptions& o) {
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
     const int threads = resolve_threads(o.threads);
-    std::error_code ec;
-    if (!o.force && std::filesystem::exists(o.out, ec))
-        throw Error(o.out + ": already exists; pass --force to overwrite it");
-    const TransferFunction tf = o.input.transfer_function();
+    check_png_out(o.out, o.force);
+    const TfRange tf_range = o.input.range();
+    const TransferFunction preset = o.input.transfer_function();
     const Volume volume = o.input.load();
+    const TransferFunction tf = for_volume(preset, tf_range, volume);
 
     Renderer renderer(volume, *skip, threads, o.builder);
     renderer.set_transfer_function(tf, o.tree);

@@ -15,12 +15,13 @@ namespace fs = std::filesystem;
 
 int run_resample(const ResampleOptions& o) {
     const Dims dims = report::parse_dims(o.dims);
+    const LoadOptions in_options = o.source.options();
     const int threads = resolve_threads(o.threads);
     // A raw name that says other dims or type would be misread later.
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->dims != dims)
         throw Error(o.out + ": the name says other dims than --dims " + o.dims);
     const Stopwatch clock;
-    const Volume in = load_volume(o.in);
+    const Volume in = load_volume(o.in, in_options);
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->type != in.type())
         throw Error(o.out + ": the name says type " + std::string(scalar_name(named->type)) + ", the volume is " +
                     std::string(scalar_name(in.type())));

@@ -14,6 +14,7 @@
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
 #include "kdskip/reference.hpp"
+#include "kdskip/render.hpp"
 #include "test_util.hpp"
 
 namespace kdskip {
@@ -204,6 +205,166 @@ TEST_F(Cli, BadInputGivesOneLineAndStatusTwo) {
         EXPECT_EQ(r.out, "") << args;
         EXPECT_EQ(r.err.rfind("kdskip: error: ", 0), 0u) << args << "\n" << r.err;
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+    }
+}
+
+// --tf-range: a ParaView-style preset normalised to [0, 1] is spread over the
+// volume's values by default (auto = data for such presets), as ParaView
+// applies it; `preset` takes its points as they are.
+TEST_F(Cli, TfRangeSpreadsNormalisedPresetsOverTheData) {
+    const Volume vol = load_volume(volume_);
+    const auto values = value_range(vol);
+    ASSERT_TRUE(values);
+    const double lo = (*values)[0], hi = (*values)[1];
+    auto at = [&](double t) { return std::to_string(lo + t * (hi - lo)); };
+    const std::string unit = write("unit.json", R"([{"Name": "Unit", "ColorSpace": "RGB", "NanColor": [1, 0, 0],
+        "Points": [0, 0, 0.5, 0, 0.5, 0, 0.5, 0, 1, 1, 0.5, 0], "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}])");
+    const std::string absolute = write("abs.json", "[{\"Name\": \"Abs\", \"Points\": [" + at(0) + ", 0, 0.5, 0, " +
+                                                       at(0.5) + ", 0, 0.5, 0, " + at(1) + ", 1, 0.5, 0]}]");
+    auto leaves = [&](const std::string& args) {
+        CliRun r = run_cli("build " + volume_ + " --json " + args);
+        EXPECT_EQ(r.status, 0) << args << "\n" << r.err;
+        return r.status == 0 ? nlohmann::json::parse(r.out)["leaves"] : nlohmann::json();
+    };
+    const auto expected = leaves("--tf " + absolute);
+    ASSERT_FALSE(expected.empty());
+    EXPECT_EQ(leaves("--tf " + unit), expected) << "auto";
+    EXPECT_EQ(leaves("--tf " + unit + " --tf-range data"), expected);
+    EXPECT_EQ(leaves("--tf " + absolute + " --tf-range data"), expected) << "data keeps an already spread preset";
+    EXPECT_EQ(leaves("--tf " + unit + " --tf-range " + at(0) + ":" + at(1)), expected);
+    EXPECT_NE(leaves("--tf " + unit + " --tf-range preset"), expected);
+    EXPECT_EQ(leaves("--tf " + absolute + " --tf-range preset"), expected);
+    // Preset names are matched ignoring case.
+    EXPECT_EQ(leaves("--tf " + unit + " --tf-name unit"), expected);
+    for (const std::string& bad : {"--tf " + unit + " --tf-range nope", "--tf " + unit + " --tf-range 5:1",
+                                   std::string("--tf-range data --alpha-range 1:2")}) {
+        CliRun r = run_cli("build " + volume_ + " " + bad);
+        EXPECT_EQ(r.status, 2) << bad;
+        EXPECT_NE(r.err.find("--tf-range"), std::string::npos) << bad << ": " << r.err;
+    }
+    // render and bench take it too.
+    CliRun render = run_cli("render " + volume_ + " --tf " + unit + " --tf-range data --size 16x16 --out " +
+                            (dir_ / "u.png").string());
+    EXPECT_EQ(render.status, 0) << render.err;
+    CliRun bench = run_cli("bench " + volume_ + " --tf " + unit + " --tf-range preset --builders fast --repeat 1 --json");
+    EXPECT_EQ(bench.status, 0) << bench.err;
+}
+
+TEST_F(Cli, PresetErrorsListThePresets) {
+    const std::string tf = write("two.json", R"([{"Name": "Cool to Warm", "RGBPoints": [0, 0, 0, 1, 1, 1, 0, 0]},
+        {"Name": "Bone", "Points": [0, 0, 0.5, 0, 1, 1, 0.5, 0]}])");
+    for (const std::string& extra : {std::string(), std::string(" --tf-name bones")}) {
+        CliRun r = run_cli("build " + volume_ + " --tf " + tf + extra);
+        EXPECT_EQ(r.status, 2) << extra;
+        EXPECT_NE(r.err.find(R"("Cool to Warm" (colour only), "Bone" (opacity))"), std::string::npos) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    }
+    EXPECT_EQ(run_cli("build " + volume_ + " --tf " + tf + " --tf-name BONE").status, 0);
+}
+
+// A TF that makes nothing (or everything) visible is allowed, with a warning.
+TEST_F(Cli, WarnsWhenTheTfMakesNothingOrEverythingVisible) {
+    const auto values = value_range(load_volume(volume_));
+    ASSERT_TRUE(values);
+    CliRun none = run_cli("build " + volume_ + " --alpha-range 300:400 --json");
+    EXPECT_EQ(none.status, 0) << none.err;
+    EXPECT_EQ(none.err.rfind("kdskip: warning: ", 0), 0u) << none.err;
+    EXPECT_NE(none.err.find("300..400"), std::string::npos) << none.err;
+    EXPECT_NE(none.err.find("volume's values 0.." + std::to_string(int((*values)[1]))), std::string::npos) << none.err;
+    EXPECT_EQ(std::count(none.err.begin(), none.err.end(), '\n'), 1) << none.err;
+    CliRun all = run_cli("build " + volume_ + " --alpha-range -10:1000");
+    EXPECT_EQ(all.status, 0) << all.err;
+    EXPECT_NE(all.err.find("every voxel"), std::string::npos) << all.err;
+    CliRun render = run_cli("render " + volume_ + " --alpha-range 300:400 --size 8x8 --out " + (dir_ / "n.png").string());
+    EXPECT_EQ(render.status, 0) << render.err;
+    EXPECT_NE(render.err.find("nothing visible"), std::string::npos) << render.err;
+    CliRun fine = run_cli("build " + volume_ + " --alpha-range 40:255");
+    EXPECT_EQ(fine.err, "");
+}
+
+// --dims X,Y,Z or XxYxZ with --type wherever a volume is read.
+TEST_F(Cli, DimsAndTypeEverywhereAVolumeIsRead) {
+    const std::string plain = (dir_ / "plain.dat").string();
+    std::filesystem::copy_file(volume_, plain);
+    CliRun named = run_cli("build " + volume_ + " --alpha-range 40:255 --json");
+    ASSERT_EQ(named.status, 0) << named.err;
+    for (const char* dims : {"48,40,36", "48x40x36"}) {
+        CliRun r = run_cli("build " + plain + " --dims " + dims + " --type uint8 --alpha-range 40:255 --json");
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(nlohmann::json::parse(r.out)["leaves"], nlohmann::json::parse(named.out)["leaves"]);
+    }
+    EXPECT_EQ(run_cli("info " + plain + " --dims 48x40x36 --type uint8").status, 0);
+    EXPECT_EQ(run_cli("render " + plain + " --dims 48x40x36 --type uint8 --alpha-range 40:255 --size 8x8 --out " +
+                      (dir_ / "p.png").string())
+                  .status,
+              0);
+    CliRun bench = run_cli("bench " + plain + " --dims 48x40x36 --type uint8 --alpha-range 40:255 --builders fast "
+                           "--repeat 1 --json");
+    EXPECT_EQ(bench.status, 0) << bench.err;
+    const std::string out = (dir_ / "half_24x20x18_uint8.raw").string();
+    CliRun resample = run_cli("resample " + plain + " " + out + " --in-dims 48,40,36 --in-type uint8 --dims 24x20x18");
+    EXPECT_EQ(resample.status, 0) << resample.err;
+    // Without them, the error says how to give them.
+    CliRun missing = run_cli("build " + plain + " --alpha-range 40:255");
+    EXPECT_EQ(missing.status, 2);
+    EXPECT_NE(missing.err.find("--dims X,Y,Z --type T"), std::string::npos) << missing.err;
+    for (const char* bad : {"--dims 48x40 --type uint8", "--dims 48x40,36 --type uint8", "--dims 48x40x36"}) {
+        CliRun r = run_cli("build " + plain + " --alpha-range 40:255 " + bad);
+        EXPECT_EQ(r.status, 2) << bad;
+        EXPECT_NE(r.err.find("--dims"), std::string::npos) << bad << ": " << r.err;
+    }
+}
+
+// --out is checked before any work.
+TEST_F(Cli, RenderChecksItsOutputFirst) {
+    const std::string args = "render " + volume_ + " --alpha-range 40:255 --size 8x8 --out ";
+    struct Case {
+        std::string out, word;
+    };
+    std::filesystem::create_directories(dir_ / "sub");
+    for (const Case& c : {Case{(dir_ / "e0.jpg").string(), ".png"}, Case{(dir_ / "no" / "e0.png").string(), "no such folder"},
+                          Case{(dir_ / "sub").string(), ".png"}, Case{(dir_ / "e0").string(), ".png"}}) {
+        CliRun r = run_cli(args + c.out);
+        EXPECT_EQ(r.status, 2) << c.out;
+        EXPECT_NE(r.err.find(c.word), std::string::npos) << c.out << ": " << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        EXPECT_FALSE(std::filesystem::exists(c.out) && !std::filesystem::is_directory(c.out)) << c.out;
+    }
+    // Checked before the volume is read: a missing volume is not what it reports.
+    CliRun first = run_cli("render " + (dir_ / "missing_4x4x4_uint8.raw").string() + " --alpha-range 1:2 --out " +
+                           (dir_ / "x.jpg").string());
+    EXPECT_NE(first.err.find(".png"), std::string::npos) << first.err;
+    EXPECT_EQ(run_cli(args + (dir_ / "UPPER.PNG").string()).status, 0);
+}
+
+TEST_F(Cli, UnknownCommandsGetTheClosestOne) {
+    CliRun r = run_cli("biuld " + volume_);
+    EXPECT_EQ(r.status, 2);
+    EXPECT_EQ(r.err, "kdskip: error: unknown command \"biuld\"; did you mean \"build\"?\n");
+    CliRun far = run_cli("frobnicate");
+    EXPECT_EQ(far.status, 2);
+    EXPECT_NE(far.err.find("commands: build"), std::string::npos) << far.err;
+    EXPECT_NE(run_cli("rendr").err.find("did you mean \"render\"?"), std::string::npos);
+}
+
+// Every --help shows the choices (from the library's lists) and defaults.
+TEST_F(Cli, HelpShowsChoicesAndDefaults) {
+    CliRun render = run_cli("render --help");
+    ASSERT_EQ(render.status, 0) << render.err;
+    std::string builders;
+    for (const auto& b : builder_names()) builders += (builders.empty() ? "" : ",") + b;
+    // CLI11 shows "--builder TEXT:{ser,...}=fast": the choices, then the default.
+    EXPECT_NE(render.out.find("{" + builders + "}=" + std::string(kDefaultBuilder)), std::string::npos) << render.out;
+    EXPECT_NE(render.out.find("{none,kdtree,grid,hybrid}=" + std::string(skip_name(kDefaultSkip))), std::string::npos)
+        << render.out;
+    EXPECT_NE(render.out.find("data|preset|auto|LO:HI=auto"), std::string::npos) << render.out;
+    CliRun build = run_cli("build --help");
+    EXPECT_NE(build.out.find("{voxel,cell}=" + std::string(mode_name(kDefaultMode))), std::string::npos) << build.out;
+    EXPECT_NE(build.out.find("{" + builders + "}=" + std::string(kDefaultBuilder)), std::string::npos) << build.out;
+    for (const char* cmd : {"bench", "resample", "info"}) {
+        CliRun h = run_cli(std::string(cmd) + " --help");
+        EXPECT_NE(h.out.find("dims"), std::string::npos) << cmd;
+        EXPECT_NE(h.out.find("type"), std::string::npos) << cmd;
     }
 }
 

@@ -31,6 +31,27 @@ struct Interval {
     bool lo_closed, hi_closed;
 };
 
+// Where a preset's control points lie on the volume's values (`--tf-range`,
+// Python's `tf_range=`). ParaView's "Apply preset" rescales a preset to the
+// data range unless "Use preset range" is checked; its built-in presets have
+// their points in [0, 1]. kdskip's default, Auto, does the same for presets
+// whose points all lie in [0, 1] (Data) and keeps every other preset's own
+// values (Preset): a file written for a volume's values works as written,
+// a ParaView colour map is spread over the volume's values.
+struct TfRange {
+    enum class Kind { Auto, Data, Preset, Explicit };
+    Kind kind = Kind::Auto;
+    double lo = 0, hi = 0;  // Explicit: the values the points are spread over
+
+    // "auto", "data", "preset" or "LO:HI" (LO < HI, finite); throws
+    // kdskip::Error naming `option`.
+    static TfRange parse(std::string_view text, std::string_view option = "--tf-range");
+    // "auto", "data", "preset" or "LO:HI".
+    std::string str() const;
+};
+// "auto": Data for presets whose points lie in [0, 1], else Preset.
+inline constexpr TfRange::Kind kDefaultTfRange = TfRange::Kind::Auto;
+
 class TransferFunction {
 public:
     TransferFunction() = default;  // nothing visible
@@ -48,6 +69,28 @@ public:
                                            std::string_view source = "transfer function");
     static TransferFunction load_paraview(const std::filesystem::path& path,
                                           const std::optional<std::string>& name = {});
+    // (`name` matches a preset's "Name" exactly, else ignoring case. Errors
+    // about the choice list the file's presets and which have opacity.)
+
+    // ParaView's RescaleTransferFunction: the opacity points and the colour
+    // points, each list from its own first..last position linearly onto
+    // [lo, hi] (a single point becomes two, at lo and hi). lo < hi.
+    TransferFunction rescaled(double lo, double hi) const;
+    // The TF `range` asks for on a volume whose values span `values` (min,
+    // max; nullopt if unknown or all NaN): rescaled to them (Data, or Auto
+    // for a preset whose points lie in [0, 1]), to LO:HI (Explicit), or as
+    // it is (Preset, Auto otherwise). Data without known values keeps the
+    // request, so that a later call with the values rescales (Auto). An
+    // alpha range has no points to move: only Auto and Preset accept it.
+    TransferFunction mapped(const TfRange& range, const std::optional<std::array<double, 2>>& values) const;
+    // Whether mapped(Auto, values) rescales to the values: a preset whose
+    // points all lie in [0, 1], or a Data request made without values.
+    bool maps_to_data() const { return maps_to_data_; }
+
+    // A one-line explanation when, over the values [lo, hi], the TF makes
+    // nothing visible or everything visible (then there is no empty space
+    // to skip); empty otherwise. For `kdskip: warning:` lines.
+    std::string visibility_warning(const std::array<double, 2>& values) const;
 
     // alpha(value); NaN is never visible.
     double alpha(double value) const;
@@ -83,6 +126,7 @@ private:
     std::vector<ColorPoint> colors_;
     std::vector<Interval> visible_;
     std::optional<std::array<double, 2>> range_;  // set by alpha_range
+    bool maps_to_data_ = false;                    // see maps_to_data()
     std::string name_;
 };
 

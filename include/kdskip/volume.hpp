@@ -105,4 +105,8 @@ private:
     const std::byte* data_ = nullptr;
 };
 
+// The smallest and largest voxel value, NaN ignored; nullopt when every
+// voxel is NaN. One parallel pass over the voxels.
+std::optional<std::array<double, 2>> value_range(const Volume& volume);
+
 }  // namespace kdskip

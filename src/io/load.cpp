@@ -81,7 +81,8 @@ Volume load_raw(const std::filesystem::path& path, const std::string& where, con
         const auto named = parse_raw_name_why(path.filename().string(), why);
         if (!named)
             fail(where, "cannot tell the dims and type: " + why +
-                            "; name it name_XxYxZ_type.raw or give dims and type", ErrorCode::Argument);
+                            "; name it name_XxYxZ_type.raw or give its dims and type"
+                            " (kdskip: --dims X,Y,Z --type T; Python: dims=, dtype=)", ErrorCode::Argument);
         if (!dims) dims = named->dims;
         if (!type) type = named->type;
     }

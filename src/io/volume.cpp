@@ -2,8 +2,12 @@
 // Scalar type helpers, dims validation and the Volume container.
 #include "kdskip/volume.hpp"
 
+#include <algorithm>
 #include <cstring>
+#include <limits>
 #include <string>
+
+#include "util/parallel.hpp"
 
 namespace kdskip {
 
@@ -97,6 +101,36 @@ double Volume::value(std::int64_t x, std::int64_t y, std::int64_t z) const {
         std::memcpy(&v, data_ + static_cast<std::size_t>(index) * sizeof(v), sizeof(v));
         return static_cast<double>(v);
     });
+}
+
+}  // namespace kdskip
+
+namespace kdskip {
+
+std::optional<std::array<double, 2>> value_range(const Volume& volume) {
+    using Range = std::array<double, 2>;
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    constexpr std::int64_t kChunk = std::int64_t{1} << 18;  // voxels per task
+    const std::int64_t n = volume.voxel_count();
+    const Range r = dispatch_scalar(volume.type(), [&](auto t) {
+        using T = decltype(t);
+        const T* p = volume.empty() ? nullptr : volume.as<T>();
+        return par::parallel_reduce(
+            std::int64_t{0}, (n + kChunk - 1) / kChunk, omp_get_max_threads(), Range{kInf, -kInf},
+            [&](std::int64_t c) {
+                Range acc{kInf, -kInf};
+                const std::int64_t end = std::min(n, (c + 1) * kChunk);
+                for (std::int64_t i = c * kChunk; i < end; ++i) {
+                    const double v = double(p[i]);
+                    if (v < acc[0]) acc[0] = v;  // NaN compares false: ignored
+                    if (v > acc[1]) acc[1] = v;
+                }
+                return acc;
+            },
+            [](const Range& a, const Range& b) { return Range{std::min(a[0], b[0]), std::max(a[1], b[1])}; });
+    });
+    if (!(r[0] <= r[1])) return std::nullopt;
+    return r;
 }
 
 }  // namespace kdskip

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -167,6 +168,63 @@ std::vector<double> number_array(const nlohmann::json& preset, const char* key, 
     return out;
 }
 
+
+std::string preset_name(const nlohmann::json& preset) {
+    return preset.contains("Name") && preset["Name"].is_string() ? preset["Name"].get<std::string>() : std::string();
+}
+
+std::string describe_name(const nlohmann::json& preset) {
+    const std::string n = preset_name(preset);
+    return n.empty() ? std::string("(unnamed)") : "\"" + n + "\"";
+}
+
+std::string lower(std::string s) {
+    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+// `presets in FILE: "A" (opacity), "B" (colour only)`: what an error about
+// the choice of preset shows, so that the user can pick one. Long lists
+// (ParaView's ColorMaps.json has hundreds) are cut after 20.
+std::string preset_list(const std::vector<const nlohmann::json*>& presets, const std::string& src) {
+    constexpr std::size_t kShown = 20;
+    std::string out = "presets in " + src + ": ";
+    for (std::size_t i = 0; i < presets.size() && i < kShown; ++i) {
+        const auto& p = *presets[i];
+        const bool opacity = p.contains("Points") && p["Points"].is_array() && !p["Points"].empty();
+        out += (i ? ", " : "") + describe_name(p) + (opacity ? " (opacity)" : " (colour only)");
+    }
+    if (presets.size() > kShown) out += " and " + std::to_string(presets.size() - kShown) + " more";
+    return out;
+}
+
+// The first preset unless `name` is given; then the one of that "Name",
+// else the only one of that name ignoring case.
+const nlohmann::json* choose_preset(const std::vector<const nlohmann::json*>& presets,
+                                    const std::optional<std::string>& name, const std::string& src) {
+    if (!name) return presets.front();
+    std::vector<const nlohmann::json*> folded;
+    for (const auto* p : presets) {
+        const std::string n = preset_name(*p);
+        if (n == *name) return p;
+        if (lower(n) == lower(*name)) folded.push_back(p);
+    }
+    if (folded.size() == 1) return folded.front();
+    if (folded.size() > 1)
+        throw Error(ErrorCode::Argument, src + ": " + std::to_string(folded.size()) + " presets are named \"" + *name +
+                                             "\" ignoring case; give the exact name; " + preset_list(presets, src));
+    throw Error(ErrorCode::Argument, src + ": no preset named \"" + *name + "\"; " + preset_list(presets, src));
+}
+
+bool points_in_unit_range(const TransferFunction& tf) {
+    auto in01 = [](double x) { return x >= 0 && x <= 1; };
+    for (const auto& p : tf.opacity_points())
+        if (!in01(p.x)) return false;
+    for (const auto& c : tf.color_points())
+        if (!in01(c.x)) return false;
+    return true;
+}
+
 }  // namespace
 
 TransferFunction TransferFunction::parse_paraview(std::string_view text, const std::optional<std::string>& name,
@@ -189,23 +247,16 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
         throw Error(ErrorCode::Format, src + ": expected an array of ParaView presets");
     }
     if (presets.empty()) throw Error(ErrorCode::Format, src + ": no presets in the file");
-    const nlohmann::json* chosen = nullptr;
-    for (const auto* p : presets) {
+    for (const auto* p : presets)
         if (!p->is_object()) throw Error(ErrorCode::Format, src + ": a preset is not a JSON object");
-        if (!name) {
-            chosen = p;
-            break;
-        }
-        if (p->contains("Name") && (*p)["Name"].is_string() && (*p)["Name"].get<std::string>() == *name) {
-            chosen = p;
-            break;
-        }
-    }
-    if (!chosen) throw Error(ErrorCode::Format, src + ": no preset named \"" + *name + "\"");
-    const auto& preset = *chosen;
-
+    const nlohmann::json& preset = *choose_preset(presets, name, src);
+    if (!preset.contains("Points"))
+        throw Error(ErrorCode::Format, src + ": preset " + describe_name(preset) + " has no opacity \"Points\"; " +
+                                           preset_list(presets, src));
     auto pts = number_array(preset, "Points", 4, src);
-    if (pts.empty()) throw Error(ErrorCode::Format, src + ": preset has no opacity \"Points\"");
+    if (pts.empty())
+        throw Error(ErrorCode::Format, src + ": preset " + describe_name(preset) + " has no opacity \"Points\"; " +
+                                           preset_list(presets, src));
     std::vector<OpacityPoint> opacity;
     for (std::size_t i = 0; i < pts.size(); i += 4) {
         double mid = pts[i + 2], sharp = pts[i + 3];
@@ -220,6 +271,7 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
 
     TransferFunction tf = from_points(std::move(opacity), std::move(colors));
     if (preset.contains("Name") && preset["Name"].is_string()) tf.name_ = preset["Name"].get<std::string>();
+    tf.maps_to_data_ = points_in_unit_range(tf);  // a ParaView-style normalised preset (TfRange::Kind::Auto)
     return tf;
 }
 
@@ -238,6 +290,139 @@ TransferFunction TransferFunction::load_paraview(const std::filesystem::path& pa
     TransferFunction tf = parse_paraview(text, name, path.string());
     if (tf.name_.empty()) tf.name_ = path.filename().string();
     return tf;
+}
+
+}  // namespace kdskip
+
+// ---------------------------------------------------------------- ranges
+
+namespace kdskip {
+
+namespace {
+
+std::string number_string(double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+}
+
+// x from [from_lo, from_hi] onto [lo, hi] as ParaView's
+// vtkSMTransferFunctionProxy::RescaleTransferFunction maps it (an empty old
+// range counts as width 1).
+template <class Point>
+std::vector<Point> rescale_points(std::vector<Point> points, double lo, double hi) {
+    if (points.empty()) return points;
+    if (points.size() == 1) {
+        Point second = points.front();
+        points.front().x = lo;
+        second.x = hi;
+        points.push_back(second);
+        return points;
+    }
+    const double from_lo = points.front().x, from_hi = points.back().x;  // sorted by from_points
+    const double from_width = from_hi > from_lo ? from_hi - from_lo : 1.0;
+    const double scale = (hi - lo) / from_width;
+    for (auto& p : points) p.x = p.x == from_hi ? hi : lo + (p.x - from_lo) * scale;  // ends exact
+    return points;
+}
+
+}  // namespace
+
+TfRange TfRange::parse(std::string_view text, std::string_view option) {
+    const std::string opt(option);
+    if (text == "auto") return {};
+    if (text == "data") return {Kind::Data};
+    if (text == "preset") return {Kind::Preset};
+    const auto colon = text.find(':');
+    auto number = [&](std::string_view part) -> std::optional<double> {
+        const std::string s(part);
+        if (s.empty()) return std::nullopt;
+        std::size_t used = 0;
+        try {
+            const double v = std::stod(s, &used);
+            if (used != s.size() || !std::isfinite(v)) return std::nullopt;
+            return v;
+        } catch (const std::exception&) {
+            return std::nullopt;
+        }
+    };
+    const auto lo = colon == std::string_view::npos ? std::nullopt : number(text.substr(0, colon));
+    const auto hi = colon == std::string_view::npos ? std::nullopt : number(text.substr(colon + 1));
+    if (!lo || !hi)
+        throw Error(opt + ": expected data, preset, auto or LO:HI (numbers), got \"" + std::string(text) + "\"");
+    if (!(*lo < *hi)) throw Error(opt + ": LO must be less than HI in \"" + std::string(text) + "\"");
+    return {Kind::Explicit, *lo, *hi};
+}
+
+std::string TfRange::str() const {
+    switch (kind) {
+        case Kind::Auto: return "auto";
+        case Kind::Data: return "data";
+        case Kind::Preset: return "preset";
+        case Kind::Explicit: break;
+    }
+    return number_string(lo) + ":" + number_string(hi);
+}
+
+TransferFunction TransferFunction::rescaled(double lo, double hi) const {
+    if (!(lo < hi) || !std::isfinite(lo) || !std::isfinite(hi))
+        throw Error("transfer function range: need finite LO < HI, got " + number_string(lo) + ":" + number_string(hi));
+    if (range_) throw Error("transfer function range: an alpha range has no control points to rescale");
+    TransferFunction tf = from_points(rescale_points(opacity_, lo, hi), rescale_points(colors_, lo, hi));
+    tf.name_ = name_;
+    return tf;
+}
+
+TransferFunction TransferFunction::mapped(const TfRange& range,
+                                          const std::optional<std::array<double, 2>>& values) const {
+    using Kind = TfRange::Kind;
+    if (range_ && (range.kind == Kind::Data || range.kind == Kind::Explicit))
+        throw Error("transfer function range \"" + range.str() + "\" is for presets: an alpha range has no control points to move");
+    auto to_values = [&] {
+        // A constant volume: ParaView's empty-range tweak, one unit wide.
+        const double lo = (*values)[0], hi = (*values)[1] > lo ? (*values)[1] : lo + 1;
+        return rescaled(lo, hi);
+    };
+    switch (range.kind) {
+        case Kind::Auto:
+            if (maps_to_data_ && values) return to_values();
+            return *this;
+        case Kind::Data:
+            if (values) return to_values();
+            {
+                TransferFunction pending = *this;  // rescaled once the values are known
+                pending.maps_to_data_ = true;
+                return pending;
+            }
+        case Kind::Preset: {
+            TransferFunction kept = *this;
+            kept.maps_to_data_ = false;
+            return kept;
+        }
+        case Kind::Explicit: break;
+    }
+    return rescaled(range.lo, range.hi);
+}
+
+std::string TransferFunction::visibility_warning(const std::array<double, 2>& values) const {
+    const double lo = values[0], hi = values[1];
+    const std::string span = number_string(lo) + ".." + number_string(hi);
+    const std::string who = name_.empty() ? std::string("the transfer function") : "transfer function \"" + name_ + "\"";
+    if (!visible_in(lo, hi)) {
+        if (visible_.empty()) return who + " makes nothing visible: its opacity is 0 everywhere";
+        const double vlo = visible_.front().lo, vhi = visible_.back().hi;
+        return who + " makes nothing visible: its visible values " + number_string(vlo) + ".." + number_string(vhi) +
+               " lie outside the volume's values " + span + " (see --tf-range)";
+    }
+    // Everything: one interval of the visible set covers [lo, hi].
+    for (const Interval& i : visible_) {
+        const bool from = i.lo < lo || (i.lo == lo && i.lo_closed);
+        const bool to = i.hi > hi || (i.hi == hi && i.hi_closed);
+        if (from && to)
+            return who + " makes every voxel visible (its opacity is positive on all of the volume's values " + span +
+                   "): there is no empty space to skip";
+    }
+    return {};
 }
 
 }  // namespace kdskip

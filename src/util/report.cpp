@@ -148,21 +148,24 @@ std::array<double, 2> parse_alpha_range(const std::string& text, const std::stri
     return {lo, hi};
 }
 
-Dims parse_dims(const std::string& text) {
+Dims parse_dims(const std::string& text, const std::string& option) {
+    // One separator throughout: commas, or x as in raw file names.
+    const char sep = text.find(',') != std::string::npos ? ',' : 'x';
     Dims d{};
     std::size_t start = 0;
     for (int a = 0; a < 3; ++a) {
-        std::size_t comma = text.find(',', start);
-        if ((a < 2) != (comma != std::string::npos)) throw Error("--dims: expected X,Y,Z, got \"" + text + "\"");
-        std::string part = text.substr(start, a < 2 ? comma - start : std::string::npos);
+        std::size_t end = text.find(sep, start);
+        if ((a < 2) != (end != std::string::npos))
+            throw Error(option + ": expected X,Y,Z or XxYxZ (e.g. 256,256,128), got \"" + text + "\"");
+        std::string part = text.substr(start, a < 2 ? end - start : std::string::npos);
         std::int64_t v = 0;
         auto [ptr, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
         if (part.empty() || ec != std::errc() || ptr != part.data() + part.size())
-            throw Error("--dims: \"" + part + "\" is not an integer");
+            throw Error(option + ": \"" + part + "\" in \"" + text + "\" is not a whole number");
         d[a] = v;
-        start = comma + 1;
+        start = end + 1;
     }
-    check_dims(d, "--dims");
+    check_dims(d, option);
     return d;
 }
 

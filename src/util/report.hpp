@@ -130,8 +130,8 @@ PhaseTimes median_times(const std::vector<PhaseTimes>& runs);
 
 // "LO:HI" -> {lo, hi}; throws kdskip::Error with a clear message.
 std::array<double, 2> parse_alpha_range(const std::string& text, const std::string& option = "--alpha-range");
-// "X,Y,Z" -> dims; throws kdskip::Error.
-Dims parse_dims(const std::string& text);
+// "X,Y,Z" or "XxYxZ" -> dims; throws kdskip::Error naming `option`.
+Dims parse_dims(const std::string& text, const std::string& option = "--dims");
 
 // Share of the grid's cells outside every leaf, in [0, 1].
 double empty_space_removed(const Tree& tree);

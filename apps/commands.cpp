@@ -93,7 +93,7 @@ TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, co
     if (!values)
         warn("every voxel is NaN: nothing is visible");
     else if (const std::string w = placed.visibility_warning(*values); !w.empty())
-        warn(w);
+        warn(w + (placed.opacity_points().empty() ? "" : "; --tf-range says where a preset's points lie"));
     return placed;
 }
 

@@ -29,15 +29,17 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 // CLI11 answers an unknown first word with "A subcommand is required";
 // this names the word and the closest command instead.
 void check_command(const CLI::App& app, int argc, char** argv) {
-    if (argc < 2 || argv[1][0] == '-') return;
-    const std::string word = argv[1];
+    if (argc >= 2 && argv[1][0] == '-') return;
     std::vector<std::string> names;
     for (const CLI::App* sub : app.get_subcommands({})) names.push_back(sub->get_name());
+    std::string all;
+    for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
+    if (argc < 2) throw kdskip::Error("a command is required: " + all + " (kdskip --help describes them)");
+    const std::string word = argv[1];
     if (std::find(names.begin(), names.end(), word) != names.end()) return;
-    std::string best, all;
+    std::string best;
     std::size_t best_distance = std::string::npos;
     for (const auto& n : names) {
-        all += (all.empty() ? "" : ", ") + n;
         const std::size_t d = edit_distance(word, n);
         if (d < best_distance) best_distance = d, best = n;
     }

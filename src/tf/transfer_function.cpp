@@ -412,7 +412,7 @@ std::string TransferFunction::visibility_warning(const std::array<double, 2>& va
         if (visible_.empty()) return who + " makes nothing visible: its opacity is 0 everywhere";
         const double vlo = visible_.front().lo, vhi = visible_.back().hi;
         return who + " makes nothing visible: its visible values " + number_string(vlo) + ".." + number_string(vhi) +
-               " lie outside the volume's values " + span + " (see --tf-range)";
+               " lie outside the volume's values " + span;
     }
     // Everything: one interval of the visible set covers [lo, hi].
     for (const Interval& i : visible_) {

@@ -45,14 +45,15 @@ test-baseline: build
 	@cmake/missing_data.sh $(BUILD)
 
 # The Python package: `pip install .` into a virtual environment (made if
-# missing), then pytest, comparing with the release CLI. The CMake build dir
-# persists, so only changed files are rebuilt.
+# missing, with the build requirements, so the install needs no network:
+# --no-build-isolation), then pytest, comparing with the release CLI. The
+# CMake build dir persists, so only changed files are rebuilt.
 PYTHON   ?= python3
 PY_VENV  ?= .venv-py
 PY_BUILD ?= build-python
 test-python: build
 	@python/setup-venv.sh $(PYTHON) $(PY_VENV)
-	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check . \
+	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation . \
 		-C build-dir=$(abspath $(PY_BUILD))
 	KDSKIP_CLI=$(abspath $(BUILD))/kdskip $(PY_VENV)/bin/python -m pytest -q python/tests
 

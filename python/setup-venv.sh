@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
 # Creates the virtual environment the Python tests run in (`make test-python`)
-# if it is missing, as on a fresh CI machine, with numpy and pytest in it.
+# if it is missing, as on a fresh CI machine, with numpy and pytest in it and
+# pyproject.toml's build requirements (scikit-build-core, nanobind), so that
+# `pip install --no-build-isolation .` builds without downloading them again.
 # Usage: python/setup-venv.sh PYTHON VENV
 set -euo pipefail
 python=${1:-python3}
@@ -29,4 +31,14 @@ if ! "$venv/bin/python" -c 'import os, sys, sysconfig
 sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
   apt_install python3-dev
 fi
-"$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest
+# The build requirements as pyproject.toml's [build-system] lists them (one list).
+build_requires=$("$venv/bin/python" -c '
+import re, sys
+section = open(sys.argv[1]).read().split("[build-system]", 1)[1]
+print(" ".join(re.findall("\"([^\"]+)\"", re.search(r"requires\s*=\s*\[([^\]]*)\]", section).group(1))))
+' "$(dirname "$0")/../pyproject.toml")
+# Only when something is missing: a complete environment works offline.
+if ! "$venv/bin/python" -c 'import numpy, pytest, scikit_build_core, nanobind' 2>/dev/null; then
+  # shellcheck disable=SC2086  # one word per requirement
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest $build_requires
+fi

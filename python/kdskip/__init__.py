@@ -25,6 +25,19 @@ Transfer functions (``tf=``), all turned into a :class:`TransferFunction`:
 
 or instead ``alpha_range=(lo, hi)``: opacity 1 on [lo, hi], else 0.
 
+``tf_range=`` places a preset's points on the volume's values, as
+``kdskip --tf-range`` does: ``"data"`` spreads the opacity and the colour
+points, each from its own first..last position, over the volume's min..max
+(what ParaView's "Apply preset" does), ``"preset"`` keeps the file's values,
+``(lo, hi)`` or ``"LO:HI"`` spreads them over [lo, hi], and the default
+``"auto"`` (``DEFAULTS["tf_range"]``) is ``"data"`` for presets whose points
+all lie in [0, 1] (ParaView's colour maps) and ``"preset"`` otherwise. A TF
+that makes nothing or every voxel visible gives a
+:class:`TransferFunctionWarning`.
+
+Rendered images are :class:`Image` arrays (numpy ``(H, W, 4)`` uint8 that
+show themselves in Jupyter); trees show a summary table there.
+
 Builds release the GIL. Bad input raises an exception carrying the library's
 message, its type chosen by the library's error code (also in the exception's
 ``code`` attribute): ValueError for a bad argument ("argument") or a
@@ -39,6 +52,10 @@ from __future__ import annotations
 import json
 import operator
 import os
+import struct
+import sys
+import warnings
+import zlib
 from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
@@ -53,12 +70,14 @@ __all__ = [
     "DEFAULT_SKIP",
     "DTYPES",
     "HAVE_RENDER",
+    "Image",
     "NODE_DTYPE",
     "NODE_RECORD_DTYPE",
     "RENDER_TREE_PARAMS",
     "Builder",
     "Renderer",
     "TransferFunction",
+    "TransferFunctionWarning",
     "Tree",
     "UnsupportedError",
     "build",
@@ -74,7 +93,7 @@ __version__: str = _kdskip.__version__
 BUILDERS: Tuple[str, ...] = tuple(_kdskip.builder_names())
 DEFAULT_BUILDER: str = _kdskip.default_builder
 #: The library's defaults, which the signatures below take (the CLI's too):
-#: ``{"builder": ..., "build": {"mode", "dl", "leaf_div", "gain_div"},
+#: ``{"builder": ..., "tf_range": ..., "build": {"mode", "dl", "leaf_div", "gain_div"},
 #: "render": {"skip", "mode", "dl", "leaf_div", "gain_div", "size", "camera",
 #: "fov", "ortho", "step", "shading", "transparent"}}``.
 DEFAULTS: Dict[str, Any] = _kdskip.defaults
@@ -159,14 +178,65 @@ def _table_tf(table: Any, value_range: Any) -> TransferFunction:
     return TransferFunction.from_points(opacity, colors)
 
 
+class TransferFunctionWarning(UserWarning):
+    """The transfer function makes nothing or every voxel of the volume
+    visible (the CLI's ``kdskip: warning:`` line): e.g. an alpha range above
+    the volume's values, or a preset in the wrong value range (see
+    ``tf_range``)."""
+
+
+def _tf_range_arg(tf_range: Any) -> str:
+    """``tf_range`` as the library parses it: "auto", "data", "preset" or "LO:HI"."""
+    if isinstance(tf_range, str):
+        return tf_range
+    try:
+        lo, hi = (float(v) for v in tf_range)
+    except (TypeError, ValueError):
+        raise ValueError(f'tf_range must be "auto", "data", "preset" or (lo, hi), got {tf_range!r}') from None
+    return f"{lo!r}:{hi!r}"
+
+
+def _placed(t: TransferFunction, values: Optional[Tuple[float, float]]) -> TransferFunction:
+    """`t` on a volume's values (what tf_range asked for), warning when it
+    makes nothing or everything visible."""
+    placed = t.mapped("auto", values)
+    message = "every voxel is NaN: nothing is visible" if values is None else placed.visibility_warning(values)
+    if message and placed.opacity_points:
+        message += "; tf_range= says where a preset's points lie"
+    if message:
+        warnings.warn(message, TransferFunctionWarning, stacklevel=_caller_level())
+    return placed
+
+
+def _caller_level() -> int:
+    """The stacklevel of the first frame outside this package, for warnings
+    that point at the user's line (build, Builder.build, render, ...)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(2), 2  # 1: the function that warns
+    while frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == here:
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def transfer_function(tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
-                      *, name: Optional[str] = None) -> TransferFunction:
+                      *, name: Optional[str] = None, tf_range: Any = None) -> TransferFunction:
     """A :class:`TransferFunction` from exactly one of `tf` (a preset path, a
     preset dict or list of presets, ``(table, (lo, hi))``, or a
     TransferFunction) and `alpha_range` ``(lo, hi)``. `name` picks a preset by
-    name from a file or list of presets."""
+    its "Name" (exact, else ignoring case) from a file or list of presets.
+
+    `tf_range` (see the module's help): ``"preset"`` or ``(lo, hi)`` place
+    the points now; ``"data"`` (and ``"auto"`` for presets with points in
+    [0, 1]) place them on the volume's values when the TF is used by
+    :func:`build`, :func:`render`, :class:`Builder` or :class:`Renderer`.
+    None keeps `tf` as it is (a preset: ``"auto"``)."""
     if (tf is None) == (alpha_range is None):
         raise ValueError("give exactly one of tf and alpha_range")
+    t = _transfer_function(tf, alpha_range, name)
+    return t if tf_range is None else t.mapped(_tf_range_arg(tf_range), None)
+
+
+def _transfer_function(tf: Any, alpha_range: Optional[Sequence[float]], name: Optional[str]) -> TransferFunction:
     if alpha_range is not None:
         try:
             lo, hi = (float(v) for v in alpha_range)
@@ -325,7 +395,7 @@ class Tree:
 
     def rebuild(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
                 dl: Optional[int] = None, leaf_div: Optional[int] = None,
-                gain_div: Optional[int] = None) -> "Tree":
+                gain_div: Optional[int] = None, tf_range: Any = None) -> "Tree":
         """The tree for a new transfer function over the same volume, without
         preparing the volume again (the interactive use: one call per TF edit).
         Parameters not given keep this tree's values."""
@@ -334,7 +404,7 @@ class Tree:
                              "(use kdskip.Builder(volume).build(...))")
         p = {k: (v if v is not None else self.params[k])
              for k, v in (("dl", dl), ("leaf_div", leaf_div), ("gain_div", gain_div))}
-        return self.builder.build(tf, alpha_range, **p)
+        return self.builder.build(tf, alpha_range, tf_range=tf_range, **p)
 
     def as_dict(self) -> Dict[str, Any]:
         """The tree as the CLI's ``--json`` prints it (the same field names):
@@ -369,6 +439,25 @@ class Tree:
                 and np.array_equal(self.nodes, other.nodes) and np.array_equal(self.leaves, other.leaves))
 
     __hash__ = None  # mutable arrays inside
+
+    def _repr_html_(self) -> str:
+        """A summary table for Jupyter."""
+        rows = [
+            ("grid", " x ".join(str(v) for v in self.grid_dims) + f" cells ({self.mode} mode)"),
+            ("nodes / leaves / depth", f"{len(self.nodes)} / {len(self.leaves)} / {self.depth}"),
+            ("occupied cells", f"{self.occupied}"),
+            ("empty space removed", f"{100 * self.empty_space_removed:.2f} %"),
+            ("parameters", ", ".join(f"{k} {v}" for k, v in self.params.items())),
+        ]
+        if self.tf is not None:
+            rows.append(("transfer function", self.tf.name or "unnamed"))
+        if self.timings_ms:
+            rows.append(("build", ", ".join(f"{k} {v:.3f} ms" for k, v in self.timings_ms.items())))
+        if self.builder is not None:
+            rows.append(("builder", f"{self.builder.name}, {self.builder.threads} threads"))
+        cells = "".join(f"<tr><th style='text-align:left'>{_html(k)}</th><td style='text-align:left'>{_html(v)}</td></tr>"
+                        for k, v in rows)
+        return f"<table><caption>kdskip.Tree</caption>{cells}</table>"
 
     def __repr__(self) -> str:
         how = f"total={self.timings_ms['total']:.3f} ms" if self.timings_ms else "loaded"
@@ -409,10 +498,11 @@ class Builder:
 
     def build(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
               dl: int = _BUILD["dl"], leaf_div: int = _BUILD["leaf_div"],
-              gain_div: int = _BUILD["gain_div"]) -> Tree:
+              gain_div: int = _BUILD["gain_div"], tf_range: Any = None) -> Tree:
         """The tree for a transfer function (exactly one of `tf` and
-        `alpha_range`, as in :func:`build`) with the spec's parameters."""
-        t = transfer_function(tf, alpha_range)
+        `alpha_range`, placed by `tf_range`, as in :func:`build`) with the
+        spec's parameters."""
+        t = _placed(transfer_function(tf, alpha_range, tf_range=tf_range), self.value_range)
         params = {"dl": _int_arg("dl", dl), "leaf_div": _int_arg("leaf_div", leaf_div),
                   "gain_div": _int_arg("gain_div", gain_div)}
         raw = self._native.build(t, params["dl"], params["leaf_div"], params["gain_div"])
@@ -422,6 +512,13 @@ class Builder:
     def array(self) -> np.ndarray:
         """The array the builder reads: the caller's, or the copy made of it."""
         return self._native.array
+
+    @property
+    def value_range(self) -> Optional[Tuple[float, float]]:
+        """The volume's ``(min, max)``, NaN ignored (None if all NaN): what
+        ``tf_range="data"`` spreads a preset over."""
+        r = self._native.value_range
+        return None if r is None else (r[0], r[1])
 
     @property
     def name(self) -> str:
@@ -463,7 +560,8 @@ class Builder:
 
 def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
           mode: str = _BUILD["mode"], builder: Optional[str] = None, threads: Optional[int] = None,
-          dl: int = _BUILD["dl"], leaf_div: int = _BUILD["leaf_div"], gain_div: int = _BUILD["gain_div"]) -> Tree:
+          dl: int = _BUILD["dl"], leaf_div: int = _BUILD["leaf_div"], gain_div: int = _BUILD["gain_div"],
+          tf_range: Any = None) -> Tree:
     """Build the k-d tree of `volume` under a transfer function.
 
     Args:
@@ -472,11 +570,14 @@ def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = 
         tf: a ParaView preset path, a preset dict, ``(table, (lo, hi))`` for an
             ``(N, 4)`` RGBA table over [lo, hi], or a TransferFunction.
         alpha_range: ``(lo, hi)``: opacity 1 on [lo, hi] (instead of `tf`).
-        mode: ``"voxel"`` or ``"cell"``.
+        mode: ``"voxel"`` (the default, ``DEFAULTS["build"]["mode"]``, as
+            ``kdskip build``'s) or ``"cell"``.
         builder: one of :data:`BUILDERS` (default :data:`DEFAULT_BUILDER`).
         threads: OpenMP threads (default: all processors).
         dl, leaf_div, gain_div: plane spacing, leaf and gain divisors (>= 1;
             defaults: ``DEFAULTS["build"]``).
+        tf_range: where a preset's points lie: ``"auto"`` (default),
+            ``"data"``, ``"preset"`` or ``(lo, hi)`` (see the module's help).
 
     Returns:
         The :class:`Tree`; ``tree.rebuild(tf=...)`` rebuilds it for a new TF
@@ -488,7 +589,7 @@ def build(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] = 
         OSError: a preset file that cannot be read (FileNotFoundError if missing).
         UnsupportedError: a file kdskip cannot read (a ValueError).
     """
-    t = transfer_function(tf, alpha_range)  # cheap checks before preparing
+    t = transfer_function(tf, alpha_range, tf_range=tf_range)  # cheap checks before preparing
     return Builder(volume, mode, builder, threads).build(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
 
 
@@ -524,6 +625,52 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
         if len(dims) != 3:
             raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")
     return _kdskip.load(os.fspath(path), dims, type_name)
+
+
+# --- images ------------------------------------------------------------------
+
+def _html(value: Any) -> str:
+    return str(value).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def _png_bytes(pixels: np.ndarray) -> bytes:
+    """An ``(H, W, 4)`` RGBA or ``(H, W, 3)`` RGB uint8 array as PNG bytes
+    (8 bits per channel, no filter: zlib does the work)."""
+    a = np.ascontiguousarray(pixels, dtype=np.uint8)
+    h, w, channels = a.shape
+    rows = np.concatenate([np.zeros((h, 1), np.uint8), a.reshape(h, w * channels)], axis=1)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    colour_type = 6 if channels == 4 else 2
+    header = struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
+            + chunk(b"IEND", b""))
+
+
+class Image(np.ndarray):
+    """A rendered frame: an ``(H, W, 4)`` uint8 RGBA numpy array (rows top to
+    bottom) that Jupyter shows as a picture (``_repr_png_``). Everything numpy
+    does with arrays works on it; ``np.asarray(image)`` is the plain array."""
+
+    def _repr_png_(self) -> Optional[bytes]:
+        if self.ndim != 3 or self.shape[2] not in (3, 4) or self.dtype != np.uint8 or 0 in self.shape:
+            return None  # a slice that is no longer a picture: shown as an array
+        return _png_bytes(np.asarray(self))
+
+    def to_png(self) -> bytes:
+        """The image as PNG bytes (RGBA, as ``kdskip render`` writes it)."""
+        data = self._repr_png_()
+        if data is None:
+            raise ValueError(f"not an (H, W, 3|4) uint8 image: shape {self.shape}, dtype {self.dtype}")
+        return data
+
+    def save(self, path: "str | os.PathLike[str]", overwrite: bool = False) -> None:
+        """Write the PNG; an existing file is replaced only if `overwrite`."""
+        data = self.to_png()
+        with open(os.fspath(path), "wb" if overwrite else "xb") as f:
+            f.write(data)
 
 
 # --- rendering (when the library has the renderer) --------------------------
@@ -573,12 +720,14 @@ class Renderer:
 
     def set_transfer_function(self, tf: Any = None, alpha_range: Optional[Sequence[float]] = None,
                               dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
-                              gain_div: int = _RENDER.get("gain_div")) -> None:
+                              gain_div: int = _RENDER.get("gain_div"), tf_range: Any = None) -> None:
         """Set the TF (exactly one of `tf` and `alpha_range`, as in
         :func:`build`): rebuilds the k-d tree (cell mode; its parameters
         default to ``DEFAULTS["render"]``, as ``kdskip render``'s), the
-        hybrid mode's block distances, or the macrocells' visibility."""
-        t = transfer_function(tf, alpha_range)
+        hybrid mode's block distances, or the macrocells' visibility.
+        `tf_range` places a preset's points (opacity and colour) on the
+        volume's values as in :func:`build`."""
+        t = _placed(transfer_function(tf, alpha_range, tf_range=tf_range), self.value_range)
         p = {k: RENDER_TREE_PARAMS[k] if v is None else _int_arg(k, v)
              for k, v in (("dl", dl), ("leaf_div", leaf_div), ("gain_div", gain_div))}
         self._native.set_transfer_function(t, p["dl"], p["leaf_div"], p["gain_div"])
@@ -587,8 +736,9 @@ class Renderer:
     def render(self, size: Sequence[int] = _RENDER.get("size"), camera: Sequence[float] = _RENDER.get("camera"),
                fov: float = _RENDER.get("fov"), ortho: bool = _RENDER.get("ortho"), step: float = _RENDER.get("step"),
                shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
-               draw_boxes: bool = False, count_occupied: bool = False) -> np.ndarray:
-        """One frame as an ``(H, W, 4)`` uint8 RGBA array (rows top to bottom).
+               draw_boxes: bool = False, count_occupied: bool = False) -> "Image":
+        """One frame as an :class:`Image`: an ``(H, W, 4)`` uint8 RGBA numpy
+        array (rows top to bottom) that shows itself in Jupyter.
 
         `size` is ``(width, height)``; `camera` ``(azimuth, elevation[,
         distance])`` in degrees and bounding-sphere radii (up is +z). The
@@ -601,7 +751,13 @@ class Renderer:
         image, self.stats = self._native.render(w, h, az, el, dist, float(fov), bool(ortho), float(step),
                                                 bool(shading), bool(transparent), bool(draw_boxes),
                                                 bool(count_occupied))
-        return image
+        return image.view(Image)
+
+    @property
+    def value_range(self) -> Optional[Tuple[float, float]]:
+        """The volume's ``(min, max)``, NaN ignored (None if all NaN)."""
+        r = self._native.value_range
+        return None if r is None else (r[0], r[1])
 
     @property
     def skip(self) -> str:
@@ -637,16 +793,17 @@ def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] =
            shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
            draw_boxes: bool = False, builder: Optional[str] = None, threads: Optional[int] = None,
            dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
-           gain_div: int = _RENDER.get("gain_div")) -> np.ndarray:
-    """Ray-cast `volume` under a TF: an ``(H, W, 4)`` uint8 RGBA image, as
-    ``kdskip render`` writes it for the same arguments (same defaults:
-    ``DEFAULTS["render"]``).
+           gain_div: int = _RENDER.get("gain_div"), tf_range: Any = None) -> "Image":
+    """Ray-cast `volume` under a TF: an :class:`Image` (an ``(H, W, 4)``
+    uint8 RGBA numpy array), as ``kdskip render`` writes it for the same
+    arguments (same defaults: ``DEFAULTS["render"]``; `tf_range` as in
+    :func:`build`).
 
     For several frames or TFs, use a :class:`Renderer` (prepared once).
     Arguments as in :class:`Renderer`, :meth:`Renderer.set_transfer_function`
     and :meth:`Renderer.render`.
     """
-    t = transfer_function(tf, alpha_range)
+    t = transfer_function(tf, alpha_range, tf_range=tf_range)
     r = Renderer(volume, spacing=spacing, skip=skip, builder=builder, threads=threads)
     r.set_transfer_function(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
     return r.render(size=size, camera=camera, fov=fov, ortho=ortho, step=step, shading=shading,

@@ -168,6 +168,24 @@ nb::dict tree_dict(kdskip::Tree&& tree, const kdskip::PhaseTimes& t, std::size_t
     return d;
 }
 
+// A volume's min and max (NaN ignored; None if all NaN), computed once, on
+// first use: what tf_range "data" spreads a preset over.
+class ValueRange {
+public:
+    std::optional<std::array<double, 2>> of(const kdskip::Volume& volume) {
+        if (!known_) {
+            nb::gil_scoped_release release;
+            range_ = kdskip::value_range(volume);
+            known_ = true;
+        }
+        return range_;
+    }
+
+private:
+    std::optional<std::array<double, 2>> range_;
+    bool known_ = false;
+};
+
 // A prepared builder over a volume that views a numpy array.
 class PyBuilder {
 public:
@@ -206,6 +224,8 @@ public:
         return tree_dict(std::move(tree), times, aux);
     }
 
+    std::optional<std::array<double, 2>> value_range() { return value_range_.of(volume_); }
+
     std::string name() const { return std::string(builder_->name()); }
     std::string mode() const { return std::string(kdskip::mode_name(builder_->mode())); }
     int threads() const { return builder_->threads(); }
@@ -221,6 +241,7 @@ private:
     std::unique_ptr<kdskip::Builder> builder_;
     std::mutex mutex_;
     double prepare_ms_ = 0;
+    ValueRange value_range_;
 };
 
 #ifdef KDSKIP_HAVE_RENDER
@@ -286,6 +307,8 @@ public:
         return nb::make_tuple(nb::cast(a), to_python(kdskip::report::render_stats_json(stats)));
     }
 
+    std::optional<std::array<double, 2>> value_range() { return value_range_.of(volume_); }
+
     std::string skip() const { return std::string(kdskip::skip_name(renderer_->skip())); }
     int threads() const { return renderer_->threads(); }
     double prepare_ms() const { return renderer_->prepare_ms(); }
@@ -299,6 +322,7 @@ private:
     std::unique_ptr<kdskip::Renderer> renderer_;
     std::mutex mutex_;
     bool has_tf_ = false;
+    ValueRange value_range_;
 };
 #endif
 
@@ -343,6 +367,7 @@ nb::dict defaults() {
     tree(build, kdskip::TreeParams{});
     nb::dict d;
     d["builder"] = std::string(kdskip::kDefaultBuilder);
+    d["tf_range"] = kdskip::TfRange{kdskip::kDefaultTfRange}.str();
     d["build"] = build;
 #ifdef KDSKIP_HAVE_RENDER
     const kdskip::Camera camera;
@@ -410,6 +435,22 @@ NB_MODULE(_kdskip, m) {
                 return kdskip::TransferFunction::load_paraview(path, name);
             },
             "path"_a, "name"_a = nb::none(), "A ParaView JSON preset file.")
+        .def(
+            "mapped",
+            [](const kdskip::TransferFunction& tf, const std::string& range,
+               std::optional<std::array<double, 2>> values) {
+                return tf.mapped(kdskip::TfRange::parse(range, "tf_range"), values);
+            },
+            "range"_a, "values"_a = nb::none(),
+            "The TF placed on a volume's values (min, max) as tf_range asks: \"auto\", \"data\", \"preset\" or "
+            "\"LO:HI\" (TransferFunction::mapped).")
+        .def("rescaled", &kdskip::TransferFunction::rescaled, "lo"_a, "hi"_a,
+             "Opacity and colour points each spread from their own first..last position over [lo, hi] (ParaView's "
+             "RescaleTransferFunction).")
+        .def_prop_ro("maps_to_data", &kdskip::TransferFunction::maps_to_data,
+                     "Whether tf_range \"auto\" spreads it over a volume's values (a preset with points in [0, 1]).")
+        .def("visibility_warning", &kdskip::TransferFunction::visibility_warning, "values"_a,
+             "Why the TF makes nothing or everything visible over the values (min, max); empty if neither.")
         .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
         .def("color", &kdskip::TransferFunction::color, "value"_a, "RGB in [0, 1] at a value.")
         .def("visible_at", &kdskip::TransferFunction::visible_at, "value"_a, "Is alpha(value) > 0?")
@@ -516,6 +557,7 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("data_address", &PyBuilder::data_address, "Address of the voxels the C++ side reads.")
         .def_prop_ro("aux_bytes", &PyBuilder::aux_bytes)
         .def_prop_ro("prepare_ms", &PyBuilder::prepare_ms)
+        .def_prop_ro("value_range", &PyBuilder::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("array", &PyBuilder::array);
 
 #ifdef KDSKIP_HAVE_RENDER
@@ -531,6 +573,7 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("prepare_ms", &PyRenderer::prepare_ms)
         .def_prop_ro("build_ms", &PyRenderer::build_ms)
         .def_prop_ro("boxes", &PyRenderer::boxes)
+        .def_prop_ro("value_range", &PyRenderer::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("data_address", &PyRenderer::data_address);
 #endif
 

@@ -5,7 +5,7 @@
 // the same tree, node for node; they differ in how fast they get there and
 // what memory they hold.
 //
-//   auto builder = kdskip::make_builder("par", threads);
+//   auto builder = kdskip::make_builder(kdskip::kDefaultBuilder, threads);  // "fast"
 //   builder->prepare(volume, kdskip::Mode::Voxel);   // once per volume
 //   kdskip::Tree tree = builder->build(tf, params);  // after every TF edit
 //   builder->last_times();                           // phase times of that build

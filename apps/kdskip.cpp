@@ -107,6 +107,7 @@ int main(int argc, char** argv) {
     // Repeatable, and kept in command-line order across both options.
     bn->add_option_function<std::string>("--tf", [&](const std::string& v) { bench.tfs.push_back("file:" + v); },
                                          "ParaView transfer function preset (JSON); repeatable")
+        ->type_name("FILE")
         ->trigger_on_parse()
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
     bn->add_option_function<std::string>("--alpha-range", [&](const std::string& v) { bench.tfs.push_back("range:" + v); },
@@ -125,7 +126,8 @@ int main(int argc, char** argv) {
     bn->add_flag("--scaling", bench.scaling, "also run every builder on 1 thread");
     bn->add_option("--repeat", bench.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
     bn->add_flag("--json", bench.json, "print {\"machine\", \"results\"} as JSON");
-    bn->add_option("--out", bench.out, "also write table.md, results.csv, bench.json and PNG charts here");
+    bn->add_option("--out", bench.out, "also write table.md, results.csv, bench.json and PNG charts here")
+        ->type_name("DIR");
     bn->add_flag("--force", bench.force, "overwrite existing files in --out");
     bn->add_option("--merge", bench.merge, "report on earlier `bench --json` outputs instead of running");
 

@@ -40,13 +40,14 @@ std::string raw_name_for(const std::string& out, const Dims& dims, ScalarType ty
 
 int run_resample(const ResampleOptions& o) {
     const Dims dims = report::parse_dims(o.dims);
+    const LoadOptions in_options = o.source.options();
     const int threads = resolve_threads(o.threads);
     const bool nrrd = ends_with_nocase(o.out, ".nrrd");
     const auto named = nrrd ? std::nullopt : parse_raw_name(fs::path(o.out).filename().string());
     // A raw name that says other dims or type would be misread later.
     if (named && named->dims != dims) throw Error(o.out + ": the name says other dims than --dims " + o.dims);
     const Stopwatch clock;
-    const Volume in = load_volume(o.in);
+    const Volume in = load_volume(o.in, in_options);
     if (!nrrd && !named)
         throw Error(o.out + ": a raw output must say its dims and type in its name to be read back; did you mean " +
                     raw_name_for(o.out, dims, in.type()) + "? (or write a .nrrd file)");

@@ -121,6 +121,7 @@ int run_bench(const BenchOptions& o) {
     for (std::size_t vi = 0; vi < o.volumes.size(); ++vi) {
         InputOptions in;
         in.volume = o.volumes[vi];
+        in.max_memory = o.max_memory;
         const Volume volume = in.load();
         const auto& d = volume.dims();
         std::fprintf(stderr, "kdskip bench: loaded %s (%lldx%lldx%lld %s), %.1f s elapsed\n", names[vi].c_str(),

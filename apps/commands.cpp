@@ -16,6 +16,7 @@ namespace kdskip::cli {
 
 Volume InputOptions::load() const {
     LoadOptions opt;
+    opt.max_memory = resolve_max_memory(max_memory);
     if (dims.empty() != type.empty()) throw Error("--dims and --type go together: give both or neither");
     if (!dims.empty()) {
         opt.dims = report::parse_dims(dims);
@@ -33,6 +34,14 @@ TransferFunction InputOptions::transfer_function() const {
         return TransferFunction::alpha_range(r[0], r[1]);
     }
     throw Error("a transfer function is required: --tf FILE or --alpha-range LO:HI");
+}
+
+std::optional<std::uint64_t> resolve_max_memory(const std::string& text) {
+    if (text.empty()) return std::nullopt;
+    const auto bytes = parse_memory_size(text);
+    if (!bytes || *bytes == 0)
+        throw Error("--max-memory: \"" + text + "\" is not a size such as 4G, 512M or 100000 (bytes)");
+    return bytes;
 }
 
 int resolve_threads(std::optional<int> requested) {

@@ -28,6 +28,7 @@ struct InputOptions {
     std::string tf;         // --tf FILE (ParaView preset JSON)
     std::optional<std::string> tf_name;
     std::string alpha_range;  // --alpha-range LO:HI
+    std::string max_memory;   // --max-memory SIZE ("4G"); empty: the memory available
 
     Volume load() const;
     TransferFunction transfer_function() const;
@@ -70,6 +71,7 @@ struct BenchOptions {
     int repeat = 5;
     bool scaling = false, json = false, force = false;
     std::string out;
+    std::string max_memory;  // --max-memory SIZE, for every volume
 };
 int run_bench(const BenchOptions& options);
 
@@ -77,6 +79,7 @@ int run_bench(const BenchOptions& options);
 struct ResampleOptions {
     std::string in, out, dims;
     std::optional<int> threads;
+    std::string max_memory;  // --max-memory SIZE
 };
 int run_resample(const ResampleOptions& options);
 
@@ -108,6 +111,12 @@ struct RenderOptions {
 // Declares render's options (all but the input ones) on its subcommand.
 void add_render_options(CLI::App* cmd, RenderOptions& options);
 int run_render(const RenderOptions& options);
+
+// --max-memory: LoadOptions::max_memory (unset when `text` is empty).
+std::optional<std::uint64_t> resolve_max_memory(const std::string& text);
+// The help text of --max-memory, shared by every command that reads volumes.
+inline constexpr const char* kMaxMemoryHelp =
+    "largest volume to load, e.g. 4G, 512M (default: the memory available now)";
 
 // All cores unless the user asked for a number (which must be >= 1).
 int resolve_threads(std::optional<int> requested);

@@ -13,6 +13,7 @@ void add_input_options(CLI::App* cmd, kdskip::cli::InputOptions& in, bool with_t
     cmd->add_option("volume", in.volume, "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz)")->required();
     cmd->add_option("--dims", in.dims, "dims X,Y,Z of a raw file whose name does not give them");
     cmd->add_option("--type", in.type, "scalar type of such a raw file (uint8, int8, uint16, int16, int32, float32, float64)");
+    cmd->add_option("--max-memory", in.max_memory, kdskip::cli::kMaxMemoryHelp)->type_name("SIZE");
     if (!with_tf) return;
     auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset (JSON)");
     cmd->add_option("--tf-name", in.tf_name, "preset to use from the --tf file (default: the first)");
@@ -89,6 +90,7 @@ int main(int argc, char** argv) {
     bn->add_option("--out", bench.out, "also write table.md, results.csv, bench.json and PNG charts here");
     bn->add_flag("--force", bench.force, "overwrite existing files in --out");
     bn->add_option("--merge", bench.merge, "report on earlier `bench --json` outputs instead of running");
+    bn->add_option("--max-memory", bench.max_memory, kdskip::cli::kMaxMemoryHelp)->type_name("SIZE");
 
     kdskip::cli::ChartOptions chart;
     auto* ch = app.add_subcommand("chart", "draw a stacked-bar PNG from a JSON description (for report scripts)");
@@ -103,6 +105,7 @@ int main(int argc, char** argv) {
     rs->add_option("out", resample.out, "raw file to write (never overwritten)")->required();
     rs->add_option("--dims", resample.dims, "new dims X,Y,Z")->required();
     rs->add_option("--threads", resample.threads, "threads (default: all cores)");
+    rs->add_option("--max-memory", resample.max_memory, kdskip::cli::kMaxMemoryHelp)->type_name("SIZE");
 
     try {
         app.parse(argc, argv);
@@ -116,6 +119,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "kdskip: error: %s\n", e.what());
         return 2;
     }
+#ifdef KDSKIP_CLI_PARSE_ONLY  // fuzz/fuzz_cli.cpp: the arguments are parsed, nothing is run
+    return 0;
+#endif
     try {
         if (b->parsed()) return kdskip::cli::run_build(build);
         if (i->parsed()) return kdskip::cli::run_info(info);

@@ -20,7 +20,9 @@ int run_resample(const ResampleOptions& o) {
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->dims != dims)
         throw Error(o.out + ": the name says other dims than --dims " + o.dims);
     const Stopwatch clock;
-    const Volume in = load_volume(o.in);
+    LoadOptions load_options;
+    load_options.max_memory = resolve_max_memory(o.max_memory);
+    const Volume in = load_volume(o.in, load_options);
     if (auto named = parse_raw_name(fs::path(o.out).filename().string()); named && named->type != in.type())
         throw Error(o.out + ": the name says type " + std::string(scalar_name(named->type)) + ", the volume is " +
                     std::string(scalar_name(in.type())));

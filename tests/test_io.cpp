@@ -23,6 +23,7 @@
 #include "kdskip/io.hpp"
 #include "kdskip/volume.hpp"
 #include "real_data.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 using kdskip::Dims;
@@ -64,19 +65,7 @@ void write_file(const fs::path& path, const std::string& bytes) {
     ASSERT_TRUE(out.good()) << path;
 }
 
-std::string gzip(const std::string& in) {
-    z_stream zs{};
-    EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY), Z_OK);
-    std::string out(deflateBound(&zs, in.size()) + 64, '\0');
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
-    zs.avail_in = static_cast<uInt>(in.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = static_cast<uInt>(out.size());
-    EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
+using kdskip::testing::gzip;
 
 // A volume of the given type whose values cover the type's range, its
 // extremes included, so byte order and sign mistakes show.
@@ -194,6 +183,13 @@ struct NiftiCode {
 const NiftiCode kNiftiCodes[] = {{ScalarType::UInt8, 2},    {ScalarType::Int8, 256},     {ScalarType::Int16, 4},
                                  {ScalarType::UInt16, 512}, {ScalarType::Int32, 8},      {ScalarType::Float32, 16},
                                  {ScalarType::Float64, 64}};
+
+// What a header claiming 512 GiB over a tiny file is told: the memory check
+// refuses it where less is available (every machine we test on), else the
+// file's size does (`otherwise`).
+std::string claim_of_512_gib(const std::string& otherwise) {
+    return kdskip::available_memory() < (std::uint64_t{512} << 30) ? "needs 512.0 GiB, more than" : otherwise;
+}
 
 std::int16_t bitpix(ScalarType t) { return static_cast<std::int16_t>(8 * kdskip::scalar_size(t)); }
 
@@ -382,10 +378,10 @@ TEST(Io, RawBadInputs) {
     const fs::path overflow = tmp / "of_99999999999999999999x1x1_uint8.raw";
     write_file(overflow, std::string(64, 'a'));
     EXPECT_IO_ERROR(kdskip::load_volume(overflow), overflow, "not XxYxZ whole numbers");
-    // big but legal dims over a small file: refused from the file size, nothing allocated
+    // big but legal dims over a small file: refused before anything is allocated
     const fs::path big = tmp / "big_4096x4096x4096_float64.raw";
     write_file(big, std::string(64, 'a'));
-    EXPECT_IO_ERROR(kdskip::load_volume(big), big, "truncated");
+    EXPECT_IO_ERROR(kdskip::load_volume(big), big, claim_of_512_gib("truncated"));
 
     const fs::path type = tmp / "t_4x4x4_uint32.raw";
     write_file(type, std::string(256, 'a'));
@@ -433,10 +429,10 @@ TEST(Io, RawBadGzip) {
     write_file(empty, "");
     EXPECT_IO_ERROR(kdskip::load_volume(empty), empty, "truncated");
 
-    // A tiny stream claiming 512 GiB: truncated, with only what the stream holds allocated.
+    // A tiny stream claiming 512 GiB: refused, or truncated with only what the stream holds allocated.
     const fs::path bomb = tmp / "bomb_4096x4096x4096_float64.raw.gz";
     write_file(bomb, packed);
-    EXPECT_IO_ERROR(kdskip::load_volume(bomb), bomb, "truncated gzip data");
+    EXPECT_IO_ERROR(kdskip::load_volume(bomb), bomb, claim_of_512_gib("truncated gzip data"));
 }
 
 #ifdef __unix__
@@ -790,9 +786,9 @@ TEST(Io, NiftiBadInputs) {
     // a gzipped header claiming 32767^3 float64 (2^48 bytes): refused by check_dims
     write_file(gz, gzip(NiftiHeader({32767, 32767, 32767}, 64, 64, false).file(data)));
     EXPECT_IO_ERROR(kdskip::load_volume(gz), gz, "too large");
-    // claiming 4096^3 float64 over a tiny stream: truncated, nothing big allocated
+    // claiming 4096^3 float64 over a tiny stream: refused, or truncated, nothing big allocated
     write_file(gz, gzip(NiftiHeader({4096, 4096, 4096}, 64, 64, false).file(data)));
-    EXPECT_IO_ERROR(kdskip::load_volume(gz), gz, "truncated gzip data");
+    EXPECT_IO_ERROR(kdskip::load_volume(gz), gz, claim_of_512_gib("truncated gzip data"));
 }
 
 // ---------------------------------------------------------------- real data

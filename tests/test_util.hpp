@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Shared helpers of the tests: random TFs and parameters, the spec's tree
-// invariants, the real data folder.
+// invariants, the real data folder, gzip streams.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <array>
 #include <cstdio>
@@ -22,6 +23,21 @@
 #include "real_data.hpp"
 
 namespace kdskip::testing {
+
+// `in` as one gzip stream (level 6), the way .raw.gz / .nii.gz files hold it.
+inline std::string gzip(const std::string& in) {
+    z_stream zs{};
+    EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY), Z_OK);
+    std::string out(deflateBound(&zs, in.size()) + 64, '\0');
+    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
+    zs.avail_in = static_cast<uInt>(in.size());
+    zs.next_out = reinterpret_cast<Bytef*>(out.data());
+    zs.avail_out = static_cast<uInt>(out.size());
+    EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
+    out.resize(zs.total_out);
+    deflateEnd(&zs);
+    return out;
+}
 
 // KDSKIP_TEST_QUICK=1 (the sanitizer run) asks tests to trim their largest cases.
 inline bool quick() { return std::getenv("KDSKIP_TEST_QUICK") != nullptr; }

@@ -8,6 +8,9 @@
 //  - NIfTI-1: .nii and .nii.gz, either byte order, the stored type, the first
 //    volume of a 4-D file, pixdim spacings.
 // Every failure is a kdskip::Error naming the file and the problem.
+// Uncompressed data is memory-mapped (copy-on-write) rather than copied, and
+// gzip data is inflated straight into place: a volume costs its size once.
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -22,7 +25,21 @@ namespace kdskip {
 struct LoadOptions {
     std::optional<Dims> dims;        // for raw files whose name does not say
     std::optional<ScalarType> type;  // (both or neither)
+    // Largest volume, in bytes, a file may ask for; a larger one is an
+    // OutOfMemory error before anything is allocated. Unset: the memory
+    // available now (available_memory()). Never more than the machine has.
+    std::optional<std::uint64_t> max_memory = std::nullopt;
 };
+
+// Bytes of memory available to a new allocation now (MemAvailable of
+// /proc/meminfo, else the free physical pages), and the machine's total
+// (physical memory plus swap).
+std::uint64_t available_memory();
+std::uint64_t machine_memory();
+
+// "4G", "512M", "64k", "1.5G", "1000000" (bytes): binary units K, M, G, T,
+// an optional trailing "B" or "iB", any case. Nullopt for anything else.
+std::optional<std::uint64_t> parse_memory_size(std::string_view text);
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options = {});
 

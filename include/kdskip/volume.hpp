@@ -65,6 +65,11 @@ public:
     // Takes ownership of `voxels` (size must be dims product * scalar size).
     Volume(Dims dims, ScalarType type, std::vector<std::byte> voxels,
            std::array<double, 3> spacing = {1.0, 1.0, 1.0});
+    // Takes shared ownership of writable voxels that are not a vector (a
+    // private memory map of a file, an anonymous mapping): `voxels` points at
+    // byte_size() bytes and its deleter releases them.
+    static Volume adopt(Dims dims, ScalarType type, std::shared_ptr<std::byte> voxels,
+                        std::array<double, 3> spacing = {1.0, 1.0, 1.0});
     // Views `data` without copying; `owner` keeps that memory alive.
     static Volume view(const void* data, Dims dims, ScalarType type,
                        std::array<double, 3> spacing = {1.0, 1.0, 1.0},
@@ -90,7 +95,7 @@ public:
     template <class T>
     T* mutable_as() {
         if (scalar_type_of<T>() != type_ || !storage_) throw Error("volume is not writable as this type");
-        return reinterpret_cast<T*>(storage_->data());
+        return reinterpret_cast<T*>(storage_.get());
     }
 
     // Value of voxel (x, y, z) converted to double, for tests and tools.
@@ -100,7 +105,7 @@ private:
     Dims dims_{0, 0, 0};
     ScalarType type_ = ScalarType::UInt8;
     std::array<double, 3> spacing_{1.0, 1.0, 1.0};
-    std::shared_ptr<std::vector<std::byte>> storage_;
+    std::shared_ptr<std::byte> storage_;  // owned voxels (a vector's or a mapping's); null for a view
     std::shared_ptr<const void> owner_;
     const std::byte* data_ = nullptr;
 };

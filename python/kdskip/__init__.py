@@ -498,10 +498,15 @@ def load_tree(path: "str | os.PathLike[str]") -> Tree:
 
 
 def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
-         dtype: Any = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
+         dtype: Any = None, max_memory: "int | str | None" = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
     """Read a volume file: ``name_XxYxZ_type.raw`` (or ``.raw.gz``), NRRD
     (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), or any raw file
     with `dims` ``(nx, ny, nz)`` and `dtype` (both or neither).
+
+    `max_memory` (bytes, or a size such as ``"4G"``, ``"512M"``; the CLI's
+    ``--max-memory``) is the largest volume the file may ask for; default:
+    the memory available now. Larger is a MemoryError before anything is
+    allocated. Uncompressed data is memory-mapped copy-on-write, not copied.
 
     Returns:
         ``(array, spacing)``: the voxels as a new array of shape
@@ -510,8 +515,21 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
 
     Raises:
         FileNotFoundError, IsADirectoryError, OSError: the file cannot be read.
-        ValueError: a malformed file or bad dims.
+        ValueError: a malformed file or bad dims, or a bad `max_memory`.
+        MemoryError: the volume is larger than `max_memory`.
     """
+    if isinstance(max_memory, str):
+        text = max_memory
+        max_memory = _kdskip.parse_memory_size(text)
+        if max_memory is None:
+            raise ValueError(f"load: max_memory {text!r} is not a size such as '4G', '512M' or 100000 (bytes)")
+    elif max_memory is not None:
+        try:
+            max_memory = operator.index(max_memory)
+        except TypeError:
+            raise TypeError(f"load: max_memory must be an int or a str, got {type(max_memory).__name__}") from None
+    if max_memory is not None and not 0 < max_memory < 2**64:
+        raise ValueError(f"load: max_memory must be a positive number of bytes, got {max_memory}")
     if (dims is None) != (dtype is None):
         raise ValueError("load: dims and dtype go together: give both or neither")
     type_name = None
@@ -523,7 +541,7 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
         dims = tuple(_int_arg("dims", v) for v in dims)
         if len(dims) != 3:
             raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")
-    return _kdskip.load(os.fspath(path), dims, type_name)
+    return _kdskip.load(os.fspath(path), dims, type_name, max_memory)
 
 
 # --- rendering (when the library has the renderer) --------------------------

@@ -304,8 +304,9 @@ private:
 
 // load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
 nb::tuple load(const std::string& path, std::optional<std::array<std::int64_t, 3>> dims,
-               std::optional<std::string> type) {
+               std::optional<std::string> type, std::optional<std::uint64_t> max_memory) {
     kdskip::LoadOptions opt;
+    opt.max_memory = max_memory;
     if (dims.has_value() != type.has_value())
         throw kdskip::Error("load: dims and dtype go together: give both or neither");
     if (type) {
@@ -537,8 +538,10 @@ NB_MODULE(_kdskip, m) {
     m.def(
         "tree_arrays", [](const kdskip::Tree& t) { return tree_dict(t); }, "tree"_a,
         "The arrays and counts of a tree from elsewhere (a file), as Builder.build gives them.");
-    m.def("load", &load, "path"_a, "dims"_a = nb::none(), "dtype"_a = nb::none(),
+    m.def("load", &load, "path"_a, "dims"_a = nb::none(), "dtype"_a = nb::none(), "max_memory"_a = nb::none(),
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
+    m.def("parse_memory_size", &kdskip::parse_memory_size, "text"_a,
+          "Bytes of a size such as \"4G\" or \"512M\" (binary units), or None.");
     m.def("builder_names", &kdskip::builder_names, "Names of the builders.");
     m.attr("default_builder") = std::string(kdskip::kDefaultBuilder);
     m.def("default_threads", &kdskip::default_threads, "Threads used when none are asked for.");

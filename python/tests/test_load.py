@@ -74,3 +74,31 @@ def test_load_errors(tmp_path):
         kdskip.load(noname, dims=(2, 2, 2), dtype=np.uint64)
     with pytest.raises(ValueError):
         kdskip.load(noname, dims=(0, 4, 4), dtype=np.uint8)
+
+
+def test_load_max_memory(tmp_path):
+    vol = blobs(shape=(16, 16, 16), dtype=np.uint8)
+    path = write_raw(tmp_path, vol)
+    assert np.array_equal(kdskip.load(path, max_memory=4096)[0], vol)
+    assert np.array_equal(kdskip.load(path, max_memory="4K")[0], vol)
+    with pytest.raises(MemoryError, match="needs 4.0 KiB, more than the memory limit of 1.0 KiB"):
+        kdskip.load(path, max_memory="1k")
+    with pytest.raises(ValueError, match="not a size"):
+        kdskip.load(path, max_memory="lots")
+    with pytest.raises(ValueError, match="positive"):
+        kdskip.load(path, max_memory=0)
+    with pytest.raises(TypeError):
+        kdskip.load(path, max_memory=1.5)
+
+
+def test_load_large_file_is_a_private_copy(tmp_path):
+    # Large enough to be memory-mapped: the array is writable and writes
+    # never reach the file (copy-on-write).
+    vol = blobs(shape=(8, 256, 512), dtype=np.uint16)
+    path = write_raw(tmp_path, vol)
+    before = path.read_bytes()
+    array, _ = kdskip.load(path)
+    assert np.array_equal(array, vol)
+    array[:] = 7
+    del array
+    assert path.read_bytes() == before

@@ -71,9 +71,10 @@ std::string expected_text(std::uint64_t before, std::size_t size, const std::str
            std::to_string(size) + " for " + what + ")";
 }
 
-std::vector<std::byte> read_plain(std::ifstream& in, std::uintmax_t file_size, const std::string& where,
-                                  const Payload& p, std::size_t size, const std::string& what) {
-    // Offsets come from headers: compare without forming sums that could wrap.
+// The truncated / longer-than-expected checks of a plain block: offsets come
+// from headers, so compare without forming sums that could wrap.
+void check_plain_extent(std::uintmax_t file_size, const std::string& where, const Payload& p, std::size_t size,
+                        const std::string& what) {
     const bool short_file = p.offset > file_size || p.skip > file_size - p.offset ||
                             size > file_size - p.offset - p.skip;
     if (short_file || (p.exact && file_size - p.offset - p.skip != size))
@@ -81,11 +82,13 @@ std::vector<std::byte> read_plain(std::ifstream& in, std::uintmax_t file_size, c
                         std::to_string(file_size - std::min<std::uintmax_t>(p.offset, file_size)) +
                         " bytes" + (p.offset ? " after offset " + std::to_string(p.offset) : "") + ", expected " +
                         expected_text(p.skip, size, what));
+}
+
+// One read straight into `out` (size bytes), after check_plain_extent.
+void read_plain(std::ifstream& in, const std::string& where, const Payload& p, std::size_t size, std::byte* out) {
     in.seekg(static_cast<std::streamoff>(p.offset + p.skip));
-    std::vector<std::byte> out(size);
-    if (read_some(in, reinterpret_cast<char*>(out.data()), size, where) != size)
+    if (read_some(in, reinterpret_cast<char*>(out), size, where) != size)
         fail(where, "truncated: the file shrank while it was read");
-    return out;
 }
 
 struct Inflater {
@@ -94,14 +97,15 @@ struct Inflater {
     ~Inflater() { inflateEnd(&zs); }
 };
 
-std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, const Payload& p, std::size_t size,
-                                 const std::string& what) {
+// Inflates the block into `out` (size bytes). The stream stops at the
+// declared size: more data is an error (or, for a non-exact payload, left).
+void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, std::size_t size, std::byte* out,
+               const std::string& what) {
     Inflater z;
     if (!z.ok) fail(where, "cannot initialise zlib", ErrorCode::OutOfMemory);
     in.seekg(static_cast<std::streamoff>(p.offset));
     std::vector<unsigned char> input(std::size_t{1} << 16);
     std::array<unsigned char, 1 << 14> sink;  // skipped bytes, and the probe for extra data
-    std::vector<std::byte> out;
     std::uint64_t skipped = 0;
     std::size_t produced = 0;
     bool stream_end = false;
@@ -134,15 +138,11 @@ std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, co
         if (skipped < p.skip) {
             room = static_cast<std::size_t>(std::min<std::uint64_t>(sink.size(), p.skip - skipped));
         } else if (produced < size) {
-            // Grow geometrically, so that a header promising gigabytes over a
-            // tiny stream costs only what the stream really holds.
-            if (produced == out.size()) {
-                const std::size_t grown = std::min(size, std::max<std::size_t>(2 * out.size(), std::size_t{1} << 20));
-                out.reserve(grown);  // exactly: resize alone may over-allocate
-                out.resize(grown);
-            }
-            dst = reinterpret_cast<unsigned char*>(out.data()) + produced;
-            room = out.size() - produced;
+            // `out` is a lazily committed mapping when large (allocate_voxels):
+            // a header promising gigabytes over a tiny stream costs only what
+            // the stream really holds.
+            dst = reinterpret_cast<unsigned char*>(out) + produced;
+            room = size - produced;
         } else if (p.exact) {
             room = 1;  // everything expected is here: is there more?
         } else {
@@ -174,7 +174,6 @@ std::vector<std::byte> read_gzip(std::ifstream& in, const std::string& where, co
         fail(where, "truncated gzip data: it holds " + std::to_string(skipped + produced) + " bytes, expected " +
                         expected_text(p.skip, size, what));
     if (p.exact && !stream_end) fail(where, "truncated gzip data: the stream ends before its trailer");
-    return out;
 }
 
 }  // namespace
@@ -189,15 +188,45 @@ bool has_gzip_magic(const fs::path& path) {
 std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,
                                     std::size_t size, const std::string& what) {
     const std::uintmax_t file_size = checked_file_size(path, where);
+    if (!payload.gzip) check_plain_extent(file_size, where, payload, size, what);
     std::ifstream in = open_for_reading(path, where);
-    return payload.gzip ? read_gzip(in, where, payload, size, what)
-                        : read_plain(in, file_size, where, payload, size, what);
+    std::vector<std::byte> out(size);
+    if (payload.gzip) read_gzip(in, where, payload, size, out.data(), what);
+    else read_plain(in, where, payload, size, out.data());
+    return out;
+}
+
+Volume read_volume(const fs::path& path, const std::string& where, const Payload& payload, const VoxelLayout& layout,
+                   const LoadOptions& options) {
+    const std::string what = describe(layout.dims, layout.type);
+    const std::size_t size = voxel_bytes(layout.dims, layout.type, where);
+    check_memory(size, options, where, what);  // before anything is allocated
+    const std::uintmax_t file_size = checked_file_size(path, where);
+    const std::size_t width = scalar_size(layout.type);
+    std::shared_ptr<std::byte> voxels;
+    if (!payload.gzip) {
+        check_plain_extent(file_size, where, payload, size, what);
+        // Mapped where the voxels are aligned for their type in the file.
+        if ((payload.offset + payload.skip) % width == 0)
+            voxels = map_file(path, where, payload.offset + payload.skip, size);
+    }
+    if (!voxels) {
+        voxels = allocate_voxels(size, where);
+        std::ifstream in = open_for_reading(path, where);
+        if (payload.gzip) read_gzip(in, where, payload, size, voxels.get(), what);
+        else read_plain(in, where, payload, size, voxels.get());
+    }
+    to_host_order(voxels.get(), size, width, layout.little_endian);
+    return Volume::adopt(layout.dims, layout.type, std::move(voxels), layout.spacing);
+}
+
+void to_host_order(std::byte* data, std::size_t size, std::size_t width, bool file_is_little_endian) {
+    if (width < 2 || file_is_little_endian == (std::endian::native == std::endian::little)) return;
+    for (std::size_t i = 0; i + width <= size; i += width) std::reverse(data + i, data + i + width);
 }
 
 void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is_little_endian) {
-    if (width < 2 || file_is_little_endian == (std::endian::native == std::endian::little)) return;
-    for (auto it = data.begin(); it + static_cast<std::ptrdiff_t>(width) <= data.end(); it += static_cast<std::ptrdiff_t>(width))
-        std::reverse(it, it + static_cast<std::ptrdiff_t>(width));
+    to_host_order(data.data(), data.size(), width, file_is_little_endian);
 }
 
 namespace {

@@ -2,14 +2,18 @@
 #pragma once
 // Private helpers shared by the raw, NRRD and NIfTI readers: one routine that
 // reads a block of bytes from a file, plain or gzip, with every size checked
-// before anything is allocated, and one that writes one.
+// before anything is allocated, one that reads the voxels of a volume into
+// place (memory.cpp: mapped or inflated, never copied), and one that writes.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "kdskip/io.hpp"
 #include "kdskip/volume.hpp"
 
 namespace kdskip::io_detail {
@@ -47,21 +51,50 @@ struct Payload {
     bool exact = true;  // data after the block is an error ("longer than expected")
 };
 
-// Reads the `size` bytes of `payload` from `path`. `what` names them for
-// messages ("256x256x256 uint8"). Never allocates more than `size` bytes, and
-// for gzip only as much as the stream really yields.
+// Reads the `size` bytes of `payload` from `path` (a header: small blocks).
+// `what` names them for messages ("the NIfTI-1 header").
 std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,
                                     std::size_t size, const std::string& what);
 
+// What the voxels of `payload` are.
+struct VoxelLayout {
+    Dims dims;
+    ScalarType type;
+    bool little_endian = true;
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};
+};
+
+// The volume of `payload`: its size checked against options.max_memory (and
+// the machine) first; then plain data aligned for its type is mapped
+// privately from the file, anything else read or inflated straight into its
+// final buffer (allocate_voxels); then converted to the host's byte order.
+Volume read_volume(const fs::path& path, const std::string& where, const Payload& payload, const VoxelLayout& layout,
+                   const LoadOptions& options);
+
 // Converts elements `width` bytes wide from the file's byte order to the host's.
+void to_host_order(std::byte* data, std::size_t size, std::size_t width, bool file_is_little_endian);
 void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is_little_endian);
+
+// memory.cpp. "1.5 GiB".
+std::string format_bytes(std::uint64_t bytes);
+// Throws OutOfMemory if `size` bytes are more than the limit of `options`
+// (default: the memory available) or than the machine has.
+void check_memory(std::size_t size, const LoadOptions& options, const std::string& where, const std::string& what);
+// Writable memory for `size` bytes: a vector when small, else an anonymous
+// mapping whose pages are committed only when written.
+std::shared_ptr<std::byte> allocate_voxels(std::size_t size, const std::string& where);
+// `size` bytes of `path` from `offset`, mapped private (copy-on-write); null
+// when the block is small or the file cannot be mapped (then read it).
+std::shared_ptr<std::byte> map_file(const fs::path& path, const std::string& where, std::uint64_t offset,
+                                    std::size_t size);
 
 // Writes `size` bytes of `width`-byte host-order elements to `path` in
 // little-endian order, gzipped if `gzip`. Removes the partial file on failure.
 void write_little_endian(const fs::path& path, const std::byte* data, std::size_t size, std::size_t width,
                          bool gzip);
 
-Volume load_nrrd(const fs::path& path);
-Volume load_nifti(const fs::path& path);
+// The format readers; of `options` they use max_memory only.
+Volume load_nrrd(const fs::path& path, const LoadOptions& options = {});
+Volume load_nifti(const fs::path& path, const LoadOptions& options = {});
 
 }  // namespace kdskip::io_detail

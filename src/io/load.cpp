@@ -90,9 +90,7 @@ Volume load_raw(const std::filesystem::path& path, const std::string& where, con
     // first two voxels happen to be 1f 8b.
     const bool gzip = lowercase(path.filename().string()).ends_with(".gz") ||
                       (file_size != size && has_gzip_magic(path));
-    std::vector<std::byte> data = read_payload(path, where, Payload{.gzip = gzip}, size, describe(*dims, *type));
-    to_host_order(data, scalar_size(*type), true);
-    return Volume(*dims, *type, std::move(data));
+    return read_volume(path, where, Payload{.gzip = gzip}, VoxelLayout{*dims, *type}, options);
 }
 
 bool has_nrrd_magic(const std::filesystem::path& path) {
@@ -113,10 +111,10 @@ Volume load_volume(const std::filesystem::path& path, const LoadOptions& options
     const std::string where = path.empty() ? std::string("(empty path)") : path.string();
     const std::uintmax_t file_size = checked_file_size(path, where);
     const std::string name = lowercase(path.filename().string());
-    if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path);
-    if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path);
+    if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path, options);
+    if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path, options);
     const bool raw_named = name.ends_with(".raw") || name.ends_with(".raw.gz");
-    if (!raw_named && !(options.dims && options.type) && has_nrrd_magic(path)) return load_nrrd(path);
+    if (!raw_named && !(options.dims && options.type) && has_nrrd_magic(path)) return load_nrrd(path, options);
     return load_raw(path, where, options, file_size);
 }
 

@@ -65,7 +65,7 @@ const char* unsupported_type_name(int code) {
 
 }  // namespace
 
-Volume load_nifti(const fs::path& path) {
+Volume load_nifti(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
     // .nii.gz holds the header inside the gzip stream too; tell by the magic
     // bytes, not the name (sizeof_hdr = 348 never starts with 1f 8b).
@@ -118,13 +118,9 @@ Volume load_nifti(const fs::path& path) {
     // the stored type and values, which is what empty-space skipping works
     // on; applying them would force a float volume for every scaled file.
 
-    const std::size_t size = voxel_bytes(dims, *type, where);
     // Only the first volume of a 4-D image is read; later ones may follow.
-    std::vector<std::byte> data =
-        read_payload(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
-                     size, describe(dims, *type));
-    to_host_order(data, scalar_size(*type), h.little);
-    return Volume(dims, *type, std::move(data), spacing);
+    return read_volume(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
+                       VoxelLayout{dims, *type, h.little, spacing}, options);
 }
 
 }  // namespace kdskip::io_detail

@@ -166,7 +166,7 @@ std::vector<double> per_axis(const std::string& where, const std::string& field,
 
 }  // namespace
 
-Volume load_nrrd(const fs::path& path) {
+Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
     checked_file_size(path, where);
     const Header h = read_header(path, where);
@@ -277,9 +277,7 @@ Volume load_nrrd(const fs::path& path) {
     } else {
         payload.skip = static_cast<std::uint64_t>(byte_skip);  // counted in the decompressed data
     }
-    std::vector<std::byte> data = read_payload(data_path, data_where, payload, size, describe(dims, type));
-    to_host_order(data, scalar_size(type), little);
-    return Volume(dims, type, std::move(data), spacing);
+    return read_volume(data_path, data_where, payload, VoxelLayout{dims, type, little, spacing}, options);
 }
 
 }  // namespace kdskip::io_detail

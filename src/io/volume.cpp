@@ -63,8 +63,21 @@ Volume::Volume(Dims dims, ScalarType type, std::vector<std::byte> voxels, std::a
     if (voxels.size() != byte_size())
         throw Error("volume: " + std::to_string(voxels.size()) + " bytes given, expected " +
                     std::to_string(byte_size()) + " for " + dims_string(dims) + " " + std::string(scalar_name(type)));
-    storage_ = std::make_shared<std::vector<std::byte>>(std::move(voxels));
-    data_ = storage_->data();
+    auto vector = std::make_shared<std::vector<std::byte>>(std::move(voxels));
+    storage_ = std::shared_ptr<std::byte>(vector, vector->data());  // aliasing: owns the vector
+    data_ = storage_.get();
+}
+
+Volume Volume::adopt(Dims dims, ScalarType type, std::shared_ptr<std::byte> voxels, std::array<double, 3> spacing) {
+    check_dims(dims, "volume");
+    if (!voxels) throw Error("volume: null voxels");
+    Volume v;
+    v.dims_ = dims;
+    v.type_ = type;
+    v.spacing_ = spacing;
+    v.storage_ = std::move(voxels);
+    v.data_ = v.storage_.get();
+    return v;
 }
 
 Volume Volume::view(const void* data, Dims dims, ScalarType type, std::array<double, 3> spacing,

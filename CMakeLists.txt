@@ -11,6 +11,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(KDSKIP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(KDSKIP_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; make fuzz)" OFF)
 option(KDSKIP_TESTS "Build the tests" ON)
 option(KDSKIP_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 # The default build runs on any x86-64: Highway picks AVX2 / AVX-512 at run
@@ -43,6 +44,15 @@ if(KDSKIP_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 if(KDSKIP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(KDSKIP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "KDSKIP_FUZZ needs clang (configure with -DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # Everything instrumented for libFuzzer's coverage and checked by the
+  # sanitizers; fuzz/ links libFuzzer itself into its targets.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -119,6 +129,9 @@ target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_tools 
 if(KDSKIP_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(KDSKIP_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(SKBUILD)  # pip install . (pyproject.toml): the Python module
   add_subdirectory(python)

@@ -8,7 +8,7 @@ JOBS       ?= $(shell nproc)
 KDSKIP_DATA_DIR ?= $(abspath ../shared/data)
 export KDSKIP_DATA_DIR
 
-.PHONY: deps build demo test test-release test-asan test-baseline test-python clean bench
+.PHONY: deps build demo test test-release test-asan test-baseline test-python test-fuzz fuzz clean bench
 
 deps:
 	@scripts/install-deps.sh
@@ -26,7 +26,7 @@ demo: build
 # UndefinedBehaviorSanitizer (largest cases trimmed), then the release build's
 # tests once more with SIMD dispatch forced to the portable baseline, so that
 # the fallbacks of the SIMD kernels are tested too, then the Python package.
-test: test-release test-asan test-baseline test-python
+test: test-release test-asan test-baseline test-python test-fuzz
 
 test-release: build
 	ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure
@@ -69,5 +69,20 @@ bench: build bench-render
 bench-render: build
 	BUILD=$(BUILD) bench/render_study.sh
 
+# libFuzzer targets (fuzz/): clang, coverage + ASan + UBSan, each target run
+# FUZZ_SECONDS (default 180) from generated seeds; the report (executions,
+# crashes) goes to $(FUZZ_BUILD)/fuzz-report.md (docs/reliability.md, "Fuzzing").
+# test-fuzz: the same for 20 s per target, as part of `make test`.
+FUZZ_BUILD   ?= build-fuzz
+FUZZ_SECONDS ?= 180
+fuzz: deps
+	@cmake -S . -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DKDSKIP_FUZZ=ON \
+		-DKDSKIP_TESTS=OFF -DKDSKIP_BENCH=OFF -DKDSKIP_INSTALL=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	@cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_all
+	FUZZ_SECONDS=$(FUZZ_SECONDS) fuzz/run.sh $(FUZZ_BUILD)
+
+test-fuzz:
+	@$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=20
+
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD) $(FUZZ_BUILD)

@@ -22,6 +22,7 @@ namespace kdskip::cli {
 
 LoadOptions VolumeSource::options() const {
     LoadOptions opt;
+    opt.max_memory = resolve_max_memory(max_memory);
     if (dims.empty() != type.empty())
         throw Error(prefix + "dims and " + prefix + "type go together: give both (" + prefix + "dims X,Y,Z " + prefix +
                     "type T) or neither");
@@ -46,6 +47,7 @@ void add_volume_source_options(CLI::App* cmd, VolumeSource& source) {
            "scalar type", {"uint8", "int8", "uint16", "int16", "int32", "float32", "float64"});
     cmd->add_option(p + "array", source.array, "the point-data array of a .vti file (default: the first)")
         ->type_name("NAME");
+    cmd->add_option("--max-memory", source.max_memory, kMaxMemoryHelp)->type_name("SIZE");
 }
 
 Volume InputOptions::load() const { return source.load(volume); }
@@ -116,6 +118,14 @@ void check_png_out(const std::string& path, bool force, const std::string& optio
     const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
     if (!fs::is_directory(dir, ec)) throw Error(option + ": " + path + ": no such folder " + dir.string());
     if (::access(dir.c_str(), W_OK) != 0) throw Error(option + ": " + path + ": folder " + dir.string() + " is not writable");
+}
+
+std::optional<std::uint64_t> resolve_max_memory(const std::string& text) {
+    if (text.empty()) return std::nullopt;
+    const auto bytes = parse_memory_size(text);
+    if (!bytes || *bytes == 0)
+        throw Error("--max-memory: \"" + text + "\" is not a size such as 4G, 512M or 100000 (bytes)");
+    return bytes;
 }
 
 int resolve_threads(std::optional<int> requested) {

@@ -21,14 +21,16 @@ namespace kdskip::cli {
 // kDefaultBuilder, TreeParams, kRenderTreeParams, kDefaultSkip, Camera,
 // kdskip::RenderOptions), which --help shows (apps/kdskip.cpp captures them).
 
-// --dims and --type: what a raw file whose name does not say them needs.
-// Every command that reads volumes takes them (resample as --in-dims and
-// --in-type, its --dims being the new dims).
+// --dims and --type: what a raw file whose name does not say them needs;
+// --array for .vti files; --max-memory. Every command that reads volumes
+// takes them (resample as --in-dims, --in-type and --in-array, its --dims
+// being the new dims).
 struct VolumeSource {
     std::string dims;  // "X,Y,Z" or "XxYxZ"
     std::string type;  // "uint8", ...
-    std::optional<std::string> array;  // the point-data array of a .vti file
     std::string prefix = "--";  // of the option names in messages
+    std::optional<std::string> array;  // --array NAME: the point-data array of a .vti file
+    std::string max_memory;  // --max-memory SIZE ("4G"); empty: the memory available
 
     LoadOptions options() const;
     Volume load(const std::string& path) const;
@@ -152,6 +154,12 @@ int run_render(const RenderOptions& options);
 // src/util/atomic_file.hpp), a missing folder, or without --force any file
 // that exists ("OPTION PATH already exists; pass --force to overwrite it").
 void check_output(const std::string& path, bool force, const std::string& option);
+
+// --max-memory: LoadOptions::max_memory (unset when `text` is empty).
+std::optional<std::uint64_t> resolve_max_memory(const std::string& text);
+// The help text of --max-memory, shared by every command that reads volumes.
+inline constexpr const char* kMaxMemoryHelp =
+    "largest volume to load, e.g. 4G, 512M (default: the memory available now)";
 
 // All cores unless the user asked for a number (which must be >= 1).
 int resolve_threads(std::optional<int> requested);

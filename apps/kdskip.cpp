@@ -192,6 +192,9 @@ int main(int argc, char** argv) {
         print_error(e.what());
         return 2;
     }
+#ifdef KDSKIP_CLI_PARSE_ONLY  // fuzz/fuzz_cli.cpp: the arguments are parsed, nothing is run
+    return 0;
+#endif
     try {
         if (b->parsed()) return kdskip::cli::run_build(build);
         if (i->parsed()) return kdskip::cli::run_info(info);

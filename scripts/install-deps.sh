@@ -3,7 +3,9 @@
 # Installs the Debian packages kdskip builds with, if any is missing; or, given
 # package names, those (bench/render_study.sh installs VTK's this way).
 set -euo pipefail
-packages=(cmake make g++ libgomp1 zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev libtiff-dev libexpat1-dev)
+packages=(cmake make g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev
+          libtiff-dev libexpat1-dev
+          clang libclang-rt-14-dev)  # the last two: make fuzz (libFuzzer)
 [ $# -eq 0 ] || packages=("$@")
 missing=()
 for p in "${packages[@]}"; do

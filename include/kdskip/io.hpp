@@ -15,6 +15,9 @@
 //    either byte order.
 // docs/formats.md says what each one reads and how spacing is found.
 // Every failure is a kdskip::Error naming the file and the problem.
+// Uncompressed data is memory-mapped (copy-on-write) rather than copied, and
+// gzip data is inflated straight into place: a volume costs its size once.
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -31,7 +34,21 @@ struct LoadOptions {
     std::optional<ScalarType> type;  // (both or neither)
     // For .vti files only: the point-data array to read (default: the first).
     std::optional<std::string> array = {};  // (an initializer: {dims, type} stays complete)
+    // Largest volume, in bytes, a file may ask for; a larger one is an
+    // OutOfMemory error before anything is allocated. Unset: the memory
+    // available now (available_memory()). Never more than the machine has.
+    std::optional<std::uint64_t> max_memory = std::nullopt;
 };
+
+// Bytes of memory available to a new allocation now (MemAvailable of
+// /proc/meminfo, else the free physical pages), and the machine's total
+// (physical memory plus swap).
+std::uint64_t available_memory();
+std::uint64_t machine_memory();
+
+// "4G", "512M", "64k", "1.5G", "1000000" (bytes): binary units K, M, G, T,
+// an optional trailing "B" or "iB", any case. Nullopt for anything else.
+std::optional<std::uint64_t> parse_memory_size(std::string_view text);
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options = {});
 

@@ -618,7 +618,8 @@ def load_tree(path: "str | os.PathLike[str]") -> Tree:
 
 
 def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
-         dtype: Any = None, array: Optional[str] = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
+         dtype: Any = None, array: Optional[str] = None,
+         max_memory: "int | str | None" = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
     """Read a volume file: ``name_XxYxZ_type.raw`` (or ``.raw.gz``), NRRD
     (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), a TIFF stack
     (a multi-page ``.tif`` / ``.tiff``, or a folder or glob pattern of
@@ -627,6 +628,11 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
     with `dims` ``(nx, ny, nz)`` and `dtype` (both or neither).
     docs/formats.md says what each format may hold.
 
+    `max_memory` (bytes, or a size such as ``"4G"``, ``"512M"``; the CLI's
+    ``--max-memory``) is the largest volume the file may ask for; default:
+    the memory available now. Larger is a MemoryError before anything is
+    allocated. Uncompressed data is memory-mapped copy-on-write, not copied.
+
     Returns:
         ``(array, spacing)``: the voxels as a new array of shape
         ``(nz, ny, nx)`` and the spacing ``(sx, sy, sz)`` in x, y, z order
@@ -634,8 +640,21 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
 
     Raises:
         FileNotFoundError, IsADirectoryError, OSError: the file cannot be read.
-        ValueError: a malformed file or bad dims.
+        ValueError: a malformed file or bad dims, or a bad `max_memory`.
+        MemoryError: the volume is larger than `max_memory`.
     """
+    if isinstance(max_memory, str):
+        text = max_memory
+        max_memory = _kdskip.parse_memory_size(text)
+        if max_memory is None:
+            raise ValueError(f"load: max_memory {text!r} is not a size such as '4G', '512M' or 100000 (bytes)")
+    elif max_memory is not None:
+        try:
+            max_memory = operator.index(max_memory)
+        except TypeError:
+            raise TypeError(f"load: max_memory must be an int or a str, got {type(max_memory).__name__}") from None
+    if max_memory is not None and not 0 < max_memory < 2**64:
+        raise ValueError(f"load: max_memory must be a positive number of bytes, got {max_memory}")
     if (dims is None) != (dtype is None):
         raise ValueError("load: dims and dtype go together: give both or neither")
     type_name = None
@@ -649,7 +668,7 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
             raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")
     if array is not None and not isinstance(array, str):
         raise TypeError(f"load: array must be a str (a .vti point-data array name), got {type(array).__name__}")
-    return _kdskip.load(os.fspath(path), dims, type_name, array)
+    return _kdskip.load(os.fspath(path), dims, type_name, array, max_memory)
 
 
 # --- images ------------------------------------------------------------------

@@ -147,7 +147,8 @@ def build(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Opti
 def load_tree(path: _Path) -> Tree: ...
 
 def load(path: _Path, dims: Optional[Sequence[int]] = None,
-         dtype: Any = None, array: Optional[str] = None) -> Tuple[npt.NDArray[Any], Tuple[float, float, float]]: ...
+         dtype: Any = None, array: Optional[str] = None,
+         max_memory: Union[int, str, None] = None) -> Tuple[npt.NDArray[Any], Tuple[float, float, float]]: ...
 
 class Renderer:
     stats: Dict[str, Any]

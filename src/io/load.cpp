@@ -93,9 +93,7 @@ Volume load_raw(const std::filesystem::path& path, const std::string& where, con
     // first two voxels happen to be 1f 8b.
     const bool gzip = lowercase(path.filename().string()).ends_with(".gz") ||
                       (file_size != size && has_gzip_magic(path));
-    std::vector<std::byte> data = read_payload(path, where, Payload{.gzip = gzip}, size, describe(*dims, *type));
-    to_host_order(data, scalar_size(*type), true);
-    return Volume(*dims, *type, std::move(data));
+    return read_volume(path, where, Payload{.gzip = gzip}, VoxelLayout{*dims, *type}, options);
 }
 
 bool has_nrrd_magic(const std::filesystem::path& path) {
@@ -123,11 +121,11 @@ Volume load_volume(const std::filesystem::path& path, const LoadOptions& options
     const std::uintmax_t file_size = checked_file_size(path, where);
     if (vti) return load_vti(path, options.array);
     if (name.ends_with(".tif") || name.ends_with(".tiff")) return load_tiff({path}, where);
-    if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path);
-    if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path);
+    if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path, options);
+    if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path, options);
     const bool raw_named = name.ends_with(".raw") || name.ends_with(".raw.gz");
     if (!raw_named && !(options.dims && options.type)) {
-        if (has_nrrd_magic(path)) return load_nrrd(path);
+        if (has_nrrd_magic(path)) return load_nrrd(path, options);
         if (has_tiff_magic(path)) return load_tiff({path}, where);
     }
     return load_raw(path, where, options, file_size);

@@ -73,13 +73,13 @@ const char* unsupported_type_name(int code) {
 // then the float32 nearest nibabel's value. int32 and float64 data, or a
 // scaled range beyond float32, give float64: nibabel's values exactly.
 template <class F, class T>
-Volume scaled_volume(const Dims& dims, const std::vector<std::byte>& raw, double slope, double inter,
+Volume scaled_volume(const Dims& dims, const std::byte* raw, std::size_t raw_bytes, double slope, double inter,
                      const std::array<double, 3>& spacing) {
-    const std::size_t n = raw.size() / sizeof(T);
+    const std::size_t n = raw_bytes / sizeof(T);
     std::vector<std::byte> out(n * sizeof(F));
     for (std::size_t i = 0; i < n; ++i) {
         T v;
-        std::memcpy(&v, raw.data() + i * sizeof(T), sizeof(T));
+        std::memcpy(&v, raw + i * sizeof(T), sizeof(T));
         const double product = static_cast<double>(v) * slope;
         const F value = static_cast<F>(product + inter);
         std::memcpy(out.data() + i * sizeof(F), &value, sizeof(F));
@@ -87,8 +87,8 @@ Volume scaled_volume(const Dims& dims, const std::vector<std::byte>& raw, double
     return Volume(dims, scalar_type_of<F>(), std::move(out), spacing);
 }
 
-Volume apply_scaling(const Dims& dims, ScalarType type, const std::vector<std::byte>& raw, double slope, double inter,
-                     const std::array<double, 3>& spacing) {
+Volume apply_scaling(const Dims& dims, ScalarType type, const std::byte* raw, std::size_t raw_bytes, double slope,
+                     double inter, const std::array<double, 3>& spacing) {
     return dispatch_scalar(type, [&](auto t) {
         using T = decltype(t);
         bool narrow = std::is_same_v<T, float> || (std::is_integral_v<T> && sizeof(T) <= 2);
@@ -98,14 +98,14 @@ Volume apply_scaling(const Dims& dims, ScalarType type, const std::vector<std::b
             const double hi = static_cast<double>(std::numeric_limits<T>::max()) * slope + inter;
             narrow = narrow && std::abs(lo) <= kFloatMax && std::abs(hi) <= kFloatMax;
         }
-        return narrow ? scaled_volume<float, T>(dims, raw, slope, inter, spacing)
-                      : scaled_volume<double, T>(dims, raw, slope, inter, spacing);
+        return narrow ? scaled_volume<float, T>(dims, raw, raw_bytes, slope, inter, spacing)
+                      : scaled_volume<double, T>(dims, raw, raw_bytes, slope, inter, spacing);
     });
 }
 
 }  // namespace
 
-Volume load_nifti(const fs::path& path) {
+Volume load_nifti(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
     // .nii.gz holds the header inside the gzip stream too; tell by the magic
     // bytes, not the name (sizeof_hdr = 348 never starts with 1f 8b).
@@ -161,14 +161,11 @@ Volume load_nifti(const fs::path& path) {
     if (scaled && !std::isfinite(inter))
         fail(where, "bad NIfTI header: scl_slope " + std::to_string(slope) + " with a non-finite scl_inter");
 
-    const std::size_t size = voxel_bytes(dims, *type, where);
     // Only the first volume of a 4-D image is read; later ones may follow.
-    std::vector<std::byte> data =
-        read_payload(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
-                     size, describe(dims, *type));
-    to_host_order(data, scalar_size(*type), h.little);
-    if (scaled) return apply_scaling(dims, *type, data, slope, inter, spacing);
-    return Volume(dims, *type, std::move(data), spacing);
+    Volume stored = read_volume(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
+                                VoxelLayout{dims, *type, h.little, spacing}, options);
+    if (!scaled) return stored;
+    return apply_scaling(dims, *type, stored.data(), stored.byte_size(), slope, inter, spacing);
 }
 
 }  // namespace kdskip::io_detail

@@ -113,11 +113,11 @@ void check_png_out(const std::string& path, bool force, const std::string& optio
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
     if (ext != ".png")
         throw Error(option + ": " + path + ": kdskip writes PNG images only; give a name ending in .png");
-    check_output(path, force, option + ": ");  // never a device, directory or link; a file only with --force
     std::error_code ec;
     const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
     if (!fs::is_directory(dir, ec)) throw Error(option + ": " + path + ": no such folder " + dir.string());
     if (::access(dir.c_str(), W_OK) != 0) throw Error(option + ": " + path + ": folder " + dir.string() + " is not writable");
+    check_output(path, force, option + ": ");  // never a device, directory or link; a file only with --force
 }
 
 std::optional<std::uint64_t> resolve_max_memory(const std::string& text) {

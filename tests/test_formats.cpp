@@ -495,7 +495,7 @@ TEST_F(ResampleOutput, NrrdAndNamedRawReadBackWithTheSameValues) {
     EXPECT_FALSE(fs::exists(dir_ / "small.raw"));
     const auto again = run_cli("resample " + in + " " + nrrd.string() + " --dims 12,10,8");
     EXPECT_EQ(again.status, 2);
-    EXPECT_NE(again.err.find("refusing to overwrite"), std::string::npos) << again.err;
+    EXPECT_NE(again.err.find("already exists"), std::string::npos) << again.err;
 }
 
 TEST_F(ResampleOutput, SaveVolumeKeepsEveryTypeAndSpacingInNrrd) {

@@ -9,6 +9,7 @@
 #include <limits>
 #include <string>
 
+#include "kdskip/threads.hpp"
 #include "util/parallel.hpp"
 
 namespace kdskip {
@@ -151,7 +152,7 @@ std::optional<std::array<double, 2>> value_range(const Volume& volume) {
         using T = decltype(t);
         const T* p = volume.empty() ? nullptr : volume.as<T>();
         return par::parallel_reduce(
-            std::int64_t{0}, (n + kChunk - 1) / kChunk, omp_get_max_threads(), Range{kInf, -kInf},
+            std::int64_t{0}, (n + kChunk - 1) / kChunk, default_threads(), Range{kInf, -kInf},
             [&](std::int64_t c) {
                 Range acc{kInf, -kInf};
                 const std::int64_t end = std::min(n, (c + 1) * kChunk);

@@ -26,11 +26,12 @@ namespace kdskip::cli {
 // takes them (resample as --in-dims, --in-type and --in-array, its --dims
 // being the new dims).
 struct VolumeSource {
-    std::string dims;  // "X,Y,Z" or "XxYxZ"
-    std::string type;  // "uint8", ...
+    // (Every member initialised, so that a partial initialiser warns of nothing.)
+    std::string dims = {};  // "X,Y,Z" or "XxYxZ"
+    std::string type = {};  // "uint8", ...
     std::string prefix = "--";  // of the option names in messages
-    std::optional<std::string> array;  // --array NAME: the point-data array of a .vti file
-    std::string max_memory;  // --max-memory SIZE ("4G"); empty: the memory available
+    std::optional<std::string> array = {};  // --array NAME: the point-data array of a .vti file
+    std::string max_memory = {};  // --max-memory SIZE ("4G"); empty: the memory available
 
     LoadOptions options() const;
     Volume load(const std::string& path) const;
@@ -115,7 +116,7 @@ int run_bench(const BenchOptions& options);
 // OUT is .nrrd or name_XxYxZ_type.raw (.raw.gz), so that it reads back.
 struct ResampleOptions {
     std::string in, out, dims;
-    VolumeSource source{"", "", "--in-"};  // --in-dims, --in-type of a raw IN
+    VolumeSource source{.prefix = "--in-"};  // --in-dims, --in-type, --in-array of IN
     std::optional<int> threads;
 };
 int run_resample(const ResampleOptions& options);

@@ -69,6 +69,14 @@ PyObject* exception_type(kdskip::ErrorCode code) {
     return PyExc_RuntimeError;
 }
 
+// Text that may quote file names that are not UTF-8, as a Python str with
+// those bytes escaped (\xff) rather than a UnicodeDecodeError.
+nb::str escaped_text(std::string_view text) {
+    PyObject* s = PyUnicode_DecodeUTF8(text.data(), Py_ssize_t(text.size()), "backslashreplace");
+    if (!s) throw nb::python_error();
+    return nb::steal<nb::str>(s);
+}
+
 void translate_error(const std::exception_ptr& p, void*) {
     try {
         std::rethrow_exception(p);
@@ -491,7 +499,12 @@ NB_MODULE(_kdskip, m) {
              "RescaleTransferFunction).")
         .def_prop_ro("maps_to_data", &kdskip::TransferFunction::maps_to_data,
                      "Whether tf_range \"auto\" spreads it over a volume's values (a preset with points in [0, 1]).")
-        .def("visibility_warning", &kdskip::TransferFunction::visibility_warning, "values"_a,
+        .def(
+            "visibility_warning",
+            [](const kdskip::TransferFunction& tf, const std::array<double, 2>& values) {
+                return escaped_text(tf.visibility_warning(values));
+            },
+            "values"_a,
              "Why the TF makes nothing or everything visible over the values (min, max); empty if neither.")
         .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
         .def("color", &kdskip::TransferFunction::color, "value"_a, "RGB in [0, 1] at a value.")
@@ -522,10 +535,10 @@ NB_MODULE(_kdskip, m) {
                 return out;
             },
             "The colour points (x, r, g, b).")
-        .def_prop_ro("name", [](const kdskip::TransferFunction& tf) { return tf.name(); }, "Preset name or label.")
+        .def_prop_ro("name", [](const kdskip::TransferFunction& tf) { return escaped_text(tf.name()); }, "Preset name or label.")
         .def("__repr__", [](const kdskip::TransferFunction& tf) {
-            return "kdskip.TransferFunction(" + (tf.name().empty() ? std::string("unnamed") : tf.name()) + ", " +
-                   std::to_string(tf.visible().size()) + " visible interval(s))";
+            return escaped_text("kdskip.TransferFunction(" + (tf.name().empty() ? std::string("unnamed") : tf.name()) +
+                                ", " + std::to_string(tf.visible().size()) + " visible interval(s))");
         });
 
     nb::class_<kdskip::Tree>(m, "Tree", "A k-d tree as the C++ library holds it (kdskip.Tree wraps it).")

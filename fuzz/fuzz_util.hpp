@@ -69,8 +69,7 @@ inline void load_and_touch(const std::filesystem::path& path, LoadOptions option
         for (std::size_t i = 0; i < v.byte_size(); ++i) sum += std::to_integer<unsigned>(v.data()[i]);
         const auto& d = v.dims();
         (void)v.value(d[0] - 1, d[1] - 1, d[2] - 1);
-        static volatile unsigned sink;
-        sink = sum;
+        asm volatile("" : : "g"(sum) : "memory");  // every byte read: the sum must be computed
     } catch (const Error&) {
     }
 }

@@ -25,7 +25,7 @@ using Splitter = detail::LevelSplitter;
 using TmpNode = Splitter::TmpNode;
 using Scratch = Splitter::Scratch;
 constexpr std::int32_t kPad = Splitter::kPad;
-constexpr std::int32_t kBlockX = CellBitGrid::kBlockX, kBlockY = CellBitGrid::kBlockY, kBlockZ = CellBitGrid::kBlockZ;
+constexpr std::int32_t kBlockY = CellBitGrid::kBlockY, kBlockZ = CellBitGrid::kBlockZ;
 
 // The empty box of the sweep: the identity of min / max unions (empty() is
 // true for it, its volume 0, as for kEmptyBox).

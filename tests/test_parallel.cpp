@@ -57,8 +57,7 @@ TEST(Parallel, WorkerIndexIsBelowThreadsAndExclusive) {
                 return;
             }
             if (busy[std::size_t(w)].exchange(1)) ++bad;
-            for (volatile int k = 0; k < 200; ++k) {
-            }
+            for (int k = 0; k < 200; ++k) asm volatile("");  // hold the slot a moment
             busy[std::size_t(w)] = 0;
         });
         EXPECT_EQ(bad.load(), 0) << threads << " threads";

@@ -49,7 +49,9 @@ void check_ray(const Tree& tree, const TraversalRay& ray, const std::string& wha
         EXPECT_EQ(l.t_enter, te) << what;
         EXPECT_EQ(l.t_exit, tx) << what;
         EXPECT_LE(l.t_enter, l.t_exit) << what;
-        if (i > 0) EXPECT_LE(got[i - 1].t_exit, l.t_enter) << what << ": leaf " << i << " out of order";
+        if (i > 0) {
+            EXPECT_LE(got[i - 1].t_exit, l.t_enter) << what << ": leaf " << i << " out of order";
+        }
     }
     EXPECT_EQ(seen, expected) << what;
     // Points along the ray: the leaf holding a point's element was yielded,

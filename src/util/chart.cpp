@@ -20,7 +20,7 @@ struct Rgb {
     std::uint8_t r, g, b;
 };
 
-constexpr Rgb kWhite{255, 255, 255}, kBlack{30, 30, 30}, kGrid{225, 225, 225}, kAxis{90, 90, 90};
+constexpr Rgb kBlack{30, 30, 30}, kGrid{225, 225, 225}, kAxis{90, 90, 90};
 // Segment colours, bottom first (Tableau 10): the paper's index / split
 // contrast is blue / orange, classify gets a neutral grey below them.
 constexpr Rgb kPalette[] = {{160, 166, 175}, {78, 121, 167}, {242, 142, 43}, {89, 161, 79},

@@ -90,11 +90,29 @@ void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf) {
     range->excludes(tf);
 }
 
-void warn(const std::string& message) {
+std::string one_line(std::string_view message) {
     std::string line;
-    for (char c : message) line += c == '\n' ? std::string("\\n") : std::string(1, c);
-    std::fprintf(stderr, "kdskip: warning: %s\n", line.c_str());
+    for (const char c : message) {
+        const auto byte = static_cast<unsigned char>(c);
+        if (byte >= 0x20 && byte != 0x7f) {
+            line += c;
+            continue;
+        }
+        char escaped[8];
+        if (c == '\n')
+            std::snprintf(escaped, sizeof escaped, "\\n");
+        else if (c == '\r')
+            std::snprintf(escaped, sizeof escaped, "\\r");
+        else if (c == '\t')
+            std::snprintf(escaped, sizeof escaped, "\\t");
+        else
+            std::snprintf(escaped, sizeof escaped, "\\x%02x", unsigned(byte));
+        line += escaped;
+    }
+    return line;
 }
+
+void warn(const std::string& message) { std::fprintf(stderr, "kdskip: warning: %s\n", one_line(message).c_str()); }
 
 TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume) {
     const auto values = value_range(volume);

@@ -4,6 +4,7 @@
 // the user's input are thrown as kdskip::Error and printed by main().
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kdskip/builder.hpp"
@@ -63,7 +64,11 @@ std::string tf_range_help();
 // with a `kdskip: warning:` line on stderr when it makes nothing or every
 // voxel visible.
 TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume);
-// "kdskip: warning: MESSAGE" on stderr (one line: newlines escaped).
+// `message` as one line: control characters (a newline, a tab, an escape
+// sequence in a path, preset name or option value) written as C escapes
+// (\n, \t, \x1b). Every error and warning line goes through it.
+std::string one_line(std::string_view message);
+// "kdskip: warning: MESSAGE" on stderr (one line: one_line()).
 void warn(const std::string& message);
 // Fails before any work when `path` cannot take a PNG: a missing or
 // unwritable folder, a directory, another extension, or (without force) an

@@ -13,30 +13,9 @@
 
 namespace {
 
-// Every error is one line: the control characters of a path, preset name or
-// option value (a newline, a tab, an escape sequence) are written as C
-// escapes (\n, \t, \x1b).
+// Every error is one line (control characters escaped: kdskip::cli::one_line).
 void print_error(std::string_view message) {
-    std::string line = "kdskip: error: ";
-    for (const char c : message) {
-        const auto byte = static_cast<unsigned char>(c);
-        if (byte >= 0x20 && byte != 0x7f) {
-            line += c;
-            continue;
-        }
-        char escaped[8];
-        if (c == '\n')
-            std::snprintf(escaped, sizeof escaped, "\\n");
-        else if (c == '\r')
-            std::snprintf(escaped, sizeof escaped, "\\r");
-        else if (c == '\t')
-            std::snprintf(escaped, sizeof escaped, "\\t");
-        else
-            std::snprintf(escaped, sizeof escaped, "\\x%02x", unsigned(byte));
-        line += escaped;
-    }
-    line += '\n';
-    std::fputs(line.c_str(), stderr);
+    std::fprintf(stderr, "kdskip: error: %s\n", kdskip::cli::one_line(message).c_str());
 }
 
 // Edit distance, for "did you mean" on a mistyped subcommand.

@@ -4,7 +4,6 @@
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -16,6 +15,7 @@
 #include "util/interrupt.hpp"
 #include "util/read_pass.hpp"
 #include "util/simd.hpp"
+#include "util/text.hpp"
 #include "util/report.hpp"
 
 namespace kdskip::cli {
@@ -127,9 +127,7 @@ TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, co
 void check_png_out(const std::string& path, bool force, const std::string& option) {
     namespace fs = std::filesystem;
     const fs::path p(path);
-    std::string ext = p.extension().string();
-    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-    if (ext != ".png")
+    if (ascii_lower(p.extension().string()) != ".png")
         throw Error(option + ": " + path + ": kdskip writes PNG images only; give a name ending in .png");
     std::error_code ec;
     const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();

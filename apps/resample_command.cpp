@@ -2,7 +2,6 @@
 // `kdskip resample IN OUT --dims X,Y,Z`: trilinear resampling to new dims, for
 // the synthetic large volumes of the benchmarks. OUT is NRRD (.nrrd) or a raw
 // file whose name says its dims and type, so that the output reads back.
-#include <cctype>
 #include <cstdio>
 #include <filesystem>
 
@@ -11,6 +10,7 @@
 #include "util/atomic_file.hpp"
 #include "util/interrupt.hpp"
 #include "util/report.hpp"
+#include "util/text.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::cli {
@@ -18,11 +18,6 @@ namespace kdskip::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-bool ends_with_nocase(std::string s, std::string_view suffix) {
-    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return s.ends_with(suffix);
-}
 
 // The raw name that says dims and type: "small.raw" -> "small_64x64x64_uint8.raw".
 std::string raw_name_for(const std::string& out, const Dims& dims, ScalarType type) {

@@ -24,6 +24,7 @@
 #include "kdskip/volume.hpp"
 #include "real_data.hpp"
 #include "test_util.hpp"
+#include "util/text.hpp"
 
 namespace fs = std::filesystem;
 using kdskip::Dims;
@@ -190,6 +191,16 @@ TEST(Io, ScalarNamesSizesAndParsing) {
     EXPECT_FALSE(kdskip::parse_scalar_type("uint32"));
     EXPECT_FALSE(kdskip::parse_scalar_type(""));
     EXPECT_FALSE(kdskip::parse_scalar_type("uint8 "));
+}
+
+// File suffixes fold ASCII only: bytes of UTF-8 names pass through unchanged.
+TEST(Io, SuffixCaseFolding) {
+    EXPECT_EQ(kdskip::ascii_lower("Head_8x8x8_UINT8.RAW.GZ"), "head_8x8x8_uint8.raw.gz");
+    EXPECT_EQ(kdskip::ascii_lower("\xc3\x84" "B.Tif"), "\xc3\x84" "b.tif");
+    EXPECT_TRUE(kdskip::ends_with_nocase("scan.NRRD", ".nrrd"));
+    EXPECT_TRUE(kdskip::ends_with_nocase(".png", ".png"));
+    EXPECT_FALSE(kdskip::ends_with_nocase("scan.nrrdx", ".nrrd"));
+    EXPECT_FALSE(kdskip::ends_with_nocase("rd", ".nrrd"));
 }
 
 TEST(Io, CheckDims) {

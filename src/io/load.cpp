@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // load_volume and save_volume (format dispatch, raw files), parse_raw_name,
 // save_raw.
-#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <fstream>
@@ -9,17 +8,13 @@
 #include "io/detail.hpp"
 #include "io/formats.hpp"
 #include "kdskip/io.hpp"
+#include "util/text.hpp"
 
 namespace kdskip {
 
 using namespace io_detail;
 
 namespace {
-
-std::string lowercase(std::string s) {
-    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return s;
-}
 
 // A whole, non-negative decimal number, nothing else.
 std::optional<std::int64_t> parse_extent(std::string_view s) {
@@ -33,7 +28,7 @@ std::optional<std::int64_t> parse_extent(std::string_view s) {
 // parse_raw_name, saying in `why` what is wrong when it fails, so that
 // load_volume can tell the user more than "bad name".
 std::optional<RawName> parse_raw_name_why(const std::string& filename, std::string& why) {
-    std::string stem = lowercase(std::filesystem::path(filename).filename().string());
+    std::string stem = ascii_lower(std::filesystem::path(filename).filename().string());
     if (stem.ends_with(".gz")) stem.resize(stem.size() - 3);
     if (!stem.ends_with(".raw")) {
         why = "the name does not end in .raw or .raw.gz";
@@ -91,7 +86,7 @@ Volume load_raw(const std::filesystem::path& path, const std::string& where, con
     const std::size_t size = voxel_bytes(*dims, *type, where);
     // A plain file of exactly the right size is taken as raw even if its
     // first two voxels happen to be 1f 8b.
-    const bool gzip = lowercase(path.filename().string()).ends_with(".gz") ||
+    const bool gzip = ends_with_nocase(path.filename().string(), ".gz") ||
                       (file_size != size && has_gzip_magic(path));
     return read_volume(path, where, Payload{.gzip = gzip}, VoxelLayout{*dims, *type}, options);
 }
@@ -112,7 +107,7 @@ std::optional<RawName> parse_raw_name(const std::string& filename) {
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options) {
     const std::string where = path.empty() ? std::string("(empty path)") : path.string();
-    const std::string name = lowercase(path.filename().string());
+    const std::string name = ascii_lower(path.filename().string());
     const bool vti = name.ends_with(".vti");
     if (options.array && !vti) fail(where, "an array name (--array) is only for .vti files", ErrorCode::Argument);
     // A folder or a glob pattern is a stack of TIFF slices.
@@ -137,7 +132,7 @@ void save_little_endian(const Volume& volume, const std::filesystem::path& path,
     const std::string where = path.string();
     if (volume.empty()) fail(where, "cannot save an empty volume", ErrorCode::Argument);
     write_little_endian(path, volume.data(), volume.byte_size(), scalar_size(volume.type()),
-                        lowercase(path.filename().string()).ends_with(".gz"), overwrite, header);
+                        ends_with_nocase(path.filename().string(), ".gz"), overwrite, header);
 }
 
 }  // namespace io_detail
@@ -147,7 +142,7 @@ void save_raw(const Volume& volume, const std::filesystem::path& path, bool over
 }
 
 void save_volume(const Volume& volume, const std::filesystem::path& path, bool overwrite) {
-    const std::string name = lowercase(path.filename().string());
+    const std::string name = ascii_lower(path.filename().string());
     if (name.ends_with(".nrrd")) return save_nrrd(volume, path, overwrite);
     const auto named = parse_raw_name(name);
     if (!named)

@@ -2,7 +2,6 @@
 // NRRD reader (http://teem.sourceforge.net/nrrd/format.html): attached
 // (.nrrd) and detached (.nhdr + data file) headers, raw and gzip encodings,
 // either endianness, spacings or space directions, byte and line skips.
-#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -10,6 +9,7 @@
 #include <map>
 
 #include "io/detail.hpp"
+#include "util/text.hpp"
 
 namespace kdskip::io_detail {
 
@@ -43,8 +43,7 @@ std::string normalized(std::string_view s) {
         if (!out.empty()) out += ' ';
         out.append(w);
     }
-    std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return out;
+    return ascii_lower(out);
 }
 
 template <class T>

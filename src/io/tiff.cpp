@@ -15,14 +15,14 @@
 
 #include "io/detail.hpp"
 #include "io/formats.hpp"
+#include "util/text.hpp"
 
 namespace kdskip::io_detail {
 
 namespace {
 
 bool is_tiff_name(const fs::path& p) {
-    std::string ext = p.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    const std::string ext = ascii_lower(p.extension().string());
     return ext == ".tif" || ext == ".tiff";
 }
 

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -11,6 +10,7 @@
 #include <sstream>
 
 #include "kdskip/error.hpp"
+#include "util/text.hpp"
 
 namespace kdskip {
 
@@ -181,11 +181,6 @@ std::string describe_name(const nlohmann::json& preset) {
     return n.empty() ? std::string("(unnamed)") : "\"" + n + "\"";
 }
 
-std::string lower(std::string s) {
-    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-    return s;
-}
-
 // `presets in FILE: "A" (opacity), "B" (colour only)`: what an error about
 // the choice of preset shows, so that the user can pick one. Long lists
 // (ParaView's ColorMaps.json has hundreds) are cut after 20.
@@ -210,7 +205,7 @@ const nlohmann::json* choose_preset(const std::vector<const nlohmann::json*>& pr
     for (const auto* p : presets) {
         const std::string n = preset_name(*p);
         if (n == *name) return p;
-        if (lower(n) == lower(*name)) folded.push_back(p);
+        if (ascii_lower(n) == ascii_lower(*name)) folded.push_back(p);
     }
     if (folded.size() == 1) return folded.front();
     if (folded.size() > 1)

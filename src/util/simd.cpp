@@ -4,12 +4,12 @@
 #include <hwy/highway.h>
 #include <hwy/targets.h>
 
-#include <cctype>
 #include <cstdlib>
 #include <mutex>
 #include <string_view>
 
 #include "kdskip/error.hpp"
+#include "util/text.hpp"
 
 namespace kdskip::simd {
 
@@ -18,15 +18,9 @@ namespace {
 // The compiled targets this CPU runs, best first (Highway: lower bit = better).
 std::int64_t runnable_targets() { return hwy::SupportedTargets() & (HWY_TARGETS | HWY_STATIC_TARGET); }
 
-std::string lower(std::string_view s) {
-    std::string out(s);
-    for (char& c : out) c = char(std::tolower(static_cast<unsigned char>(c)));
-    return out;
-}
-
 void apply_environment() {
     const char* env = std::getenv("KDSKIP_SIMD");
-    const std::string want = lower(env ? env : "");
+    const std::string want = ascii_lower(env ? env : "");
     if (want.empty() || want == "best") return;
     if (want == "baseline") {
         // Every target but the one this file is compiled for (no -m flags:
@@ -39,11 +33,11 @@ void apply_environment() {
     std::string names;
     for (std::int64_t rest = runnable_targets(); rest; rest &= rest - 1) {
         const std::int64_t target = rest & -rest;
-        if (lower(hwy::TargetName(target)) == want) {
+        if (ascii_lower(hwy::TargetName(target)) == want) {
             hwy::DisableTargets(target - 1);
             return;
         }
-        names += ", \"" + lower(hwy::TargetName(target)) + "\"";
+        names += ", \"" + ascii_lower(hwy::TargetName(target)) + "\"";
     }
     throw Error("KDSKIP_SIMD must be \"best\", \"baseline\" or a target this CPU runs" + names + "; got \"" +
                 std::string(env) + "\"");

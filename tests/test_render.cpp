@@ -186,6 +186,49 @@ TEST(Render, IdenticalImagesOnLargeSparseVolumes) {
     }
 }
 
+TEST(Render, IdenticalImagesWithScreenSpaceBounds) {
+    // hybrid projects its occupied blocks onto the image and skips whole
+    // rays (and tiles of rays, whose hits it counts from the volume's
+    // outline): eyes among and inside the blocks (corners behind the eye),
+    // grazing views along the volume's faces, an orthographic image plane
+    // inside the volume, images big enough for whole tiles inside and
+    // outside the outline.
+    Volume v = procedural::sparse_blobs({121, 90, 71}, 5, 4);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 150;
+    opt.height = 118;
+    std::vector<std::pair<std::string, Camera>> cams;
+    for (const double dist : {0.05, 0.35, 0.8, 1.0, 1.7}) {
+        Camera c;
+        c.azimuth = 10 + 70 * dist;
+        c.elevation = 35 - 30 * dist;
+        c.distance = dist;
+        c.fov = dist < 1 ? 110 : 40;
+        cams.push_back({"distance " + std::to_string(dist), c});
+    }
+    Camera graze;  // rays nearly along the volume's +y faces
+    graze.azimuth = 0.3;
+    graze.elevation = 0.2;
+    graze.fov = 20;
+    cams.push_back({"grazing", graze});
+    Camera plane;
+    plane.ortho = true;
+    plane.azimuth = 123;
+    plane.elevation = -41;
+    plane.distance = 0.3;
+    cams.push_back({"ortho, image plane inside", plane});
+    if (testing::quick()) cams = {cams[1], cams[5]};
+    for (const bool aniso : {false, true}) {
+        if (aniso) v.set_spacing({0.9, 1.3, 2.0});
+        for (const auto& [name, cam] : cams) {
+            const std::size_t t = name.size() % 2;
+            opt.step = t == 0 ? 0.5 : 0.8;
+            expect_identical(render_all(v, tfs[t], cam, opt), describe(name, t, opt) + (aniso ? ", anisotropic" : ""));
+        }
+    }
+}
+
 TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
     // float64 and int32 values are rounded to float for sampling: those
     // volumes gate every sample by the occupancy bits in every mode.

@@ -26,6 +26,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -118,8 +119,9 @@ public:
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
 
-    // Per TF: the TF tables, and the cell-mode tree (KdTree, Hybrid) with the
-    // block distances (Hybrid) or the macrocells' visibility (Grid).
+    // Per TF: the TF tables, and the cell-mode tree (KdTree), the occupancy
+    // bits and block distances (Hybrid; its tree is built on first use of
+    // tree(), boxes() or draw_boxes()) or the macrocells' visibility (Grid).
     // Required before render().
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params = kRenderTreeParams);
 
@@ -133,8 +135,10 @@ public:
     int threads() const { return threads_; }
     double prepare_ms() const { return prepare_ms_; }
     double build_ms() const { return build_ms_; }   // of the last set_transfer_function
-    // The tree of the current TF (KdTree, Hybrid; empty otherwise).
-    const Tree& tree() const { return tree_; }
+    // The tree of the current TF (KdTree, Hybrid; empty otherwise). Hybrid
+    // builds it here on first use after a TF change (not counted in
+    // build_ms()).
+    const Tree& tree() const;
     // Leaves of the tree, visible macrocells of the grid, 0 without skipping.
     std::int64_t boxes() const;
 
@@ -153,7 +157,11 @@ private:
     std::unique_ptr<detail::Classification> table_;  // for the default step
     double data_lo_ = 0, data_hi_ = 0;               // value range (NaN ignored)
     bool gate_by_bits_ = false;                      // int32 / float64 volumes
-    Tree tree_;
+    // Hybrid: the tree is split from the bits only when asked for.
+    mutable Tree tree_;
+    mutable bool tree_pending_ = false;
+    mutable std::mutex tree_mutex_;
+    TreeParams tree_params_;
     std::int64_t visible_macrocells_ = 0;
     double prepare_ms_ = 0, build_ms_ = 0;
 };

@@ -2,6 +2,7 @@
 #include "builders/fast.hpp"
 
 #include "builders/fast_tuning.hpp"
+#include "kdskip/error.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::detail {
@@ -25,6 +26,7 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
         return tree;
     }
     const Classified c = classify_blocks(*volume_, mode_, tf, rebuild_threads_, ranges_, grid_, mixed_lists_);
+    classified_ = c;
     tree.occupied = c.occupied;
     times_.classify = watch.lap();
     times_.index = watch.lap();  // the bit grid is the index: nothing more to build
@@ -34,6 +36,26 @@ Tree FastBuilder::do_build(const TransferFunction& tf, const TreeParams& params)
     }
     splitter_.build(grid_, c.root, params, rebuild_threads_, tree);
     times_.split = watch.lap();
+    return tree;
+}
+
+std::int64_t FastBuilder::classify(const TransferFunction& tf) {
+    if (!volume_) throw Error("builder: classify() before prepare()");
+    const auto& cells = grid_.cells();
+    classified_ = {};
+    if (cells[0] == 0 || cells[1] == 0 || cells[2] == 0) return 0;
+    classified_ = classify_blocks(*volume_, mode_, tf, rebuild_threads_, ranges_, grid_, mixed_lists_);
+    return classified_.occupied;
+}
+
+Tree FastBuilder::tree_from_bits(const TransferFunction& tf, const TreeParams& params) {
+    if (!volume_) throw Error("builder: tree_from_bits() before prepare()");
+    check_params(params);
+    Tree tree;
+    tree.grid_dims = grid_.cells();
+    tree.occupied = classified_.occupied;
+    if (tree.occupied > 0) splitter_.build(grid_, classified_.root, params, rebuild_threads_, tree);
+    tree.built_with = {mode_, params, tf.visible_set_hash(), volume_->dims(), volume_->type()};
     return tree;
 }
 

@@ -33,6 +33,15 @@ public:
     // next build or prepare; in cell mode: the cells of the renderer).
     CellBitsView cell_bits() const { return grid_.view(); }
 
+    // Only the occupancy of build(tf, ...) -- the bits of cell_bits() --
+    // without the tree (what the renderer's hybrid marching reads). Requires
+    // prepare(). Returns the occupied cells.
+    std::int64_t classify(const TransferFunction& tf);
+    // The tree build(tf, params) returns, split from the bits of the last
+    // classify(tf) (which must have been for this tf) without classifying
+    // again; leaves the bits as they are.
+    Tree tree_from_bits(const TransferFunction& tf, const TreeParams& params);
+
 private:
     void do_prepare() override;
     Tree do_build(const TransferFunction& tf, const TreeParams& params) override;
@@ -42,6 +51,7 @@ private:
     int rebuild_threads_ = 1;  // threads of a rebuild (1 for tiny volumes)
     std::vector<std::vector<std::int32_t>> mixed_lists_;  // per thread: a column's mixed blocks (scratch)
     LevelSplitter splitter_;
+    Classified classified_;  // of the last classify()
 };
 
 }  // namespace kdskip::detail

@@ -96,6 +96,12 @@ void BlockDistance::build_coarse(const std::array<std::int64_t, 3>& cells) {
     coarse_.assign(std::size_t(total), std::uint8_t(kMax));
     coarse_tmp_.resize(std::size_t(total));
     std::array<std::int32_t, 3> lo{n_[0], n_[1], n_[2]}, hi{-1, -1, -1};
+    // Per footprint block: the box of its blocks at distance 0 (in blocks;
+    // lo > hi: none).
+    constexpr std::int32_t kMid = kFootprintCells / kBlock;
+    static_assert(kFootprintCells % kBlock == 0);
+    const std::int64_t mx = (n_[0] + kMid - 1) / kMid, my = (n_[1] + kMid - 1) / kMid, mz = (n_[2] + kMid - 1) / kMid;
+    mid_.assign(std::size_t(mx * my * mz), MidBox{});
     // Per row of blocks: its first and last block at distance 0 (most rows
     // have none), then the coarse blocks holding one.
     for (std::int32_t bz = 0; bz < n_[2]; ++bz)
@@ -110,9 +116,26 @@ void BlockDistance::build_coarse(const std::array<std::int64_t, 3>& cells) {
             lo = {std::min(lo[0], std::int32_t(first - row)), std::min(lo[1], by), std::min(lo[2], bz)};
             hi = {std::max(hi[0], last), std::max(hi[1], by), std::max(hi[2], bz)};
             std::uint8_t* coarse_row = coarse_.data() + ((bz / kCoarse) * cy + by / kCoarse) * cx;
+            MidBox* mid_row = mid_.data() + ((bz / kMid) * my + by / kMid) * mx;
             for (std::int32_t bx = std::int32_t(first - row); bx <= last; ++bx)
-                if (row[bx] == 0) coarse_row[bx / kCoarse] = 0;
+                if (row[bx] == 0) {
+                    coarse_row[bx / kCoarse] = 0;
+                    mid_row[bx / kMid].add({bx, by, bz});
+                }
         }
+    footprint_.clear();
+    for (std::int64_t z = 0; z < mz; ++z)
+        for (std::int64_t y = 0; y < my; ++y)
+            for (std::int64_t x = 0; x < mx; ++x) {
+                const MidBox& m = mid_[std::size_t((z * my + y) * mx + x)];
+                if (m.lo[0] > m.hi[0]) continue;
+                CellBox b;
+                for (int a = 0; a < 3; ++a) {
+                    b.lo[a] = m.lo[a] * kBlock;
+                    b.hi[a] = std::int32_t(std::min<std::int64_t>((m.hi[a] + 1) * kBlock, cells[std::size_t(a)]));
+                }
+                footprint_.push_back(b);
+            }
     for (int a = 0; a < 3; ++a) {
         box_lo_[a] = hi[a] < 0 ? 0 : lo[a] * kBlock;
         box_hi_[a] = hi[a] < 0 ? 0 : std::int32_t(std::min<std::int64_t>((hi[a] + 1) * kBlock, cells[std::size_t(a)]));

@@ -16,10 +16,12 @@
 // one leap there crosses up to 7 coarse blocks beyond its own. And the box of the
 // occupied blocks, to which the renderer clips its rays.
 #include <array>
+#include <climits>
 #include <cstdint>
 #include <vector>
 
 #include "occupancy/cell_bits.hpp"
+#include "render/footprint.hpp"
 
 namespace kdskip::detail {
 
@@ -51,13 +53,31 @@ public:
     // grid (empty when no cell is occupied): no occupied cell lies outside.
     const std::array<std::int32_t, 3>& occupied_lo() const { return box_lo_; }
     const std::array<std::int32_t, 3>& occupied_hi() const { return box_hi_; }
+    // Per block of kFootprintCells^3 cells that holds a 4^3 block at
+    // distance 0, the box of those 4^3 blocks, in cells (clipped to the
+    // grid), in x-fastest order of the footprint blocks: what the
+    // screen-space ray bounds project (footprint.hpp). No occupied cell lies
+    // outside them.
+    static constexpr std::int32_t kFootprintCells = 16;
+    const std::vector<CellBox>& footprint_boxes() const { return footprint_; }
 
 private:
     void build_coarse(const std::array<std::int64_t, 3>& cells);
 
     std::array<std::int32_t, 3> n_{0, 0, 0}, nc_{0, 0, 0};
     std::array<std::int32_t, 3> box_lo_{0, 0, 0}, box_hi_{0, 0, 0};
+    struct MidBox {  // blocks at distance 0 in a footprint block: their box, in blocks
+        std::int32_t lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX}, hi[3] = {-1, -1, -1};
+        void add(const std::array<std::int32_t, 3>& b) {
+            for (int a = 0; a < 3; ++a) {
+                lo[a] = b[std::size_t(a)] < lo[a] ? b[std::size_t(a)] : lo[a];
+                hi[a] = b[std::size_t(a)] > hi[a] ? b[std::size_t(a)] : hi[a];
+            }
+        }
+    };
     std::vector<std::uint8_t> dist_, tmp_, coarse_, coarse_tmp_;
+    std::vector<MidBox> mid_;
+    std::vector<CellBox> footprint_;
 };
 
 }  // namespace kdskip::detail

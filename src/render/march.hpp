@@ -29,6 +29,7 @@ namespace kdskip::detail {
 
 class Macrocells;
 class BlockDistance;
+struct RayBounds;
 
 // Accumulated opacity at which a ray stops.
 inline constexpr float kOpaque = 0.99f;
@@ -78,6 +79,7 @@ struct FrameContext {
     const Macrocells* grid;
     CellBitsView bits;             // valid when blocks != nullptr
     const BlockDistance* blocks;   // hybrid, and int32 / float64 volumes
+    const RayBounds* bounds;       // hybrid: per-pixel t bounds of the occupied blocks (footprint.hpp), or null
     bool gate_by_bits;             // int32 / float64: occupancy gates every sample
     bool shading;
     double spacing[3];

@@ -34,6 +34,7 @@
 
 #include "kdskip/traversal.hpp"
 #include "render/empty_space.hpp"
+#include "render/footprint.hpp"
 #include "render/macrocells.hpp"
 #include "render/march.hpp"
 #include "util/simd.hpp"
@@ -534,30 +535,39 @@ void walk_grid(const FrameContext& c, const Lattice& r, Segment all, Accum& acc)
     if (in_run) march_run(run_start, r.t1);
 }
 
+// t_lo, t_hi: the pixel's screen-space bounds (hybrid), or infinite.
 template <class T>
-void trace(const FrameContext& c, const Lattice& r, Accum& acc) {
+void trace(const FrameContext& c, const Lattice& r, float t_lo, float t_hi, Accum& acc) {
     Segment all{0, r.k_last, {0, 0, 0}, {std::int32_t(c.dims[0] - 1), std::int32_t(c.dims[1] - 1), std::int32_t(c.dims[2] - 1)}, c.gate_by_bits, false};
     std::int64_t k_next = 0;
     if (c.skip == Skip::None) {
         march<T>(c, r, all, k_next, acc);
     } else if (c.skip == Skip::Hybrid) {
-        // The ray clipped to the occupied blocks' box, one cell wider all
-        // round (so that a flat axis' rounding cannot matter), padded as the
-        // tree's leaves are; inside, every k whose cell's bit is set.
-        const auto& lo = c.blocks->occupied_lo();
-        const auto& hi = c.blocks->occupied_hi();
-        Box box;
-        for (int a = 0; a < 3; ++a) {
-            box.lo[std::size_t(a)] = std::max(lo[std::size_t(a)] - 1, 0);
-            box.hi[std::size_t(a)] = std::min<std::int32_t>(hi[std::size_t(a)] + 1, std::int32_t(c.bits.grid[std::size_t(a)]));
-        }
-        double te = 0, tx = 0;
-        if (lo[0] < hi[0] && lo[1] < hi[1] && lo[2] < hi[2]) {
-            const TraversalRay ray = make_traversal_ray({r.o[0], r.o[1], r.o[2]}, {r.d[0], r.d[1], r.d[2]}, r.t0, r.t1, r.eps);
-            if (ray_meets_box(ray, c.bits.grid.data(), box, te, tx)) {
-                all.occupancy = all.leaps = true;
-                sample_range(r, te, tx, all.ka, all.kb);
-                march<T>(c, r, all, k_next, acc);
+        if (c.bounds) {
+            // The pixel's screen-space bounds (footprint.hpp): no occupied
+            // cell's sample lies outside [t_lo, t_hi].
+            all.occupancy = all.leaps = true;
+            sample_range(r, double(t_lo), double(t_hi), all.ka, all.kb);
+            if (all.ka <= all.kb) march<T>(c, r, all, k_next, acc);
+        } else {
+            // The ray clipped to the occupied blocks' box, one cell wider all
+            // round (so that a flat axis' rounding cannot matter), padded as the
+            // tree's leaves are; inside, every k whose cell's bit is set.
+            const auto& lo = c.blocks->occupied_lo();
+            const auto& hi = c.blocks->occupied_hi();
+            Box box;
+            for (int a = 0; a < 3; ++a) {
+                box.lo[std::size_t(a)] = std::max(lo[std::size_t(a)] - 1, 0);
+                box.hi[std::size_t(a)] = std::min<std::int32_t>(hi[std::size_t(a)] + 1, std::int32_t(c.bits.grid[std::size_t(a)]));
+            }
+            double te = 0, tx = 0;
+            if (lo[0] < hi[0] && lo[1] < hi[1] && lo[2] < hi[2]) {
+                const TraversalRay ray = make_traversal_ray({r.o[0], r.o[1], r.o[2]}, {r.d[0], r.d[1], r.d[2]}, r.t0, r.t1, r.eps);
+                if (ray_meets_box(ray, c.bits.grid.data(), box, te, tx)) {
+                    all.occupancy = all.leaps = true;
+                    sample_range(r, te, tx, all.ka, all.kb);
+                    march<T>(c, r, all, k_next, acc);
+                }
             }
         }
     } else if (c.skip == Skip::Grid) {
@@ -582,23 +592,39 @@ std::uint8_t to_byte(float x) { return std::uint8_t(std::clamp(double(x), 0.0, 1
 
 template <class T>
 void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, detail::TileCounts& counts) {
+    // hybrid: where the tile's rays all meet the volume box, or all miss it,
+    // a pixel no occupied block covers needs no ray at all (the counting
+    // frame sets up every ray, to count its occupied samples).
+    const detail::TileHits tile = c.bounds && !c.count_occupied ? detail::tile_hits(c.bounds->volume, x0, y0, x1, y1)
+                                                                 : detail::TileHits::Mixed;
     for (int py = y0; py < y1; ++py)
         for (int px = x0; px < x1; ++px) {
-            const Lattice r = detail::setup_lattice(c.view->ray(px, py), c);
+            const std::size_t pixel = std::size_t(py) * std::size_t(c.width) + std::size_t(px);
             Accum acc;
-            if (r.hit()) {
-                ++counts.rays;
-                trace<T>(c, r, acc);
-                counts.samples += acc.samples;
-                counts.steps += acc.steps;
-                if (c.count_occupied)
-                    for (std::int64_t k = 0; k <= acc.k_end; ++k) {
-                        std::int32_t cell[3];
-                        lattice_cell(c, r, k, cell);
-                        counts.occupied += c.blocks ? cell_occupied_bits(c, cell) : cell_occupied_corners<T>(c, cell);
+            if (tile != detail::TileHits::Mixed && !c.bounds->covers(pixel)) {
+                counts.rays += tile == detail::TileHits::All;
+            } else {
+                const Lattice r = detail::setup_lattice(c.view->ray(px, py), c);
+                if (r.hit()) {
+                    ++counts.rays;
+                    float t_lo = -INFINITY, t_hi = INFINITY;
+                    if (c.bounds) {
+                        t_lo = c.bounds->t_lo[pixel];
+                        t_hi = c.bounds->t_hi[pixel];
                     }
+                    if (t_lo <= t_hi) trace<T>(c, r, t_lo, t_hi, acc);
+                    if (!(t_lo <= t_hi) && !acc.done) acc.k_end = r.k_last;
+                    counts.samples += acc.samples;
+                    counts.steps += acc.steps;
+                    if (c.count_occupied)
+                        for (std::int64_t k = 0; k <= acc.k_end; ++k) {
+                            std::int32_t cell[3];
+                            lattice_cell(c, r, k, cell);
+                            counts.occupied += c.blocks ? cell_occupied_bits(c, cell) : cell_occupied_corners<T>(c, cell);
+                        }
+                }
             }
-            std::uint8_t* out = c.rgba + (std::size_t(py) * std::size_t(c.width) + std::size_t(px)) * 4;
+            std::uint8_t* out = c.rgba + pixel * 4;
             if (c.transparent) {
                 const float inv = acc.a > 0 ? 1 / acc.a : 0;
                 out[0] = to_byte(acc.r * inv);

@@ -10,6 +10,7 @@
 #include "kdskip/traversal.hpp"
 #include "occupancy/classifier.hpp"
 #include "render/empty_space.hpp"
+#include "render/footprint.hpp"
 #include "render/macrocells.hpp"
 #include "render/march.hpp"
 #include "render/view.hpp"
@@ -202,14 +203,35 @@ void Renderer::set_transfer_function(const TransferFunction& tf, const TreeParam
     tf_ = std::make_unique<TransferFunction>(tf);
     table_ = std::make_unique<detail::Classification>(
         detail::make_classification(tf, data_lo_, data_hi_, RenderOptions{}.step, threads_));
-    if (builder_) tree_ = builder_->build(tf, params);
+    {
+        std::lock_guard lock(tree_mutex_);
+        tree_ = Tree{};
+        tree_params_ = params;
+        tree_pending_ = false;
+        if (skip_ == Skip::KdTree) {
+            tree_ = builder_->build(tf, params);
+        } else if (fast_) {  // hybrid, or only the bits (int32 / float64 volumes): the tree waits
+            check_params(params);
+            fast_->classify(tf);
+            tree_pending_ = skip_ == Skip::Hybrid;
+        }
+    }
     if (blocks_) blocks_->build(fast_->cell_bits(), threads_);
     if (grid_) visible_macrocells_ = grid_->set_transfer_function(tf, threads_);
     build_ms_ = clock.ms();
 }
 
+const Tree& Renderer::tree() const {
+    std::lock_guard lock(tree_mutex_);
+    if (tree_pending_) {
+        tree_ = fast_->tree_from_bits(*tf_, tree_params_);
+        tree_pending_ = false;
+    }
+    return tree_;
+}
+
 std::int64_t Renderer::boxes() const {
-    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid) return std::int64_t(tree_.leaves.size());
+    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid) return std::int64_t(tree().leaves.size());
     if (skip_ == Skip::Grid) return visible_macrocells_;
     return 0;
 }
@@ -250,6 +272,15 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
     c.grid = grid_.get();
     if (blocks_) c.bits = fast_->cell_bits();
     c.blocks = blocks_.get();
+    // hybrid: the occupied blocks projected onto the image, per-pixel t
+    // bounds (padded by a cell and far more than the positions' rounding).
+    detail::RayBounds bounds;
+    if (skip_ == Skip::Hybrid && blocks_) {
+        const double pad = 1 + 1e-5 * double(std::max({d[0], d[1], d[2]}));
+        detail::compute_ray_bounds(view, c.spacing, pad, blocks_->footprint_boxes(), o.width, o.height, threads_,
+                                   bounds, c.dims);
+        c.bounds = &bounds;
+    }
     c.gate_by_bits = gate_by_bits_;
     c.shading = o.shading;
     c.step = o.step;
@@ -296,7 +327,7 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
 std::vector<std::array<double, 6>> Renderer::box_list() const {
     std::vector<std::array<double, 6>> out;
     if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid)
-        for (const Box& b : tree_.leaves)
+        for (const Box& b : tree().leaves)
             out.push_back({double(b.lo[0]), double(b.lo[1]), double(b.lo[2]), double(b.hi[0]), double(b.hi[1]),
                            double(b.hi[2])});
     if (skip_ == Skip::Grid)

@@ -29,6 +29,8 @@ public:
     Ray ray(int px, int py) const;
     Projected project(const Vec3& world) const;
     bool ortho() const { return ortho_; }
+    // The eye (perspective; orthographic: the centre of the image plane).
+    const Vec3& eye() const { return eye_; }
     // Points with a smaller depth are behind the eye (perspective) or the
     // image plane (orthographic).
     double near_depth() const { return near_; }

@@ -46,7 +46,7 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
     r->add_flag("--shading", o.shading, "Blinn-Phong shading with central-difference gradients");
     one_of(r->add_option("--skip", o.skip,
                          "empty-space skipping (the same image with each): none, kdtree, grid (macrocells), hybrid "
-                         "(the occupied box, per-cell bits and 4^3- and 16^3-block distance maps)"),
+                         "(screen-space ray bounds from the occupied blocks, per-cell bits and 4^3- and 16^3-block distance maps)"),
            "skip mode", skip_names())
         ->capture_default_str();
     one_of(r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree (hybrid needs fast)"), "builder",

@@ -168,22 +168,28 @@ TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
             }
 }
 
-TEST(Render, IdenticalImagesOnLargeSparseVolumes) {
-    // A few blobs in a big box: long empty stretches, where hybrid leaps by
-    // its coarse 16^3 blocks and rays start at the occupied blocks' box.
-    Volume v = procedural::sparse_blobs({161, 143, 97}, 3, 9);
+// Every camera with the first two test TFs (steps 0.5 and 1.3) on v, as it
+// is and then with `spacing`.
+void expect_identical_views(Volume v, const std::vector<std::pair<std::string, Camera>>& cams, int width, int height,
+                            const std::array<double, 3>& spacing) {
     const auto tfs = test_tfs(0, 255);
     RenderOptions opt;
-    opt.width = 47;
-    opt.height = 43;
+    opt.width = width;
+    opt.height = height;
     for (const bool aniso : {false, true}) {
-        if (aniso) v.set_spacing({1.0, 0.8, 1.7});
+        if (aniso) v.set_spacing(spacing);
         for (std::size_t t = 0; t < 2; ++t)
-            for (const auto& [name, cam] : test_cameras()) {
+            for (const auto& [name, cam] : cams) {
                 opt.step = t == 0 ? 0.5 : 1.3;
                 expect_identical(render_all(v, tfs[t], cam, opt), describe(name, t, opt) + (aniso ? ", anisotropic" : ""));
             }
     }
+}
+
+TEST(Render, IdenticalImagesOnLargeSparseVolumes) {
+    // A few blobs in a big box: long empty stretches, where hybrid leaps by
+    // its coarse 16^3 blocks.
+    expect_identical_views(procedural::sparse_blobs({161, 143, 97}, 3, 9), test_cameras(), 47, 43, {1.0, 0.8, 1.7});
 }
 
 TEST(Render, IdenticalImagesWithScreenSpaceBounds) {
@@ -193,11 +199,6 @@ TEST(Render, IdenticalImagesWithScreenSpaceBounds) {
     // grazing views along the volume's faces, an orthographic image plane
     // inside the volume, images big enough for whole tiles inside and
     // outside the outline.
-    Volume v = procedural::sparse_blobs({121, 90, 71}, 5, 4);
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = 150;
-    opt.height = 118;
     std::vector<std::pair<std::string, Camera>> cams;
     for (const double dist : {0.05, 0.35, 0.8, 1.0, 1.7}) {
         Camera c;
@@ -219,14 +220,7 @@ TEST(Render, IdenticalImagesWithScreenSpaceBounds) {
     plane.distance = 0.3;
     cams.push_back({"ortho, image plane inside", plane});
     if (testing::quick()) cams = {cams[1], cams[5]};
-    for (const bool aniso : {false, true}) {
-        if (aniso) v.set_spacing({0.9, 1.3, 2.0});
-        for (const auto& [name, cam] : cams) {
-            const std::size_t t = name.size() % 2;
-            opt.step = t == 0 ? 0.5 : 0.8;
-            expect_identical(render_all(v, tfs[t], cam, opt), describe(name, t, opt) + (aniso ? ", anisotropic" : ""));
-        }
-    }
+    expect_identical_views(procedural::sparse_blobs({121, 90, 71}, 5, 4), cams, 150, 118, {0.9, 1.3, 2.0});
 }
 
 TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {

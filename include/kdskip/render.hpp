@@ -17,10 +17,11 @@
 // (t0: where the ray enters the volume), whatever skipping is used, and one
 // kernel evaluates every sample. `KdTree` visits the leaves of a `cell`-mode
 // tree front to back (include/kdskip/traversal.hpp), `Grid` the visible
-// macrocells of a 3-D DDA, and `Hybrid` (the default), within the box of the
-// occupied 4^3-cell blocks, only samples whose cell's occupancy bit is set,
-// leaping over empty cubes of blocks with Chebyshev distance maps (4^3- and
-// 16^3-cell blocks). All skip only samples
+// macrocells of a 3-D DDA, and `Hybrid` (the default), within the stretch of
+// each ray that the occupied blocks' projection onto the image leaves
+// (screen-space bounds; rays meeting no occupied block are not marched), only
+// samples whose cell's occupancy bit is set, leaping over empty cubes of
+// blocks with Chebyshev distance maps (4^3- and 16^3-cell blocks). All skip only samples
 // whose opacity is exactly 0, so the modes give identical images, byte for
 // byte (docs/rendering.md).
 #include <array>
@@ -65,8 +66,9 @@ std::optional<Skip> parse_skip(std::string_view name);
 
 // The defaults of `kdskip render`, kdskip.render and Renderer (with
 // Camera's and RenderOptions' member initialisers): hybrid skipping (the
-// fast builder's per-cell occupancy and empty-block leaps; its tree is still
-// built, for `boxes` and --draw-boxes), over a tree with the spec's parameters but a finer leaf divisor
+// fast builder's per-cell occupancy, screen-space ray bounds and empty-block
+// leaps; its tree is built on demand, for `boxes` and --draw-boxes), over a
+// tree with the spec's parameters but a finer leaf divisor
 // (docs/rendering.md measures it).
 inline constexpr Skip kDefaultSkip = Skip::Hybrid;
 // The mode of the renderer's trees, always: conservative for trilinear sampling.

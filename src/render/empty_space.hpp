@@ -14,7 +14,8 @@
 // coarse block occupied when one of its blocks is at distance 0, and the
 // same Chebyshev distance over coarse blocks (capped at kMaxCoarseDistance):
 // one leap there crosses up to 7 coarse blocks beyond its own. And the box of the
-// occupied blocks, to which the renderer clips its rays.
+// occupied blocks, and per 16^3-cell block the box of its occupied blocks,
+// which the renderer projects onto the image to bound its rays.
 #include <array>
 #include <climits>
 #include <cstdint>

@@ -10,7 +10,9 @@
 //            of the padded ray/leaf interval;
 //  - grid:   a 3-D DDA over the macrocells; each run of visible ones yields
 //            its k range rounded outwards, each k once (macrocells.hpp);
-//  - hybrid: the ray clipped to the box of the occupied 4^3 blocks, and
+//  - hybrid: the ray clipped to its pixel's screen-space bounds (the
+//            occupied blocks projected onto the image, footprint.hpp; without
+//            them, to the box of the occupied 4^3 blocks), and
 //            there only the k whose cell's occupancy bit is set; where a
 //            vector would start in an empty block the ray leaps over the
 //            empty cube around it (empty_space.hpp: 4^3 blocks, or coarse
@@ -600,10 +602,16 @@ void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, de
     for (int py = y0; py < y1; ++py)
         for (int px = x0; px < x1; ++px) {
             const std::size_t pixel = std::size_t(py) * std::size_t(c.width) + std::size_t(px);
-            Accum acc;
+            std::uint8_t* out = c.rgba + pixel * 4;
             if (tile != detail::TileHits::Mixed && !c.bounds->covers(pixel)) {
                 counts.rays += tile == detail::TileHits::All;
-            } else {
+                // The background, as below for a ray with nothing composited.
+                out[0] = out[1] = out[2] = 0;
+                out[3] = c.transparent ? 0 : 255;
+                continue;
+            }
+            Accum acc;
+            {
                 const Lattice r = detail::setup_lattice(c.view->ray(px, py), c);
                 if (r.hit()) {
                     ++counts.rays;
@@ -624,7 +632,6 @@ void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, de
                         }
                 }
             }
-            std::uint8_t* out = c.rgba + pixel * 4;
             if (c.transparent) {
                 const float inv = acc.a > 0 ? 1 / acc.a : 0;
                 out[0] = to_byte(acc.r * inv);

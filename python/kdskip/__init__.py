@@ -740,9 +740,11 @@ class Renderer:
     """A CPU ray caster (emission-absorption, trilinear, post-classified) with
     lossless empty-space skipping, prepared once for one volume.
 
-    ``skip`` is ``"hybrid"`` (the default, :data:`DEFAULT_SKIP`: a cell-mode
-    k-d tree rebuilt per TF, and inside its leaves per-cell occupancy bits and
-    leaps over empty 4x4x4-cell blocks), ``"kdtree"`` (the tree alone),
+    ``skip`` is ``"hybrid"`` (the default, :data:`DEFAULT_SKIP`: per-cell
+    occupancy bits rebuilt per TF, rays bounded by the occupied blocks'
+    projection onto the image, leaps over empty 4x4x4- and 16x16x16-cell
+    blocks; its cell-mode k-d tree is built only when asked for),
+    ``"kdtree"`` (the tree alone),
     ``"grid"`` (macrocells) or ``"none"``; all give the same image.
     `spacing` is ``(sx, sy, sz)``. The volume is viewed without copying as in
     :class:`Builder`.
@@ -767,8 +769,10 @@ class Renderer:
                               gain_div: int = _RENDER.get("gain_div"), tf_range: Any = None) -> None:
         """Set the TF (exactly one of `tf` and `alpha_range`, as in
         :func:`build`): rebuilds the k-d tree (cell mode; its parameters
-        default to ``DEFAULTS["render"]``, as ``kdskip render``'s), the
-        hybrid mode's block distances, or the macrocells' visibility.
+        default to ``DEFAULTS["render"]``, as ``kdskip render``'s; hybrid
+        builds it on first use of ``boxes`` or ``draw_boxes``), the
+        hybrid mode's occupancy bits and block distances, or the
+        macrocells' visibility.
         `tf_range` places a preset's points (opacity and colour) on the
         volume's values as in :func:`build`."""
         t = _placed(transfer_function(tf, alpha_range, tf_range=tf_range), self.value_range)

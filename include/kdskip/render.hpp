@@ -17,15 +17,17 @@
 // (t0: where the ray enters the volume), whatever skipping is used, and one
 // kernel evaluates every sample. `KdTree` visits the leaves of a `cell`-mode
 // tree front to back (include/kdskip/traversal.hpp), `Grid` the visible
-// macrocells of a 3-D DDA, and `Hybrid` (the default), within the box of the
-// occupied 4^3-cell blocks, only samples whose cell's occupancy bit is set,
-// leaping over empty cubes of blocks with Chebyshev distance maps (4^3- and
-// 16^3-cell blocks). All skip only samples
+// macrocells of a 3-D DDA, and `Hybrid` (the default), within the stretch of
+// each ray that the occupied blocks' projection onto the image leaves
+// (screen-space bounds; rays meeting no occupied block are not marched), only
+// samples whose cell's occupancy bit is set, leaping over empty cubes of
+// blocks with Chebyshev distance maps (4^3- and 16^3-cell blocks). All skip only samples
 // whose opacity is exactly 0, so the modes give identical images, byte for
 // byte (docs/rendering.md).
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -64,8 +66,9 @@ std::optional<Skip> parse_skip(std::string_view name);
 
 // The defaults of `kdskip render`, kdskip.render and Renderer (with
 // Camera's and RenderOptions' member initialisers): hybrid skipping (the
-// fast builder's per-cell occupancy and empty-block leaps; its tree is still
-// built, for `boxes` and --draw-boxes), over a tree with the spec's parameters but a finer leaf divisor
+// fast builder's per-cell occupancy, screen-space ray bounds and empty-block
+// leaps; its tree is built on demand, for `boxes` and --draw-boxes), over a
+// tree with the spec's parameters but a finer leaf divisor
 // (docs/rendering.md measures it).
 inline constexpr Skip kDefaultSkip = Skip::Hybrid;
 // The mode of the renderer's trees, always: conservative for trilinear sampling.
@@ -118,8 +121,9 @@ public:
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
 
-    // Per TF: the TF tables, and the cell-mode tree (KdTree, Hybrid) with the
-    // block distances (Hybrid) or the macrocells' visibility (Grid).
+    // Per TF: the TF tables, and the cell-mode tree (KdTree), the occupancy
+    // bits and block distances (Hybrid; its tree is built on first use of
+    // tree(), boxes() or draw_boxes()) or the macrocells' visibility (Grid).
     // Required before render().
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params = kRenderTreeParams);
 
@@ -133,8 +137,10 @@ public:
     int threads() const { return threads_; }
     double prepare_ms() const { return prepare_ms_; }
     double build_ms() const { return build_ms_; }   // of the last set_transfer_function
-    // The tree of the current TF (KdTree, Hybrid; empty otherwise).
-    const Tree& tree() const { return tree_; }
+    // The tree of the current TF (KdTree, Hybrid; empty otherwise). Hybrid
+    // builds it here on first use after a TF change (not counted in
+    // build_ms()).
+    const Tree& tree() const;
     // Leaves of the tree, visible macrocells of the grid, 0 without skipping.
     std::int64_t boxes() const;
 
@@ -153,7 +159,11 @@ private:
     std::unique_ptr<detail::Classification> table_;  // for the default step
     double data_lo_ = 0, data_hi_ = 0;               // value range (NaN ignored)
     bool gate_by_bits_ = false;                      // int32 / float64 volumes
-    Tree tree_;
+    // Hybrid: the tree is split from the bits only when asked for.
+    mutable Tree tree_;
+    mutable bool tree_pending_ = false;
+    mutable std::mutex tree_mutex_;
+    TreeParams tree_params_;
     std::int64_t visible_macrocells_ = 0;
     double prepare_ms_ = 0, build_ms_ = 0;
 };

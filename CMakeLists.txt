@@ -127,6 +127,8 @@ file(GLOB KDSKIP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
 add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES})
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
 target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
+include(cmake/kdskipViewer.cmake)  # `kdskip view`, where GLFW and Dear ImGui are found
+kdskip_add_viewer(kdskip_cli)
 
 if(KDSKIP_TESTS)
   enable_testing()

@@ -2,6 +2,7 @@
 #pragma once
 // The kdskip subcommands. Each returns the process exit status; problems with
 // the user's input are thrown as kdskip::Error and printed by main().
+#include <array>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -154,6 +155,29 @@ struct RenderOptions {
 // Declares render's options (all but the input ones) on its subcommand.
 void add_render_options(CLI::App* cmd, RenderOptions& options);
 int run_render(const RenderOptions& options);
+
+// `WxH` ("512x512"); kdskip::Error naming `option` otherwise.
+std::array<int, 2> parse_size(const std::string& text, const std::string& option);
+// `--camera AZ,EL[,DIST]` onto `base` (its fov and projection kept); empty
+// text: `base`. kdskip::Error naming --camera otherwise.
+Camera parse_camera(const std::string& text, Camera base = {});
+// The camera as --camera takes it, always with DIST ("30,20,3.97"), so that
+// `kdskip render` reproduces a view (the distance framing the volume when
+// the camera has none).
+std::string camera_text(const Camera& camera);
+
+// `kdskip view` (apps/view_command.cpp; the window itself in apps/view/,
+// built only where GLFW 3.3 and Dear ImGui are found).
+struct ViewOptions {
+    InputOptions input;
+    std::string device = "cpu";  // cpu | gl
+    std::string camera, size = "512x512", skip = std::string(skip_name(kDefaultSkip));
+    std::optional<int> threads;
+    std::string screenshot, script, log;  // --screenshot FILE.png, --script FILE.json, --log FILE.jsonl
+    bool force = false;
+};
+void add_view_options(CLI::App* cmd, ViewOptions& options);
+int run_view(const ViewOptions& options);
 
 // Fails before any work when an output file could not be written: a path
 // that is never replaced (a device, directory, FIFO, socket or symbolic link;

@@ -155,6 +155,12 @@ int main(int argc, char** argv) {
     rs->add_option("--dims", resample.dims, "new dims")->type_name("X,Y,Z|XxYxZ")->required();
     rs->add_option("--threads", resample.threads, "threads (default: all cores)");
 
+    kdskip::cli::ViewOptions view;
+    auto* v = app.add_subcommand("view", "an interactive window: the volume, a transfer-function editor, the tree "
+                                         "rebuilt at every edit (docs/viewer.md)");
+    kdskip::cli::add_input_options(v, view.input, true);
+    kdskip::cli::add_view_options(v, view);
+
     try {
         check_command(app, argc, argv);
         app.parse(argc, argv);
@@ -182,6 +188,7 @@ int main(int argc, char** argv) {
         if (bn->parsed()) return kdskip::cli::run_bench(bench);
         if (rs->parsed()) return kdskip::cli::run_resample(resample);
         if (ch->parsed()) return kdskip::cli::run_chart(chart);
+        if (v->parsed()) return kdskip::cli::run_view(view);
     } catch (const kdskip::Error& e) {
         print_error(e.what());
         return 2;

@@ -3,6 +3,8 @@
 // / grid / hybrid empty-space skipping (identical images, different speeds).
 #include <CLI/CLI.hpp>
 #include <charconv>
+#include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -77,18 +79,18 @@ std::optional<T> parse_number(std::string_view text) {
     return v;
 }
 
-std::array<int, 2> parse_size(const std::string& text) {
+}  // namespace
+
+std::array<int, 2> parse_size(const std::string& text, const std::string& option) {
     const auto x = text.find('x');
     const auto w = parse_number<int>(std::string_view(text).substr(0, x));
     const auto h = x == std::string::npos ? std::nullopt : parse_number<int>(std::string_view(text).substr(x + 1));
-    if (!w || !h) throw Error("--size: expected WxH (e.g. 512x512), got \"" + text + "\"");
+    if (!w || !h) throw Error(option + ": expected WxH (e.g. 512x512), got \"" + text + "\"");
     return {*w, *h};
 }
 
-Camera parse_camera(const std::string& text, const RenderOptions& o) {
-    Camera c;
-    c.ortho = o.ortho;
-    if (o.fov) c.fov = *o.fov;
+Camera parse_camera(const std::string& text, Camera base) {
+    Camera c = base;
     if (text.empty()) return c;
     std::vector<double> v;
     std::string_view rest(text);
@@ -108,12 +110,23 @@ Camera parse_camera(const std::string& text, const RenderOptions& o) {
     return c;
 }
 
-}  // namespace
+std::string camera_text(const Camera& camera) {
+    // The distance src/render/view.cpp frames the volume at (margin 1.04
+    // over the bounding sphere) for a camera that has none.
+    const double tan_half = std::tan(0.5 * camera.fov * std::numbers::pi / 180.0);
+    const double framing = 1.04 / std::sin(std::atan(tan_half));
+    char text[96];
+    std::snprintf(text, sizeof text, "%.9g,%.9g,%.9g", camera.azimuth, camera.elevation, camera.distance.value_or(framing));
+    return text;
+}
 
 int run_render(const RenderOptions& o) {
     // Everything that can be checked without the data first: cheap failures.
-    const auto [width, height] = parse_size(o.size);
-    const Camera camera = parse_camera(o.camera, o);
+    const auto [width, height] = parse_size(o.size, "--size");
+    Camera base;
+    base.ortho = o.ortho;
+    if (o.fov) base.fov = *o.fov;
+    const Camera camera = parse_camera(o.camera, base);
     kdskip::RenderOptions ro;
     ro.width = width;
     ro.height = height;

@@ -5,6 +5,7 @@
 set -euo pipefail
 packages=(cmake make g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev
           libtiff-dev libexpat1-dev
+          libglfw3-dev libimgui-dev libgl-dev xvfb xauth libgl1-mesa-dri libglx-mesa0  # kdskip view and its tests
           clang libclang-rt-14-dev)  # the last two: make fuzz (libFuzzer)
 [ $# -eq 0 ] || packages=("$@")
 missing=()

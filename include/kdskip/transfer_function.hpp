@@ -69,6 +69,14 @@ public:
                                            std::string_view source = "transfer function");
     static TransferFunction load_paraview(const std::filesystem::path& path,
                                           const std::optional<std::string>& name = {});
+    // The TF as a ParaView JSON preset file (an array of one preset: Name,
+    // Points with midpoint 0.5 and sharpness 0, RGBPoints if any, ColorSpace
+    // RGB), which parse_paraview reads back to the same points. An alpha
+    // range is written as its points (nothing outside [lo, hi] visible).
+    std::string to_paraview() const;
+    // to_paraview() to `path` (atomically; an existing file only with
+    // `overwrite`); kdskip::Error when it cannot be written.
+    void save_paraview(const std::filesystem::path& path, bool overwrite = false) const;
     // (`name` matches a preset's "Name" exactly, else ignoring case. Errors
     // about the choice list the file's presets and which have opacity.)
 

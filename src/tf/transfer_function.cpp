@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "kdskip/error.hpp"
+#include "util/atomic_file.hpp"
 
 namespace kdskip {
 
@@ -440,6 +441,38 @@ std::string TransferFunction::visibility_warning(const std::array<double, 2>& va
                    "): there is no empty space to skip";
     }
     return {};
+}
+
+std::string TransferFunction::to_paraview() const {
+    std::vector<OpacityPoint> points = opacity_;
+    if (range_) {
+        // [lo, hi] closed: a step up at lo (the last point at a repeated x
+        // wins there) and down just after hi.
+        const auto [lo, hi] = *range_;
+        if (!std::isfinite(lo) || !std::isfinite(hi))
+            throw Error("a transfer function with an infinite alpha range has no ParaView preset form");
+        points = {{lo, 0}, {lo, 1}, {hi, 1}, {std::nextafter(hi, kInf), 0}};
+    }
+    auto flat = nlohmann::json::array();
+    for (const auto& p : points) flat.insert(flat.end(), {p.x, p.alpha, 0.5, 0.0});
+    nlohmann::json preset;
+    preset["Name"] = name_.empty() ? std::string("kdskip") : name_;
+    preset["ColorSpace"] = "RGB";
+    preset["Points"] = std::move(flat);
+    if (!colors_.empty()) {
+        auto rgb = nlohmann::json::array();
+        for (const auto& c : colors_) rgb.insert(rgb.end(), {c.x, c.r, c.g, c.b});
+        preset["RGBPoints"] = std::move(rgb);
+    }
+    // Doubles are written with enough digits to read back exactly.
+    return nlohmann::json::array({preset}).dump(1) + "\n";
+}
+
+void TransferFunction::save_paraview(const std::filesystem::path& path, bool overwrite) const {
+    const std::string text = to_paraview();
+    AtomicFile file(path, overwrite);
+    file.write(text.data(), text.size());
+    file.commit();
 }
 
 }  // namespace kdskip

@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// What the viewer renders with, and where it runs.
+//
+// ViewRenderer is the shape kdskip::Renderer has (and the GPU GlRenderer of
+// include/kdskip/gl.hpp will have): a TF sets the tree, a camera gives an
+// image. RenderService runs one renderer's jobs: on a worker thread for the
+// CPU renderer, so that a rebuild or a frame never stalls the UI; inline on
+// the UI thread for a renderer that needs the UI thread's GL context
+// (on_ui_thread()).
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "kdskip/render.hpp"
+
+namespace kdskip::view {
+
+class ViewRenderer {
+public:
+    virtual ~ViewRenderer() = default;
+    // Whether render and set_transfer_function must run on the UI thread
+    // (they need its current GL context).
+    virtual bool on_ui_thread() const = 0;
+    virtual void set_transfer_function(const TransferFunction& tf, const TreeParams& params) = 0;
+    virtual Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats) = 0;
+    virtual void draw_boxes(Image& image, const Camera& camera) const = 0;
+    virtual double build_ms() const = 0;
+    virtual const Tree& tree() const = 0;
+    virtual std::int64_t boxes() const = 0;
+};
+
+// Makes the renderer of a skip mode (a toggle in the window makes a new one).
+using RendererFactory = std::function<std::unique_ptr<ViewRenderer>(const Volume&, Skip)>;
+// kdskip::Renderer with `threads` threads.
+RendererFactory cpu_renderer(int threads);
+
+// One frame to draw: the TF when it changed since the last job, else none.
+struct Job {
+    std::uint64_t id = 0;
+    std::optional<TransferFunction> tf;
+    Skip skip = kDefaultSkip;
+    Camera camera;
+    RenderOptions options;
+    bool boxes = false;   // draw the leaf boxes over the image
+    bool coarse = false;  // a progressive frame (the options' size is already reduced)
+};
+
+// Exactly which tree a frame had: the renderer's cell-mode tree.
+struct TreeId {
+    std::int64_t nodes = 0, leaves = 0, occupied = 0;
+    std::uint32_t crc32 = 0;  // zlib CRC-32 of the nodes' bytes (Tree::to_bytes after the header)
+    double skipped = 0;       // fraction of the grid's cells outside every leaf
+    static TreeId of(const Tree& tree);
+};
+
+struct Result {
+    std::uint64_t id = 0;
+    Image image;
+    RenderStats stats;
+    bool rebuilt = false;
+    double rebuild_ms = 0;  // of this job's set_transfer_function (0 unless rebuilt)
+    std::int64_t boxes = 0;
+    TreeId tree;
+    Skip skip = kDefaultSkip;
+    bool coarse = false;
+    std::string error;  // the job failed (then no image)
+};
+
+class RenderService {
+public:
+    // The renderer of `skip` is made now (errors of the volume throw here).
+    RenderService(const Volume& volume, RendererFactory factory, Skip skip);
+    ~RenderService();
+    RenderService(const RenderService&) = delete;
+    RenderService& operator=(const RenderService&) = delete;
+
+    // Queues a job; a job still waiting is replaced (its TF carried over when
+    // the new one has none, so that no rebuild is lost). Inline renderers run
+    // it now.
+    void submit(Job job);
+    // The newest finished result, once.
+    std::optional<Result> poll();
+    // Blocks until the last submitted job is done and returns its result.
+    Result wait();
+    bool idle() const;
+
+private:
+    void loop();
+    Result run(Job& job);
+
+    const Volume& volume_;
+    RendererFactory factory_;
+    std::unique_ptr<ViewRenderer> renderer_;
+    std::optional<Skip> renderer_skip_;
+    std::optional<TransferFunction> tf_;  // the renderer's TF (kept for a new skip mode)
+    bool inline_ = false;
+
+    mutable std::mutex mutex_;
+    std::condition_variable cv_;
+    std::optional<Job> pending_;
+    std::optional<Result> done_;
+    std::uint64_t last_submitted_ = 0, last_done_ = 0;
+    bool running_ = false, stop_ = false;
+    std::thread worker_;
+};
+
+}  // namespace kdskip::view

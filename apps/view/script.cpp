@@ -1,0 +1,117 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "view/script.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "kdskip/error.hpp"
+
+namespace kdskip::view {
+
+namespace {
+
+struct Name {
+    Action::Kind kind;
+    const char* text;
+};
+constexpr Name kNames[] = {
+    {Action::Kind::Wait, "wait"},           {Action::Kind::Camera, "camera"},
+    {Action::Kind::Orbit, "orbit"},         {Action::Kind::Zoom, "zoom"},
+    {Action::Kind::Pan, "pan"},             {Action::Kind::ResetView, "reset_view"},
+    {Action::Kind::DragPoint, "drag_point"}, {Action::Kind::AddPoint, "add_point"},
+    {Action::Kind::DeletePoint, "delete_point"}, {Action::Kind::Boxes, "boxes"},
+    {Action::Kind::Skip, "skip"},           {Action::Kind::ColorMap, "colormap"},
+    {Action::Kind::LoadTf, "load_tf"},      {Action::Kind::SaveTf, "save_tf"},
+    {Action::Kind::Screenshot, "screenshot"},
+};
+
+}  // namespace
+
+std::string Action::name() const {
+    for (const auto& n : kNames)
+        if (n.kind == kind) return n.text;
+    return "?";
+}
+
+std::vector<Action> load_script(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error("--script " + path + ": cannot open it");
+    std::stringstream text;
+    text << in.rdbuf();
+    const nlohmann::json doc = nlohmann::json::parse(text.str(), nullptr, false);
+    if (doc.is_discarded()) throw Error("--script " + path + ": malformed JSON");
+    const nlohmann::json* list = &doc;
+    if (doc.is_object() && doc.contains("actions")) list = &doc["actions"];
+    if (!list->is_array()) throw Error("--script " + path + ": expected {\"actions\": [...]} or an array of actions");
+    std::vector<Action> actions;
+    for (std::size_t i = 0; i < list->size(); ++i) {
+        const nlohmann::json& a = (*list)[i];
+        const std::string where = "--script " + path + ": action " + std::to_string(i);
+        if (!a.is_object() || !a.contains("do") || !a["do"].is_string())
+            throw Error(where + ": expected an object with \"do\": NAME");
+        const std::string what = a["do"].get<std::string>();
+        Action act;
+        bool known = false;
+        for (const auto& n : kNames)
+            if (what == n.text) act.kind = n.kind, known = true;
+        if (!known) {
+            std::string all;
+            for (const auto& n : kNames) all += (all.empty() ? "" : ", ") + std::string(n.text);
+            throw Error(where + ": unknown action \"" + what + "\" (" + all + ")");
+        }
+        const auto number = [&](const char* key, double fallback) {
+            if (!a.contains(key)) return fallback;
+            if (!a[key].is_number() || !std::isfinite(a[key].get<double>()))
+                throw Error(where + " (" + what + "): \"" + key + "\" must be a finite number");
+            return a[key].get<double>();
+        };
+        const auto pair = [&](const char* key) {
+            if (!a.contains(key) || !a[key].is_array() || a[key].size() != 2 || !a[key][0].is_number() ||
+                !a[key][1].is_number())
+                throw Error(where + " (" + what + "): \"" + key + "\" must be [number, number]");
+            return std::array<double, 2>{a[key][0].get<double>(), a[key][1].get<double>()};
+        };
+        const auto string = [&](const char* key) {
+            if (!a.contains(key) || !a[key].is_string() || a[key].get<std::string>().empty())
+                throw Error(where + " (" + what + "): \"" + key + "\" must be a non-empty string");
+            return a[key].get<std::string>();
+        };
+        const double frames = number("frames", 1);
+        if (frames < 1 || frames > 100000 || frames != std::floor(frames))
+            throw Error(where + " (" + what + "): \"frames\" must be a whole number 1..100000");
+        act.frames = int(frames);
+        switch (act.kind) {
+            case Action::Kind::Wait:
+            case Action::Kind::ResetView: break;
+            case Action::Kind::Camera: act.text = string("camera"); break;
+            case Action::Kind::Orbit: act.xy = pair("by"); break;
+            case Action::Kind::Pan: act.xy = pair("by"); break;
+            case Action::Kind::Zoom:
+                act.factor = number("factor", 1);
+                if (!(act.factor > 0)) throw Error(where + " (zoom): \"factor\" must be positive");
+                break;
+            case Action::Kind::DragPoint:
+            case Action::Kind::DeletePoint:
+                act.index = int(number("point", -1));
+                if (act.index < 0) throw Error(where + " (" + what + "): \"point\" must be an index >= 0");
+                if (act.kind == Action::Kind::DragPoint) act.xy = pair("to");
+                break;
+            case Action::Kind::AddPoint: act.xy = pair("at"); break;
+            case Action::Kind::Boxes:
+                if (!a.contains("on") || !a["on"].is_boolean()) throw Error(where + " (boxes): \"on\" must be true or false");
+                act.on = a["on"].get<bool>();
+                break;
+            case Action::Kind::Skip: act.text = string("mode"); break;
+            case Action::Kind::ColorMap: act.text = string("name"); break;
+            case Action::Kind::LoadTf:
+            case Action::Kind::SaveTf:
+            case Action::Kind::Screenshot: act.text = string("file"); break;
+        }
+        actions.push_back(std::move(act));
+    }
+    return actions;
+}
+
+}  // namespace kdskip::view

@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// `kdskip view --script FILE.json`: UI actions played one frame at a time
+// (docs/viewer.md gives the format). Parsing checks everything up front, so
+// that a bad script is one error line before any window opens.
+#include <array>
+#include <string>
+#include <vector>
+
+namespace kdskip::view {
+
+struct Action {
+    enum class Kind {
+        Wait, Camera, Orbit, Zoom, Pan, ResetView, DragPoint, AddPoint, DeletePoint,
+        Boxes, Skip, ColorMap, LoadTf, SaveTf, Screenshot
+    };
+    Kind kind = Kind::Wait;
+    int frames = 1;                // frames the action spans (one step each)
+    std::array<double, 2> xy{};    // orbit (daz, del), pan (dx, dy), drag/add target (value, opacity)
+    double factor = 1;             // zoom
+    int index = 0;                 // drag / delete: the point
+    bool on = false;               // boxes
+    std::string text;              // camera, skip, colour map, file paths
+    std::string name() const;      // "drag_point", ... as the script spells it
+};
+
+// The actions of a script file; kdskip::Error naming the file and action.
+std::vector<Action> load_script(const std::string& path);
+
+}  // namespace kdskip::view

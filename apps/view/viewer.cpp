@@ -1,0 +1,489 @@
+// SPDX-License-Identifier: Apache-2.0
+// `kdskip view`: the 3-D view (kdskip's renderer into a texture, progressive
+// on the CPU), the TF editor and the tree's figures beside it.
+#include "view/viewer.hpp"
+
+#define GLFW_INCLUDE_NONE
+#include <GL/gl.h>
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <imgui_impl_glfw.h>
+#include <imgui_impl_opengl3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "kdskip/error.hpp"
+#include "util/atomic_file.hpp"
+#include "util/png.hpp"
+#include "view/backend.hpp"
+#include "view/script.hpp"
+#include "view/tf_editor.hpp"
+
+namespace kdskip::view {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+constexpr int kPanelWidth = 430;
+constexpr int kMinHeight = 660;
+constexpr int kCoarse = 4;                // progressive frames: 1/4 of the size per axis
+constexpr double kSettleMs = 150;         // no input for this long: the full frame
+constexpr double kOrbitDegreesPerPixel = 0.4;
+
+std::string glfw_error_text;
+void on_glfw_error(int, const char* text) { glfw_error_text = text ? text : ""; }
+
+// The camera as its --camera text reads back: what the window shows is
+// what `kdskip render --camera` renders.
+Camera quantised(const Camera& c) { return cli::parse_camera(cli::camera_text(c), c); }
+
+std::string hex64(std::uint64_t v) {
+    char t[20];
+    std::snprintf(t, sizeof t, "%016llx", (unsigned long long)v);
+    return t;
+}
+
+// GLFW, the window and Dear ImGui, torn down in order whatever happens.
+struct Window {
+    GLFWwindow* window = nullptr;
+    bool imgui = false, imgui_glfw = false, imgui_gl = false;
+    std::string gl_version;
+    Window(int width, int height, bool scripted) {
+        glfwSetErrorCallback(on_glfw_error);
+        if (!glfwInit())
+            throw Error("kdskip view: cannot open a window (" + glfw_error_text +
+                        "); without a display, run it under xvfb-run -a");
+        // GL 4.3 core where there is one (the GPU renderer needs it), else 3.3
+        // core, which the CPU path's texture and Dear ImGui need.
+        for (const auto& [major, minor] : {std::pair{4, 3}, std::pair{3, 3}}) {
+            glfwDefaultWindowHints();
+            glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, major);
+            glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, minor);
+            glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+            glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+            glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
+            if (scripted) glfwWindowHint(GLFW_FOCUS_ON_SHOW, GLFW_FALSE);
+            window = glfwCreateWindow(width, height, "kdskip view", nullptr, nullptr);
+            if (window) break;
+        }
+        if (!window) {
+            glfwTerminate();
+            throw Error("kdskip view: no OpenGL 3.3 context (" + glfw_error_text + ")");
+        }
+        glfwMakeContextCurrent(window);
+        glfwSwapInterval(scripted ? 0 : 1);
+        const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
+        gl_version = version ? version : "?";
+        IMGUI_CHECKVERSION();
+        ImGui::CreateContext();
+        imgui = true;
+        ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini left behind
+        ImGui::StyleColorsDark();
+        imgui_glfw = ImGui_ImplGlfw_InitForOpenGL(window, true);
+        imgui_gl = ImGui_ImplOpenGL3_Init("#version 330");
+        if (!imgui_glfw || !imgui_gl) throw Error("kdskip view: Dear ImGui could not start on this OpenGL context");
+    }
+    ~Window() {
+        if (imgui_gl) ImGui_ImplOpenGL3_Shutdown();
+        if (imgui_glfw) ImGui_ImplGlfw_Shutdown();
+        if (imgui) ImGui::DestroyContext();
+        if (window) glfwDestroyWindow(window);
+        glfwTerminate();
+    }
+};
+
+// The window's pixels (framebuffer) as RGBA rows top to bottom, opaque.
+std::vector<std::uint8_t> read_window(int width, int height) {
+    std::vector<std::uint8_t> rows(std::size_t(width) * std::size_t(height) * 4);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glReadBuffer(GL_BACK);
+    glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rows.data());
+    std::vector<std::uint8_t> out(rows.size());
+    const std::size_t stride = std::size_t(width) * 4;
+    for (int y = 0; y < height; ++y)
+        std::copy_n(rows.data() + std::size_t(height - 1 - y) * stride, stride, out.data() + std::size_t(y) * stride);
+    for (std::size_t i = 3; i < out.size(); i += 4) out[i] = 255;
+    return out;
+}
+
+TransferFunction default_tf(double lo, double hi) {
+    return TransferFunction::from_points({{lo + 0.25 * (hi - lo), 0}, {hi, 0.6}});
+}
+
+}  // namespace
+
+int run(const cli::ViewOptions& o) {
+    // Everything that can be checked without the data or a window first.
+    if (o.device == "gl")
+        throw Error("--device gl: not built with the GL renderer (it needs kdskip::GlRenderer); use --device cpu");
+    const auto [width, height] = cli::parse_size(o.size, "--size");
+    if (width < 16 || height < 16 || width > 4096 || height > 4096)
+        throw Error("--size: the 3-D view must be 16x16 to 4096x4096, got " + o.size);
+    const Camera initial_camera = quantised(cli::parse_camera(o.camera));
+    RenderOptions full;
+    full.width = width;
+    full.height = height;
+    check_render_input(initial_camera, full);
+    const Skip initial_skip = *parse_skip(o.skip);
+    const int threads = cli::resolve_threads(o.threads);
+    if (!o.screenshot.empty()) cli::check_png_out(o.screenshot, o.force, "--screenshot");
+    if (!o.log.empty()) cli::check_output(o.log, o.force, "--log ");
+    std::vector<Action> script;
+    const bool scripted = !o.script.empty();
+    if (scripted) script = load_script(o.script);
+    const bool have_tf = !o.input.tf.empty() || !o.input.alpha_range.empty();
+    const TfRange tf_range = o.input.range();
+    const TransferFunction preset = have_tf ? o.input.transfer_function() : TransferFunction();
+    const Volume volume = o.input.load();
+    const auto values = value_range(volume);
+    const double lo = values ? (*values)[0] : 0.0, hi = values && (*values)[1] > lo ? (*values)[1] : lo + 1;
+    const bool integer = volume.type() != ScalarType::Float32 && volume.type() != ScalarType::Float64;
+    TfEditor editor(lo, hi, integer, Histogram::of(volume, lo, hi, 256));
+    editor.set(have_tf ? cli::for_volume(preset, tf_range, volume) : default_tf(lo, hi));
+    RenderService service(volume, cpu_renderer(threads), initial_skip);
+
+    const int window_w = width + kPanelWidth, window_h = std::max(height, kMinHeight);
+    Window win(window_w, window_h, scripted || !o.screenshot.empty());
+
+    // The state the UI edits.
+    Camera camera = initial_camera;
+    std::array<float, 2> pan{0, 0};  // of the image in the window (view only)
+    Skip skip = initial_skip;
+    bool boxes = false;
+    std::string message;  // a problem to show (a failed frame, a script's bad file)
+
+    // What is on screen.
+    GLuint texture = 0;
+    glGenTextures(1, &texture);
+    Result shown;
+    bool have_image = false;
+    double last_full_ms = 0, last_coarse_ms = 0, last_rebuild_ms = 0;
+
+    bool tf_dirty = true, view_dirty = true;  // since the last job
+    bool last_job_coarse = false;
+    std::uint64_t next_id = 1;
+    auto last_input = Clock::now() - std::chrono::seconds(1);
+    int view_drag = -1;  // mouse button dragging in the 3-D view
+
+    std::size_t action = 0;
+    int action_step = 0;
+    std::vector<std::string> log;
+    int frame = 0;
+    bool done = false;
+    bool first_full_shot = !scripted && !o.screenshot.empty();
+
+    while (!done && !glfwWindowShouldClose(win.window)) {
+        const auto frame_start = Clock::now();
+        glfwPollEvents();
+        ImGui_ImplOpenGL3_NewFrame();
+        ImGui_ImplGlfw_NewFrame();
+        ImGui::NewFrame();
+        ImGuiIO& io = ImGui::GetIO();
+
+        // --- the script's step for this frame
+        bool script_motion = false;
+        std::string screenshot_now;
+        std::string action_name;
+        if (scripted && action < script.size()) {
+            const Action& a = script[action];
+            action_name = a.name();
+            const double part = 1.0 / a.frames;
+            switch (a.kind) {
+                case Action::Kind::Wait: break;
+                case Action::Kind::Camera:
+                    try {
+                        camera = quantised(cli::parse_camera(a.text, camera));
+                        view_dirty = true;
+                    } catch (const std::exception& e) {
+                        message = e.what();
+                    }
+                    break;
+                case Action::Kind::Orbit:
+                    camera.azimuth += a.xy[0] * part;
+                    camera.elevation = std::clamp(camera.elevation + a.xy[1] * part, -90.0, 90.0);
+                    camera = quantised(camera);
+                    view_dirty = script_motion = true;
+                    break;
+                case Action::Kind::Zoom:
+                    camera.distance = *quantised(camera).distance * std::pow(a.factor, part);
+                    camera = quantised(camera);
+                    view_dirty = script_motion = true;
+                    break;
+                case Action::Kind::Pan:
+                    pan[0] += float(a.xy[0] * part);
+                    pan[1] += float(a.xy[1] * part);
+                    script_motion = true;
+                    break;
+                case Action::Kind::ResetView:
+                    camera = initial_camera;
+                    pan = {0, 0};
+                    view_dirty = true;
+                    break;
+                case Action::Kind::DragPoint:
+                    if (a.index >= int(editor.points().size())) {
+                        message = "script: drag_point: no point " + std::to_string(a.index);
+                    } else {
+                        // From where the point is to the target, in equal steps.
+                        const OpacityPoint p = editor.points()[std::size_t(a.index)];
+                        const double left = double(a.frames - action_step);
+                        tf_dirty |= editor.move(a.index, p.x + (a.xy[0] - p.x) / left, p.alpha + (a.xy[1] - p.alpha) / left);
+                        script_motion = true;
+                    }
+                    break;
+                case Action::Kind::AddPoint:
+                    editor.add(a.xy[0], a.xy[1]);
+                    tf_dirty = true;
+                    break;
+                case Action::Kind::DeletePoint:
+                    if (editor.remove(a.index))
+                        tf_dirty = true;
+                    else
+                        message = "script: delete_point: no point " + std::to_string(a.index) + " to delete";
+                    break;
+                case Action::Kind::Boxes:
+                    boxes = a.on;
+                    view_dirty = true;
+                    break;
+                case Action::Kind::Skip:
+                    if (auto s = parse_skip(a.text)) {
+                        skip = *s;
+                        view_dirty = true;
+                    } else {
+                        message = "script: skip: unknown mode \"" + a.text + "\"";
+                    }
+                    break;
+                case Action::Kind::ColorMap: {
+                    bool found = false;
+                    for (const auto& m : builtin_color_maps())
+                        if (m.name == a.text) editor.set_color_map(m), found = true;
+                    try {
+                        if (!found) editor.set_color_map(load_color_map(a.text));
+                        tf_dirty = true;
+                    } catch (const std::exception& e) {
+                        editor.set_message(e.what());
+                    }
+                    break;
+                }
+                case Action::Kind::LoadTf: tf_dirty |= editor.load(a.text); break;
+                case Action::Kind::SaveTf: editor.save(a.text, o.force); break;
+                case Action::Kind::Screenshot: screenshot_now = a.text; break;
+            }
+            if (++action_step >= a.frames) {
+                ++action;
+                action_step = 0;
+            }
+        }
+
+        // --- the mouse in the 3-D view: orbit (left), pan (right, middle,
+        // shift+left), zoom (wheel); R resets.
+        const bool over_view = io.MousePos.x >= 0 && io.MousePos.y >= 0 && io.MousePos.x < width &&
+                               io.MousePos.y < height && !io.WantCaptureMouse;
+        for (int b = 0; b < 3; ++b)
+            if (over_view && ImGui::IsMouseClicked(b)) view_drag = b;
+        if (view_drag >= 0 && !ImGui::IsMouseDown(view_drag)) view_drag = -1;
+        if (view_drag >= 0 && (io.MouseDelta.x != 0 || io.MouseDelta.y != 0)) {
+            if (view_drag == 0 && !io.KeyShift) {
+                camera.azimuth -= io.MouseDelta.x * kOrbitDegreesPerPixel;
+                camera.elevation = std::clamp(camera.elevation + io.MouseDelta.y * kOrbitDegreesPerPixel, -90.0, 90.0);
+                camera.azimuth = std::remainder(camera.azimuth, 360.0);
+                camera = quantised(camera);
+                view_dirty = true;
+            } else {
+                pan[0] += io.MouseDelta.x;
+                pan[1] += io.MouseDelta.y;
+            }
+            last_input = Clock::now();
+        }
+        if (over_view && io.MouseWheel != 0) {
+            camera.distance = std::clamp(*camera.distance * std::pow(0.9, double(io.MouseWheel)), 0.3, 100.0);
+            camera = quantised(camera);
+            view_dirty = true;
+            last_input = Clock::now();
+        }
+        const auto reset_view = [&] {
+            camera = initial_camera;
+            pan = {0, 0};
+            view_dirty = true;
+        };
+        if (!io.WantCaptureKeyboard && ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Home))) reset_view();
+        if (!io.WantCaptureKeyboard && glfwGetKey(win.window, GLFW_KEY_R) == GLFW_PRESS) reset_view();
+
+        // --- the panel
+        ImGui::SetNextWindowPos(ImVec2(float(width), 0));
+        ImGui::SetNextWindowSize(ImVec2(float(kPanelWidth), float(window_h)));
+        ImGui::Begin("kdskip view", nullptr,
+                     ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                         ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoSavedSettings);
+        ImGui::Text("%s", o.input.volume.c_str());
+        ImGui::TextDisabled("%lld x %lld x %lld %s, values %.6g .. %.6g", (long long)volume.dims()[0],
+                            (long long)volume.dims()[1], (long long)volume.dims()[2],
+                            std::string(scalar_name(volume.type())).c_str(), lo, hi);
+        ImGui::Separator();
+        ImGui::Text("transfer function (opacity over log histogram)");
+        if (editor.draw()) {
+            tf_dirty = true;
+            last_input = Clock::now();
+        }
+        if (editor.dragging()) last_input = Clock::now();
+        ImGui::Separator();
+        ImGui::Text("rebuild %.3f ms   frame %.1f ms (coarse %.1f ms)", last_rebuild_ms, last_full_ms, last_coarse_ms);
+        ImGui::Text("leaves %lld   nodes %lld   skipped %.1f %%", (long long)shown.tree.leaves,
+                    (long long)shown.tree.nodes, 100.0 * shown.tree.skipped);
+        int skip_index = int(skip);
+        const char* skip_names[] = {"none", "kdtree", "grid", "hybrid"};
+        ImGui::SetNextItemWidth(120);
+        if (ImGui::Combo("skip", &skip_index, skip_names, 4)) {
+            skip = Skip(skip_index);
+            view_dirty = true;
+        }
+        ImGui::SameLine();
+        if (ImGui::Checkbox("leaf boxes", &boxes)) view_dirty = true;
+        ImGui::Separator();
+        std::string cam = "--camera " + cli::camera_text(camera);
+        ImGui::TextUnformatted(cam.c_str());
+        if (ImGui::Button("copy camera")) ImGui::SetClipboardText(cam.c_str());
+        ImGui::SameLine();
+        if (ImGui::Button("reset view")) reset_view();
+        if (pan[0] != 0 || pan[1] != 0) ImGui::TextDisabled("pan %.0f,%.0f px (of the image; render centres it)", pan[0], pan[1]);
+        ImGui::TextDisabled("left: orbit, right/shift: pan, wheel: zoom, R: reset");
+        ImGui::TextDisabled("%s, %d threads, %s", win.gl_version.c_str(), threads, "cpu renderer");
+        if (!message.empty()) ImGui::TextColored(ImVec4(1, 0.45f, 0.4f, 1), "%s", message.c_str());
+        ImGui::End();
+
+        // --- a job when something changed; the full frame once input settles
+        const bool interacting = scripted ? script_motion : (ms_since(last_input) < kSettleMs || editor.dragging());
+        const bool need_full = !interacting && have_image && shown.coarse && last_job_coarse;
+        const bool want_full_now = !screenshot_now.empty() || (first_full_shot && frame >= 1);
+        bool submitted = false;
+        if (tf_dirty || view_dirty || need_full || (want_full_now && last_job_coarse)) {
+            Job job;
+            job.id = next_id++;
+            if (tf_dirty) job.tf = editor.transfer_function();
+            job.skip = skip;
+            job.camera = camera;
+            job.boxes = boxes;
+            job.coarse = interacting && screenshot_now.empty();
+            job.options = full;
+            if (job.coarse) {
+                job.options.width = std::max(1, width / kCoarse);
+                job.options.height = std::max(1, height / kCoarse);
+            }
+            last_job_coarse = job.coarse;
+            service.submit(std::move(job));
+            tf_dirty = view_dirty = false;
+            submitted = true;
+        }
+        // Scripts and screenshots wait for this frame's image (so that the
+        // log has each frame's tree); the window never does.
+        double wait_ms = 0;
+        std::optional<Result> result;
+        if ((scripted || !o.screenshot.empty()) && (submitted || !service.idle())) {
+            const auto w0 = Clock::now();
+            result = service.wait();
+            wait_ms = ms_since(w0);
+        } else {
+            result = service.poll();
+        }
+        const bool new_result = result.has_value();
+        if (result) {
+            if (!result->error.empty()) {
+                message = "frame failed: " + result->error;
+            } else {
+                shown = std::move(*result);
+                have_image = true;
+                if (shown.rebuilt) last_rebuild_ms = shown.rebuild_ms;
+                (shown.coarse ? last_coarse_ms : last_full_ms) = shown.stats.ms;
+                glBindTexture(GL_TEXTURE_2D, texture);
+                const GLint filter = shown.coarse ? GL_LINEAR : GL_NEAREST;
+                glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, filter);
+                glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, filter);
+                glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+                glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+                glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+                glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, shown.image.width, shown.image.height, 0, GL_RGBA,
+                             GL_UNSIGNED_BYTE, shown.image.rgba.data());
+            }
+        }
+        if (have_image) {
+            ImDrawList* bg = ImGui::GetBackgroundDrawList();
+            bg->PushClipRect(ImVec2(0, 0), ImVec2(float(width), float(height)));
+            bg->AddImage(reinterpret_cast<ImTextureID>(std::intptr_t(texture)), ImVec2(pan[0], pan[1]),
+                         ImVec2(pan[0] + float(width), pan[1] + float(height)));
+            bg->PopClipRect();
+        }
+
+        ImGui::Render();
+        int fb_w = 0, fb_h = 0;
+        glfwGetFramebufferSize(win.window, &fb_w, &fb_h);
+        glViewport(0, 0, fb_w, fb_h);
+        glClearColor(0, 0, 0, 1);
+        glClear(GL_COLOR_BUFFER_BIT);
+        ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+
+        const bool full_shown = have_image && !shown.coarse;
+        std::string shot = screenshot_now;
+        if (first_full_shot && full_shown && frame >= 1) shot = o.screenshot, done = true;
+        // The script is over once its last action has run and a full frame
+        // of the final state is on screen: --screenshot saves that one.
+        if (scripted && action >= script.size() && full_shown && !last_job_coarse && !tf_dirty && !view_dirty &&
+            service.idle()) {
+            if (!o.screenshot.empty()) shot = o.screenshot;
+            done = true;
+        }
+        if (!shot.empty()) {
+            const auto pixels = read_window(fb_w, fb_h);
+            png::write_png(shot, fb_w, fb_h, pixels.data(), o.force);
+        }
+        glfwSwapBuffers(win.window);
+
+        if (!o.log.empty()) {
+            nlohmann::json e;
+            e["frame"] = frame;
+            e["action"] = action_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(action_name);
+            const TransferFunction tf = editor.transfer_function();
+            auto points = nlohmann::json::array();
+            for (const auto& p : tf.opacity_points()) points.push_back({p.x, p.alpha});
+            e["tf_points"] = std::move(points);
+            e["tf_hash"] = hex64(tf.visible_set_hash());
+            e["new_image"] = new_result;
+            e["rebuilt"] = new_result && shown.rebuilt;
+            e["rebuild_ms"] = new_result && shown.rebuilt ? shown.rebuild_ms : 0.0;
+            e["render_ms"] = new_result ? shown.stats.ms : 0.0;
+            e["wait_ms"] = wait_ms;
+            e["frame_ms"] = ms_since(frame_start);
+            e["coarse"] = shown.coarse;
+            e["image"] = {shown.image.width, shown.image.height};
+            e["leaves"] = shown.tree.leaves;
+            e["nodes"] = shown.tree.nodes;
+            e["nodes_crc32"] = shown.tree.crc32;
+            e["skipped"] = shown.tree.skipped;
+            e["skip"] = skip_name(shown.skip);
+            e["camera"] = cli::camera_text(camera);
+            e["boxes"] = boxes;
+            if (!shot.empty()) e["screenshot"] = shot;
+            const std::string& m = !message.empty() ? message : editor.message();
+            if (!m.empty()) e["message"] = m;
+            log.push_back(e.dump());
+        }
+        ++frame;
+    }
+    glDeleteTextures(1, &texture);
+    if (!o.log.empty()) {
+        std::string text;
+        for (const auto& line : log) text += line + "\n";
+        AtomicFile file(o.log, o.force);
+        file.write(text.data(), text.size());
+        file.commit();
+    }
+    return 0;
+}
+
+}  // namespace kdskip::view

@@ -32,6 +32,10 @@ target_compile_definitions(kdskip_tests PRIVATE
   KDSKIP_DATA_DIR_DEFAULT="${KDSKIP_DATA_DIR}"
   KDSKIP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(kdskip_tests kdskip_cli)
+# tests/test_viewer.cpp runs `kdskip view` under xvfb-run where it is built.
+if(KDSKIP_HAVE_VIEWER)
+  target_compile_definitions(kdskip_tests PRIVATE KDSKIP_VIEWER_BUILT=1)
+endif()
 include(GoogleTest)
 gtest_discover_tests(kdskip_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
 

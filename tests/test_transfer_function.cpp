@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 
 #include "kdskip/error.hpp"
@@ -9,6 +10,29 @@
 
 namespace kdskip {
 namespace {
+
+// to_paraview writes what parse_paraview reads back: the same points and
+// colours (exact doubles), hence the same visible set; an alpha range as
+// step points that make the same values visible.
+TEST(TransferFunction, ParaviewPresetRoundTrips) {
+    const auto tf = TransferFunction::from_points({{0.1, 0}, {40.25, 0.3}, {40.25, 0.7}, {1e-3 + 200, 1.0 / 3}},
+                                                  {{0, 0.2, 0.4, 0.6}, {255, 1, 0.5, 1.0 / 7}});
+    const auto back = TransferFunction::parse_paraview(tf.to_paraview());
+    ASSERT_EQ(back.opacity_points().size(), tf.opacity_points().size());
+    for (std::size_t i = 0; i < tf.opacity_points().size(); ++i) {
+        EXPECT_EQ(back.opacity_points()[i].x, tf.opacity_points()[i].x);
+        EXPECT_EQ(back.opacity_points()[i].alpha, tf.opacity_points()[i].alpha);
+    }
+    ASSERT_EQ(back.color_points().size(), 2u);
+    EXPECT_EQ(back.color_points()[1].b, 1.0 / 7);
+    EXPECT_EQ(back.visible_set_hash(), tf.visible_set_hash());
+    const auto range = TransferFunction::alpha_range(40, 255);
+    const auto stepped = TransferFunction::parse_paraview(range.to_paraview());
+    // (The same values visible: [40, 255] becomes [40, next double after 255).)
+    for (double v : {39.0, 39.999, 40.0, 100.0, 255.0, 255.001})
+        EXPECT_EQ(stepped.visible_at(v), range.visible_at(v)) << v;
+    EXPECT_THROW((void)TransferFunction::alpha_range(0, std::numeric_limits<double>::infinity()).to_paraview(), Error);
+}
 
 TEST(TransferFunction, InterpolatesAndClamps) {
     auto tf = TransferFunction::from_points({{10, 0.2}, {0, 0}, {20, 0.6}});

@@ -287,7 +287,9 @@ bool TfEditor::draw() {
     }
     ImGui::SameLine();
     ImGui::Checkbox("overwrite", &overwrite_);
-    if (!message_.empty()) ImGui::TextColored(ImVec4(1, 0.45f, 0.4f, 1), "%s", message_.c_str());
+    if (!message_.empty())
+        ImGui::TextColored(message_.rfind("saved ", 0) == 0 ? ImVec4(0.5f, 0.9f, 0.5f, 1) : ImVec4(1, 0.45f, 0.4f, 1),
+                           "%s", message_.c_str());
     return changed;
 }
 

@@ -1,0 +1,270 @@
+// SPDX-License-Identifier: Apache-2.0
+// `kdskip view`: its errors without a window, and, under Xvfb (xvfb-run -a;
+// Mesa's llvmpipe), scripted sessions whose JSON log and screenshots are
+// checked against `kdskip build` and `kdskip render`.
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "kdskip/builder.hpp"
+#include "kdskip/io.hpp"
+#include "kdskip/procedural.hpp"
+#include "kdskip/render.hpp"
+#include "real_data.hpp"
+#include "test_util.hpp"
+#include "util/png.hpp"
+
+namespace fs = std::filesystem;
+using kdskip::testing::run_cli;
+
+namespace {
+
+#ifdef KDSKIP_VIEWER_BUILT
+constexpr bool kViewerBuilt = true;
+#else
+constexpr bool kViewerBuilt = false;
+#endif
+
+fs::path scratch(const std::string& name) {
+    const fs::path dir = fs::temp_directory_path() / ("kdskip_viewer_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    return dir / name;
+}
+
+void write_text(const fs::path& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+}
+
+// The viewer under its own X server. Sanitizer runs: Mesa's own leaks are
+// not kdskip's (LeakSanitizer off for this process only).
+kdskip::testing::CliRun run_view(const std::string& args) {
+    return run_cli("view " + args);
+}
+std::string xvfb() {
+    return "xvfb-run -a -s '-screen 0 1600x1200x24' env ASAN_OPTIONS=detect_leaks=0 LIBGL_ALWAYS_SOFTWARE=1 ";
+}
+kdskip::testing::CliRun run_view_x(const std::string& args) {
+    static int counter = 0;
+    const fs::path err = scratch("err_" + std::to_string(counter++));
+    const std::string cmd = xvfb() + KDSKIP_CLI_PATH + " view " + args + " 2>" + err.string() + " </dev/null";
+    kdskip::testing::CliRun r;
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, n);
+    const int status = ::pclose(pipe);
+    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::ifstream e(err);
+    std::stringstream ss;
+    ss << e.rdbuf();
+    r.err = ss.str();
+    return r;
+}
+
+#define NEED_VIEWER()                                                                                 \
+    do {                                                                                              \
+        if (!kViewerBuilt) GTEST_SKIP() << "kdskip view is not built here (GLFW / Dear ImGui missing)"; \
+        if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0)                                  \
+            GTEST_SKIP() << "xvfb-run is missing (scripts/install-deps.sh installs xvfb)";            \
+    } while (0)
+
+std::vector<nlohmann::json> read_log(const fs::path& path) {
+    std::ifstream in(path);
+    std::vector<nlohmann::json> frames;
+    std::string line;
+    while (std::getline(in, line))
+        if (!line.empty()) frames.push_back(nlohmann::json::parse(line));
+    return frames;
+}
+
+std::uint32_t nodes_crc(const kdskip::Tree& tree) {
+    return std::uint32_t(crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(tree.nodes.data()),
+                               uInt(tree.nodes.size() * sizeof(kdskip::Node))));
+}
+
+kdskip::TransferFunction tf_of(const nlohmann::json& frame) {
+    std::vector<kdskip::OpacityPoint> points;
+    for (const auto& p : frame["tf_points"]) points.push_back({p[0].get<double>(), p[1].get<double>()});
+    return kdskip::TransferFunction::from_points(points);
+}
+
+// The fraction of pixels of the window's top-left width x height (the 3-D
+// view) that differ from `reference` by more than 2/255 in some channel.
+double mismatch(const kdskip::png::Pixels& window, const kdskip::png::Pixels& reference) {
+    std::int64_t bad = 0;
+    for (int y = 0; y < reference.height; ++y)
+        for (int x = 0; x < reference.width; ++x)
+            for (int c = 0; c < 3; ++c) {
+                const int a = window.rgba[(std::size_t(y) * std::size_t(window.width) + std::size_t(x)) * 4 + std::size_t(c)];
+                const int b = reference.rgba[(std::size_t(y) * std::size_t(reference.width) + std::size_t(x)) * 4 + std::size_t(c)];
+                if (std::abs(a - b) > 2) {
+                    ++bad;
+                    break;
+                }
+            }
+    return double(bad) / double(reference.width * reference.height);
+}
+
+std::int64_t lit_pixels(const kdskip::png::Pixels& p, int width, int height) {
+    std::int64_t n = 0;
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) {
+            const auto* px = &p.rgba[(std::size_t(y) * std::size_t(p.width) + std::size_t(x)) * 4];
+            n += (px[0] > 8 || px[1] > 8 || px[2] > 8);
+        }
+    return n;
+}
+
+// A small procedural volume as a raw file whose name gives dims and type.
+fs::path blobs_volume() {
+    const fs::path path = scratch("blobs_48x40x36_uint8.raw");
+    if (!fs::exists(path)) kdskip::save_raw(kdskip::procedural::sparse_blobs({48, 40, 36}, 6, 3), path);
+    return path;
+}
+
+}  // namespace
+
+TEST(Viewer, BadInputIsOneErrorLine) {
+    const auto missing = run_view("/nonexistent/volume_8x8x8_uint8.raw");
+    EXPECT_EQ(missing.status, 2);
+    if (kViewerBuilt) {
+        EXPECT_NE(missing.err.find("kdskip: error: "), std::string::npos) << missing.err;
+        EXPECT_EQ(std::count(missing.err.begin(), missing.err.end(), '\n'), 1) << missing.err;
+        const auto gl = run_view(blobs_volume().string() + " --device gl");
+        EXPECT_EQ(gl.status, 2);
+        EXPECT_NE(gl.err.find("not built with the GL renderer"), std::string::npos) << gl.err;
+        const fs::path script = scratch("bad_script.json");
+        write_text(script, R"({"actions": [{"do": "fly"}]})");
+        const auto bad = run_view(blobs_volume().string() + " --script " + script.string());
+        EXPECT_EQ(bad.status, 2);
+        EXPECT_NE(bad.err.find("unknown action \"fly\""), std::string::npos) << bad.err;
+        const auto size = run_view(blobs_volume().string() + " --size 10x10");
+        EXPECT_EQ(size.status, 2);
+    } else {
+        EXPECT_NE(missing.err.find("built without the viewer"), std::string::npos) << missing.err;
+    }
+}
+
+// --screenshot alone: the first full frame, the same pixels as `kdskip
+// render` in the 3-D view's region.
+TEST(Viewer, ScreenshotMatchesRender) {
+    NEED_VIEWER();
+    const fs::path vol = blobs_volume();
+    const fs::path shot = scratch("shot.png"), ref = scratch("ref.png");
+    fs::remove(shot);
+    fs::remove(ref);
+    const std::string common = " --alpha-range 60:255 --camera 40,25,3.2 --size 160x120 --threads 2";
+    const auto v = run_view_x(vol.string() + common + " --screenshot " + shot.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto r = run_cli("render " + vol.string() + common + " --out " + ref.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto window = kdskip::png::read_png(shot);
+    const auto reference = kdskip::png::read_png(ref);
+    ASSERT_GE(window.width, 160 + 400);
+    ASSERT_GE(window.height, 120);
+    EXPECT_GT(lit_pixels(reference, 160, 120), 200);  // the volume is there
+    EXPECT_LE(mismatch(window, reference), 0.001);
+    // The panel beside the view is drawn (the editor's canvas, text).
+    EXPECT_GT(lit_pixels(window, window.width, window.height), lit_pixels(window, 160, 120) + 2000);
+}
+
+// A TF file that is not one: a message in the window (and the log), no crash.
+TEST(Viewer, BadTfFileIsAMessage) {
+    NEED_VIEWER();
+    const fs::path bad = scratch("bad_tf.json"), script = scratch("load_bad.json"), log = scratch("load_bad.jsonl");
+    write_text(bad, "[{\"Points\": [1, 2");
+    write_text(script, R"({"actions": [{"do": "load_tf", "file": ")" + bad.string() +
+                           R"("}, {"do": "wait", "frames": 2}]})");
+    fs::remove(log);
+    const auto v = run_view_x(blobs_volume().string() + " --size 64x64 --threads 2 --script " + script.string() +
+                              " --log " + log.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 2u);
+    ASSERT_TRUE(frames.back().contains("message")) << frames.back();
+    EXPECT_NE(frames.back()["message"].get<std::string>().find("malformed JSON"), std::string::npos) << frames.back();
+}
+
+// The issue's session: 50 TF edits dragged on aneurism. Every frame's tree
+// is the one `kdskip build` makes for that frame's TF (in cell mode with the
+// renderer's parameters), and the final screenshot is `kdskip render`'s.
+TEST(Viewer, ScriptedDragOnAneurism) {
+    NEED_VIEWER();
+    if (kdskip::testing::quick()) GTEST_SKIP() << "KDSKIP_TEST_QUICK: the 50-frame real-volume session is left out";
+    const fs::path vol = kdskip::testing::shared_data() / "aneurism_256x256x256_uint8.raw";
+    KDSKIP_NEED_DATA(vol);
+    const fs::path script = scratch("drag.json"), log = scratch("drag.jsonl"), shot = scratch("drag.png"),
+                   final_tf = scratch("final.json");
+    fs::remove(log);
+    fs::remove(shot);
+    fs::remove(final_tf);
+    // Point 0 of the preset (x 40, opacity 0) dragged to 95 in 50 frames, one TF edit each.
+    write_text(script, R"({"actions": [
+        {"do": "wait", "frames": 2},
+        {"do": "drag_point", "point": 0, "to": [95, 0], "frames": 50},
+        {"do": "wait", "frames": 1},
+        {"do": "save_tf", "file": ")" + final_tf.string() + R"("}]})");
+    const fs::path tf_file = fs::path(KDSKIP_SOURCE_DIR) / "docs/tf/aneurism.json";
+    const std::string common = " --camera 30,20,3.5 --size 256x256 --threads 2";
+    const auto v = run_view_x(vol.string() + " --tf " + tf_file.string() + common + " --script " + script.string() +
+                              " --log " + log.string() + " --screenshot " + shot.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 53u);
+
+    const kdskip::Volume volume = kdskip::load_volume(vol);
+    auto builder = kdskip::make_builder("fast", 2);
+    builder->prepare(volume, kdskip::kRenderMode);
+    int rebuilt = 0, edits = 0;
+    std::string last_hash;
+    for (const auto& f : frames) {
+        const kdskip::TransferFunction tf = tf_of(f);
+        if (f["action"] == "drag_point") {
+            ++edits;
+            EXPECT_TRUE(f["rebuilt"].get<bool>()) << "frame " << f["frame"] << ": a TF edit without a rebuild";
+        }
+        rebuilt += f["rebuilt"].get<bool>();
+        const kdskip::Tree tree = builder->build(tf, kdskip::kRenderTreeParams);
+        EXPECT_EQ(f["nodes"].get<std::int64_t>(), std::int64_t(tree.nodes.size())) << "frame " << f["frame"];
+        EXPECT_EQ(f["nodes_crc32"].get<std::uint32_t>(), nodes_crc(tree)) << "frame " << f["frame"];
+        EXPECT_EQ(f["leaves"].get<std::int64_t>(), std::int64_t(tree.leaves.size())) << "frame " << f["frame"];
+        last_hash = f["tf_hash"];
+    }
+    EXPECT_EQ(edits, 50);
+    EXPECT_GE(rebuilt, 50);
+    // The TF moved: the first and the last trees differ.
+    EXPECT_NE(frames.front()["nodes_crc32"], frames.back()["nodes_crc32"]);
+
+    // `kdskip build --save` for the first, a middle and the last frame.
+    for (std::size_t i : {std::size_t(0), frames.size() / 2, frames.size() - 1}) {
+        const fs::path tf = scratch("frame.json"), tree = scratch("frame.kdt");
+        write_text(tf, tf_of(frames[i]).to_paraview());
+        const auto b = run_cli("build " + vol.string() + " --tf " + tf.string() +
+                               " --tf-range preset --mode cell --dl 4 --leaf-div 1000 --gain-div 20 --threads 2 --force --save " +
+                               tree.string());
+        ASSERT_EQ(b.status, 0) << b.err;
+        const kdskip::Tree saved = kdskip::Tree::load(tree);
+        EXPECT_EQ(frames[i]["nodes_crc32"].get<std::uint32_t>(), nodes_crc(saved)) << "frame " << i;
+    }
+
+    // The final screenshot against `kdskip render` of the TF the viewer
+    // saved at the end (its colours too) and the last camera.
+    const fs::path ref = scratch("final_ref.png");
+    EXPECT_EQ(kdskip::TransferFunction::load_paraview(final_tf).visible_set_hash(), tf_of(frames.back()).visible_set_hash());
+    fs::remove(ref);
+    const auto r = run_cli("render " + vol.string() + " --tf " + final_tf.string() + " --tf-range preset --camera " +
+                           frames.back()["camera"].get<std::string>() + " --size 256x256 --threads 2 --out " + ref.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto window = kdskip::png::read_png(shot);
+    const auto reference = kdskip::png::read_png(ref);
+    EXPECT_GT(lit_pixels(reference, 256, 256), 1000);
+    EXPECT_LE(mismatch(window, reference), 0.001);
+}

@@ -32,28 +32,39 @@ constexpr bool kViewerBuilt = true;
 constexpr bool kViewerBuilt = false;
 #endif
 
-fs::path scratch(const std::string& name) {
-    const fs::path dir = fs::temp_directory_path() / ("kdskip_viewer_" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-    return dir / name;
-}
-
 void write_text(const fs::path& path, const std::string& text) {
     std::ofstream out(path, std::ios::binary);
     out << text;
 }
 
-// The viewer under its own X server. Sanitizer runs: Mesa's own leaks are
-// not kdskip's (LeakSanitizer off for this process only).
-kdskip::testing::CliRun run_view(const std::string& args) {
-    return run_cli("view " + args);
-}
+// `kdskip view` without a display: what fails before any window opens.
+kdskip::testing::CliRun run_view(const std::string& args) { return run_cli("view " + args); }
+
+// The prefix that runs the viewer under its own X server (Mesa's software
+// GL). Sanitizer runs: Mesa's own leaks are not kdskip's (LeakSanitizer off
+// for that process only).
 std::string xvfb() {
     return "xvfb-run -a -s '-screen 0 1600x1200x24' env ASAN_OPTIONS=detect_leaks=0 LIBGL_ALWAYS_SOFTWARE=1 ";
 }
-kdskip::testing::CliRun run_view_x(const std::string& args) {
+class Viewer : public kdskip::testing::TempDirTest {
+protected:
+    fs::path scratch(const std::string& name) const { return dir_ / name; }
+    // A small procedural volume as a raw file whose name gives dims and type
+    // (written once per test).
+    std::string blobs_volume() {
+        if (volume_.empty()) volume_ = blobs({64, 56, 48}, 24, 3);
+        return volume_;
+    }
+    std::string volume_;
+    // `kdskip view ARGS` under xvfb().
+    kdskip::testing::CliRun run_view_x(const std::string& args) const;
+};
+
+}  // namespace
+
+kdskip::testing::CliRun Viewer::run_view_x(const std::string& args) const {
     static int counter = 0;
-    const fs::path err = scratch("err_" + std::to_string(counter++));
+    const fs::path err = dir_ / ("err_" + std::to_string(counter++));
     const std::string cmd = xvfb() + KDSKIP_CLI_PATH + " view " + args + " 2>" + err.string() + " </dev/null";
     kdskip::testing::CliRun r;
     FILE* pipe = ::popen(cmd.c_str(), "r");
@@ -68,6 +79,8 @@ kdskip::testing::CliRun run_view_x(const std::string& args) {
     r.err = ss.str();
     return r;
 }
+
+namespace {
 
 #define NEED_VIEWER()                                                                                 \
     do {                                                                                              \
@@ -123,30 +136,24 @@ std::int64_t lit_pixels(const kdskip::png::Pixels& p, int width, int height) {
     return n;
 }
 
-// A small procedural volume as a raw file whose name gives dims and type.
-fs::path blobs_volume() {
-    const fs::path path = scratch("blobs_48x40x36_uint8.raw");
-    if (!fs::exists(path)) kdskip::save_raw(kdskip::procedural::sparse_blobs({48, 40, 36}, 6, 3), path);
-    return path;
-}
 
 }  // namespace
 
-TEST(Viewer, BadInputIsOneErrorLine) {
+TEST_F(Viewer, BadInputIsOneErrorLine) {
     const auto missing = run_view("/nonexistent/volume_8x8x8_uint8.raw");
     EXPECT_EQ(missing.status, 2);
     if (kViewerBuilt) {
         EXPECT_NE(missing.err.find("kdskip: error: "), std::string::npos) << missing.err;
         EXPECT_EQ(std::count(missing.err.begin(), missing.err.end(), '\n'), 1) << missing.err;
-        const auto gl = run_view(blobs_volume().string() + " --device gl");
+        const auto gl = run_view(blobs_volume() + " --device gl");
         EXPECT_EQ(gl.status, 2);
         EXPECT_NE(gl.err.find("not built with the GL renderer"), std::string::npos) << gl.err;
         const fs::path script = scratch("bad_script.json");
         write_text(script, R"({"actions": [{"do": "fly"}]})");
-        const auto bad = run_view(blobs_volume().string() + " --script " + script.string());
+        const auto bad = run_view(blobs_volume() + " --script " + script.string());
         EXPECT_EQ(bad.status, 2);
         EXPECT_NE(bad.err.find("unknown action \"fly\""), std::string::npos) << bad.err;
-        const auto size = run_view(blobs_volume().string() + " --size 10x10");
+        const auto size = run_view(blobs_volume() + " --size 10x10");
         EXPECT_EQ(size.status, 2);
     } else {
         EXPECT_NE(missing.err.find("built without the viewer"), std::string::npos) << missing.err;
@@ -155,16 +162,16 @@ TEST(Viewer, BadInputIsOneErrorLine) {
 
 // --screenshot alone: the first full frame, the same pixels as `kdskip
 // render` in the 3-D view's region.
-TEST(Viewer, ScreenshotMatchesRender) {
+TEST_F(Viewer, ScreenshotMatchesRender) {
     NEED_VIEWER();
-    const fs::path vol = blobs_volume();
+    const std::string vol = blobs_volume();
     const fs::path shot = scratch("shot.png"), ref = scratch("ref.png");
     fs::remove(shot);
     fs::remove(ref);
-    const std::string common = " --alpha-range 60:255 --camera 40,25,3.2 --size 160x120 --threads 2";
-    const auto v = run_view_x(vol.string() + common + " --screenshot " + shot.string());
+    const std::string common = " --alpha-range 30:255 --camera 40,25,2.5 --size 160x120 --threads 2";
+    const auto v = run_view_x(vol + common + " --screenshot " + shot.string());
     ASSERT_EQ(v.status, 0) << v.err;
-    const auto r = run_cli("render " + vol.string() + common + " --out " + ref.string());
+    const auto r = run_cli("render " + vol + common + " --out " + ref.string());
     ASSERT_EQ(r.status, 0) << r.err;
     const auto window = kdskip::png::read_png(shot);
     const auto reference = kdskip::png::read_png(ref);
@@ -177,14 +184,14 @@ TEST(Viewer, ScreenshotMatchesRender) {
 }
 
 // A TF file that is not one: a message in the window (and the log), no crash.
-TEST(Viewer, BadTfFileIsAMessage) {
+TEST_F(Viewer, BadTfFileIsAMessage) {
     NEED_VIEWER();
     const fs::path bad = scratch("bad_tf.json"), script = scratch("load_bad.json"), log = scratch("load_bad.jsonl");
     write_text(bad, "[{\"Points\": [1, 2");
     write_text(script, R"({"actions": [{"do": "load_tf", "file": ")" + bad.string() +
                            R"("}, {"do": "wait", "frames": 2}]})");
     fs::remove(log);
-    const auto v = run_view_x(blobs_volume().string() + " --size 64x64 --threads 2 --script " + script.string() +
+    const auto v = run_view_x(blobs_volume() + " --size 64x64 --threads 2 --script " + script.string() +
                               " --log " + log.string());
     ASSERT_EQ(v.status, 0) << v.err;
     const auto frames = read_log(log);
@@ -196,7 +203,7 @@ TEST(Viewer, BadTfFileIsAMessage) {
 // The issue's session: 50 TF edits dragged on aneurism. Every frame's tree
 // is the one `kdskip build` makes for that frame's TF (in cell mode with the
 // renderer's parameters), and the final screenshot is `kdskip render`'s.
-TEST(Viewer, ScriptedDragOnAneurism) {
+TEST_F(Viewer, ScriptedDragOnAneurism) {
     NEED_VIEWER();
     if (kdskip::testing::quick()) GTEST_SKIP() << "KDSKIP_TEST_QUICK: the 50-frame real-volume session is left out";
     const fs::path vol = kdskip::testing::shared_data() / "aneurism_256x256x256_uint8.raw";

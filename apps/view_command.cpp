@@ -8,6 +8,11 @@
 #ifdef KDSKIP_HAVE_VIEWER
 #include "view/viewer.hpp"
 #endif
+// Why there is no viewer (cmake/kdskipViewer.cmake says; a target that
+// compiles apps/ without it, as fuzz/ does, has none).
+#ifndef KDSKIP_VIEWER_MISSING
+#define KDSKIP_VIEWER_MISSING "not configured with it"
+#endif
 
 namespace kdskip::cli {
 
@@ -26,7 +31,7 @@ void add_view_options(CLI::App* v, ViewOptions& o) {
         ->capture_default_str();
     v->add_option("--threads", o.threads, "render and rebuild threads (default: all cores)");
     v->add_option("--screenshot", o.screenshot,
-                  "save the window as PNG after the first full frame (or at the script's screenshot actions) and exit")
+                  "save the window as PNG after the first full frame and exit (with --script: after the script)")
         ->type_name("FILE.png");
     v->add_option("--script", o.script, "play UI actions frame by frame (docs/viewer.md), then exit")
         ->type_name("FILE.json");
@@ -39,8 +44,8 @@ int run_view(const ViewOptions& o) {
     return view::run(o);
 #else
     (void)o;
-    throw Error("kdskip view: this kdskip was built without the viewer (" KDSKIP_VIEWER_MISSING
-                "; scripts/install-deps.sh installs them, then reconfigure)");
+    throw Error("view: this kdskip was built without the viewer (" KDSKIP_VIEWER_MISSING
+                "; scripts/install-deps.sh installs GLFW and Dear ImGui, then reconfigure)");
 #endif
 }
 

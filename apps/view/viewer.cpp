@@ -59,7 +59,7 @@ struct Window {
     Window(int width, int height, bool scripted) {
         glfwSetErrorCallback(on_glfw_error);
         if (!glfwInit())
-            throw Error("kdskip view: cannot open a window (" + glfw_error_text +
+            throw Error("cannot open a window (" + glfw_error_text +
                         "); without a display, run it under xvfb-run -a");
         // GL 4.3 core where there is one (the GPU renderer needs it), else 3.3
         // core, which the CPU path's texture and Dear ImGui need.
@@ -76,7 +76,7 @@ struct Window {
         }
         if (!window) {
             glfwTerminate();
-            throw Error("kdskip view: no OpenGL 3.3 context (" + glfw_error_text + ")");
+            throw Error("no OpenGL 3.3 context for the window (" + glfw_error_text + ")");
         }
         glfwMakeContextCurrent(window);
         glfwSwapInterval(scripted ? 0 : 1);
@@ -89,7 +89,7 @@ struct Window {
         ImGui::StyleColorsDark();
         imgui_glfw = ImGui_ImplGlfw_InitForOpenGL(window, true);
         imgui_gl = ImGui_ImplOpenGL3_Init("#version 330");
-        if (!imgui_glfw || !imgui_gl) throw Error("kdskip view: Dear ImGui could not start on this OpenGL context");
+        if (!imgui_glfw || !imgui_gl) throw Error("Dear ImGui could not start on this OpenGL context");
     }
     ~Window() {
         if (imgui_gl) ImGui_ImplOpenGL3_Shutdown();

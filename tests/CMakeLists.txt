@@ -35,6 +35,11 @@ add_dependencies(kdskip_tests kdskip_cli)
 # tests/test_viewer.cpp runs `kdskip view` under xvfb-run where it is built.
 if(KDSKIP_HAVE_VIEWER)
   target_compile_definitions(kdskip_tests PRIVATE KDSKIP_VIEWER_BUILT=1)
+  # Under the sanitizers only the viewer's checks without a window run: Mesa
+  # (llvmpipe's JIT) under ASan is not what these tests are for.
+  if(KDSKIP_SANITIZE)
+    target_compile_definitions(kdskip_tests PRIVATE KDSKIP_VIEWER_NO_XVFB=1)
+  endif()
 endif()
 include(GoogleTest)
 gtest_discover_tests(kdskip_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)

@@ -82,9 +82,16 @@ kdskip::testing::CliRun Viewer::run_view_x(const std::string& args) const {
 
 namespace {
 
+#ifdef KDSKIP_VIEWER_NO_XVFB
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 #define NEED_VIEWER()                                                                                 \
     do {                                                                                              \
         if (!kViewerBuilt) GTEST_SKIP() << "kdskip view is not built here (GLFW / Dear ImGui missing)"; \
+        if (kSanitized) GTEST_SKIP() << "sanitizer build: the Xvfb sessions run in the release tests";  \
         if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0)                                  \
             GTEST_SKIP() << "xvfb-run is missing (scripts/install-deps.sh installs xvfb)";            \
     } while (0)

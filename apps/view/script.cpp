@@ -35,7 +35,7 @@ std::string Action::name() const {
     return "?";
 }
 
-std::vector<Action> load_script(const std::string& path) {
+Script load_script(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw Error("--script " + path + ": cannot open it");
     std::stringstream text;
@@ -43,9 +43,17 @@ std::vector<Action> load_script(const std::string& path) {
     const nlohmann::json doc = nlohmann::json::parse(text.str(), nullptr, false);
     if (doc.is_discarded()) throw Error("--script " + path + ": malformed JSON");
     const nlohmann::json* list = &doc;
-    if (doc.is_object() && doc.contains("actions")) list = &doc["actions"];
+    Script script;
+    if (doc.is_object() && doc.contains("actions")) {
+        list = &doc["actions"];
+        if (doc.contains("wait_for_images")) {
+            if (!doc["wait_for_images"].is_boolean())
+                throw Error("--script " + path + ": \"wait_for_images\" must be true or false");
+            script.wait_for_images = doc["wait_for_images"].get<bool>();
+        }
+    }
     if (!list->is_array()) throw Error("--script " + path + ": expected {\"actions\": [...]} or an array of actions");
-    std::vector<Action> actions;
+    std::vector<Action>& actions = script.actions;
     for (std::size_t i = 0; i < list->size(); ++i) {
         const nlohmann::json& a = (*list)[i];
         const std::string where = "--script " + path + ": action " + std::to_string(i);
@@ -111,7 +119,7 @@ std::vector<Action> load_script(const std::string& path) {
         }
         actions.push_back(std::move(act));
     }
-    return actions;
+    return script;
 }
 
 }  // namespace kdskip::view

@@ -24,7 +24,15 @@ struct Action {
     std::string name() const;      // "drag_point", ... as the script spells it
 };
 
-// The actions of a script file; kdskip::Error naming the file and action.
-std::vector<Action> load_script(const std::string& path);
+struct Script {
+    std::vector<Action> actions;
+    // Each frame waits for its own image (default), so that the log has
+    // every frame's tree; false: frames go on as in the window, showing the
+    // newest image when it comes (`"wait_for_images": false`).
+    bool wait_for_images = true;
+};
+
+// A script file; kdskip::Error naming the file and action.
+Script load_script(const std::string& path);
 
 }  // namespace kdskip::view

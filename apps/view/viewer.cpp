@@ -136,9 +136,13 @@ int run(const cli::ViewOptions& o) {
     const int threads = cli::resolve_threads(o.threads);
     if (!o.screenshot.empty()) cli::check_png_out(o.screenshot, o.force, "--screenshot");
     if (!o.log.empty()) cli::check_output(o.log, o.force, "--log ");
-    std::vector<Action> script;
     const bool scripted = !o.script.empty();
-    if (scripted) script = load_script(o.script);
+    const Script loaded = scripted ? load_script(o.script) : Script{};
+    const std::vector<Action>& script = loaded.actions;
+    // Scripts (unless they say otherwise) and screenshots wait for each
+    // frame's image, so that the log has each frame's tree; the window never
+    // waits.
+    const bool wait_for_images = scripted ? loaded.wait_for_images : !o.screenshot.empty();
     const bool have_tf = !o.input.tf.empty() || !o.input.alpha_range.empty();
     const TfRange tf_range = o.input.range();
     const TransferFunction preset = have_tf ? o.input.transfer_function() : TransferFunction();
@@ -148,6 +152,10 @@ int run(const cli::ViewOptions& o) {
     const bool integer = volume.type() != ScalarType::Float32 && volume.type() != ScalarType::Float64;
     TfEditor editor(lo, hi, integer, Histogram::of(volume, lo, hi, 256));
     editor.set(have_tf ? cli::for_volume(preset, tf_range, volume) : default_tf(lo, hi));
+    // The renderer (and its first tree builder's prepare) before the window:
+    // a volume it refuses is a one-line error without a window flashing by.
+    // A renderer that needs the GL context (on_ui_thread) is made after the
+    // Window below instead.
     RenderService service(volume, cpu_renderer(threads), initial_skip);
 
     const int window_w = width + kPanelWidth, window_h = std::max(height, kMinHeight);
@@ -381,11 +389,9 @@ int run(const cli::ViewOptions& o) {
             tf_dirty = view_dirty = false;
             submitted = true;
         }
-        // Scripts and screenshots wait for this frame's image (so that the
-        // log has each frame's tree); the window never does.
         double wait_ms = 0;
         std::optional<Result> result;
-        if ((scripted || !o.screenshot.empty()) && (submitted || !service.idle())) {
+        if ((wait_for_images || !screenshot_now.empty()) && (submitted || !service.idle())) {
             const auto w0 = Clock::now();
             result = service.wait();
             wait_ms = ms_since(w0);

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <array>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -281,4 +283,52 @@ TEST_F(Viewer, ScriptedDragOnAneurism) {
     const auto reference = kdskip::png::read_png(ref);
     EXPECT_GT(lit_pixels(reference, 256, 256), 1000);
     EXPECT_LE(mismatch(window, reference), 0.001);
+}
+
+// The mouse, as GLFW would report it: a drag in the 3-D view orbits, the
+// wheel zooms; in the TF editor a click adds a point, a drag moves it, a
+// right click deletes it.
+TEST_F(Viewer, MouseOrbitsZoomsAndEditsTheTf) {
+    NEED_VIEWER();
+    const fs::path script = scratch("mouse.json"), log = scratch("mouse.jsonl");
+    // The view is 200x200 at the top left; the editor's canvas lies about
+    // 208..630 x 63..213 in the panel beside it.
+    write_text(script, R"({"actions": [
+        {"do": "wait", "frames": 2},
+        {"do": "mouse", "at": [100, 100]},
+        {"do": "mouse", "at": [100, 100], "down": true},
+        {"do": "mouse", "at": [160, 110], "frames": 5},
+        {"do": "mouse", "at": [160, 110], "down": false},
+        {"do": "mouse", "at": [415, 140]},
+        {"do": "mouse", "at": [415, 140], "down": true},
+        {"do": "mouse", "at": [440, 120], "frames": 3},
+        {"do": "mouse", "at": [440, 120], "down": false},
+        {"do": "wait", "frames": 1},
+        {"do": "mouse", "at": [440, 120], "button": 1, "down": true},
+        {"do": "mouse", "at": [440, 120], "button": 1, "down": false},
+        {"do": "mouse", "at": [100, 100], "wheel": 2},
+        {"do": "wait", "frames": 2}]})");
+    const auto v = run_view_x(blobs_volume() + " --size 200x200 --camera 30,20,4 --threads 2 --script " +
+                              script.string() + " --log " + log.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 22u);
+    const auto camera = [](const nlohmann::json& f) {
+        std::array<double, 3> a{};
+        std::sscanf(f["camera"].get<std::string>().c_str(), "%lf,%lf,%lf", &a[0], &a[1], &a[2]);
+        return a;
+    };
+    const auto points = [](const nlohmann::json& f) { return f["tf_points"].size(); };
+    EXPECT_EQ(camera(frames[0])[0], 30);
+    EXPECT_NEAR(camera(frames[9])[0], 30 - 60 * 0.4, 1e-9);  // 0.4 degrees per pixel, dragged left to right
+    EXPECT_GT(camera(frames[9])[1], 20);
+    EXPECT_EQ(points(frames[10]), 2u);
+    ASSERT_EQ(points(frames[11]), 3u);  // the click added one
+    const double added = frames[11]["tf_points"][1][0].get<double>();
+    EXPECT_GT(frames[14]["tf_points"][1][0].get<double>(), added);  // and the drag moved it right
+    EXPECT_GT(frames[14]["tf_points"][1][1].get<double>(), frames[11]["tf_points"][1][1].get<double>());  // and up
+    EXPECT_TRUE(frames[12]["coarse"].get<bool>());  // progressive while dragging
+    EXPECT_EQ(points(frames.back()), 2u);  // the right click deleted it
+    EXPECT_FALSE(frames.back()["coarse"].get<bool>());
+    EXPECT_LT(camera(frames.back())[2], 4);  // the wheel zoomed in
 }

@@ -24,7 +24,7 @@ constexpr Name kNames[] = {
     {Action::Kind::DeletePoint, "delete_point"}, {Action::Kind::Boxes, "boxes"},
     {Action::Kind::Skip, "skip"},           {Action::Kind::ColorMap, "colormap"},
     {Action::Kind::LoadTf, "load_tf"},      {Action::Kind::SaveTf, "save_tf"},
-    {Action::Kind::Screenshot, "screenshot"},
+    {Action::Kind::Screenshot, "screenshot"}, {Action::Kind::Mouse, "mouse"},
 };
 
 }  // namespace
@@ -116,6 +116,19 @@ Script load_script(const std::string& path) {
             case Action::Kind::LoadTf:
             case Action::Kind::SaveTf:
             case Action::Kind::Screenshot: act.text = string("file"); break;
+            case Action::Kind::Mouse:
+                // The pointer moved to `at` (window pixels) over the frames,
+                // a button pressed or released, the wheel turned: the events
+                // the window gets from GLFW.
+                act.xy = pair("at");
+                act.index = int(number("button", 0));
+                if (act.index < 0 || act.index > 2) throw Error(where + " (mouse): \"button\" must be 0, 1 or 2");
+                if (a.contains("down")) {
+                    if (!a["down"].is_boolean()) throw Error(where + " (mouse): \"down\" must be true or false");
+                    act.down = a["down"].get<bool>();
+                }
+                act.wheel = number("wheel", 0);
+                break;
         }
         actions.push_back(std::move(act));
     }

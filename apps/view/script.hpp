@@ -4,6 +4,7 @@
 // (docs/viewer.md gives the format). Parsing checks everything up front, so
 // that a bad script is one error line before any window opens.
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,13 +13,15 @@ namespace kdskip::view {
 struct Action {
     enum class Kind {
         Wait, Camera, Orbit, Zoom, Pan, ResetView, DragPoint, AddPoint, DeletePoint,
-        Boxes, Skip, ColorMap, LoadTf, SaveTf, Screenshot
+        Boxes, Skip, ColorMap, LoadTf, SaveTf, Screenshot, Mouse
     };
     Kind kind = Kind::Wait;
     int frames = 1;                // frames the action spans (one step each)
     std::array<double, 2> xy{};    // orbit (daz, del), pan (dx, dy), drag/add target (value, opacity)
     double factor = 1;             // zoom
-    int index = 0;                 // drag / delete: the point
+    int index = 0;                 // drag / delete: the point; mouse: the button (0 left, 1 right, 2 middle)
+    std::optional<bool> down;      // mouse: press (true) or release (false) the button at the end
+    double wheel = 0;              // mouse: wheel turns in the action's first frame
     bool on = false;               // boxes
     std::string text;              // camera, skip, colour map, file paths
     std::string name() const;      // "drag_point", ... as the script spells it

@@ -128,7 +128,9 @@ int TfEditor::add(double x, double alpha) {
     const OpacityPoint p{snap(x), std::clamp(alpha, 0.0, 1.0)};
     const auto at = std::upper_bound(points_.begin(), points_.end(), p.x,
                                      [](double v, const OpacityPoint& q) { return v < q.x; });
-    return int(points_.insert(at, p) - points_.begin());
+    const auto index = at - points_.begin();  // (before the insert, which may reallocate)
+    points_.insert(at, p);
+    return int(index);
 }
 
 bool TfEditor::move(int index, double x, double alpha) {

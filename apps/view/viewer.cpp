@@ -183,6 +183,9 @@ int run(const cli::ViewOptions& o) {
 
     std::size_t action = 0;
     int action_step = 0;
+    std::array<float, 2> script_mouse{-1, -1};
+    std::array<bool, 3> script_mouse_down{false, false, false};
+    bool script_mouse_used = false;
     std::vector<std::string> log;
     int frame = 0;
     bool done = false;
@@ -193,8 +196,25 @@ int run(const cli::ViewOptions& o) {
         glfwPollEvents();
         ImGui_ImplOpenGL3_NewFrame();
         ImGui_ImplGlfw_NewFrame();
-        ImGui::NewFrame();
         ImGuiIO& io = ImGui::GetIO();
+        // A script's mouse, once it has one, replaces GLFW's (before
+        // NewFrame, where Dear ImGui turns it into clicks and drags).
+        bool script_mouse_moving = false;
+        if (scripted && action < script.size() && script[action].kind == Action::Kind::Mouse) {
+            const Action& a = script[action];
+            const double left = double(a.frames - action_step);
+            script_mouse_moving = script_mouse_down[0] || script_mouse_down[1] || script_mouse_down[2];
+            script_mouse[0] += float((a.xy[0] - script_mouse[0]) / left);
+            script_mouse[1] += float((a.xy[1] - script_mouse[1]) / left);
+            if (action_step + 1 == a.frames && a.down) script_mouse_down[std::size_t(a.index)] = *a.down;
+            if (action_step == 0) io.MouseWheel += float(a.wheel);
+            script_mouse_used = true;
+        }
+        if (script_mouse_used) {
+            io.MousePos = ImVec2(script_mouse[0], script_mouse[1]);
+            for (int b = 0; b < 3; ++b) io.MouseDown[b] = script_mouse_down[std::size_t(b)];
+        }
+        ImGui::NewFrame();
 
         // --- the script's step for this frame
         bool script_motion = false;
@@ -283,6 +303,7 @@ int run(const cli::ViewOptions& o) {
                 case Action::Kind::LoadTf: tf_dirty |= editor.load(a.text); break;
                 case Action::Kind::SaveTf: editor.save(a.text, o.force); break;
                 case Action::Kind::Screenshot: screenshot_now = a.text; break;
+                case Action::Kind::Mouse: script_motion = script_mouse_moving; break;  // (applied above)
             }
             if (++action_step >= a.frames) {
                 ++action;

@@ -1,0 +1,41 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// `kdskip view --script FILE.json`: UI actions played one frame at a time
+// (docs/viewer.md gives the format). Parsing checks everything up front, so
+// that a bad script is one error line before any window opens.
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace kdskip::view {
+
+struct Action {
+    enum class Kind {
+        Wait, Camera, Orbit, Zoom, Pan, ResetView, DragPoint, AddPoint, DeletePoint,
+        Boxes, Skip, ColorMap, LoadTf, SaveTf, Screenshot, Mouse
+    };
+    Kind kind = Kind::Wait;
+    int frames = 1;                // frames the action spans (one step each)
+    std::array<double, 2> xy{};    // orbit (daz, del), pan (dx, dy), drag/add target (value, opacity)
+    double factor = 1;             // zoom
+    int index = 0;                 // drag / delete: the point; mouse: the button (0 left, 1 right, 2 middle)
+    std::optional<bool> down;      // mouse: press (true) or release (false) the button at the end
+    double wheel = 0;              // mouse: wheel turns in the action's first frame
+    bool on = false;               // boxes
+    std::string text;              // camera, skip, colour map, file paths
+    std::string name() const;      // "drag_point", ... as the script spells it
+};
+
+struct Script {
+    std::vector<Action> actions;
+    // Each frame waits for its own image (default), so that the log has
+    // every frame's tree; false: frames go on as in the window, showing the
+    // newest image when it comes (`"wait_for_images": false`).
+    bool wait_for_images = true;
+};
+
+// A script file; kdskip::Error naming the file and action.
+Script load_script(const std::string& path);
+
+}  // namespace kdskip::view

@@ -17,6 +17,8 @@ option(KDSKIP_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 # The default build runs on any x86-64: Highway picks AVX2 / AVX-512 at run
 # time (src/util/simd.hpp). A -march value here tunes everything to one CPU
 # and the binary may then die with SIGILL elsewhere.
+set(KDSKIP_GL AUTO CACHE STRING "The OpenGL ray caster (--device gl): AUTO (when epoxy and EGL are found), ON, OFF")
+set_property(CACHE KDSKIP_GL PROPERTY STRINGS AUTO ON OFF)
 set(KDSKIP_ARCH "" CACHE STRING "-march value for a build tuned to one CPU (empty: any x86-64)")
 # Real volumes for the data-dependent tests (env KDSKIP_DATA_DIR overrides it
 # when the tests run).
@@ -39,6 +41,22 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(hwy REQUIRED)  # Google Highway: SIMD with runtime dispatch (src/util/simd.hpp)
 find_package(TIFF REQUIRED)   # TIFF stacks (src/io/tiff.cpp)
 find_package(EXPAT REQUIRED)  # the XML of .vti files (src/io/vti.cpp)
+# The GL path (src/gl): epoxy loads EGL and GL at run time; EGL's headers.
+set(KDSKIP_GL_ENABLED OFF)
+if(NOT KDSKIP_GL STREQUAL "OFF")
+  find_package(PkgConfig)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(EPOXY IMPORTED_TARGET epoxy)
+    pkg_check_modules(EGL IMPORTED_TARGET egl)
+  endif()
+  if(EPOXY_FOUND AND EGL_FOUND)
+    set(KDSKIP_GL_ENABLED ON)
+  elseif(KDSKIP_GL STREQUAL "ON")
+    message(FATAL_ERROR "KDSKIP_GL=ON needs libepoxy-dev and libegl-dev (pkg-config epoxy, egl)")
+  else()
+    message(STATUS "kdskip: no epoxy/EGL found, building without the GL ray caster (--device gl)")
+  endif()
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(KDSKIP_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
@@ -104,16 +122,23 @@ target_compile_definitions(kdskip_render PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 
 # kdskip::tools: reports (JSON), charts and PNG, shared by the CLI, the tests
 # and the benchmarks; headers in src/util, not installed.
+kdskip_add_layer(kdskip_gl gl gl)
+target_link_libraries(kdskip_gl PUBLIC kdskip_render kdskip_core)
+if(KDSKIP_GL_ENABLED)
+  target_link_libraries(kdskip_gl PRIVATE PkgConfig::EPOXY ${CMAKE_DL_LIBS})
+  target_include_directories(kdskip_gl PRIVATE $<TARGET_PROPERTY:PkgConfig::EGL,INTERFACE_INCLUDE_DIRECTORIES>)
+endif()
+
 kdskip_add_layer(kdskip_tools tools tools)
 target_include_directories(kdskip_tools PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
-target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render nlohmann_json::nlohmann_json PRIVATE PNG::PNG hwy::hwy)
+target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render kdskip_gl nlohmann_json::nlohmann_json PRIVATE PNG::PNG hwy::hwy)
 target_compile_definitions(kdskip_tools PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 
 # The linker's half of the layering: each library, all of its objects, links
 # with only the layers below it. An undefined reference here is a call to a
 # layer above.
 file(GENERATE OUTPUT ${PROJECT_BINARY_DIR}/layer_links_alone.cpp CONTENT "int main() { return 0; }\n")
-foreach(layer core render)
+foreach(layer core render gl)
   add_executable(kdskip_${layer}_links_alone ${PROJECT_BINARY_DIR}/layer_links_alone.cpp)
   if(CMAKE_VERSION VERSION_GREATER_EQUAL 3.24)
     target_link_libraries(kdskip_${layer}_links_alone PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,kdskip_${layer}>")
@@ -126,7 +151,7 @@ endforeach()
 file(GLOB KDSKIP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
 add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES})
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
-target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_gl kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 if(KDSKIP_TESTS)
   enable_testing()
@@ -151,7 +176,8 @@ if(KDSKIP_INSTALL)
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(TARGETS kdskip_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/kdskip DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.h")
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.h"
+          PATTERN "gl.hpp" EXCLUDE)  # kdskip_gl is not installed (yet): built with the CLI and Python module
   install(FILES ${PROJECT_BINARY_DIR}/include/kdskip/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kdskip)
   install(EXPORT kdskipTargets NAMESPACE kdskip:: DESTINATION ${KDSKIP_CMAKE_DIR})
   configure_package_config_file(cmake/kdskipConfig.cmake.in ${PROJECT_BINARY_DIR}/kdskipConfig.cmake

@@ -354,6 +354,11 @@ int run_build(const BuildOptions& o) {
 
 int run_info(const InfoOptions& o) {
     const InputOptions& in = o.input;
+    if (o.devices) {
+        if (!in.volume.empty()) throw Error("info --devices takes no volume");
+        return run_devices(o.json);
+    }
+    if (in.volume.empty()) throw Error("info needs a volume or tree file (or --devices)");
     if (is_tree_file(in.volume)) {
         if (!in.source.dims.empty() || !in.source.type.empty())
             throw Error("--dims and --type are for raw volumes, not tree files");

@@ -94,7 +94,10 @@ struct BuildOptions {
 struct InfoOptions {
     InputOptions input;
     bool json = false;  // tree files only
+    bool devices = false;  // what EGL offers (apps/gl_command.cpp)
 };
+// `kdskip info --devices`: EGL's devices and displays (apps/gl_command.cpp).
+int run_devices(bool json);
 
 int run_build(const BuildOptions& options);
 int run_info(const InfoOptions& options);
@@ -139,6 +142,7 @@ struct RenderOptions {
     InputOptions input;
     std::string out, size = default_size(), camera, skip = std::string(skip_name(kDefaultSkip));
     std::string builder = std::string(kDefaultBuilder);
+    std::string device = "cpu";  // cpu, or gl (the OpenGL compute-shader ray caster)
     std::optional<double> fov;
     double step = kdskip::RenderOptions{}.step;
     std::optional<int> threads;

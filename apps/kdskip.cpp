@@ -97,7 +97,10 @@ int main(int argc, char** argv) {
     auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume, or the header "
                                          "and counts of a tree file");
     kdskip::cli::add_input_options(i, info.input, false);
-    i->add_flag("--json", info.json, "print one JSON object (tree files)");
+    i->add_flag("--json", info.json, "print one JSON object (tree files, --devices)");
+    i->add_flag("--devices", info.devices,
+                "list the GPU devices and displays EGL offers, and the OpenGL renderer of each (for --device gl)");
+    i->get_option("volume")->required(false);
 
     std::optional<int> demo_threads;
     auto* d = app.add_subcommand("demo", "all builders on a built-in procedural sparse volume");

@@ -6,9 +6,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "kdskip/gl.hpp"
 #include "kdskip/render.hpp"
 #include "util/interrupt.hpp"
 #include "util/png.hpp"
@@ -49,6 +52,11 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
                          "(the occupied box, per-cell bits and 4^3- and 16^3-block distance maps)"),
            "skip mode", skip_names())
         ->capture_default_str();
+    one_of(r->add_option("--device", o.device,
+                         "cpu, or gl: the OpenGL 4.3 compute-shader ray caster, headless through EGL (a GPU, or "
+                         "Mesa's llvmpipe); the same image up to rounding"),
+           "device", {"cpu", "gl"})
+        ->capture_default_str();
     one_of(r->add_option("--builder", o.builder, "k-d tree builder for --skip kdtree (hybrid needs fast)"), "builder",
            builder_names())
         ->capture_default_str();
@@ -63,7 +71,9 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
     r->add_flag("--draw-boxes", o.draw_boxes, "draw the leaf boxes (kdtree) or visible macrocells (grid) over the image");
     r->add_flag("--transparent", o.transparent, "transparent background (default: black)");
     r->add_flag("--force", o.force, "overwrite --out if it exists");
-    r->add_flag("--json", o.json, "print one JSON object (with samples_occupied: one more, untimed frame counts them)");
+    r->add_flag("--json", o.json,
+                "print one JSON object (cpu: with samples_occupied, which one more, untimed frame counts; gl: with "
+                "the GL renderer and GPU times)");
 }
 
 namespace {
@@ -126,6 +136,10 @@ int run_render(const RenderOptions& o) {
     if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
+    if (o.device != "cpu" && o.device != "gl") throw Error("--device: expected cpu or gl, got \"" + o.device + "\"");
+    if (o.device == "gl" && o.builder != kDefaultBuilder)
+        throw Error("--builder is for --device cpu (the GL renderer's structures come from the " +
+                    std::string(kDefaultBuilder) + " builder)");
     const int threads = resolve_threads(o.threads);
     check_png_out(o.out, o.force);  // before any work: a .png in a writable folder, never a device or link
     const TfRange tf_range = o.input.range();
@@ -133,36 +147,56 @@ int run_render(const RenderOptions& o) {
     const Volume volume = o.input.load();
     const TransferFunction tf = for_volume(preset, tf_range, volume);
 
-    Renderer renderer(volume, *skip, threads, o.builder);
-    renderer.set_transfer_function(tf, o.tree);
+    const bool gpu = o.device == "gl";
+    // --device gl: a headless context first (no GL, no render), then the
+    // volume's upload.
+    std::optional<gl::HeadlessContext> context;
+    std::unique_ptr<Renderer> cpu;
+    std::unique_ptr<GlRenderer> glr;
+    if (gpu) {
+        context.emplace();
+        glr = std::make_unique<GlRenderer>(volume, *skip);
+        glr->set_transfer_function(tf, o.tree);
+    } else {
+        cpu = std::make_unique<Renderer>(volume, *skip, threads, o.builder);
+        cpu->set_transfer_function(tf, o.tree);
+    }
     Image image;
-    RenderStats stats;
-    std::vector<double> frame_ms;
+    GlRenderStats stats;
+    std::vector<double> frame_ms, gpu_ms;
     // SIGINT/SIGTERM from here on: the frames stop, nothing is written (exit
     // 130/143); during the writing, the signal waits until the PNG is whole.
     const interrupt::Scope interruptible;
     for (int i = 0; i < o.repeat; ++i) {
         interrupt::check();
-        // --json: the last frame also counts the occupied samples (in an
-        // untimed second pass of the renderer's).
-        ro.count_occupied = o.json && i == o.repeat - 1;
-        image = renderer.render(camera, ro, &stats);
+        if (gpu) {
+            image = glr->render(camera, ro, &stats);
+            gpu_ms.push_back(stats.frame_ms);
+        } else {
+            // --json: the last frame also counts the occupied samples (in an
+            // untimed second pass of the renderer's).
+            ro.count_occupied = o.json && i == o.repeat - 1;
+            image = cpu->render(camera, ro, &stats);
+        }
         frame_ms.push_back(stats.ms);
         if (o.repeat > 1) std::fprintf(stderr, "kdskip render: frame %d of %d: %.2f ms\n", i + 1, o.repeat, stats.ms);
     }
     interrupt::check();
     const double median_ms = report::median(frame_ms);
-    if (o.draw_boxes) renderer.draw_boxes(image, camera);
+    if (o.draw_boxes) gpu ? glr->draw_boxes(image, camera) : cpu->draw_boxes(image, camera);
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
+    const double build_ms = gpu ? glr->build_ms() : cpu->build_ms();
+    const double prepare_ms = gpu ? glr->prepare_ms() : cpu->prepare_ms();
+    const std::int64_t boxes = gpu ? glr->boxes() : cpu->boxes();
 
     if (o.json) {
         namespace field = report::field;
         RenderStats median_frame = stats;
         median_frame.ms = median_ms;
         nlohmann::json out = report::render_stats_json(median_frame);
-        out[field::build_ms] = renderer.build_ms();
-        out[field::prepare_ms] = renderer.prepare_ms();
-        out[field::boxes] = renderer.boxes();
+        out[field::build_ms] = build_ms;
+        out[field::prepare_ms] = prepare_ms;
+        out[field::boxes] = boxes;
         out[field::skip] = skip_name(*skip);
         out[field::width] = width;
         out[field::height] = height;
@@ -171,15 +205,27 @@ int run_render(const RenderOptions& o) {
         out[field::out] = o.out;
         out[field::simd_target] = simd::target_name();
         out[field::frames_ms] = frame_ms;
+        out[field::device] = o.device;
+        if (gpu) {
+            out[field::gl_renderer] = context->renderer();
+            out[field::gl_platform] = context->platform();
+            out[field::volume_upload_ms] = glr->volume_upload_ms();
+            out[field::tf_upload_ms] = glr->tf_upload_ms();
+            out[field::gpu_frame_ms] = report::median(gpu_ms);
+            out[field::gpu_frames_ms] = gpu_ms;
+        }
         std::cout << report::dump(out) << '\n';
         return 0;
     }
+    if (gpu)
+        std::printf("device gl: %s (EGL %s); GPU times: volume upload %.2f ms, TF upload %.2f ms, frame %.2f ms\n",
+                    context->renderer().c_str(), context->platform().c_str(), glr->volume_upload_ms(),
+                    glr->tf_upload_ms(), report::median(gpu_ms));
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
-                std::string(skip_name(*skip)).c_str(), (long long)renderer.boxes(),
+                std::string(skip_name(*skip)).c_str(), (long long)boxes,
                 *skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
     std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples (%.0f M/s), %lld steps\n",
-                median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer.build_ms(),
-                renderer.prepare_ms(), (long long)stats.rays, (long long)stats.samples,
+                median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, build_ms, prepare_ms, (long long)stats.rays, (long long)stats.samples,
                 median_ms > 0 ? double(stats.samples) / (median_ms * 1e3) : 0.0, (long long)stats.steps);
     return 0;
 }

@@ -7,17 +7,20 @@
 #                   src/occupancy, src/builders; the public headers but
 #                   render.hpp
 #   kdskip::render  src/render; include/kdskip/render.hpp
+#   kdskip::gl      src/gl; include/kdskip/gl.hpp: the OpenGL ray caster
+#                   (without epoxy/EGL, only src/gl/unavailable.cpp)
 #   kdskip::tools   src/util/{report,chart,png}, src/tools: what the CLI,
 #                   tests and benchmarks share (not installed)
 #   apps/           the CLI: public headers, src/util and its own files
 #
 # A library may use only the ones above it in this list (core < render <
-# tools); a new top folder of src/ must be added here, or configuring stops.
+# gl < tools); a new top folder of src/ must be added here, or configuring stops.
 
 # Folders of src/ per layer. Within core, a folder may include the headers
 # of the folders before it on its line in KDSKIP_CORE_ORDER, and its own.
 set(KDSKIP_CORE_DIRS util io tf tree occupancy builders)
 set(KDSKIP_RENDER_DIRS render)
+set(KDSKIP_GL_DIRS gl)
 set(KDSKIP_TOOLS_DIRS tools)
 # Files of src/util that are tools, not core (by stem: .hpp and .cpp).
 set(KDSKIP_TOOLS_UTIL_STEMS report chart png read_pass)
@@ -28,6 +31,7 @@ set(KDSKIP_PUBLIC_HEADER_io io.hpp)
 set(KDSKIP_PUBLIC_HEADER_tf transfer_function.hpp)
 set(KDSKIP_PUBLIC_HEADER_builders builder.hpp reference.hpp)
 set(KDSKIP_PUBLIC_HEADER_render render.hpp)
+set(KDSKIP_PUBLIC_HEADER_gl gl.hpp)
 
 # What each folder of core may include besides itself and base (its public
 # headers above and its private headers alike).
@@ -38,7 +42,7 @@ set(KDSKIP_CORE_ALLOWED_tree util io tf)
 set(KDSKIP_CORE_ALLOWED_occupancy util tf)
 set(KDSKIP_CORE_ALLOWED_builders util io tf tree occupancy)
 
-# kdskip_layer_sources(<core|render|tools> <var>): the .cpp files of a layer.
+# kdskip_layer_sources(<core|render|gl|tools> <var>): the .cpp files of a layer.
 function(kdskip_layer_sources layer out)
   set(src ${PROJECT_SOURCE_DIR}/src)
   set(files "")
@@ -53,6 +57,16 @@ function(kdskip_layer_sources layer out)
   elseif(layer STREQUAL "render")
     foreach(dir IN LISTS KDSKIP_RENDER_DIRS)
       file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
+      list(APPEND files ${found})
+    endforeach()
+  elseif(layer STREQUAL "gl")
+    foreach(dir IN LISTS KDSKIP_GL_DIRS)
+      file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
+      if(KDSKIP_GL_ENABLED)
+        list(FILTER found EXCLUDE REGEX "/unavailable\\.cpp$")
+      else()
+        list(FILTER found INCLUDE REGEX "/unavailable\\.cpp$")
+      endif()
       list(APPEND files ${found})
     endforeach()
   elseif(layer STREQUAL "tools")
@@ -75,7 +89,7 @@ endfunction()
 # would silently not be built.
 function(kdskip_check_layer_dirs)
   file(GLOB entries LIST_DIRECTORIES true RELATIVE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/src/*)
-  set(known ${KDSKIP_CORE_DIRS} ${KDSKIP_RENDER_DIRS} ${KDSKIP_TOOLS_DIRS})
+  set(known ${KDSKIP_CORE_DIRS} ${KDSKIP_RENDER_DIRS} ${KDSKIP_GL_DIRS} ${KDSKIP_TOOLS_DIRS})
   foreach(entry IN LISTS entries)
     if(IS_DIRECTORY ${PROJECT_SOURCE_DIR}/src/${entry} AND NOT entry IN_LIST known)
       message(FATAL_ERROR "src/${entry}/ belongs to no layer: add it to cmake/kdskipLayers.cmake")

@@ -2,6 +2,7 @@
 find_package(GTest REQUIRED)
 find_package(ZLIB REQUIRED)
 file(GLOB KDSKIP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM KDSKIP_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_gl.cpp)  # its own binary, below
 # The per-volume tests are named after the real volumes found when building
 # (tests/real_data.hpp), so that ctest's list cannot go stale: the glob is
 # checked at every build, and a volume added or removed rebuilds this one
@@ -34,6 +35,22 @@ target_compile_definitions(kdskip_tests PRIVATE
 add_dependencies(kdskip_tests kdskip_cli)
 include(GoogleTest)
 gtest_discover_tests(kdskip_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
+
+# The GL ray caster's tests (label "gl"), on whatever EGL offers: Mesa's
+# llvmpipe here. Not in sanitizer builds: Mesa's drivers are not built with
+# them and report their own allocations at exit.
+if(KDSKIP_GL_ENABLED AND NOT KDSKIP_SANITIZE)
+  add_executable(kdskip_gl_tests test_gl.cpp ${CMAKE_CURRENT_BINARY_DIR}/real_volumes_at_build.cpp)
+  target_include_directories(kdskip_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(kdskip_gl_tests PRIVATE kdskip_core kdskip_render kdskip_gl kdskip_tools
+                        GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(kdskip_gl_tests PRIVATE
+    KDSKIP_CLI_PATH="$<TARGET_FILE:kdskip_cli>"
+    KDSKIP_DATA_DIR_DEFAULT="${KDSKIP_DATA_DIR}"
+    KDSKIP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(kdskip_gl_tests kdskip_cli)
+  gtest_discover_tests(kdskip_gl_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200 LABELS gl)
+endif()
 
 # Checks of the package rather than of the code (label "package"; the
 # baseline-SIMD rerun of the suite leaves them out): the includes respect the

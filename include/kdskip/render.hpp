@@ -43,6 +43,7 @@ class Macrocells;     // src/render/macrocells.hpp
 class BlockDistance;  // src/render/empty_space.hpp
 class FastBuilder;    // src/builders/fast.hpp
 struct Classification;  // src/render/march.hpp
+struct RendererAccess;  // src/render/access.hpp: what the GL renderer reads
 }
 
 // A camera orbiting the volume centre, looking at it. Up is +z; azimuth 0
@@ -139,6 +140,7 @@ public:
     std::int64_t boxes() const;
 
 private:
+    friend struct detail::RendererAccess;
     // Boxes in continuous voxel coordinates, lo then hi per axis.
     std::vector<std::array<double, 6>> box_list() const;
 

@@ -745,11 +745,13 @@ class Renderer:
     leaps over empty 4x4x4-cell blocks), ``"kdtree"`` (the tree alone),
     ``"grid"`` (macrocells) or ``"none"``; all give the same image.
     `spacing` is ``(sx, sy, sz)``. The volume is viewed without copying as in
-    :class:`Builder`.
+    :class:`Builder`. `device` ``"gl"`` renders with the OpenGL compute-shader
+    ray caster (headless, through EGL: a GPU, or Mesa's llvmpipe), the same
+    image up to rounding (docs/rendering.md, GPU).
     """
 
     def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = _RENDER.get("skip"),
-                 builder: Optional[str] = None, threads: Optional[int] = None):
+                 builder: Optional[str] = None, threads: Optional[int] = None, device: str = "cpu"):
         if not HAVE_RENDER:
             raise RuntimeError("this build of kdskip has no renderer")
         array = _volume_array(volume)
@@ -758,7 +760,7 @@ class Renderer:
             raise ValueError(f"spacing must be (sx, sy, sz), got {spacing!r}")
         threads = _kdskip.default_threads() if threads is None else _int_arg("threads", threads)
         self._native = _kdskip.Renderer(array, sp, DEFAULT_SKIP if skip is None else skip, threads,
-                                        DEFAULT_BUILDER if builder is None else builder)
+                                        DEFAULT_BUILDER if builder is None else builder, str(device))
         self.stats: Dict[str, Any] = {}
         self.tf: Optional[TransferFunction] = None
 
@@ -812,6 +814,11 @@ class Renderer:
         return self._native.threads
 
     @property
+    def device(self) -> str:
+        """``"cpu"`` or ``"gl"``."""
+        return self._native.device
+
+    @property
     def prepare_ms(self) -> float:
         return self._native.prepare_ms
 
@@ -837,7 +844,7 @@ def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] =
            shading: bool = _RENDER.get("shading"), transparent: bool = _RENDER.get("transparent"),
            draw_boxes: bool = False, builder: Optional[str] = None, threads: Optional[int] = None,
            dl: int = _RENDER.get("dl"), leaf_div: int = _RENDER.get("leaf_div"),
-           gain_div: int = _RENDER.get("gain_div"), tf_range: Any = None) -> "Image":
+           gain_div: int = _RENDER.get("gain_div"), tf_range: Any = None, device: str = "cpu") -> "Image":
     """Ray-cast `volume` under a TF: an :class:`Image` (an ``(H, W, 4)``
     uint8 RGBA numpy array), as ``kdskip render`` writes it for the same
     arguments (same defaults: ``DEFAULTS["render"]``; `tf_range` as in
@@ -848,7 +855,7 @@ def render(volume: Any, tf: Any = None, alpha_range: Optional[Sequence[float]] =
     and :meth:`Renderer.render`.
     """
     t = transfer_function(tf, alpha_range, tf_range=tf_range)
-    r = Renderer(volume, spacing=spacing, skip=skip, builder=builder, threads=threads)
+    r = Renderer(volume, spacing=spacing, skip=skip, builder=builder, threads=threads, device=device)
     r.set_transfer_function(t, dl=dl, leaf_div=leaf_div, gain_div=gain_div)
     return r.render(size=size, camera=camera, fov=fov, ortho=ortho, step=step, shading=shading,
                     transparent=transparent, draw_boxes=draw_boxes)

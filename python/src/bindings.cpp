@@ -35,6 +35,7 @@
 #include "kdskip/volume.hpp"
 #include "util/report.hpp"
 #ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
+#include "kdskip/gl.hpp"
 #include "kdskip/render.hpp"
 #endif
 
@@ -294,8 +295,13 @@ private:
 class PyRenderer {
 public:
     PyRenderer(VolumeArray array, std::array<double, 3> spacing, const std::string& skip, int threads,
-               const std::string& builder)
+               const std::string& builder, const std::string& device)
         : array_(std::move(array)) {
+        if (device != "cpu" && device != "gl")
+            throw kdskip::Error("device: expected \"cpu\" or \"gl\", got \"" + device + "\"");
+        if (device == "gl" && builder != kdskip::kDefaultBuilder)
+            throw kdskip::Error("builder is for device \"cpu\" (the GL renderer's structures come from the " +
+                                std::string(kdskip::kDefaultBuilder) + " builder)");
         const auto type = scalar_type_of(array_.dtype());
         if (!type) throw nb::type_error("kdskip: unsupported volume dtype");
         const auto s = kdskip::parse_skip(skip);
@@ -305,7 +311,20 @@ public:
         kdskip::check_dims(dims, "volume");
         volume_ = kdskip::Volume::view(array_.data(), dims, *type, spacing);
         nb::gil_scoped_release release;
-        renderer_ = std::make_unique<kdskip::Renderer>(volume_, *s, threads, builder);
+        if (device == "gl") {
+            const std::lock_guard<std::mutex> gl_lock(gl_mutex());
+            gl_context().make_current();
+            gl_ = std::make_unique<kdskip::GlRenderer>(volume_, *s);
+        } else {
+            renderer_ = std::make_unique<kdskip::Renderer>(volume_, *s, threads, builder);
+        }
+    }
+
+    ~PyRenderer() {
+        if (!gl_) return;
+        const std::lock_guard<std::mutex> gl_lock(gl_mutex());
+        gl_context().make_current();
+        gl_.reset();
     }
 
     void set_transfer_function(const kdskip::TransferFunction& tf, int dl, int leaf_div, int gain_div) {
@@ -313,7 +332,13 @@ public:
         kdskip::check_params(params);
         nb::gil_scoped_release release;
         std::lock_guard<std::mutex> lock(mutex_);
-        renderer_->set_transfer_function(tf, params);
+        if (gl_) {
+            const std::lock_guard<std::mutex> gl_lock(gl_mutex());
+            gl_context().make_current();
+            gl_->set_transfer_function(tf, params);
+        } else {
+            renderer_->set_transfer_function(tf, params);
+        }
         has_tf_ = true;
     }
 
@@ -336,35 +361,65 @@ public:
         options.count_occupied = count_occupied;
         kdskip::check_render_input(camera, options);
         if (!has_tf_) throw kdskip::Error("render: no transfer function set");
-        if (draw_boxes && renderer_->skip() == kdskip::Skip::None)
+        if (draw_boxes && skip_mode() == kdskip::Skip::None)
             throw kdskip::Error("draw_boxes needs skip \"kdtree\", \"grid\" or \"hybrid\"");
         auto* image = new kdskip::Image();
         nb::capsule owner(image, [](void* p) noexcept { delete static_cast<kdskip::Image*>(p); });
-        kdskip::RenderStats stats;
+        kdskip::GlRenderStats stats;
         {
             nb::gil_scoped_release release;
             std::lock_guard<std::mutex> lock(mutex_);
-            *image = renderer_->render(camera, options, &stats);
-            if (draw_boxes) renderer_->draw_boxes(*image, camera);
+            if (gl_) {
+                const std::lock_guard<std::mutex> gl_lock(gl_mutex());
+                gl_context().make_current();
+                *image = gl_->render(camera, options, &stats);
+                if (draw_boxes) gl_->draw_boxes(*image, camera);
+            } else {
+                *image = renderer_->render(camera, options, &stats);
+                if (draw_boxes) renderer_->draw_boxes(*image, camera);
+            }
         }
         nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<3>> a(
             image->rgba.data(), {std::size_t(image->height), std::size_t(image->width), std::size_t(4)}, owner);
-        return nb::make_tuple(nb::cast(a), to_python(kdskip::report::render_stats_json(stats)));
+        namespace field = kdskip::report::field;
+        nlohmann::json j = kdskip::report::render_stats_json(stats);
+        j[field::device] = gl_ ? "gl" : "cpu";
+        if (gl_) {
+            j[field::gl_renderer] = stats.renderer;
+            j[field::gpu_frame_ms] = stats.frame_ms;
+            j[field::volume_upload_ms] = gl_->volume_upload_ms();
+            j[field::tf_upload_ms] = gl_->tf_upload_ms();
+        }
+        return nb::make_tuple(nb::cast(a), to_python(j));
     }
 
     std::optional<std::array<double, 2>> value_range() { return value_range_.of(volume_); }
 
-    std::string skip() const { return std::string(kdskip::skip_name(renderer_->skip())); }
-    int threads() const { return renderer_->threads(); }
-    double prepare_ms() const { return renderer_->prepare_ms(); }
-    double build_ms() const { return renderer_->build_ms(); }
-    std::int64_t boxes() const { return renderer_->boxes(); }
+    std::string skip() const { return std::string(kdskip::skip_name(skip_mode())); }
+    int threads() const { return gl_ ? 1 : renderer_->threads(); }
+    double prepare_ms() const { return gl_ ? gl_->prepare_ms() : renderer_->prepare_ms(); }
+    double build_ms() const { return gl_ ? gl_->build_ms() : renderer_->build_ms(); }
+    std::int64_t boxes() const { return gl_ ? gl_->boxes() : renderer_->boxes(); }
+    std::string device() const { return gl_ ? "gl" : "cpu"; }
     std::uintptr_t data_address() const { return reinterpret_cast<std::uintptr_t>(volume_.data()); }
 
 private:
+    kdskip::Skip skip_mode() const { return gl_ ? gl_->skip() : renderer_->skip(); }
+    // device "gl": one headless context for the process, made current on the
+    // calling thread for every GL call, one call at a time.
+    static std::mutex& gl_mutex() {
+        static std::mutex m;
+        return m;
+    }
+    static kdskip::gl::HeadlessContext& gl_context() {
+        static kdskip::gl::HeadlessContext context;  // (a throw leaves it to be tried again)
+        return context;
+    }
+
     VolumeArray array_;  // keeps the voxels alive; declared first, destroyed last
     kdskip::Volume volume_;
     std::unique_ptr<kdskip::Renderer> renderer_;
+    std::unique_ptr<kdskip::GlRenderer> gl_;
     std::mutex mutex_;
     bool has_tf_ = false;
     ValueRange value_range_;
@@ -619,8 +674,9 @@ NB_MODULE(_kdskip, m) {
 
 #ifdef KDSKIP_HAVE_RENDER
     nb::class_<PyRenderer>(m, "Renderer", "A ray caster prepared for one volume (a numpy array it views).")
-        .def(nb::init<VolumeArray, std::array<double, 3>, const std::string&, int, const std::string&>(),
-             "array"_a, "spacing"_a, "skip"_a, "threads"_a, "builder"_a)
+        .def(nb::init<VolumeArray, std::array<double, 3>, const std::string&, int, const std::string&,
+                      const std::string&>(),
+             "array"_a, "spacing"_a, "skip"_a, "threads"_a, "builder"_a, "device"_a = "cpu")
         .def("set_transfer_function", &PyRenderer::set_transfer_function, "tf"_a, "dl"_a, "leaf_div"_a,
              "gain_div"_a)
         .def("render", &PyRenderer::render, "width"_a, "height"_a, "azimuth"_a, "elevation"_a, "distance"_a,
@@ -630,6 +686,7 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("prepare_ms", &PyRenderer::prepare_ms)
         .def_prop_ro("build_ms", &PyRenderer::build_ms)
         .def_prop_ro("boxes", &PyRenderer::boxes)
+        .def_prop_ro("device", &PyRenderer::device)
         .def_prop_ro("value_range", &PyRenderer::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("data_address", &PyRenderer::data_address);
 #endif

@@ -121,3 +121,33 @@ def test_render_errors():
         kdskip.Renderer(vol, spacing=(1, 1))
     with pytest.raises(TypeError, match="unsupported volume dtype"):
         kdskip.render(vol.astype(np.uint32), alpha_range=(1, 2))
+
+
+def _gl_context_or_reason():
+    """Why device="gl" cannot run here (None when it can)."""
+    try:
+        kdskip.render(blobs((12, 10, 8)), alpha_range=(100, 255), size=(4, 4), device="gl")
+    except (RuntimeError, ValueError) as e:
+        return str(e)
+    return None
+
+
+def test_gl_device_matches_the_cpu_and_reports_itself():
+    why = _gl_context_or_reason()
+    if why is not None and "built without OpenGL" in why:
+        pytest.skip(why)
+    assert why is None, why  # the GL path is built: its context must come up (Mesa's llvmpipe in CI)
+    v = blobs((40, 34, 28))
+    cpu = kdskip.render(v, alpha_range=(90, 255), size=(48, 40), shading=True)
+    r = kdskip.Renderer(v, device="gl")
+    assert r.device == "gl"
+    r.set_transfer_function(alpha_range=(90, 255))
+    gl = r.render(size=(48, 40), shading=True)
+    assert gl.shape == cpu.shape == (40, 48, 4)
+    off = (np.abs(gl.astype(int) - cpu.astype(int)).max(axis=2) > 2).sum()
+    assert off <= max(1, gl.shape[0] * gl.shape[1] // 1000)
+    assert (gl[..., :3] > 0).any()
+    assert r.stats["device"] == "gl" and r.stats["gl_renderer"]
+    assert r.stats["gpu_frame_ms"] >= 0
+    with pytest.raises(ValueError, match="device"):
+        kdskip.Renderer(v, device="vulkan")

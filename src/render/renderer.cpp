@@ -9,6 +9,7 @@
 #include "kdskip/render.hpp"
 #include "kdskip/traversal.hpp"
 #include "occupancy/classifier.hpp"
+#include "render/access.hpp"
 #include "render/empty_space.hpp"
 #include "render/macrocells.hpp"
 #include "render/march.hpp"
@@ -225,10 +226,7 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
     img.rgba.assign(std::size_t(o.width) * std::size_t(o.height) * 4, 0);
     const Dims& d = volume_->dims();
     const auto& sp = volume_->spacing();
-    // Sample indices are exact in float up to 2^24.
-    const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
-    if (diagonal / (o.step * std::min({sp[0], sp[1], sp[2]})) > double(1 << 23))
-        throw Error("step too small for this volume: more than 2^23 samples per ray");
+    detail::check_samples_per_ray(*volume_, o.step);
     // The table for another step than the cached one: built per frame.
     detail::Classification other;
     const detail::Classification* table = table_.get();

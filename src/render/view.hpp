@@ -32,6 +32,13 @@ public:
     // Points with a smaller depth are behind the eye (perspective) or the
     // image plane (orthographic).
     double near_depth() const { return near_; }
+    // The eye, the basis and the image plane's half extents, for a renderer
+    // that makes the rays elsewhere (the GL compute shader).
+    struct Basis {
+        Vec3 eye, forward, right, up;
+        double half_w, half_h;
+    };
+    Basis basis() const { return {eye_, forward_, right_, up_, half_w_, half_h_}; }
 
 private:
     Vec3 eye_{}, forward_{}, right_{}, up_{};

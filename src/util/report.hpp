@@ -92,6 +92,14 @@ inline constexpr const char* prepare_ms = "prepare_ms";
 inline constexpr const char* width = "width";
 inline constexpr const char* height = "height";
 inline constexpr const char* out = "out";  // the file written
+// the GL renderer (--device gl)
+inline constexpr const char* device = "device";            // "cpu" or "gl"
+inline constexpr const char* gl_renderer = "gl_renderer";  // GL_RENDERER
+inline constexpr const char* gl_platform = "gl_platform";  // the EGL display kind
+inline constexpr const char* volume_upload_ms = "volume_upload_ms";  // GPU time (GL_TIME_ELAPSED)
+inline constexpr const char* tf_upload_ms = "tf_upload_ms";          // GPU time of TF, tree, bits
+inline constexpr const char* gpu_frame_ms = "gpu_frame_ms";    // the median frame's dispatch, GPU time
+inline constexpr const char* gpu_frames_ms = "gpu_frames_ms";  // every timed frame's
 // build --alternate
 inline constexpr const char* alternate = "alternate";
 }  // namespace field

@@ -1,0 +1,417 @@
+// SPDX-License-Identifier: Apache-2.0
+// kdskip::GlRenderer: the CPU Renderer builds the structures and tables
+// (src/render/access.hpp), this file uploads them and dispatches
+// src/gl/shader.hpp, one invocation per pixel.
+#include <epoxy/gl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "kdskip/error.hpp"
+#include "kdskip/gl.hpp"
+#include "kdskip/threads.hpp"
+#include "gl/shader.hpp"
+#include "render/access.hpp"
+#include "render/view.hpp"
+#include "util/timer.hpp"
+
+namespace kdskip {
+
+namespace {
+
+using detail::RendererAccess;
+
+std::string hex(unsigned v) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "0x%04x", v);
+    return buf;
+}
+
+// Throws on a pending GL error (out of device memory in its own words).
+void check_gl(const std::string& what) {
+    GLenum first = glGetError();
+    if (first == GL_NO_ERROR) return;
+    while (glGetError() != GL_NO_ERROR) {
+    }
+    if (first == GL_OUT_OF_MEMORY)
+        throw Error(ErrorCode::OutOfMemory, "out of GPU memory (GL_OUT_OF_MEMORY) while " + what);
+    throw Error(ErrorCode::Internal, "OpenGL error " + hex(first) + " while " + what);
+}
+
+void require_context() {
+    // glGetString needs no extension lookup, so epoxy resolves it without a context.
+    const auto* version = glGetString(GL_VERSION);
+    if (!version) throw Error(ErrorCode::Unsupported, "GlRenderer needs a current OpenGL 4.3 context on this thread (none is current)");
+    GLint major = 0, minor = 0;
+    glGetIntegerv(GL_MAJOR_VERSION, &major);
+    glGetIntegerv(GL_MINOR_VERSION, &minor);
+    if (major * 10 + minor < 43)
+        throw Error(ErrorCode::Unsupported, "GlRenderer needs OpenGL 4.3 (compute shaders); the current context has " +
+                    std::to_string(major) + "." + std::to_string(minor));
+}
+
+std::string one_line(std::string s) {
+    for (char& c : s)
+        if (c == '\n' || c == '\r') c = ' ';
+    while (!s.empty() && s.back() == ' ') s.pop_back();
+    if (s.size() > 600) s = s.substr(0, 600) + "...";
+    return s;
+}
+
+GLuint compile_program(ScalarType type) {
+    const bool is_float = type == ScalarType::Float32 || type == ScalarType::Float64;
+    const bool is_signed = type == ScalarType::Int8 || type == ScalarType::Int16 || type == ScalarType::Int32;
+    const std::string source = std::string("#version 430\n#define VOLUME_SAMPLER ") +
+                               (is_float ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
+                               "\n#define FLOAT_VOLUME " + (is_float ? "1" : "0") + "\n" + gl::detail::kRayCastShader;
+    const GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
+    const char* text = source.c_str();
+    glShaderSource(shader, 1, &text, nullptr);
+    glCompileShader(shader);
+    GLint ok = 0;
+    glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        GLint length = 0;
+        glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &length);
+        std::string log(std::size_t(std::max(length, 1)), '\0');
+        glGetShaderInfoLog(shader, GLsizei(log.size()), nullptr, log.data());
+        glDeleteShader(shader);
+        throw Error(ErrorCode::Internal, "the GL ray caster's compute shader does not compile: " + one_line(log.c_str()));
+    }
+    const GLuint program = glCreateProgram();
+    glAttachShader(program, shader);
+    glLinkProgram(program);
+    glDeleteShader(shader);
+    glGetProgramiv(program, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        GLint length = 0;
+        glGetProgramiv(program, GL_INFO_LOG_LENGTH, &length);
+        std::string log(std::size_t(std::max(length, 1)), '\0');
+        glGetProgramInfoLog(program, GLsizei(log.size()), nullptr, log.data());
+        glDeleteProgram(program);
+        throw Error(ErrorCode::Internal, "the GL ray caster's compute shader does not link: " + one_line(log.c_str()));
+    }
+    check_gl("compiling the ray caster");
+    return program;
+}
+
+struct TexFormat {
+    GLenum internal, format, type;
+};
+
+TexFormat tex_format(ScalarType t) {
+    switch (t) {
+        case ScalarType::UInt8: return {GL_R8UI, GL_RED_INTEGER, GL_UNSIGNED_BYTE};
+        case ScalarType::Int8: return {GL_R8I, GL_RED_INTEGER, GL_BYTE};
+        case ScalarType::UInt16: return {GL_R16UI, GL_RED_INTEGER, GL_UNSIGNED_SHORT};
+        case ScalarType::Int16: return {GL_R16I, GL_RED_INTEGER, GL_SHORT};
+        case ScalarType::Int32: return {GL_R32I, GL_RED_INTEGER, GL_INT};
+        case ScalarType::Float32:
+        case ScalarType::Float64: break;  // float64 is rounded to float32, as the CPU samples it
+    }
+    return {GL_R32F, GL_RED, GL_FLOAT};
+}
+
+// GPU time of the commands between begin() and end() (GL_TIME_ELAPSED).
+class GpuTimer {
+public:
+    GpuTimer() { glGenQueries(1, &query_); }
+    ~GpuTimer() { glDeleteQueries(1, &query_); }
+    void begin() const { glBeginQuery(GL_TIME_ELAPSED, query_); }
+    double end_ms() const {
+        glEndQuery(GL_TIME_ELAPSED);
+        GLuint64 ns = 0;
+        glGetQueryObjectui64v(query_, GL_QUERY_RESULT, &ns);
+        return double(ns) * 1e-6;
+    }
+
+private:
+    GLuint query_ = 0;
+};
+
+// Buffer bindings of shader.hpp.
+enum Binding { kTable, kVisible, kBits, kDist, kCoarse, kNodes, kMacro, kPixels, kCounts, kBindings };
+
+}  // namespace
+
+struct GlRenderer::State {
+    const Volume* volume = nullptr;
+    Skip skip = kDefaultSkip;
+    std::unique_ptr<Renderer> cpu;  // the structures, tables and overlay
+    GLuint program = 0, texture = 0;
+    GLuint buffers[kBindings] = {};
+    std::unique_ptr<GpuTimer> timer;
+    std::array<std::int32_t, 3> box_lo{0, 0, 0}, box_hi{0, 0, 0};
+    bool box_valid = false, gate = false, have_tf = false;
+    std::array<std::int32_t, 3> bit_blocks{1, 1, 1}, dist_dims{1, 1, 1}, coarse_dims{1, 1, 1}, macro_dims{1, 1, 1};
+    std::int32_t node_count = 0;
+    double prepare_ms = 0, build_ms = 0, volume_upload_ms = 0, tf_upload_ms = 0;
+    std::string renderer;
+    // The table of the last frame's step, when it is not the default one.
+    mutable double table_step = -1;
+
+    GLint loc(const char* name) const { return glGetUniformLocation(program, name); }
+    template <class T>
+    void upload(Binding b, const std::vector<T>& data, const char* what) {
+        // Never empty: a zero-sized storage buffer is unbindable.
+        const std::size_t bytes = std::max<std::size_t>(16, data.size() * sizeof(T));
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, buffers[b]);
+        glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(bytes), nullptr, GL_STATIC_DRAW);
+        if (!data.empty()) glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(data.size() * sizeof(T)), data.data());
+        check_gl(std::string("uploading ") + what);
+    }
+    void upload_table(const detail::Classification& c) {
+        std::vector<float> vis;
+        for (const auto& r : c.visible) vis.insert(vis.end(), {r.lo, r.hi, r.lo_closed ? 1.0f : 0.0f, r.hi_closed ? 1.0f : 0.0f});
+        upload(kTable, c.rgba, "the TF table");
+        upload(kVisible, vis, "the TF's visible set");
+        glProgramUniform1f(program, loc("u_base"), c.base);
+        glProgramUniform1f(program, loc("u_scale"), c.scale);
+        glProgramUniform1i(program, loc("u_nvis"), GLint(c.visible.size()));
+        table_step = c.step;
+    }
+};
+
+GlRenderer::GlRenderer(const Volume& volume, Skip skip) : s_(std::make_unique<State>()) {
+    require_context();
+    Stopwatch clock;
+    s_->volume = &volume;
+    s_->skip = skip;
+    s_->renderer = gl::current_renderer();
+    s_->cpu = std::make_unique<Renderer>(volume, skip, default_threads());
+    const Dims& d = volume.dims();
+    GLint max_side = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_side);
+    if (d[0] > max_side || d[1] > max_side || d[2] > max_side)
+        throw Error(ErrorCode::Unsupported, "volume " + std::to_string(d[0]) + "x" + std::to_string(d[1]) + "x" + std::to_string(d[2]) +
+                    " exceeds this GL device's largest 3-D texture (" + std::to_string(max_side) +
+                    " per side, GL_MAX_3D_TEXTURE_SIZE; kdskip does not brick volumes on the GPU): render it with "
+                    "--device cpu, or resample it");
+    s_->program = compile_program(volume.type());
+    s_->timer = std::make_unique<GpuTimer>();
+    glGenBuffers(kBindings, s_->buffers);
+
+    // The volume: one 3-D texture, uploaded in slabs of z.
+    const TexFormat f = tex_format(volume.type());
+    glGenTextures(1, &s_->texture);
+    glBindTexture(GL_TEXTURE_3D, s_->texture);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+    s_->timer->begin();
+    glTexStorage3D(GL_TEXTURE_3D, 1, f.internal, GLsizei(d[0]), GLsizei(d[1]), GLsizei(d[2]));
+    GLenum err = glGetError();
+    if (err != GL_NO_ERROR) {
+        s_->timer->end_ms();
+        throw Error(err == GL_OUT_OF_MEMORY ? ErrorCode::OutOfMemory : ErrorCode::Internal,
+                    std::string(err == GL_OUT_OF_MEMORY ? "out of GPU memory (GL_OUT_OF_MEMORY)" : "OpenGL error " + hex(err)) +
+                    " allocating the volume's 3-D texture (" + std::to_string(volume.byte_size() >> 20) + " MiB)");
+    }
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    const std::int64_t slice = d[0] * d[1];
+    const std::int64_t slab = std::max<std::int64_t>(1, (std::int64_t{64} << 20) / std::max<std::int64_t>(1, slice * 4));
+    std::vector<float> converted;
+    for (std::int64_t z = 0; z < d[2]; z += slab) {
+        const std::int64_t n = std::min(slab, d[2] - z);
+        const void* src = nullptr;
+        if (volume.type() == ScalarType::Float64) {
+            const double* v = volume.as<double>() + z * slice;
+            converted.resize(std::size_t(n * slice));
+            for (std::size_t i = 0; i < converted.size(); ++i) converted[i] = float(v[i]);
+            src = converted.data();
+        } else {
+            src = volume.data() + std::size_t(z * slice) * scalar_size(volume.type());
+        }
+        glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, GLint(z), GLsizei(d[0]), GLsizei(d[1]), GLsizei(n), f.format, f.type, src);
+    }
+    s_->volume_upload_ms = s_->timer->end_ms();
+    check_gl("uploading the volume's 3-D texture (" + std::to_string(volume.byte_size() >> 20) + " MiB)");
+    s_->prepare_ms = clock.ms();
+}
+
+GlRenderer::~GlRenderer() {
+    if (!s_) return;
+    s_->timer.reset();
+    glDeleteBuffers(kBindings, s_->buffers);
+    if (s_->texture) glDeleteTextures(1, &s_->texture);
+    if (s_->program) glDeleteProgram(s_->program);
+}
+
+void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
+    Stopwatch clock;
+    State& s = *s_;
+    s.cpu->set_transfer_function(tf, params);
+    const Renderer& cpu = *s.cpu;
+    s.gate = RendererAccess::gate_by_bits(cpu);
+    s.timer->begin();
+    detail::Classification scratch;
+    s.upload_table(RendererAccess::table(cpu, RenderOptions{}.step, scratch));
+
+    // The per-cell bits, lines of empty blocks zeroed (the builder keeps stale
+    // ones behind its masks), and the block distances.
+    detail::CellBitsView view;
+    std::vector<std::uint32_t> bits, dist, coarse;
+    if (const detail::CellBitsView* b = RendererAccess::bits(cpu, view)) {
+        const auto& nb = b->blocks;
+        bits.assign(std::size_t(nb[0] * nb[1] * nb[2] * 16), 0u);
+        for (std::int64_t z = 0; z < nb[2]; ++z)
+            for (std::int64_t y = 0; y < nb[1]; ++y)
+                for (std::int64_t x = 0; x < nb[0]; ++x)
+                    if (b->block_nonzero(x, y, z))
+                        std::memcpy(&bits[std::size_t(((z * nb[1] + y) * nb[0] + x) * 16)], b->line(x, y, z), 64);
+        s.bit_blocks = {std::int32_t(nb[0]), std::int32_t(nb[1]), std::int32_t(nb[2])};
+        const detail::BlockDistance& bd = *RendererAccess::blocks(cpu);
+        s.dist_dims = bd.dims();
+        const std::size_t blocks = std::size_t(bd.dims()[0]) * std::size_t(bd.dims()[1]) * std::size_t(bd.dims()[2]);
+        dist.assign((blocks + 3) / 4, 0u);
+        std::memcpy(dist.data(), bd.data(), blocks);
+        s.coarse_dims = bd.coarse_dims();
+        const auto& nc = bd.coarse_dims();
+        coarse.assign((std::size_t(nc[0]) * std::size_t(nc[1]) * std::size_t(nc[2]) + 3) / 4, 0u);
+        std::size_t i = 0;
+        for (std::int32_t z = 0; z < nc[2]; ++z)
+            for (std::int32_t y = 0; y < nc[1]; ++y)
+                for (std::int32_t x = 0; x < nc[0]; ++x, ++i)
+                    coarse[i / 4] |= std::uint32_t(bd.coarse_distance(x, y, z)) << (8 * (i % 4));
+        // The hybrid rays' box: the occupied blocks', one cell wider all round.
+        const auto& lo = bd.occupied_lo();
+        const auto& hi = bd.occupied_hi();
+        s.box_valid = lo[0] < hi[0] && lo[1] < hi[1] && lo[2] < hi[2];
+        for (int a = 0; a < 3; ++a) {
+            s.box_lo[std::size_t(a)] = std::max(lo[std::size_t(a)] - 1, 0);
+            s.box_hi[std::size_t(a)] = std::min<std::int32_t>(hi[std::size_t(a)] + 1, std::int32_t(b->grid[std::size_t(a)]));
+        }
+    }
+    s.upload(kBits, bits, "the occupancy bits");
+    s.upload(kDist, dist, "the block distances");
+    s.upload(kCoarse, coarse, "the coarse block distances");
+
+    // The tree's nodes as the tree file stores them (40 bytes each).
+    const Tree& tree = cpu.tree();
+    std::vector<std::int32_t> nodes(tree.nodes.size() * 10);
+    static_assert(sizeof(Node) == 40);
+    if (!tree.nodes.empty()) std::memcpy(nodes.data(), tree.nodes.data(), tree.nodes.size() * sizeof(Node));
+    s.node_count = std::int32_t(tree.nodes.size());
+    s.upload(kNodes, nodes, "the tree");
+
+    std::vector<std::uint32_t> macro;
+    if (const detail::Macrocells* g = RendererAccess::grid(cpu)) {
+        macro.assign(std::size_t((g->count() + 3) / 4), 0u);
+        for (std::int64_t m = 0; m < g->count(); ++m)
+            if (g->visible(m)) macro[std::size_t(m / 4)] |= 1u << (8 * (m % 4));
+        s.macro_dims = {std::int32_t(g->dims()[0]), std::int32_t(g->dims()[1]), std::int32_t(g->dims()[2])};
+    }
+    s.upload(kMacro, macro, "the macrocells");
+    s.tf_upload_ms = s.timer->end_ms();
+    s.have_tf = true;
+    s.build_ms = clock.ms();
+}
+
+Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderStats* stats) const {
+    check_render_input(camera, o);
+    State& s = *s_;
+    if (!s.have_tf) throw Error("renderer: set_transfer_function() must come before render()");
+    detail::check_samples_per_ray(*s.volume, o.step);
+    Stopwatch clock;
+    if (o.step != s.table_step) {
+        detail::Classification scratch;
+        s.upload_table(RendererAccess::table(*s.cpu, o.step, scratch));
+    }
+    const detail::View view(camera, *s.volume, o.width, o.height);
+    const std::size_t pixels = std::size_t(o.width) * std::size_t(o.height);
+    const bool count = stats != nullptr;
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kPixels]);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(pixels * 4), nullptr, GL_STREAM_READ);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kCounts]);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(count ? pixels * 8 : 16), nullptr, GL_STREAM_READ);
+    check_gl("allocating the image (" + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
+
+    const GLuint p = s.program;
+    auto dvec3 = [&](const char* name, const detail::Vec3& v) { glProgramUniform3d(p, s.loc(name), v[0], v[1], v[2]); };
+    auto ivec3 = [&](const char* name, const std::array<std::int32_t, 3>& v) {
+        glProgramUniform3i(p, s.loc(name), v[0], v[1], v[2]);
+    };
+    const auto basis = view.basis();
+    dvec3("u_eye", basis.eye);
+    dvec3("u_forward", basis.forward);
+    dvec3("u_right", basis.right);
+    dvec3("u_up", basis.up);
+    glProgramUniform2d(p, s.loc("u_half"), basis.half_w, basis.half_h);
+    glProgramUniform1i(p, s.loc("u_ortho"), view.ortho() ? 1 : 0);
+    glProgramUniform2i(p, s.loc("u_size"), o.width, o.height);
+    const Dims& d = s.volume->dims();
+    const auto& sp = s.volume->spacing();
+    glProgramUniform3d(p, s.loc("u_spacing"), sp[0], sp[1], sp[2]);
+    ivec3("u_dims", {std::int32_t(d[0]), std::int32_t(d[1]), std::int32_t(d[2])});
+    glProgramUniform1d(p, s.loc("u_dt"), o.step * std::min({sp[0], sp[1], sp[2]}));
+    glProgramUniform1d(p, s.loc("u_eps"), 1e-5 * double(std::max<std::int64_t>({1, d[0], d[1], d[2]})));
+    glProgramUniform1d(p, s.loc("u_inf"), std::numeric_limits<double>::infinity());
+    const int mode = s.skip == Skip::None ? 0 : s.skip == Skip::KdTree ? 1 : s.skip == Skip::Grid ? 2 : 3;
+    glProgramUniform1i(p, s.loc("u_mode"), mode);
+    glProgramUniform1i(p, s.loc("u_shading"), o.shading ? 1 : 0);
+    glProgramUniform1i(p, s.loc("u_transparent"), o.transparent ? 1 : 0);
+    glProgramUniform1i(p, s.loc("u_gate"), s.gate ? 1 : 0);
+    glProgramUniform1i(p, s.loc("u_count"), count ? 1 : 0);
+    ivec3("u_box_lo", s.box_lo);
+    ivec3("u_box_hi", s.box_hi);
+    glProgramUniform1i(p, s.loc("u_box_valid"), s.box_valid ? 1 : 0);
+    ivec3("u_bit_blocks", s.bit_blocks);
+    ivec3("u_dist_dims", s.dist_dims);
+    ivec3("u_coarse_dims", s.coarse_dims);
+    ivec3("u_macro_dims", s.macro_dims);
+    glProgramUniform1i(p, s.loc("u_node_count"), s.node_count);
+    glProgramUniform1i(p, s.loc("u_volume"), 0);
+    check_gl("setting the ray caster's uniforms");
+
+    glUseProgram(p);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_3D, s.texture);
+    for (int b = 0; b < kBindings; ++b) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, GLuint(b), s.buffers[b]);
+    s.timer->begin();
+    glDispatchCompute(GLuint((o.width + 7) / 8), GLuint((o.height + 7) / 8), 1);
+    const double gpu_ms = s.timer->end_ms();
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    check_gl("rendering");
+
+    Image img;
+    img.width = o.width;
+    img.height = o.height;
+    img.rgba.resize(pixels * 4);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kPixels]);
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(pixels * 4), img.rgba.data());
+    if (stats) {
+        std::vector<std::uint32_t> counts(pixels * 2);
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kCounts]);
+        glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(pixels * 8), counts.data());
+        stats->rays = stats->samples = 0;
+        for (std::size_t i = 0; i < pixels; ++i) {
+            stats->rays += counts[2 * i];
+            stats->samples += counts[2 * i + 1];
+        }
+        stats->steps = -1;  // not counted on the GPU
+        stats->samples_occupied = -1;
+        stats->renderer = s.renderer;
+        stats->frame_ms = gpu_ms;
+        stats->upload_ms = s.volume_upload_ms + s.tf_upload_ms;
+    }
+    check_gl("reading the image back");
+    glUseProgram(0);
+    if (stats) stats->ms = clock.ms();
+    return img;
+}
+
+void GlRenderer::draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba) const {
+    s_->cpu->draw_boxes(image, camera, rgba);
+}
+
+Skip GlRenderer::skip() const { return s_->skip; }
+double GlRenderer::prepare_ms() const { return s_->prepare_ms; }
+double GlRenderer::build_ms() const { return s_->build_ms; }
+double GlRenderer::volume_upload_ms() const { return s_->volume_upload_ms; }
+double GlRenderer::tf_upload_ms() const { return s_->tf_upload_ms; }
+const Tree& GlRenderer::tree() const { return s_->cpu->tree(); }
+std::int64_t GlRenderer::boxes() const { return s_->cpu->boxes(); }
+
+}  // namespace kdskip

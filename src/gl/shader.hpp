@@ -1,0 +1,474 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// The ray caster's compute shader (GLSL 4.30), a line-for-line twin of
+// src/render/march_kernel.cpp's scalar semantics and of
+// include/kdskip/traversal.hpp's LeafIterator, one invocation per pixel.
+// The renderer prepends "#version 430" and the volume type's defines:
+//   VOLUME_SAMPLER  usampler3D, isampler3D or sampler3D
+//   FLOAT_VOLUME    1 for float textures (NaN corners are never visible)
+//
+// Rounding: `precise` keeps every multiply and add of the sample positions,
+// lerps and compositing apart (no fused multiply-add), as the CPU's SIMD
+// code has them. The ray setup is in double, like setup_lattice.
+
+namespace kdskip::gl::detail {
+
+inline constexpr const char* kRayCastShader = R"GLSL(
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(binding = 0) uniform VOLUME_SAMPLER u_volume;
+
+layout(std430, binding = 0) readonly buffer TfTable { vec4 u_tf[]; };        // kTableSize entries
+layout(std430, binding = 1) readonly buffer VisibleSet { vec4 u_vis[]; };    // lo, hi, lo closed, hi closed
+layout(std430, binding = 2) readonly buffer CellBits { uint u_bits[]; };     // 16 rows per 32x4x4 block
+layout(std430, binding = 3) readonly buffer BlockDist { uint u_dist[]; };    // bytes, per 4^3 block
+layout(std430, binding = 4) readonly buffer CoarseDist { uint u_coarse[]; }; // bytes, per 16^3 block
+layout(std430, binding = 5) readonly buffer TreeNodes { int u_nodes[]; };    // 10 int32 per node (tree file format)
+layout(std430, binding = 6) readonly buffer MacroFlags { uint u_macro[]; };  // bytes, per macrocell
+layout(std430, binding = 7) writeonly buffer Pixels { uint u_pixels[]; };    // RGBA8, rows top to bottom
+layout(std430, binding = 8) writeonly buffer Counts { uvec2 u_counts[]; };   // per pixel: hit, samples
+
+uniform dvec3 u_eye, u_forward, u_right, u_up;
+uniform dvec2 u_half;
+uniform int u_ortho;
+uniform ivec2 u_size;
+uniform dvec3 u_spacing;
+uniform ivec3 u_dims;
+uniform double u_dt, u_eps, u_inf;
+uniform float u_base, u_scale;
+uniform int u_nvis;
+uniform int u_mode;  // 0 none, 1 kdtree, 2 grid, 3 hybrid
+uniform int u_shading, u_transparent, u_gate, u_count;
+uniform ivec3 u_box_lo, u_box_hi;  // hybrid: the occupied blocks' box, one cell wider
+uniform int u_box_valid;
+uniform ivec3 u_bit_blocks, u_dist_dims, u_coarse_dims, u_macro_dims;
+uniform int u_node_count;
+
+const int kTableLast = 4095;
+const float kOpaque = 0.99;
+const int kStackSize = 16;
+
+// One ray.
+dvec3 g_o, g_d, g_inv;
+double g_t0, g_t1;
+int g_klast;
+vec3 g_p0, g_sv, g_dirw;
+vec4 g_acc;
+bool g_done;
+uint g_samples;
+
+float fetch(ivec3 c) { return float(texelFetch(u_volume, c, 0).r); }
+bool is_nan(float x) { return (floatBitsToUint(x) & 0x7fffffffu) > 0x7f800000u; }
+
+uint byte_of(uint word, uint i) { return (word >> ((i & 3u) * 8u)) & 0xffu; }
+uint dist_at(ivec3 b) {
+    uint i = uint((b.z * u_dist_dims.y + b.y) * u_dist_dims.x + b.x);
+    return byte_of(u_dist[i >> 2], i);
+}
+uint coarse_at(ivec3 b) {
+    uint i = uint((b.z * u_coarse_dims.y + b.y) * u_coarse_dims.x + b.x);
+    return byte_of(u_coarse[i >> 2], i);
+}
+
+// The cell of sample k (multiply, add, floor, clamp) and its position.
+ivec3 lattice_cell(int k, out vec3 pos) {
+    precise vec3 m = float(k) * g_sv;
+    precise vec3 p = m + g_p0;
+    pos = p;
+    return clamp(ivec3(floor(p)), ivec3(0), u_dims - 2);
+}
+
+// The cell's occupancy bit, behind its 4^3 block's distance (returned).
+bool occupied(ivec3 c, out uint dist) {
+    dist = dist_at(c >> 2);
+    if (dist != 0u) return false;
+    ivec3 b = ivec3(c.x >> 5, c.y >> 2, c.z >> 2);
+    uint word = uint(((b.z * u_bit_blocks.y + b.y) * u_bit_blocks.x + b.x) * 16 + (c.z & 3) * 4 + (c.y & 3));
+    return ((u_bits[word] >> uint(c.x & 31)) & 1u) != 0u;
+}
+
+// a + f (b - a), clamped to the corners' range.
+float lerp_clamped(float a, float b, float f) {
+    precise float d = b - a;
+    precise float m = f * d;
+    precise float x = a + m;
+    return min(max(x, min(a, b)), max(a, b));
+}
+
+bool visible(float v) {
+    for (int i = 0; i < u_nvis; ++i) {
+        vec4 iv = u_vis[i];
+        bool above = iv.z != 0.0 ? v >= iv.x : v > iv.x;
+        bool below = iv.w != 0.0 ? v <= iv.y : v < iv.y;
+        if (above && below) return true;
+    }
+    return false;
+}
+
+float lerp1(float a, float b, float t) { return a + t * (b - a); }
+
+// The trilinear value at p clamped into the volume (for the gradients).
+float value_clamped(vec3 p) {
+    vec3 x = clamp(p, vec3(0.0), vec3(u_dims - 1));
+    ivec3 c = clamp(ivec3(floor(x)), ivec3(0), u_dims - 2);
+    vec3 f = x - vec3(c);
+    float x00 = lerp1(fetch(c), fetch(c + ivec3(1, 0, 0)), f.x);
+    float x10 = lerp1(fetch(c + ivec3(0, 1, 0)), fetch(c + ivec3(1, 1, 0)), f.x);
+    float x01 = lerp1(fetch(c + ivec3(0, 0, 1)), fetch(c + ivec3(1, 0, 1)), f.x);
+    float x11 = lerp1(fetch(c + ivec3(0, 1, 1)), fetch(c + ivec3(1, 1, 1)), f.x);
+    return lerp1(lerp1(x00, x10, f.y), lerp1(x01, x11, f.y), f.z);
+}
+
+// Blinn-Phong with a headlight (central differences in world units).
+vec3 shade(vec3 pos, vec3 rgb) {
+    vec3 g;
+    for (int a = 0; a < 3; ++a) {
+        vec3 p1 = pos, p0 = pos;
+        p1[a] += 1.0;
+        p0[a] -= 1.0;
+        g[a] = (value_clamped(p1) - value_clamped(p0)) / float(2.0 * u_spacing[a]);
+    }
+    float len2 = g.x * g.x + g.y * g.y + g.z * g.z;
+    if (!(len2 > 0.0)) return rgb;
+    float ndotv = abs(dot(g, g_dirw) / sqrt(len2));
+    float spec = 0.3 * pow(ndotv, 32.0);
+    return rgb * (0.25 + 0.75 * ndotv) + spec;
+}
+
+// Leaps over the empty cube around k's block (march_kernel.cpp's Leaper).
+int leap_from(int k, int kb, inout ivec3 cell) {
+    uint dist = dist_at(cell >> 2);
+    if (dist == 0u) return k;
+    int radius = int(dist) - 1, size = 4, shift = 2;
+    if (dist == 8u) {
+        int coarse = int(coarse_at(cell >> 4));
+        if ((coarse - 1) * 16 > radius * 4) {
+            radius = coarse - 1;
+            size = 16;
+            shift = 4;
+        }
+    }
+    ivec3 lo, hi;
+    float k_exit = uintBitsToFloat(0x7f800000u);
+    for (int a = 0; a < 3; ++a) {
+        int b = cell[a] >> shift;
+        lo[a] = (b - radius) * size;
+        hi[a] = (b + radius + 1) * size;
+        if (g_sv[a] == 0.0) continue;
+        float t = (float(g_sv[a] > 0.0 ? hi[a] : lo[a]) - g_p0[a]) / g_sv[a];
+        if (t < k_exit) k_exit = t;
+    }
+    if (!(k_exit > float(k) + 1.0)) return k;
+    int k2 = k_exit < float(kb) ? int(k_exit) : kb;
+    for (int attempt = 0; attempt < 2 && k2 > k; ++attempt, --k2) {
+        vec3 p;
+        ivec3 e = lattice_cell(k2, p);
+        if (all(greaterThanEqual(e, lo)) && all(lessThan(e, hi))) {
+            cell = e;
+            return k2;
+        }
+    }
+    return k;
+}
+
+// Samples [max(ka, k_next), kb] whose cell lies in [lo, hi) (and, with
+// `occupancy`, whose bit is set), composited into g_acc.
+void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout int k_next) {
+    bool probe = leaps;
+    int k = max(ka, k_next);
+    while (k <= kb) {
+        vec3 p;
+        if (probe) {
+            probe = false;
+            ivec3 cell = lattice_cell(k, p);
+            int at = k;
+            for (int to; (to = leap_from(at, kb, cell)) != at;) at = to;
+            if (at > k) {
+                k = at + 1;
+                k_next = max(k_next, k);
+                continue;
+            }
+        }
+        ivec3 cell = lattice_cell(k, p);
+        bool taken = all(greaterThanEqual(cell, lo)) && all(lessThan(cell, hi));
+        uint dist = 0u;
+        if (taken && occupancy) taken = occupied(cell, dist);
+        if (!taken) {
+            probe = leaps && dist >= 1u;
+            ++k;
+            continue;
+        }
+        ++g_samples;
+        precise vec3 f = p - vec3(cell);
+        float c00 = fetch(cell), c01 = fetch(cell + ivec3(1, 0, 0));
+        float c10 = fetch(cell + ivec3(0, 1, 0)), c11 = fetch(cell + ivec3(1, 1, 0));
+        float c20 = fetch(cell + ivec3(0, 0, 1)), c21 = fetch(cell + ivec3(1, 0, 1));
+        float c30 = fetch(cell + ivec3(0, 1, 1)), c31 = fetch(cell + ivec3(1, 1, 1));
+#if FLOAT_VOLUME
+        if (is_nan(c00) || is_nan(c01) || is_nan(c10) || is_nan(c11) || is_nan(c20) || is_nan(c21) ||
+            is_nan(c30) || is_nan(c31)) {
+            ++k;
+            continue;
+        }
+#endif
+        float x00 = lerp_clamped(c00, c01, f.x), x10 = lerp_clamped(c10, c11, f.x);
+        float x01 = lerp_clamped(c20, c21, f.x), x11 = lerp_clamped(c30, c31, f.x);
+        float v = lerp_clamped(lerp_clamped(x00, x10, f.y), lerp_clamped(x01, x11, f.y), f.z);
+        if (!visible(v)) {
+            ++k;
+            continue;
+        }
+        precise float x = (v - u_base) * u_scale;
+        int entry = int(clamp(x, 0.0, float(kTableLast)));
+        vec4 e = u_tf[entry];
+        if (!(e.a > 0.0)) {
+            ++k;
+            continue;
+        }
+        vec3 rgb = e.rgb;
+        if (u_shading != 0) rgb = shade(p, rgb);
+        precise float w = (1.0 - g_acc.a) * e.a;
+        precise vec4 acc = g_acc + vec4(w * rgb, w);
+        g_acc = acc;
+        if (g_acc.a >= kOpaque) {
+            g_done = true;
+            return;
+        }
+        ++k;
+    }
+}
+
+void clip_to_slab(double lo, double hi, double o, double inv_d, double pad, inout double te, inout double tx) {
+    precise double t0 = (lo - pad - o) * inv_d;
+    precise double t1 = (hi + pad - o) * inv_d;
+    double near = t0 < t1 ? t0 : t1, far = t0 < t1 ? t1 : t0;
+    te = near > te ? near : te;
+    tx = far < tx ? far : tx;
+}
+
+double grid_element(double o, int grid) {
+    double e = floor(o);
+    return e < 0.0 ? 0.0 : (e > double(grid - 1) ? double(grid - 1) : e);
+}
+
+// [te, tx] of the ray (padded by eps) in box [lo, hi) of the cell grid.
+bool meets_box(ivec3 lo, ivec3 hi, out double te, out double tx) {
+    te = g_t0;
+    tx = g_t1;
+    for (int a = 0; a < 3; ++a) {
+        if (g_d[a] == 0.0) {
+            double e = grid_element(g_o[a], u_dims[a] - 1);
+            if (!(e >= double(lo[a]) && e < double(hi[a]))) return false;
+            continue;
+        }
+        clip_to_slab(double(lo[a]), double(hi[a]), g_o[a], g_inv[a], u_eps, te, tx);
+    }
+    return te <= tx;
+}
+
+void sample_range(double te, double tx, out int ka, out int kb) {
+    double lo = floor((max(te, g_t0) - g_t0) / u_dt);
+    double hi = ceil((min(tx, g_t1) - g_t0) / u_dt);
+    ka = max(0, int(lo));
+    kb = min(g_klast, int(hi));
+}
+
+// kdtree: traversal.hpp's LeafIterator (ring stack with restart).
+int g_stack[kStackSize];
+int g_top, g_size, g_last_done;
+bool g_dropped;
+
+ivec3 node_lo(int n) { return ivec3(u_nodes[n * 10], u_nodes[n * 10 + 1], u_nodes[n * 10 + 2]); }
+ivec3 node_hi(int n) { return ivec3(u_nodes[n * 10 + 3], u_nodes[n * 10 + 4], u_nodes[n * 10 + 5]); }
+int node_axis(int n) { return u_nodes[n * 10 + 6]; }
+int node_child(int n, int i) { return u_nodes[n * 10 + 8 + i]; }
+int near_child(int n) { return g_d[node_axis(n)] < 0.0 ? node_child(n, 1) : node_child(n, 0); }
+
+void push(int n) {
+    g_stack[g_top] = n;
+    g_top = (g_top + 1) % kStackSize;
+    if (g_size == kStackSize) g_dropped = true;
+    else ++g_size;
+}
+int pop() {
+    g_top = (g_top + kStackSize - 1) % kStackSize;
+    --g_size;
+    return g_stack[g_top];
+}
+void restart() {
+    g_dropped = false;
+    int n = 0;
+    while (n != g_last_done) {
+        int c0 = node_child(n, 0), c1 = node_child(n, 1);
+        int lo = min(c0, c1), hi = max(c0, c1);
+        int branch = (hi >= 0 && hi <= g_last_done) ? hi : lo;
+        if (branch < 0) return;
+        int near = near_child(n);
+        if (branch == near) {
+            int far = near == c0 ? c1 : c0;
+            if (far >= 0) push(far);
+        }
+        n = branch;
+    }
+}
+bool next_leaf(out int leaf, out double te, out double tx) {
+    while (true) {
+        if (g_size == 0) {
+            if (!g_dropped || g_last_done < 0) return false;
+            restart();
+            if (g_size == 0) return false;
+        }
+        int n = pop();
+        if (!meets_box(node_lo(n), node_hi(n), te, tx)) {
+            g_last_done = n;
+            continue;
+        }
+        if (node_axis(n) < 0) {
+            g_last_done = n;
+            leaf = n;
+            return true;
+        }
+        int near = near_child(n);
+        int far = near == node_child(n, 0) ? node_child(n, 1) : node_child(n, 0);
+        if (far >= 0) push(far);
+        if (near >= 0) push(near);
+    }
+}
+
+bool macro_visible(ivec3 m) {
+    uint i = uint((m.z * u_macro_dims.y + m.y) * u_macro_dims.x + m.x);
+    return byte_of(u_macro[i >> 2], i) != 0u;
+}
+
+// grid: a 3-D DDA over the 8^3 macrocells (march_kernel.cpp's walk_grid).
+void walk_grid(ivec3 lo, ivec3 hi) {
+    const double kSize = 8.0;
+    ivec3 m, stp;
+    dvec3 t_next;
+    for (int a = 0; a < 3; ++a) {
+        double p = fma(g_t0, g_d[a], g_o[a]);
+        m[a] = clamp(int(floor(p / kSize)), 0, u_macro_dims[a] - 1);
+        stp[a] = g_d[a] > 0.0 ? 1 : g_d[a] < 0.0 ? -1 : 0;
+        t_next[a] = stp[a] == 0 ? u_inf : (double(m[a] + (stp[a] > 0 ? 1 : 0)) * kSize - g_o[a]) * g_inv[a];
+    }
+    int k_next = 0;
+    double t = g_t0, run_start = 0.0;
+    bool in_run = false;
+    while (true) {
+        bool vis = macro_visible(m);
+        if (vis && !in_run) {
+            run_start = t;
+            in_run = true;
+        } else if (!vis && in_run) {
+            int ka, kb;
+            sample_range(run_start, t, ka, kb);
+            int guard = k_next;
+            march(ka, kb, lo, hi, u_gate != 0, false, guard);
+            k_next = max(guard, kb + 1);
+            in_run = false;
+            if (g_done) return;
+        }
+        int a = t_next.x <= t_next.y ? (t_next.x <= t_next.z ? 0 : 2) : (t_next.y <= t_next.z ? 1 : 2);
+        if (t_next[a] >= g_t1) break;
+        m[a] += stp[a];
+        if (m[a] < 0 || m[a] >= u_macro_dims[a]) break;
+        t = t_next[a];
+        t_next[a] = (double(m[a] + (stp[a] > 0 ? 1 : 0)) * kSize - g_o[a]) * g_inv[a];
+    }
+    if (in_run) {
+        int ka, kb;
+        sample_range(run_start, g_t1, ka, kb);
+        int guard = k_next;
+        march(ka, kb, lo, hi, u_gate != 0, false, guard);
+    }
+}
+
+// setup_lattice (renderer.cpp) for the ray through pixel px (view.cpp).
+bool setup_ray(ivec2 px) {
+    precise double u = ((double(px.x) + 0.5) / double(u_size.x) * 2.0 - 1.0) * u_half.x;
+    precise double v = (1.0 - (double(px.y) + 0.5) / double(u_size.y) * 2.0) * u_half.y;
+    precise dvec3 origin, dir;
+    if (u_ortho != 0) {
+        origin = u_eye + u * u_right + v * u_up;
+        dir = u_forward;
+    } else {
+        origin = u_eye;
+        dir = u_forward + u * u_right + v * u_up;
+        precise double len2 = dir.x * dir.x + dir.y * dir.y + dir.z * dir.z;
+        dir /= sqrt(len2);
+    }
+    g_dirw = vec3(dir);
+    g_o = origin / u_spacing;
+    g_d = dir / u_spacing;
+    g_inv = dvec3(1.0) / g_d;
+    double te = -u_inf, tx = u_inf;
+    for (int a = 0; a < 3; ++a) {
+        double hi = double(u_dims[a] - 1);
+        if (g_d[a] == 0.0) {
+            if (g_o[a] < 0.0 || g_o[a] > hi) return false;
+            continue;
+        }
+        clip_to_slab(0.0, hi, g_o[a], g_inv[a], 0.0, te, tx);
+    }
+    g_t0 = max(te, 0.0);
+    g_t1 = tx;
+    if (!(g_t0 <= g_t1)) return false;
+    g_klast = int(floor((g_t1 - g_t0) / u_dt));
+    g_p0 = vec3(fma(dvec3(g_t0), g_d, g_o));
+    g_sv = vec3(g_d * u_dt);
+    return true;
+}
+
+uint to_byte(float x) { return uint(clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
+
+void main() {
+    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+    if (px.x >= u_size.x || px.y >= u_size.y) return;
+    g_acc = vec4(0.0);
+    g_done = false;
+    g_samples = 0u;
+    bool hit = setup_ray(px);
+    if (hit) {
+        ivec3 all_lo = ivec3(0), all_hi = u_dims - 1;
+        int k_next = 0;
+        if (u_mode == 0) {
+            march(0, g_klast, all_lo, all_hi, u_gate != 0, false, k_next);
+        } else if (u_mode == 3) {
+            double te, tx;
+            if (u_box_valid != 0 && meets_box(u_box_lo, u_box_hi, te, tx)) {
+                int ka, kb;
+                sample_range(te, tx, ka, kb);
+                march(ka, kb, all_lo, all_hi, true, true, k_next);
+            }
+        } else if (u_mode == 2) {
+            walk_grid(all_lo, all_hi);
+        } else if (u_node_count > 0) {
+            g_top = 0;
+            g_size = 0;
+            g_dropped = false;
+            g_last_done = -1;
+            push(0);
+            int leaf;
+            double te, tx;
+            while (next_leaf(leaf, te, tx)) {
+                int ka, kb;
+                sample_range(te, tx, ka, kb);
+                march(ka, kb, node_lo(leaf), node_hi(leaf), u_gate != 0, false, k_next);
+                if (g_done) break;
+            }
+        }
+    }
+    uint pixel = uint(px.y) * uint(u_size.x) + uint(px.x);
+    uvec4 c;
+    if (u_transparent != 0) {
+        float inv = g_acc.a > 0.0 ? 1.0 / g_acc.a : 0.0;
+        c = uvec4(to_byte(g_acc.r * inv), to_byte(g_acc.g * inv), to_byte(g_acc.b * inv), to_byte(g_acc.a));
+    } else {
+        c = uvec4(to_byte(g_acc.r), to_byte(g_acc.g), to_byte(g_acc.b), 255u);
+    }
+    u_pixels[pixel] = c.r | (c.g << 8) | (c.b << 16) | (c.a << 24);
+    if (u_count != 0) u_counts[pixel] = uvec2(hit ? 1u : 0u, g_samples);
+}
+)GLSL";
+
+}  // namespace kdskip::gl::detail

@@ -1,0 +1,305 @@
+// SPDX-License-Identifier: Apache-2.0
+// The GL ray caster (on Mesa's llvmpipe here): on every case of the CPU
+// image-equality tests (test_render.cpp), each GL skip mode gives the GL
+// `none` image byte for byte, with no more samples, and the GL image equals
+// the CPU's within 2/255 per channel on 99.9 % of the pixels; errors; the CLI.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "kdskip/gl.hpp"
+#include "kdskip/io.hpp"
+#include "kdskip/procedural.hpp"
+#include "render_cases.hpp"
+#include "test_util.hpp"
+
+namespace kdskip {
+namespace {
+
+using testing::run_cli;
+
+constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
+
+// One context for the whole binary, current on the main thread.
+gl::HeadlessContext& context() {
+    static gl::HeadlessContext ctx;
+    return ctx;
+}
+
+class Gl : public testing::TempDirTest {
+protected:
+    void SetUp() override {
+        TempDirTest::SetUp();
+        try {
+            context().make_current();
+        } catch (const Error& e) {
+            FAIL() << "no headless OpenGL 4.3 context (the GL tests need Mesa's EGL and llvmpipe, "
+                      "scripts/install-deps.sh): "
+                   << e.what();
+        }
+    }
+};
+
+struct Totals {
+    std::int64_t frames = 0, pixels = 0, off_pixels = 0;
+    int worst = 0;
+};
+
+// Pixels whose channels differ by more than 2/255.
+std::int64_t off_pixels(const Image& a, const Image& b, int& worst) {
+    std::int64_t off = 0;
+    for (std::size_t i = 0; i < a.rgba.size(); i += 4) {
+        int d = 0;
+        for (int c = 0; c < 4; ++c) d = std::max(d, std::abs(int(a.rgba[i + c]) - int(b.rgba[i + c])));
+        worst = std::max(worst, d);
+        off += d > 2;
+    }
+    return off;
+}
+
+// CPU (default skipping) against GL in every mode; the GL modes against GL
+// none byte for byte.
+void compare_case(const Volume& v, const TransferFunction& tf, const Camera& cam, const RenderOptions& opt,
+                  const TreeParams& params, const std::string& what, Totals& totals) {
+    Renderer cpu(v, kDefaultSkip, 2);
+    cpu.set_transfer_function(tf, params);
+    const Image reference = cpu.render(cam, opt);
+    Image none;
+    GlRenderStats none_stats;
+    for (Skip s : kModes) {
+        GlRenderer r(v, s);
+        r.set_transfer_function(tf, params);
+        GlRenderStats stats;
+        const Image img = r.render(cam, opt, &stats);
+        ASSERT_EQ(img.rgba.size(), reference.rgba.size());
+        if (s == Skip::None) {
+            none = img;
+            none_stats = stats;
+            int worst = 0;
+            const std::int64_t off = off_pixels(reference, img, worst);
+            totals.off_pixels += off;
+            totals.pixels += std::int64_t(img.rgba.size() / 4);
+            totals.worst = std::max(totals.worst, worst);
+            ++totals.frames;
+            // Per image too: at most 0.1 % of the pixels, and at least one allowed.
+            EXPECT_LE(off, std::max<std::int64_t>(1, std::int64_t(img.rgba.size() / 4) / 1000))
+                << what << ": GL differs from the CPU by more than 2/255 in " << off << " pixels (worst " << worst << ")";
+            continue;
+        }
+        std::size_t diff = 0;
+        for (std::size_t i = 0; i < img.rgba.size(); i += 4)
+            diff += !std::equal(&img.rgba[i], &img.rgba[i] + 4, &none.rgba[i]);
+        EXPECT_EQ(diff, 0u) << what << ": GL " << skip_name(s) << " differs from GL none in " << diff << " pixels";
+        EXPECT_EQ(stats.rays, none_stats.rays) << what << ": " << skip_name(s);
+        EXPECT_LE(stats.samples, none_stats.samples) << what << ": " << skip_name(s);
+    }
+}
+
+void expect_close_overall(const Totals& t) {
+    std::printf("GL vs CPU: %lld frames, %lld of %lld pixels off by more than 2/255, largest difference %d/255\n",
+                (long long)t.frames, (long long)t.off_pixels, (long long)t.pixels, t.worst);
+    EXPECT_GT(t.frames, 0);
+    EXPECT_LE(t.off_pixels * 1000, t.pixels) << t.off_pixels << " of " << t.pixels << " pixels off by more than 2/255";
+}
+
+TEST_F(Gl, MatchesTheCpuOnProceduralVolumes) {
+    Volume blobs = procedural::sparse_blobs({49, 41, 33}, 10, 7);
+    Volume aniso = procedural::sparse_blobs({40, 33, 24}, 8, 11);
+    aniso.set_spacing({1.0, 1.5, 2.25});
+    RenderOptions opt;
+    opt.width = 45;
+    opt.height = 39;
+    Totals totals;
+    for (const Volume* v : {&blobs, &aniso}) {
+        const auto tfs = test_tfs(0, 255);
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.shading = (t + name.size()) % 2 == 0;
+                opt.transparent = t == 1;
+                opt.step = t == 2 ? 1.0 : 0.5;
+                compare_case(*v, tfs[t], cam, opt, kRenderTreeParams, describe(name, t, opt), totals);
+            }
+    }
+    expect_close_overall(totals);
+}
+
+TEST_F(Gl, MatchesTheCpuWithFineTreesAndOddSteps) {
+    const Volume v = procedural::sparse_blobs({37, 37, 37}, 16, 5);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 41;
+    opt.height = 41;
+    Totals totals;
+    for (const TreeParams params : {TreeParams{1, 1000, 1000}, TreeParams{2, 200, 50}})
+        for (double step : {0.25, 0.7, 1.0, 3.0})
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.step = step;
+                compare_case(v, tfs[1], cam, opt, params, describe(name, 1, opt), totals);
+            }
+    expect_close_overall(totals);
+}
+
+TEST_F(Gl, MatchesTheCpuOnLargeSparseVolumes) {
+    Volume v = procedural::sparse_blobs({161, 143, 97}, 3, 9);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 47;
+    opt.height = 43;
+    Totals totals;
+    for (const bool aniso : {false, true}) {
+        if (aniso) v.set_spacing({1.0, 0.8, 1.7});
+        for (std::size_t t = 0; t < 2; ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.step = t == 0 ? 0.5 : 1.3;
+                compare_case(v, tfs[t], cam, opt, kRenderTreeParams,
+                             describe(name, t, opt) + (aniso ? ", anisotropic" : ""), totals);
+            }
+    }
+    expect_close_overall(totals);
+}
+
+TEST_F(Gl, MatchesTheCpuOnRandomVolumesWithNaN) {
+    Totals totals;
+    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
+        const bool ints = type == ScalarType::Int32;
+        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
+                                            ints ? 0.0 : 0.02);
+        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
+        RenderOptions opt;
+        opt.width = 33;
+        opt.height = 27;
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras())
+                compare_case(v, tfs[t], cam, opt, {1, 1000, 1000}, std::string(scalar_name(type)) + ", " + describe(name, t, opt),
+                             totals);
+    }
+    expect_close_overall(totals);
+}
+
+TEST_F(Gl, MatchesTheCpuOnRealVolumes) {
+    const auto dir = testing::shared_data();
+    const std::vector<std::pair<std::string, std::array<double, 2>>> files = {
+        {"neghip_66x66x66_uint8.raw", {0, 255}},
+        {"fuel_cropped_64x33x32_uint8.raw", {0, 255}},
+        {"bolt_70x123x66_uint8.raw", {0, 255}},
+        {"tooth_103x94x161_uint16.raw", {200, 1400}},
+        {"engine_256x256x128_uint8.raw", {0, 255}},
+    };
+    int tested = 0;
+    RenderOptions opt;
+    opt.width = 48;
+    opt.height = 48;
+    Totals totals;
+    for (const auto& [file, range] : files) {
+        if (!std::filesystem::exists(dir / file) || (testing::quick() && tested == 2)) continue;
+        Volume v = load_volume(dir / file);
+        if (v.dims()[0] > 128) v = procedural::resample(v, {64, 64, 32}, 2);
+        const auto tfs = test_tfs(range[0], range[1]);
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.shading = t == 1;
+                compare_case(v, tfs[t], cam, opt, kRenderTreeParams, file + ", " + describe(name, t, opt), totals);
+            }
+        ++tested;
+    }
+    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << dir);
+    expect_close_overall(totals);
+}
+
+TEST_F(Gl, SignedAndUnsignedIntegerTexturesKeepTheirValues) {
+    // int8 / int16 / uint16: each its own integer texture format.
+    for (const ScalarType type : {ScalarType::Int8, ScalarType::Int16, ScalarType::UInt16}) {
+        const double lo = type == ScalarType::Int8 ? -100 : type == ScalarType::Int16 ? -20000 : 0;
+        const double hi = type == ScalarType::Int8 ? 100 : type == ScalarType::Int16 ? 20000 : 60000;
+        const Volume v = procedural::random({21, 18, 15}, type, 0.3, lo, hi, 0, 2, 0.0);
+        Totals totals;
+        RenderOptions opt;
+        opt.width = 31;
+        opt.height = 29;
+        const auto tfs = test_tfs(lo, hi);
+        compare_case(v, tfs[1], Camera{}, opt, kRenderTreeParams, std::string(scalar_name(type)), totals);
+        expect_close_overall(totals);
+    }
+}
+
+TEST_F(Gl, SkippingTakesFewerSamplesAndRendersSomething) {
+    const Volume v = procedural::sparse_blobs({64, 64, 64}, 5, 3);
+    RenderOptions opt;
+    opt.width = 64;
+    opt.height = 64;
+    std::int64_t none_samples = 0;
+    for (Skip s : kModes) {
+        GlRenderer r(v, s);
+        r.set_transfer_function(TransferFunction::alpha_range(120, 255));
+        GlRenderStats stats;
+        const Image img = r.render(Camera{}, opt, &stats);
+        EXPECT_GT(stats.rays, 0);
+        EXPECT_FALSE(stats.renderer.empty());
+        EXPECT_GE(stats.frame_ms, 0);
+        bool lit = false;
+        for (std::size_t i = 0; i < img.rgba.size(); i += 4) lit |= img.rgba[i] != 0;
+        EXPECT_TRUE(lit) << skip_name(s);
+        if (s == Skip::None) none_samples = stats.samples;
+        else EXPECT_LT(stats.samples * 2, none_samples) << skip_name(s);
+    }
+}
+
+TEST_F(Gl, ClearErrors) {
+    const Volume v = procedural::sparse_blobs({16, 16, 16}, 2, 1);
+    GlRenderer r(v, Skip::Hybrid);
+    EXPECT_THROW(r.render(Camera{}, RenderOptions{}), Error);  // no TF yet
+    r.set_transfer_function(TransferFunction::alpha_range(100, 255));
+    RenderOptions bad;
+    bad.step = 0;
+    EXPECT_THROW(r.render(Camera{}, bad), Error);
+    // Wider than any 3-D texture llvmpipe (and most GPUs) allow.
+    const Volume wide = procedural::sparse_blobs({20000, 2, 2}, 1, 1);
+    try {
+        GlRenderer too_wide(wide, Skip::None);
+        ADD_FAILURE() << "a 20000-voxel-wide volume fitted a 3-D texture";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("GL_MAX_3D_TEXTURE_SIZE"), std::string::npos) << e.what();
+    }
+    // No context current on another thread.
+    std::thread t([&] {
+        try {
+            GlRenderer none(v, Skip::None);
+            ADD_FAILURE() << "a GL renderer without a current context";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("current OpenGL"), std::string::npos) << e.what();
+        }
+    });
+    t.join();
+}
+
+TEST_F(Gl, CliRendersAndReportsTheDevice) {
+    const std::string vol = blobs({40, 36, 30}, 6, 2);
+    const std::string png = (dir_ / "gl.png").string();
+    const auto r = run_cli("render " + vol + " --alpha-range 100:255 --size 64x48 --device gl --json --out " + png);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["device"], "gl");
+    EXPECT_FALSE(j["gl_renderer"].get<std::string>().empty());
+    EXPECT_GE(j["gpu_frame_ms"].get<double>(), 0);
+    EXPECT_GE(j["volume_upload_ms"].get<double>(), 0);
+    EXPECT_TRUE(std::filesystem::exists(png));
+    const auto boxes = run_cli("render " + vol + " --alpha-range 100:255 --size 64x48 --device gl --skip kdtree "
+                               "--draw-boxes --shading --transparent --out " + (dir_ / "b.png").string());
+    EXPECT_EQ(boxes.status, 0) << boxes.err;
+    const auto devices = run_cli("info --devices");
+    EXPECT_EQ(devices.status, 0) << devices.err;
+    EXPECT_NE(devices.out.find("OpenGL"), std::string::npos) << devices.out;
+    const auto bad = run_cli("render " + vol + " --alpha-range 100:255 --device vulkan --out " + png + "2.png");
+    EXPECT_EQ(bad.status, 2);
+    const auto builder = run_cli("render " + vol + " --alpha-range 100:255 --device gl --builder ser --out " + png + "3.png");
+    EXPECT_EQ(builder.status, 2);
+    EXPECT_NE(builder.err.find("kdskip: error:"), std::string::npos) << builder.err;
+}
+
+}  // namespace
+}  // namespace kdskip

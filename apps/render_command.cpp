@@ -163,7 +163,7 @@ int run_render(const RenderOptions& o) {
     }
     Image image;
     GlRenderStats stats;
-    std::vector<double> frame_ms, gpu_ms;
+    std::vector<double> frame_ms, gpu_ms, dispatch_ms;
     // SIGINT/SIGTERM from here on: the frames stop, nothing is written (exit
     // 130/143); during the writing, the signal waits until the PNG is whole.
     const interrupt::Scope interruptible;
@@ -172,6 +172,7 @@ int run_render(const RenderOptions& o) {
         if (gpu) {
             image = glr->render(camera, ro, &stats);
             gpu_ms.push_back(stats.frame_ms);
+            dispatch_ms.push_back(stats.dispatch_ms);
         } else {
             // --json: the last frame also counts the occupied samples (in an
             // untimed second pass of the renderer's).
@@ -213,14 +214,16 @@ int run_render(const RenderOptions& o) {
             out[field::tf_upload_ms] = glr->tf_upload_ms();
             out[field::gpu_frame_ms] = report::median(gpu_ms);
             out[field::gpu_frames_ms] = gpu_ms;
+            out[field::dispatch_ms] = report::median(dispatch_ms);
         }
         std::cout << report::dump(out) << '\n';
         return 0;
     }
     if (gpu)
-        std::printf("device gl: %s (EGL %s); GPU times: volume upload %.2f ms, TF upload %.2f ms, frame %.2f ms\n",
+        std::printf("device gl: %s (EGL %s); GPU times: volume upload %.2f ms, TF upload %.2f ms, frame %.2f ms; "
+                    "dispatch to glFinish %.2f ms\n",
                     context->renderer().c_str(), context->platform().c_str(), glr->volume_upload_ms(),
-                    glr->tf_upload_ms(), report::median(gpu_ms));
+                    glr->tf_upload_ms(), report::median(gpu_ms), report::median(dispatch_ms));
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
                 std::string(skip_name(*skip)).c_str(), (long long)boxes,
                 *skip == Skip::Grid ? "visible macrocells" : "leaves", threads);

@@ -40,13 +40,13 @@ start=$(date +%s)
 elapsed() { echo $(( $(date +%s) - start )); }
 
 if [ "$quick" = 1 ]; then
-  size=256x256; big=256; repeat=2; budget=600
+  size=256x256; big=320; repeat=2; budget=600
 else
   size=1024x1024; big=1024; repeat=3; budget=300
 fi
 
 echo "== gpu_check: build ($build, -j$jobs)"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DKDSKIP_GL=ON -DKDSKIP_BENCH=OFF >/dev/null
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DKDSKIP_GL=ON >/dev/null
 cmake --build "$build" -j"$jobs" --target kdskip_cli kdskip_gl_tests >/dev/null
 kdskip="$build/kdskip"
 
@@ -78,7 +78,9 @@ fi
 echo "renderer: $renderer"
 
 echo "== gpu_check: GL equality tests ($(elapsed) s)"
-KDSKIP_DATA_DIR="$data" timeout 150 "$build/tests/kdskip_gl_tests" --gtest_brief=1 || {
+quick_env=()
+[ "$quick" = 1 ] && quick_env=(KDSKIP_TEST_QUICK=1)
+env "${quick_env[@]}" KDSKIP_DATA_DIR="$data" timeout 150 "$build/tests/kdskip_gl_tests" --gtest_brief=1 || {
   rc=$?
   [ "$rc" = 124 ] && echo "gpu_check: the GL tests ran past 150 s" || echo "gpu_check: GL tests FAILED"
   exit 1
@@ -90,13 +92,14 @@ for f in aneurism_256x256x256_uint8.raw:aneurism bonsai_hazeremoved_256x256x256_
   if [ -f "$data/$file" ]; then volumes+=("$data/$file:docs/tf/${f##*:}.json:${f##*:}"); else echo "gpu_check: no $data/$file, skipped"; fi
 done
 if [ -f "$data/bonsai_hazeremoved_256x256x256_uint8.raw" ]; then
-  own_tmp=0
-  if [ -z "$tmp" ]; then tmp=$(mktemp -d); own_tmp=1; fi
+  if [ -z "$tmp" ]; then
+    tmp=$(mktemp -d)
+    trap 'rm -rf "$tmp"' EXIT
+  fi
   resampled="$tmp/bonsai_${big}x${big}x${big}_uint8.raw"
   echo "== gpu_check: resample the bonsai to ${big}^3 ($(elapsed) s)"
   [ -f "$resampled" ] || "$kdskip" resample "$data/bonsai_hazeremoved_256x256x256_uint8.raw" "$resampled" --dims "$big,$big,$big" >/dev/null
   volumes+=("$resampled:docs/tf/bonsai.json:bonsai ${big}^3")
-  [ "$own_tmp" = 1 ] && trap 'rm -rf "$tmp"' EXIT
 fi
 
 echo "== gpu_check: frames ($size, median of $repeat; $(elapsed) s)"
@@ -112,11 +115,13 @@ for entry in "${volumes[@]}"; do
     png="$(mktemp -u).png"
     if json=$(timeout "$left" "$kdskip" render "$vol" --tf "$tf" --size "$size" --device gl --skip "$skip" \
                 --repeat "$repeat" --json --out "$png" 2>/dev/null); then
-      python3 -c '
+      python3 - "$json" "$name" "$skip" >>"$results" <<'PY'
 import json, sys
 j = json.loads(sys.argv[1])
-print(f"{sys.argv[2]}\t{sys.argv[3]}\t{j[\"gpu_frame_ms\"]:.2f}\t{j[\"frame_ms\"]:.2f}\t{j[\"samples\"] / 1e6:.1f}\t{j[\"volume_upload_ms\"]:.1f}\t{j[\"tf_upload_ms\"]:.1f}\t{j[\"build_ms\"]:.1f}")
-' "$json" "$name" "$skip" >>"$results"
+print("\t".join([sys.argv[2], sys.argv[3], "%.2f" % j["gpu_frame_ms"], "%.2f" % j["dispatch_ms"], "%.2f" % j["frame_ms"],
+                 "%.2f" % (j["samples"] / 1e6), "%.1f" % j["volume_upload_ms"], "%.1f" % j["tf_upload_ms"],
+                 "%.1f" % j["build_ms"]]))
+PY
     else
       printf '%s\t%s\tfailed or ran out of time\n' "$name" "$skip" >>"$results"
     fi
@@ -126,10 +131,11 @@ done
 
 echo
 echo "GL ray caster on: $renderer"
-echo "frames $size, median of $repeat (GPU: GL_TIME_ELAPSED of the dispatch; wall: render() with upload of uniforms and read-back)"
+echo "frames $size, median of $repeat. GPU ms: GL_TIME_ELAPSED of the dispatch (llvmpipe reports ~0);"
+echo "dispatch ms: wall clock from the dispatch to glFinish; render ms: the whole render() call (uniforms, read-back)"
 echo
-echo "| volume | skip | GPU frame ms | wall frame ms | samples (M) | volume upload ms | TF upload ms | TF build+upload ms (CPU wall) |"
-echo "|---|---|---:|---:|---:|---:|---:|---:|"
+echo "| volume | skip | GPU ms | dispatch ms | render ms | samples (M) | volume upload ms | TF upload ms | TF build+upload ms (wall) |"
+echo "|---|---|---:|---:|---:|---:|---:|---:|---:|"
 while IFS=$'\t' read -r -a row; do
   printf '| %s |\n' "$(IFS='|'; echo "${row[*]}" | sed 's/|/ | /g')"
 done <"$results"

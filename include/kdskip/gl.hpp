@@ -89,6 +89,10 @@ struct GlRenderStats : RenderStats {
     std::string renderer;    // GL_RENDERER
     double upload_ms = 0;    // GPU time of the last uploads (volume, or TF and structures)
     double frame_ms = 0;     // GPU time of the frame's dispatch (GL_TIME_ELAPSED)
+    // Wall-clock time from the dispatch to glFinish: the frame's time where
+    // the driver's timer queries do not see compute work (Mesa's llvmpipe
+    // reports ~0 for them).
+    double dispatch_ms = 0;
 };
 
 class GlRenderer {

@@ -387,6 +387,7 @@ public:
         if (gl_) {
             j[field::gl_renderer] = stats.renderer;
             j[field::gpu_frame_ms] = stats.frame_ms;
+            j[field::dispatch_ms] = stats.dispatch_ms;
             j[field::volume_upload_ms] = gl_->volume_upload_ms();
             j[field::tf_upload_ms] = gl_->tf_upload_ms();
         }

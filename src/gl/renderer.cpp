@@ -369,9 +369,13 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_3D, s.texture);
     for (int b = 0; b < kBindings; ++b) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, GLuint(b), s.buffers[b]);
+    glFinish();  // the uploads above are not the frame's
+    Stopwatch dispatch_clock;
     s.timer->begin();
     glDispatchCompute(GLuint((o.width + 7) / 8), GLuint((o.height + 7) / 8), 1);
     const double gpu_ms = s.timer->end_ms();
+    glFinish();
+    const double dispatch_ms = dispatch_clock.ms();
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
     check_gl("rendering");
 
@@ -394,6 +398,7 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
         stats->samples_occupied = -1;
         stats->renderer = s.renderer;
         stats->frame_ms = gpu_ms;
+        stats->dispatch_ms = dispatch_ms;
         stats->upload_ms = s.volume_upload_ms + s.tf_upload_ms;
     }
     check_gl("reading the image back");

@@ -100,6 +100,7 @@ inline constexpr const char* volume_upload_ms = "volume_upload_ms";  // GPU time
 inline constexpr const char* tf_upload_ms = "tf_upload_ms";          // GPU time of TF, tree, bits
 inline constexpr const char* gpu_frame_ms = "gpu_frame_ms";    // the median frame's dispatch, GPU time
 inline constexpr const char* gpu_frames_ms = "gpu_frames_ms";  // every timed frame's
+inline constexpr const char* dispatch_ms = "dispatch_ms";  // the median frame's dispatch to glFinish, wall clock
 // build --alternate
 inline constexpr const char* alternate = "alternate";
 }  // namespace field

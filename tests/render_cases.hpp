@@ -2,10 +2,15 @@
 #pragma once
 // The TFs and cameras of the image-equality tests, shared by the CPU
 // renderer's (test_render.cpp) and the GL renderer's (test_gl.cpp).
+#include <array>
+#include <filesystem>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "kdskip/io.hpp"
+#include "kdskip/procedural.hpp"
 #include "kdskip/render.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "test_util.hpp"
@@ -66,6 +71,118 @@ inline std::vector<std::pair<std::string, Camera>> test_cameras() {
 inline std::string describe(const std::string& cam, std::size_t tf, const RenderOptions& o) {
     return "camera " + cam + ", tf " + std::to_string(tf) + (o.shading ? ", shaded" : "") +
            (o.transparent ? ", transparent" : "") + ", step " + std::to_string(o.step);
+}
+
+// One case of an image-equality test: a view of a volume under a TF.
+struct RenderCase {
+    const Volume& volume;
+    const TransferFunction& tf;
+    const Camera& camera;
+    const RenderOptions& options;
+    TreeParams params;
+    std::string what;
+};
+using RenderCaseFn = std::function<void(const RenderCase&)>;
+
+// Odd dims (integer centres, so axis-aligned rays run inside split planes)
+// and an anisotropic volume; shading, transparency and steps varied.
+inline void procedural_cases(const RenderCaseFn& f) {
+    Volume blobs = procedural::sparse_blobs({49, 41, 33}, 10, 7);
+    Volume aniso = procedural::sparse_blobs({40, 33, 24}, 8, 11);
+    aniso.set_spacing({1.0, 1.5, 2.25});
+    RenderOptions opt;
+    opt.width = 45;
+    opt.height = 39;
+    for (const Volume* v : {&blobs, &aniso}) {
+        const auto tfs = test_tfs(0, 255);
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.shading = (t + name.size()) % 2 == 0;
+                opt.transparent = t == 1;
+                opt.step = t == 2 ? 1.0 : 0.5;
+                f({*v, tfs[t], cam, opt, {}, describe(name, t, opt)});
+            }
+    }
+}
+
+// Finer trees (many small leaves, splits every cell) and steps that do not
+// divide the cells put many samples on leaf faces.
+inline void fine_tree_cases(const RenderCaseFn& f) {
+    const Volume v = procedural::sparse_blobs({37, 37, 37}, 16, 5);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 41;
+    opt.height = 41;
+    for (const TreeParams params : {TreeParams{1, 1000, 1000}, TreeParams{2, 200, 50}})
+        for (double step : {0.25, 0.7, 1.0, 3.0})
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.step = step;
+                f({v, tfs[1], cam, opt, params, describe(name, 1, opt)});
+            }
+}
+
+// A few blobs in a big box: long empty stretches, where hybrid leaps by its
+// coarse 16^3 blocks and rays start at the occupied blocks' box.
+inline void large_sparse_cases(const RenderCaseFn& f) {
+    Volume v = procedural::sparse_blobs({161, 143, 97}, 3, 9);
+    const auto tfs = test_tfs(0, 255);
+    RenderOptions opt;
+    opt.width = 47;
+    opt.height = 43;
+    for (const bool aniso : {false, true}) {
+        if (aniso) v.set_spacing({1.0, 0.8, 1.7});
+        for (std::size_t t = 0; t < 2; ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.step = t == 0 ? 0.5 : 1.3;
+                f({v, tfs[t], cam, opt, {}, describe(name, t, opt) + (aniso ? ", anisotropic" : "")});
+            }
+    }
+}
+
+// float32 with NaN, float64 and int32 (those two rounded to float for
+// sampling: their samples are gated by the occupancy bits in every mode).
+inline void random_volume_cases(const RenderCaseFn& f) {
+    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
+        const bool ints = type == ScalarType::Int32;
+        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
+                                            ints ? 0.0 : 0.02);
+        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
+        RenderOptions opt;
+        opt.width = 33;
+        opt.height = 27;
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras())
+                f({v, tfs[t], cam, opt, {1, 1000, 1000}, std::string(scalar_name(type)) + ", " + describe(name, t, opt)});
+    }
+}
+
+// The small real volumes there are (two in the quick run); returns how many.
+inline int real_volume_cases(const RenderCaseFn& f) {
+    const auto dir = testing::shared_data();
+    const std::vector<std::pair<std::string, std::array<double, 2>>> files = {
+        {"neghip_66x66x66_uint8.raw", {0, 255}},
+        {"fuel_cropped_64x33x32_uint8.raw", {0, 255}},
+        {"bolt_70x123x66_uint8.raw", {0, 255}},
+        {"tooth_103x94x161_uint16.raw", {200, 1400}},
+        {"engine_256x256x128_uint8.raw", {0, 255}},  // downsampled below
+    };
+    int tested = 0;
+    RenderOptions opt;
+    opt.width = 48;
+    opt.height = 48;
+    for (const auto& [file, range] : files) {
+        if (!std::filesystem::exists(dir / file) || (testing::quick() && tested == 2)) continue;
+        Volume v = load_volume(dir / file);
+        if (v.dims()[0] > 128) v = procedural::resample(v, {64, 64, 32}, 2);
+        const auto tfs = test_tfs(range[0], range[1]);
+        for (std::size_t t = 0; t < tfs.size(); ++t)
+            for (const auto& [name, cam] : test_cameras()) {
+                opt.shading = t == 1;
+                f({v, tfs[t], cam, opt, {}, file + ", " + describe(name, t, opt)});
+            }
+        ++tested;
+    }
+    return tested;
 }
 
 }  // namespace kdskip

@@ -107,107 +107,26 @@ void expect_close_overall(const Totals& t) {
     EXPECT_LE(t.off_pixels * 1000, t.pixels) << t.off_pixels << " of " << t.pixels << " pixels off by more than 2/255";
 }
 
-TEST_F(Gl, MatchesTheCpuOnProceduralVolumes) {
-    Volume blobs = procedural::sparse_blobs({49, 41, 33}, 10, 7);
-    Volume aniso = procedural::sparse_blobs({40, 33, 24}, 8, 11);
-    aniso.set_spacing({1.0, 1.5, 2.25});
-    RenderOptions opt;
-    opt.width = 45;
-    opt.height = 39;
+// The cases of test_render.cpp's image-equality tests, GL against the CPU.
+Totals compare_cases(void (*cases)(const RenderCaseFn&)) {
     Totals totals;
-    for (const Volume* v : {&blobs, &aniso}) {
-        const auto tfs = test_tfs(0, 255);
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.shading = (t + name.size()) % 2 == 0;
-                opt.transparent = t == 1;
-                opt.step = t == 2 ? 1.0 : 0.5;
-                compare_case(*v, tfs[t], cam, opt, kRenderTreeParams, describe(name, t, opt), totals);
-            }
-    }
-    expect_close_overall(totals);
+    cases([&](const RenderCase& c) { compare_case(c.volume, c.tf, c.camera, c.options, c.params, c.what, totals); });
+    return totals;
 }
 
-TEST_F(Gl, MatchesTheCpuWithFineTreesAndOddSteps) {
-    const Volume v = procedural::sparse_blobs({37, 37, 37}, 16, 5);
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = 41;
-    opt.height = 41;
-    Totals totals;
-    for (const TreeParams params : {TreeParams{1, 1000, 1000}, TreeParams{2, 200, 50}})
-        for (double step : {0.25, 0.7, 1.0, 3.0})
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.step = step;
-                compare_case(v, tfs[1], cam, opt, params, describe(name, 1, opt), totals);
-            }
-    expect_close_overall(totals);
-}
+TEST_F(Gl, MatchesTheCpuOnProceduralVolumes) { expect_close_overall(compare_cases(procedural_cases)); }
 
-TEST_F(Gl, MatchesTheCpuOnLargeSparseVolumes) {
-    Volume v = procedural::sparse_blobs({161, 143, 97}, 3, 9);
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = 47;
-    opt.height = 43;
-    Totals totals;
-    for (const bool aniso : {false, true}) {
-        if (aniso) v.set_spacing({1.0, 0.8, 1.7});
-        for (std::size_t t = 0; t < 2; ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.step = t == 0 ? 0.5 : 1.3;
-                compare_case(v, tfs[t], cam, opt, kRenderTreeParams,
-                             describe(name, t, opt) + (aniso ? ", anisotropic" : ""), totals);
-            }
-    }
-    expect_close_overall(totals);
-}
+TEST_F(Gl, MatchesTheCpuWithFineTreesAndOddSteps) { expect_close_overall(compare_cases(fine_tree_cases)); }
 
-TEST_F(Gl, MatchesTheCpuOnRandomVolumesWithNaN) {
-    Totals totals;
-    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
-        const bool ints = type == ScalarType::Int32;
-        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
-                                            ints ? 0.0 : 0.02);
-        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
-        RenderOptions opt;
-        opt.width = 33;
-        opt.height = 27;
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras())
-                compare_case(v, tfs[t], cam, opt, {1, 1000, 1000}, std::string(scalar_name(type)) + ", " + describe(name, t, opt),
-                             totals);
-    }
-    expect_close_overall(totals);
-}
+TEST_F(Gl, MatchesTheCpuOnLargeSparseVolumes) { expect_close_overall(compare_cases(large_sparse_cases)); }
+
+TEST_F(Gl, MatchesTheCpuOnRandomVolumesWithNaN) { expect_close_overall(compare_cases(random_volume_cases)); }
 
 TEST_F(Gl, MatchesTheCpuOnRealVolumes) {
-    const auto dir = testing::shared_data();
-    const std::vector<std::pair<std::string, std::array<double, 2>>> files = {
-        {"neghip_66x66x66_uint8.raw", {0, 255}},
-        {"fuel_cropped_64x33x32_uint8.raw", {0, 255}},
-        {"bolt_70x123x66_uint8.raw", {0, 255}},
-        {"tooth_103x94x161_uint16.raw", {200, 1400}},
-        {"engine_256x256x128_uint8.raw", {0, 255}},
-    };
-    int tested = 0;
-    RenderOptions opt;
-    opt.width = 48;
-    opt.height = 48;
     Totals totals;
-    for (const auto& [file, range] : files) {
-        if (!std::filesystem::exists(dir / file) || (testing::quick() && tested == 2)) continue;
-        Volume v = load_volume(dir / file);
-        if (v.dims()[0] > 128) v = procedural::resample(v, {64, 64, 32}, 2);
-        const auto tfs = test_tfs(range[0], range[1]);
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.shading = t == 1;
-                compare_case(v, tfs[t], cam, opt, kRenderTreeParams, file + ", " + describe(name, t, opt), totals);
-            }
-        ++tested;
-    }
-    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << dir);
+    const int tested = real_volume_cases(
+        [&](const RenderCase& c) { compare_case(c.volume, c.tf, c.camera, c.options, c.params, c.what, totals); });
+    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << testing::shared_data());
     expect_close_overall(totals);
 }
 

@@ -73,108 +73,30 @@ bool any_visible_pixel(const Image& img) {
 }
 
 TEST(Render, IdenticalImagesOnProceduralVolumes) {
-    // Odd dims: integer centres, so axis-aligned rays run inside split planes.
-    Volume blobs = procedural::sparse_blobs({49, 41, 33}, 10, 7);
-    Volume aniso = procedural::sparse_blobs({40, 33, 24}, 8, 11);
-    aniso.set_spacing({1.0, 1.5, 2.25});
-    RenderOptions opt;
-    opt.width = 45;
-    opt.height = 39;
     int frames = 0, visible_frames = 0;
-    for (const Volume* v : {&blobs, &aniso}) {
-        const auto tfs = test_tfs(0, 255);
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.shading = (t + name.size()) % 2 == 0;
-                opt.transparent = t == 1;
-                opt.step = t == 2 ? 1.0 : 0.5;
-                const auto f = render_all(*v, tfs[t], cam, opt);
-                expect_identical(f, describe(name, t, opt));
-                visible_frames += any_visible_pixel(f[0].image);
-                ++frames;
-            }
-    }
+    procedural_cases([&](const RenderCase& c) {
+        const auto f = render_all(c.volume, c.tf, c.camera, c.options, c.params);
+        expect_identical(f, c.what);
+        visible_frames += any_visible_pixel(f[0].image);
+        ++frames;
+    });
     EXPECT_GT(visible_frames * 4, frames * 3);  // the test renders something
 }
 
-TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
-    // Finer trees (many small leaves, splits every cell) and steps that do
-    // not divide the cells put many samples on leaf faces.
-    const Volume v = procedural::sparse_blobs({37, 37, 37}, 16, 5);
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = 41;
-    opt.height = 41;
-    for (const TreeParams params : {TreeParams{1, 1000, 1000}, TreeParams{2, 200, 50}})
-        for (double step : {0.25, 0.7, 1.0, 3.0})
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.step = step;
-                expect_identical(render_all(v, tfs[1], cam, opt, params), describe(name, 1, opt));
-            }
+// Each case through every mode: the same image.
+void expect_identical_case(const RenderCase& c) {
+    expect_identical(render_all(c.volume, c.tf, c.camera, c.options, c.params), c.what);
 }
 
-TEST(Render, IdenticalImagesOnLargeSparseVolumes) {
-    // A few blobs in a big box: long empty stretches, where hybrid leaps by
-    // its coarse 16^3 blocks and rays start at the occupied blocks' box.
-    Volume v = procedural::sparse_blobs({161, 143, 97}, 3, 9);
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = 47;
-    opt.height = 43;
-    for (const bool aniso : {false, true}) {
-        if (aniso) v.set_spacing({1.0, 0.8, 1.7});
-        for (std::size_t t = 0; t < 2; ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.step = t == 0 ? 0.5 : 1.3;
-                expect_identical(render_all(v, tfs[t], cam, opt), describe(name, t, opt) + (aniso ? ", anisotropic" : ""));
-            }
-    }
-}
+TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) { fine_tree_cases(expect_identical_case); }
 
-TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
-    // float64 and int32 values are rounded to float for sampling: those
-    // volumes gate every sample by the occupancy bits in every mode.
-    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
-        const bool ints = type == ScalarType::Int32;
-        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
-                                            ints ? 0.0 : 0.02);
-        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
-        RenderOptions opt;
-        opt.width = 33;
-        opt.height = 27;
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras())
-                expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}),
-                                 std::string(scalar_name(type)) + ", " + describe(name, t, opt));
-    }
-}
+TEST(Render, IdenticalImagesOnLargeSparseVolumes) { large_sparse_cases(expect_identical_case); }
+
+TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) { random_volume_cases(expect_identical_case); }
 
 TEST(Render, IdenticalImagesOnRealVolumes) {
-    const auto dir = testing::shared_data();
-    const std::vector<std::pair<std::string, std::array<double, 2>>> files = {
-        {"neghip_66x66x66_uint8.raw", {0, 255}},
-        {"fuel_cropped_64x33x32_uint8.raw", {0, 255}},
-        {"bolt_70x123x66_uint8.raw", {0, 255}},
-        {"tooth_103x94x161_uint16.raw", {200, 1400}},
-        {"engine_256x256x128_uint8.raw", {0, 255}},  // downsampled below
-    };
-    int tested = 0;
-    RenderOptions opt;
-    opt.width = 48;
-    opt.height = 48;
-    for (const auto& [file, range] : files) {
-        if (!std::filesystem::exists(dir / file) || (testing::quick() && tested == 2)) continue;
-        Volume v = load_volume(dir / file);
-        if (v.dims()[0] > 128) v = procedural::resample(v, {64, 64, 32}, 2);
-        const auto tfs = test_tfs(range[0], range[1]);
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.shading = t == 1;
-                expect_identical(render_all(v, tfs[t], cam, opt), file + ", " + describe(name, t, opt));
-            }
-        ++tested;
-    }
-    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << dir);
+    const int tested = real_volume_cases(expect_identical_case);
+    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << testing::shared_data());
     EXPECT_GE(tested, 2);
 }
 

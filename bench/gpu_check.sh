@@ -46,7 +46,12 @@ else
 fi
 
 echo "== gpu_check: build ($build, -j$jobs)"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DKDSKIP_GL=ON >/dev/null
+if ! cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DKDSKIP_GL=ON >"$build.configure.log" 2>&1; then
+  tail -5 "$build.configure.log"
+  echo "gpu_check: configuring failed (build dependencies missing? scripts/install-deps.sh lists them; the GL path needs libepoxy-dev and libegl-dev)"
+  exit 1
+fi
+rm -f "$build.configure.log"
 cmake --build "$build" -j"$jobs" --target kdskip_cli kdskip_gl_tests >/dev/null
 kdskip="$build/kdskip"
 

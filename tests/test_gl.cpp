@@ -213,6 +213,16 @@ TEST_F(Gl, CliRendersAndReportsTheDevice) {
     const auto devices = run_cli("info --devices");
     EXPECT_EQ(devices.status, 0) << devices.err;
     EXPECT_NE(devices.out.find("OpenGL"), std::string::npos) << devices.out;
+    // One display kind on request; a bad request is one error line.
+    setenv("KDSKIP_EGL_PLATFORM", "surfaceless", 1);
+    const auto surfaceless = run_cli("render " + vol + " --alpha-range 100:255 --size 16x16 --device gl --json --force --out " + png);
+    setenv("KDSKIP_EGL_PLATFORM", "nowhere", 1);
+    const auto nowhere = run_cli("render " + vol + " --alpha-range 100:255 --size 16x16 --device gl --force --out " + png);
+    unsetenv("KDSKIP_EGL_PLATFORM");
+    ASSERT_EQ(surfaceless.status, 0) << surfaceless.err;
+    EXPECT_EQ(nlohmann::json::parse(surfaceless.out)["gl_platform"], "surfaceless");
+    EXPECT_EQ(nowhere.status, 2);
+    EXPECT_EQ(nowhere.err.rfind("kdskip: error: KDSKIP_EGL_PLATFORM", 0), 0u) << nowhere.err;
     const auto bad = run_cli("render " + vol + " --alpha-range 100:255 --device vulkan --out " + png + "2.png");
     EXPECT_EQ(bad.status, 2);
     const auto builder = run_cli("render " + vol + " --alpha-range 100:255 --device gl --builder ser --out " + png + "3.png");

@@ -168,6 +168,22 @@ TEST_F(Gl, SkippingTakesFewerSamplesAndRendersSomething) {
     }
 }
 
+TEST_F(Gl, RenderersOfOneContextDoNotDisturbEachOther) {
+    // They share the context's compiled program: each frame sets all of it.
+    const Volume v = procedural::sparse_blobs({32, 30, 28}, 6, 4);
+    RenderOptions opt;
+    opt.width = 40;
+    opt.height = 36;
+    GlRenderer a(v, Skip::Hybrid);
+    a.set_transfer_function(TransferFunction::alpha_range(60, 255));
+    const Image first = a.render(Camera{}, opt);
+    GlRenderer b(v, Skip::KdTree);
+    b.set_transfer_function(TransferFunction::alpha_range(200, 255));
+    const Image other = b.render(Camera{}, opt);
+    EXPECT_NE(other.rgba, first.rgba);
+    EXPECT_EQ(a.render(Camera{}, opt).rgba, first.rgba);
+}
+
 TEST_F(Gl, ClearErrors) {
     const Volume v = procedural::sparse_blobs({16, 16, 16}, 2, 1);
     GlRenderer r(v, Skip::Hybrid);

@@ -10,13 +10,20 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <mutex>
+#include <set>
 
 #include "kdskip/error.hpp"
+#include "gl/programs.hpp"
 #include "kdskip/gl.hpp"
 
 namespace kdskip::gl {
 
 namespace {
+
+// The live HeadlessContexts' EGL contexts (EGL is loaded once there is one).
+std::mutex live_mutex;
+std::set<EGLContext> live_contexts;
 
 std::string hex(unsigned v) {
     char buf[16];
@@ -191,6 +198,13 @@ std::string gl_string(GLenum name) {
 
 bool available() { return true; }
 
+const void* detail::current_headless_context() {
+    const std::lock_guard<std::mutex> lock(live_mutex);
+    if (live_contexts.empty()) return nullptr;  // EGL may not even be loaded
+    const EGLContext c = eglGetCurrentContext();
+    return live_contexts.count(c) ? c : nullptr;
+}
+
 std::string current_renderer() { return gl_string(GL_RENDERER); }
 
 struct HeadlessContext::State {
@@ -204,6 +218,10 @@ HeadlessContext::HeadlessContext() : state_(std::make_unique<State>()) {
         std::string why;
         if (open_context(c.open(), state_->opened, why)) {
             platform_ = c.platform;
+            {
+                const std::lock_guard<std::mutex> lock(live_mutex);
+                live_contexts.insert(state_->opened.context);
+            }
             renderer_ = gl_string(GL_RENDERER);
             version_ = gl_string(GL_VERSION);
             return;
@@ -213,7 +231,14 @@ HeadlessContext::HeadlessContext() : state_(std::make_unique<State>()) {
     throw Error(ErrorCode::Unsupported, "no OpenGL 4.3 context through EGL (" + (tried.empty() ? std::string("no EGL display") : tried) + ")");
 }
 
-HeadlessContext::~HeadlessContext() { close(state_->opened); }
+HeadlessContext::~HeadlessContext() {
+    detail::forget_programs(state_->opened.context);
+    {
+        const std::lock_guard<std::mutex> lock(live_mutex);
+        live_contexts.erase(state_->opened.context);
+    }
+    close(state_->opened);
+}
 
 void HeadlessContext::make_current() const {
     const Opened& o = state_->opened;

@@ -8,10 +8,14 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
+#include <mutex>
+#include <utility>
 
 #include "kdskip/error.hpp"
 #include "kdskip/gl.hpp"
 #include "kdskip/threads.hpp"
+#include "gl/programs.hpp"
 #include "gl/shader.hpp"
 #include "render/access.hpp"
 #include "render/view.hpp"
@@ -97,6 +101,22 @@ GLuint compile_program(ScalarType type) {
     return program;
 }
 
+// Programs per (HeadlessContext, volume type); see programs.hpp.
+std::mutex programs_mutex;
+std::map<std::pair<const void*, int>, GLuint> programs;
+
+// The program for `type` in the current context, and whether the caller owns it.
+GLuint program_for(ScalarType type, bool& owned) {
+    const void* context = gl::detail::current_headless_context();
+    owned = context == nullptr;
+    if (owned) return compile_program(type);
+    const std::lock_guard<std::mutex> lock(programs_mutex);
+    const auto key = std::make_pair(context, int(type));
+    auto it = programs.find(key);
+    if (it == programs.end() || !glIsProgram(it->second)) it = programs.insert_or_assign(key, compile_program(type)).first;
+    return it->second;
+}
+
 struct TexFormat {
     GLenum internal, format, type;
 };
@@ -136,11 +156,17 @@ enum Binding { kTable, kVisible, kBits, kDist, kCoarse, kNodes, kMacro, kPixels,
 
 }  // namespace
 
+void gl::detail::forget_programs(const void* context) {
+    const std::lock_guard<std::mutex> lock(programs_mutex);
+    for (auto it = programs.begin(); it != programs.end();) it = it->first.first == context ? programs.erase(it) : std::next(it);
+}
+
 struct GlRenderer::State {
     const Volume* volume = nullptr;
     Skip skip = kDefaultSkip;
     std::unique_ptr<Renderer> cpu;  // the structures, tables and overlay
     GLuint program = 0, texture = 0;
+    bool owns_program = true;  // false: the context's cached program
     GLuint buffers[kBindings] = {};
     std::unique_ptr<GpuTimer> timer;
     std::array<std::int32_t, 3> box_lo{0, 0, 0}, box_hi{0, 0, 0};
@@ -151,6 +177,8 @@ struct GlRenderer::State {
     std::string renderer;
     // The table of the last frame's step, when it is not the default one.
     mutable double table_step = -1;
+    float table_base = 0, table_scale = 0;
+    GLint table_visible = 0;
 
     GLint loc(const char* name) const { return glGetUniformLocation(program, name); }
     template <class T>
@@ -167,9 +195,10 @@ struct GlRenderer::State {
         for (const auto& r : c.visible) vis.insert(vis.end(), {r.lo, r.hi, r.lo_closed ? 1.0f : 0.0f, r.hi_closed ? 1.0f : 0.0f});
         upload(kTable, c.rgba, "the TF table");
         upload(kVisible, vis, "the TF's visible set");
-        glProgramUniform1f(program, loc("u_base"), c.base);
-        glProgramUniform1f(program, loc("u_scale"), c.scale);
-        glProgramUniform1i(program, loc("u_nvis"), GLint(c.visible.size()));
+        // Uniforms at each frame: the program may be shared with other renderers.
+        table_base = c.base;
+        table_scale = c.scale;
+        table_visible = GLint(c.visible.size());
         table_step = c.step;
     }
 };
@@ -189,7 +218,7 @@ GlRenderer::GlRenderer(const Volume& volume, Skip skip) : s_(std::make_unique<St
                     " exceeds this GL device's largest 3-D texture (" + std::to_string(max_side) +
                     " per side, GL_MAX_3D_TEXTURE_SIZE; kdskip does not brick volumes on the GPU): render it with "
                     "--device cpu, or resample it");
-    s_->program = compile_program(volume.type());
+    s_->program = program_for(volume.type(), s_->owns_program);
     s_->timer = std::make_unique<GpuTimer>();
     glGenBuffers(kBindings, s_->buffers);
 
@@ -236,7 +265,7 @@ GlRenderer::~GlRenderer() {
     s_->timer.reset();
     glDeleteBuffers(kBindings, s_->buffers);
     if (s_->texture) glDeleteTextures(1, &s_->texture);
-    if (s_->program) glDeleteProgram(s_->program);
+    if (s_->program && s_->owns_program) glDeleteProgram(s_->program);
 }
 
 void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
@@ -362,6 +391,9 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     ivec3("u_coarse_dims", s.coarse_dims);
     ivec3("u_macro_dims", s.macro_dims);
     glProgramUniform1i(p, s.loc("u_node_count"), s.node_count);
+    glProgramUniform1f(p, s.loc("u_base"), s.table_base);
+    glProgramUniform1f(p, s.loc("u_scale"), s.table_scale);
+    glProgramUniform1i(p, s.loc("u_nvis"), s.table_visible);
     glProgramUniform1i(p, s.loc("u_volume"), 0);
     check_gl("setting the ray caster's uniforms");
 

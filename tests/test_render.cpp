@@ -14,6 +14,7 @@
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
 #include "kdskip/render.hpp"
+#include "render_cases.hpp"
 #include "test_util.hpp"
 #include "util/png.hpp"
 
@@ -71,202 +72,33 @@ bool any_visible_pixel(const Image& img) {
     return false;
 }
 
-std::vector<TransferFunction> test_tfs(double lo, double hi) {
-    const double w = hi - lo;
-    std::vector<TransferFunction> tfs;
-    tfs.push_back(TransferFunction::alpha_range(lo + 0.3 * w, hi));
-    // ParaView-like: a semi-transparent ramp with colours.
-    tfs.push_back(TransferFunction::from_points({{lo + 0.15 * w, 0}, {lo + 0.5 * w, 0.1}, {hi, 0.6}},
-                                                {{lo, 0.2, 0.3, 0.9}, {lo + 0.6 * w, 1, 0.5, 0.2}, {hi, 1, 1, 0.8}}));
-    // A narrow open band (alpha 0 at both ends) and a step: boundaries where
-    // the visible set is open.
-    tfs.push_back(TransferFunction::from_points(
-        {{lo + 0.2 * w, 0}, {lo + 0.3 * w, 0.5}, {lo + 0.4 * w, 0}, {lo + 0.7 * w, 0}, {lo + 0.7 * w, 0.05}, {hi, 0.05}},
-        {{lo, 0, 1, 0}, {hi, 1, 0, 1}}));
-    return tfs;
-}
-
-// Cameras of every kind (fewer in the sanitizer run).
-std::vector<std::pair<std::string, Camera>> test_cameras() {
-    std::vector<std::pair<std::string, Camera>> c;
-    c.push_back({"default", Camera{}});
-    Camera ortho;
-    ortho.ortho = true;
-    ortho.azimuth = -50;
-    ortho.elevation = 35;
-    c.push_back({"ortho", ortho});
-    // Axis-aligned: rays with zero direction components, the centre row and
-    // column of an odd-sized image exactly in mid planes (split planes when
-    // the centre is an integer), samples exactly on cell faces.
-    Camera axis_ortho;
-    axis_ortho.ortho = true;
-    axis_ortho.azimuth = 0;
-    axis_ortho.elevation = 0;
-    c.push_back({"ortho along +y", axis_ortho});
-    Camera top;
-    top.azimuth = 90;
-    top.elevation = 90;
-    c.push_back({"perspective from the top (-z)", top});
-    Camera side;
-    side.azimuth = 270;
-    side.elevation = 0;
-    side.fov = 50;
-    c.push_back({"perspective along +x", side});
-    Camera inside;
-    inside.azimuth = 200;
-    inside.elevation = -30;
-    inside.distance = 0.4;  // the eye inside the volume
-    inside.fov = 90;
-    c.push_back({"inside", inside});
-    if (testing::quick()) c = {c[0], c[2], c[5]};
-    return c;
-}
-
-std::string describe(const std::string& cam, std::size_t tf, const RenderOptions& o) {
-    return "camera " + cam + ", tf " + std::to_string(tf) + (o.shading ? ", shaded" : "") +
-           (o.transparent ? ", transparent" : "") + ", step " + std::to_string(o.step);
-}
-
 TEST(Render, IdenticalImagesOnProceduralVolumes) {
-    // Odd dims: integer centres, so axis-aligned rays run inside split planes.
-    Volume blobs = procedural::sparse_blobs({49, 41, 33}, 10, 7);
-    Volume aniso = procedural::sparse_blobs({40, 33, 24}, 8, 11);
-    aniso.set_spacing({1.0, 1.5, 2.25});
-    RenderOptions opt;
-    opt.width = 45;
-    opt.height = 39;
     int frames = 0, visible_frames = 0;
-    for (const Volume* v : {&blobs, &aniso}) {
-        const auto tfs = test_tfs(0, 255);
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.shading = (t + name.size()) % 2 == 0;
-                opt.transparent = t == 1;
-                opt.step = t == 2 ? 1.0 : 0.5;
-                const auto f = render_all(*v, tfs[t], cam, opt);
-                expect_identical(f, describe(name, t, opt));
-                visible_frames += any_visible_pixel(f[0].image);
-                ++frames;
-            }
-    }
+    procedural_cases([&](const RenderCase& c) {
+        const auto f = render_all(c.volume, c.tf, c.camera, c.options, c.params);
+        expect_identical(f, c.what);
+        visible_frames += any_visible_pixel(f[0].image);
+        ++frames;
+    });
     EXPECT_GT(visible_frames * 4, frames * 3);  // the test renders something
 }
 
-TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) {
-    // Finer trees (many small leaves, splits every cell) and steps that do
-    // not divide the cells put many samples on leaf faces.
-    const Volume v = procedural::sparse_blobs({37, 37, 37}, 16, 5);
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = 41;
-    opt.height = 41;
-    for (const TreeParams params : {TreeParams{1, 1000, 1000}, TreeParams{2, 200, 50}})
-        for (double step : {0.25, 0.7, 1.0, 3.0})
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.step = step;
-                expect_identical(render_all(v, tfs[1], cam, opt, params), describe(name, 1, opt));
-            }
+// Each case through every mode: the same image.
+void expect_identical_case(const RenderCase& c) {
+    expect_identical(render_all(c.volume, c.tf, c.camera, c.options, c.params), c.what);
 }
 
-// Every camera with the first two test TFs (steps 0.5 and 1.3) on v, as it
-// is and then with `spacing`.
-void expect_identical_views(Volume v, const std::vector<std::pair<std::string, Camera>>& cams, int width, int height,
-                            const std::array<double, 3>& spacing) {
-    const auto tfs = test_tfs(0, 255);
-    RenderOptions opt;
-    opt.width = width;
-    opt.height = height;
-    for (const bool aniso : {false, true}) {
-        if (aniso) v.set_spacing(spacing);
-        for (std::size_t t = 0; t < 2; ++t)
-            for (const auto& [name, cam] : cams) {
-                opt.step = t == 0 ? 0.5 : 1.3;
-                expect_identical(render_all(v, tfs[t], cam, opt), describe(name, t, opt) + (aniso ? ", anisotropic" : ""));
-            }
-    }
-}
+TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) { fine_tree_cases(expect_identical_case); }
 
-TEST(Render, IdenticalImagesOnLargeSparseVolumes) {
-    // A few blobs in a big box: long empty stretches, where hybrid leaps by
-    // its coarse 16^3 blocks.
-    expect_identical_views(procedural::sparse_blobs({161, 143, 97}, 3, 9), test_cameras(), 47, 43, {1.0, 0.8, 1.7});
-}
+TEST(Render, IdenticalImagesOnLargeSparseVolumes) { large_sparse_cases(expect_identical_case); }
 
-TEST(Render, IdenticalImagesWithScreenSpaceBounds) {
-    // hybrid projects its occupied blocks onto the image and skips whole
-    // rays (and tiles of rays, whose hits it counts from the volume's
-    // outline): eyes among and inside the blocks (corners behind the eye),
-    // grazing views along the volume's faces, an orthographic image plane
-    // inside the volume, images big enough for whole tiles inside and
-    // outside the outline.
-    std::vector<std::pair<std::string, Camera>> cams;
-    for (const double dist : {0.05, 0.35, 0.8, 1.0, 1.7}) {
-        Camera c;
-        c.azimuth = 10 + 70 * dist;
-        c.elevation = 35 - 30 * dist;
-        c.distance = dist;
-        c.fov = dist < 1 ? 110 : 40;
-        cams.push_back({"distance " + std::to_string(dist), c});
-    }
-    Camera graze;  // rays nearly along the volume's +y faces
-    graze.azimuth = 0.3;
-    graze.elevation = 0.2;
-    graze.fov = 20;
-    cams.push_back({"grazing", graze});
-    Camera plane;
-    plane.ortho = true;
-    plane.azimuth = 123;
-    plane.elevation = -41;
-    plane.distance = 0.3;
-    cams.push_back({"ortho, image plane inside", plane});
-    if (testing::quick()) cams = {cams[1], cams[5]};
-    expect_identical_views(procedural::sparse_blobs({121, 90, 71}, 5, 4), cams, 150, 118, {0.9, 1.3, 2.0});
-}
+TEST(Render, IdenticalImagesWithScreenSpaceBounds) { screen_space_bound_cases(expect_identical_case); }
 
-TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) {
-    // float64 and int32 values are rounded to float for sampling: those
-    // volumes gate every sample by the occupancy bits in every mode.
-    for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
-        const bool ints = type == ScalarType::Int32;
-        const Volume v = procedural::random({23, 19, 17}, type, 0.2, ints ? -5e6 : -5, ints ? 5e6 : 5, 0, 3,
-                                            ints ? 0.0 : 0.02);
-        const auto tfs = ints ? test_tfs(-5e6, 5e6) : test_tfs(-5, 5);
-        RenderOptions opt;
-        opt.width = 33;
-        opt.height = 27;
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras())
-                expect_identical(render_all(v, tfs[t], cam, opt, {1, 1000, 1000}),
-                                 std::string(scalar_name(type)) + ", " + describe(name, t, opt));
-    }
-}
+TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) { random_volume_cases(expect_identical_case); }
 
 TEST(Render, IdenticalImagesOnRealVolumes) {
-    const auto dir = testing::shared_data();
-    const std::vector<std::pair<std::string, std::array<double, 2>>> files = {
-        {"neghip_66x66x66_uint8.raw", {0, 255}},
-        {"fuel_cropped_64x33x32_uint8.raw", {0, 255}},
-        {"bolt_70x123x66_uint8.raw", {0, 255}},
-        {"tooth_103x94x161_uint16.raw", {200, 1400}},
-        {"engine_256x256x128_uint8.raw", {0, 255}},  // downsampled below
-    };
-    int tested = 0;
-    RenderOptions opt;
-    opt.width = 48;
-    opt.height = 48;
-    for (const auto& [file, range] : files) {
-        if (!std::filesystem::exists(dir / file) || (testing::quick() && tested == 2)) continue;
-        Volume v = load_volume(dir / file);
-        if (v.dims()[0] > 128) v = procedural::resample(v, {64, 64, 32}, 2);
-        const auto tfs = test_tfs(range[0], range[1]);
-        for (std::size_t t = 0; t < tfs.size(); ++t)
-            for (const auto& [name, cam] : test_cameras()) {
-                opt.shading = t == 1;
-                expect_identical(render_all(v, tfs[t], cam, opt), file + ", " + describe(name, t, opt));
-            }
-        ++tested;
-    }
-    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << dir);
+    const int tested = real_volume_cases(expect_identical_case);
+    if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << testing::shared_data());
     EXPECT_GE(tested, 2);
 }
 

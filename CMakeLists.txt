@@ -123,10 +123,29 @@ foreach(layer core render)
 endforeach()
 
 # --- the CLI: public headers and the tools only (cmake/check_layers.cmake).
+# The option helpers and commands that kdskip-mpi shares are one object library.
+set(KDSKIP_CLI_SHARED ${PROJECT_SOURCE_DIR}/apps/commands.cpp ${PROJECT_SOURCE_DIR}/apps/render_command.cpp)
+add_library(kdskip_cli_shared OBJECT ${KDSKIP_CLI_SHARED})
+target_link_libraries(kdskip_cli_shared PUBLIC kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 file(GLOB KDSKIP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
-add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES})
+list(REMOVE_ITEM KDSKIP_CLI_SOURCES ${KDSKIP_CLI_SHARED})
+add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES} $<TARGET_OBJECTS:kdskip_cli_shared>)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
-target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(kdskip_cli PRIVATE kdskip_cli_shared)
+
+# --- kdskip-mpi (apps/mpi/, docs/distributed.md): build and render over MPI,
+# built when CMake finds MPI (Debian: libopenmpi-dev openmpi-bin). The
+# libraries never depend on MPI.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  add_executable(kdskip_mpi ${PROJECT_SOURCE_DIR}/apps/mpi/kdskip_mpi.cpp $<TARGET_OBJECTS:kdskip_cli_shared>)
+  set_target_properties(kdskip_mpi PROPERTIES OUTPUT_NAME kdskip-mpi)
+  target_include_directories(kdskip_mpi PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+  target_link_libraries(kdskip_mpi PRIVATE kdskip_cli_shared MPI::MPI_CXX)
+  message(STATUS "kdskip-mpi: MPI found (${MPI_CXX_LIBRARY_VERSION_STRING})")
+else()
+  message(STATUS "kdskip-mpi: MPI not found, not built")
+endif()
 
 if(KDSKIP_TESTS)
   enable_testing()

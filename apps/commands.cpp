@@ -115,8 +115,13 @@ std::string one_line(std::string_view message) {
 void warn(const std::string& message) { std::fprintf(stderr, "kdskip: warning: %s\n", one_line(message).c_str()); }
 
 TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume) {
-    const auto values = value_range(volume);
+    return for_values(tf, range, value_range(volume));
+}
+
+TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
+                            const std::optional<std::array<double, 2>>& values, bool warnings) {
     TransferFunction placed = tf.mapped(range, values);
+    if (!warnings) return placed;
     if (!values)
         warn("every voxel is NaN: nothing is visible");
     else if (const std::string w = placed.visibility_warning(*values); !w.empty())
@@ -266,6 +271,26 @@ int print_tree_info(const std::string& path, bool json) {
 }
 
 }  // namespace
+
+void add_build_options(CLI::App* b, BuildOptions& build) {
+    // [defaults] in --help are the options' initial values (commands.hpp).
+    one_of(b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)"),
+           "mode", mode_names())
+        ->capture_default_str();
+    one_of(b->add_option("--builder", build.builder, "k-d tree builder (all give the same tree)"), "builder",
+           builder_names())
+        ->capture_default_str();
+    b->add_option("--threads", build.threads, "threads (default: all cores)");
+    b->add_option("--dl", build.tree.dl, "candidate plane spacing")->capture_default_str();
+    b->add_option("--leaf-div", build.tree.leaf_div, "leaf divisor Dleaf")->capture_default_str();
+    b->add_option("--gain-div", build.tree.gain_div, "gain divisor Dgain")->capture_default_str();
+    b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
+    b->add_flag("--json", build.json, "print one JSON object");
+    b->add_option("--alternate", build.alternate,
+                  "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF change "
+                  "(a TF being dragged); the tree reported is the TF's")
+        ->type_name("LO:HI");
+}
 
 int run_build(const BuildOptions& o) {
     const Mode mode = resolve_mode(o.mode);

@@ -64,6 +64,10 @@ std::string tf_range_help();
 // with a `kdskip: warning:` line on stderr when it makes nothing or every
 // voxel visible.
 TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume);
+// The same for a volume whose value range (NaN ignored; nullopt: all NaN) is
+// known without its voxels (kdskip-mpi); `warnings`: false to stay silent.
+TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
+                            const std::optional<std::array<double, 2>>& values, bool warnings = true);
 // `message` as one line: control characters (a newline, a tab, an escape
 // sequence in a path, preset name or option value) written as C escapes
 // (\n, \t, \x1b). Every error and warning line goes through it.
@@ -96,6 +100,8 @@ struct InfoOptions {
     bool json = false;  // tree files only
 };
 
+// Declares build's options (all but the input ones) on its subcommand.
+void add_build_options(CLI::App* cmd, BuildOptions& options);
 int run_build(const BuildOptions& options);
 int run_info(const InfoOptions& options);
 int run_demo(std::optional<int> threads);
@@ -144,6 +150,7 @@ struct RenderOptions {
     std::optional<int> threads;
     int repeat = 1;
     TreeParams tree = kRenderTreeParams;  // --dl, --leaf-div, --gain-div of the kdtree
+    std::string alternate;  // kdskip-mpi render --alternate LO:HI (with --repeat)
 
     // "512x512": kdskip::RenderOptions' width and height as --size takes them.
     static std::string default_size();
@@ -151,6 +158,9 @@ struct RenderOptions {
     static std::string default_camera();
     bool ortho = false, shading = false, draw_boxes = false, transparent = false, force = false, json = false;
 };
+// --size WxH and --camera AZ,EL[,DIST] (with --fov / --ortho of `options`).
+std::array<int, 2> parse_size(const std::string& text);
+Camera parse_camera(const std::string& text, const RenderOptions& options);
 // Declares render's options (all but the input ones) on its subcommand.
 void add_render_options(CLI::App* cmd, RenderOptions& options);
 int run_render(const RenderOptions& options);

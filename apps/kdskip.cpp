@@ -69,24 +69,7 @@ int main(int argc, char** argv) {
     kdskip::cli::BuildOptions build;
     auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
     kdskip::cli::add_input_options(b, build.input, true);
-    // [defaults] in --help are the options' initial values (commands.hpp).
-    kdskip::cli::one_of(
-        b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)"),
-        "mode", kdskip::cli::mode_names())
-        ->capture_default_str();
-    kdskip::cli::one_of(b->add_option("--builder", build.builder, "k-d tree builder (all give the same tree)"),
-                        "builder", kdskip::builder_names())
-        ->capture_default_str();
-    b->add_option("--threads", build.threads, "threads (default: all cores)");
-    b->add_option("--dl", build.tree.dl, "candidate plane spacing")->capture_default_str();
-    b->add_option("--leaf-div", build.tree.leaf_div, "leaf divisor Dleaf")->capture_default_str();
-    b->add_option("--gain-div", build.tree.gain_div, "gain divisor Dgain")->capture_default_str();
-    b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
-    b->add_flag("--json", build.json, "print one JSON object");
-    b->add_option("--alternate", build.alternate,
-                  "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF change "
-                  "(a TF being dragged); the tree reported is the TF's")
-        ->type_name("LO:HI");
+    kdskip::cli::add_build_options(b, build);
     auto* save = b->add_option("--save", build.save, "write the tree to a kdskip tree file (docs/tree-format.md)")
                      ->type_name("FILE");
     b->add_flag("--force", build.force, "let --save replace an existing file")->needs(save);

@@ -77,6 +77,8 @@ std::optional<T> parse_number(std::string_view text) {
     return v;
 }
 
+}  // namespace
+
 std::array<int, 2> parse_size(const std::string& text) {
     const auto x = text.find('x');
     const auto w = parse_number<int>(std::string_view(text).substr(0, x));
@@ -107,8 +109,6 @@ Camera parse_camera(const std::string& text, const RenderOptions& o) {
     if (v.size() == 3) c.distance = v[2];
     return c;
 }
-
-}  // namespace
 
 int run_render(const RenderOptions& o) {
     // Everything that can be checked without the data first: cheap failures.

@@ -5,6 +5,7 @@
 set -euo pipefail
 packages=(cmake make g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev
           libtiff-dev libexpat1-dev
+          libopenmpi-dev openmpi-bin  # kdskip-mpi (apps/mpi/, docs/distributed.md)
           clang libclang-rt-14-dev)  # the last two: make fuzz (libFuzzer)
 [ $# -eq 0 ] || packages=("$@")
 missing=()

@@ -52,6 +52,27 @@ std::optional<std::uint64_t> parse_memory_size(std::string_view text);
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options = {});
 
+// Where the voxels of a volume file lie, for programs that read parts of it
+// (kdskip-mpi reads one brick per process): raw files and NRRD / NIfTI-1
+// files with uncompressed data, x fastest from `offset` of `data_file`.
+struct VoxelFile {
+    std::filesystem::path data_file;
+    std::uint64_t offset = 0;
+    Dims dims{0, 0, 0};
+    ScalarType type = ScalarType::UInt8;
+    bool little_endian = true;
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};
+};
+// The header read and checked as load_volume does (the same errors, the file
+// long enough for its voxels), nothing else; nullopt for volumes that can
+// only be loaded whole (gzip data, NIfTI values scaled by scl_slope, TIFF,
+// VTI).
+std::optional<VoxelFile> locate_voxels(const std::filesystem::path& path, const LoadOptions& options = {});
+// The voxels lo <= (x, y, z) < hi of such a file, in host byte order, as a
+// volume of dims hi - lo with the file's spacing (positioned reads, one per
+// row of voxels, or per slab where whole rows are read).
+Volume read_voxel_box(const VoxelFile& file, const Dims& lo, const Dims& hi);
+
 // Parses "name_XxYxZ_type" out of a raw file name (".raw" / ".raw.gz").
 struct RawName {
     Dims dims;

@@ -102,6 +102,39 @@ struct RenderStats {
     double ms = 0;  // wall-clock time of the frame (without the counting pass)
 };
 
+// Distributed (sort-last) rendering, docs/distributed.md: a Renderer made
+// over one brick of a larger volume renders only the samples the brick owns,
+// on the whole volume's rays and sample lattice, into premultiplied floats.
+// The renderer's volume holds the voxels [origin, origin + its dims) of the
+// whole volume (global_dims), ghost voxels included: one below and two above
+// the owned range on every axis (clamped to the volume), which trilinear
+// sampling and shading gradients read. The brick owns the samples whose
+// global voxel position p has own_lo <= p < own_hi on each axis; own_lo = 0
+// and own_hi = global_dims - 1 at the volume's faces mean unbounded there.
+struct Brick {
+    Dims global_dims{0, 0, 0};
+    Dims origin{0, 0, 0};
+    Dims own_lo{0, 0, 0}, own_hi{0, 0, 0};
+};
+// Premultiplied RGBA floats (r, g, b weighted by opacity, then opacity), rows
+// top to bottom.
+struct PartialImage {
+    int width = 0, height = 0;
+    std::vector<float> rgba;
+};
+// The 8-bit image of a composited partial image, as render() writes it
+// (over black, or un-premultiplied with --transparent).
+Image to_image(const PartialImage& partial, bool transparent);
+
+// The eye (perspective; orthographic: the image plane's centre) and the
+// view direction of `camera` for a volume of these dims and spacing, in
+// world coordinates (voxel index * spacing), as the renderer places them.
+struct CameraFrame {
+    std::array<double, 3> eye, forward;
+};
+CameraFrame camera_frame(const Camera& camera, const Dims& dims, const std::array<double, 3>& spacing, int width,
+                         int height);
+
 // Throws kdskip::Error unless the camera and options make sense (positive
 // finite step >= 0.01, 0 < fov < 180, sizes 1..16384, ...).
 void check_render_input(const Camera& camera, const RenderOptions& options);
@@ -125,6 +158,23 @@ public:
 
     Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats = nullptr) const;
 
+    // The samples of `brick` (this renderer's volume is its voxels, see
+    // Brick) of every ray of the whole volume's view. `alpha_in`, if given,
+    // is per pixel the opacity in front of the brick: the ray starts with it
+    // (so that early ray termination stops where the whole ray would) and
+    // the output opacity includes it; a pixel whose entry is negative is not
+    // rendered (zeros). options.transparent is ignored.
+    PartialImage render_brick(const Camera& camera, const RenderOptions& options, const Brick& brick,
+                              const float* alpha_in = nullptr, RenderStats* stats = nullptr) const;
+    // The value range the TF tables span: the volume's (NaN ignored; lo > hi
+    // when every voxel is NaN) unless set, as a brick sets the whole volume's
+    // before set_transfer_function so that its tables are the whole one's.
+    std::array<double, 2> value_range() const { return {data_lo_, data_hi_}; }
+    void set_value_range(double lo, double hi) {
+        data_lo_ = lo;
+        data_hi_ = hi;
+    }
+
     // Draws the edges of the boxes the rays visit (tree leaves, or visible
     // macrocells) over an image rendered with the same camera.
     void draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba = {90, 220, 255, 150}) const;
@@ -141,6 +191,9 @@ public:
 private:
     // Boxes in continuous voxel coordinates, lo then hi per axis.
     std::vector<std::array<double, 6>> box_list() const;
+    // render() and render_brick(): into img (bytes) or partial (floats).
+    void render_into(const Camera& camera, const RenderOptions& o, const Brick* brick, const float* alpha_in,
+                     Image* img, PartialImage* partial, RenderStats* stats) const;
 
     const Volume* volume_;
     Skip skip_;

@@ -202,6 +202,11 @@ std::vector<std::byte> read_payload(const fs::path& path, const std::string& whe
     return out;
 }
 
+VoxelProbe*& voxel_probe() {
+    thread_local VoxelProbe* probe = nullptr;
+    return probe;
+}
+
 Volume read_volume(const fs::path& path, const std::string& where, const Payload& payload, const VoxelLayout& layout,
                    const LoadOptions& options) {
     const std::string what = describe(layout.dims, layout.type);
@@ -209,6 +214,14 @@ Volume read_volume(const fs::path& path, const std::string& where, const Payload
     check_memory(size, options, where, what);  // before anything is allocated
     const std::uintmax_t file_size = checked_file_size(path, where);
     const std::size_t width = scalar_size(layout.type);
+    if (VoxelProbe* probe = voxel_probe()) {  // locate_voxels: where, not what
+        probe->found = true;
+        probe->compressed = payload.gzip;
+        if (!payload.gzip) check_plain_extent(file_size, where, payload, size, what);
+        probe->file = VoxelFile{path, payload.offset + payload.skip, layout.dims, layout.type, layout.little_endian,
+                                layout.spacing};
+        return Volume();
+    }
     std::shared_ptr<std::byte> voxels;
     if (!payload.gzip) {
         check_plain_extent(file_size, where, payload, size, what);

@@ -75,6 +75,15 @@ struct VoxelLayout {
 Volume read_volume(const fs::path& path, const std::string& where, const Payload& payload, const VoxelLayout& layout,
                    const LoadOptions& options);
 
+// locate_voxels (load.cpp): while a probe is set on this thread, read_volume
+// records where the voxels are instead of reading them and returns an empty
+// volume (a reader must then return at once).
+struct VoxelProbe {
+    bool found = false, compressed = false, scaled = false;
+    VoxelFile file;
+};
+VoxelProbe*& voxel_probe();
+
 // Converts elements `width` bytes wide from the file's byte order to the host's.
 void to_host_order(std::byte* data, std::size_t size, std::size_t width, bool file_is_little_endian);
 void to_host_order(std::vector<std::byte>& data, std::size_t width, bool file_is_little_endian);

@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // load_volume and save_volume (format dispatch, raw files), parse_raw_name,
 // save_raw.
+#include <fcntl.h>
+#include <unistd.h>
+#include <cerrno>
+#include <cstring>
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -129,6 +133,68 @@ Volume load_volume(const std::filesystem::path& path, const LoadOptions& options
         if (has_tiff_magic(path)) return load_tiff({path}, where);
     }
     return load_raw(path, where, options, file_size);
+}
+
+std::optional<VoxelFile> locate_voxels(const std::filesystem::path& path, const LoadOptions& options) {
+    const std::string name = lowercase(path.filename().string());
+    std::error_code ec;
+    if (name.ends_with(".vti") || name.ends_with(".tif") || name.ends_with(".tiff") ||
+        std::filesystem::is_directory(path, ec) || path.string().find_first_of("*?[") != std::string::npos)
+        return std::nullopt;  // (their readers do not go through read_volume)
+    VoxelProbe probe;
+    struct Scope {  // the probe is this thread's until locate_voxels returns or throws
+        explicit Scope(VoxelProbe* p) { voxel_probe() = p; }
+        ~Scope() { voxel_probe() = nullptr; }
+    } scope(&probe);
+    load_volume(path, options);
+    if (!probe.found || probe.compressed || probe.scaled) return std::nullopt;
+    return probe.file;
+}
+
+Volume read_voxel_box(const VoxelFile& file, const Dims& lo, const Dims& hi) {
+    const std::string where = file.data_file.string();
+    Dims n{};
+    for (std::size_t a = 0; a < 3; ++a) {
+        if (!(lo[a] >= 0 && lo[a] < hi[a] && hi[a] <= file.dims[a]))
+            fail(where, "voxel box outside the volume", ErrorCode::Argument);
+        n[a] = hi[a] - lo[a];
+    }
+    const std::size_t width = scalar_size(file.type);
+    const std::size_t bytes = voxel_bytes(n, file.type, where);
+    std::shared_ptr<std::byte> voxels = allocate_voxels(bytes, where);
+    const int fd = ::open(file.data_file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) fail(where, std::string("cannot open: ") + std::strerror(errno), ErrorCode::Io);
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
+    // Whole rows of whole slices are one read per slab of z; else one per row.
+    const bool whole_rows = n[0] == file.dims[0];
+    const std::size_t row = std::size_t(n[0]) * width;
+    const std::size_t chunk = whole_rows && n[1] == file.dims[1] ? row * std::size_t(n[1]) * std::size_t(n[2]) : row;
+    std::byte* out = voxels.get();
+    for (std::int64_t z = lo[2]; z < hi[2]; ++z)
+        for (std::int64_t y = lo[1]; y < hi[1]; ++y) {
+            const std::uint64_t at =
+                file.offset + (std::uint64_t(z) * std::uint64_t(file.dims[1]) * std::uint64_t(file.dims[0]) +
+                               std::uint64_t(y) * std::uint64_t(file.dims[0]) + std::uint64_t(lo[0])) * width;
+            for (std::size_t done = 0; done < chunk;) {
+                const ssize_t got = ::pread(fd, out + done, chunk - done, off_t(at + done));
+                if (got < 0 && errno == EINTR) continue;
+                if (got <= 0)
+                    fail(where, got < 0 ? std::string("read failed: ") + std::strerror(errno)
+                                        : std::string("truncated: the file ends inside the voxels"),
+                         got < 0 ? ErrorCode::Io : ErrorCode::Format);
+                done += std::size_t(got);
+            }
+            out += chunk;
+            if (chunk != row) {  // the whole box at once
+                z = hi[2];
+                break;
+            }
+        }
+    to_host_order(voxels.get(), bytes, width, file.little_endian);
+    return Volume::adopt(n, file.type, std::move(voxels), file.spacing);
 }
 
 namespace io_detail {

@@ -165,6 +165,10 @@ Volume load_nifti(const fs::path& path, const LoadOptions& options) {
     Volume stored = read_volume(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
                                 VoxelLayout{dims, *type, h.little, spacing}, options);
     if (!scaled) return stored;
+    if (VoxelProbe* probe = voxel_probe()) {  // locate_voxels: the values are not the file's
+        probe->scaled = true;
+        return stored;
+    }
     return apply_scaling(dims, *type, stored.data(), stored.byte_size(), slope, inter, spacing);
 }
 

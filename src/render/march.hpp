@@ -61,7 +61,8 @@ struct Lattice {
     double o[3], d[3], inv_d[3];  // origin, direction (world / spacing), 1 / d
     double dir_world[3];          // unit direction in world coordinates (shading)
     double t0 = 0, t1 = -1, dt = 1;  // entry, exit, sample spacing
-    std::int64_t k_last = -1;        // samples k = 0 .. k_last
+    std::int64_t k_first = 0;        // samples k = k_first .. k_last (k_first > 0: a brick's)
+    std::int64_t k_last = -1;
     double eps = 0;  // voxels; far above the float rounding of sample positions
     float p0[3], sv[3];  // position of sample 0, step between samples
     bool hit() const { return k_last >= 0; }
@@ -87,6 +88,19 @@ struct FrameContext {
     bool transparent;
     bool count_occupied;
     std::uint8_t* rgba;
+    // Brick rendering (kdskip::Brick; whole-volume defaults otherwise): the
+    // whole volume's dims (the lattice's box), the global voxel index of the
+    // brick's voxel 0 (positions are computed globally, then made local by
+    // subtracting it: exact in float), and the owned cells [own_lo, own_hi)
+    // in local coordinates. partial: premultiplied floats instead of rgba;
+    // alpha_in: per pixel, the opacity in front (negative: not rendered).
+    std::int64_t global_dims[3];
+    std::int64_t origin[3];
+    float origin_f[3];
+    std::int32_t own_lo[3], own_hi[3];
+    const Brick* brick;
+    float* partial;
+    const float* alpha_in;
 };
 
 struct TileCounts {

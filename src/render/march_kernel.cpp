@@ -74,7 +74,7 @@ void lattice_cell(const FrameContext& c, const Lattice& r, std::int64_t k, std::
     const float kf = float(k);
     for (int a = 0; a < 3; ++a) {
         const float m = kf * r.sv[a];
-        const float p = m + r.p0[a];
+        const float p = (m + r.p0[a]) - c.origin_f[a];  // brick: local, exactly (march.hpp)
         const std::int32_t i = std::int32_t(std::floor(p));
         cell[a] = std::clamp<std::int32_t>(i, 0, std::int32_t(c.dims[a] - 2));
     }
@@ -144,7 +144,7 @@ public:
             lo[a] = (b - radius) * size;
             hi[a] = (b + radius + 1) * size;
             if (dir_[a] == 0) continue;
-            const float t = (float(dir_[a] > 0 ? hi[a] : lo[a]) - r_.p0[a]) * inv_sv_[a];
+            const float t = (float(dir_[a] > 0 ? hi[a] : lo[a]) - (r_.p0[a] - c_.origin_f[a])) * inv_sv_[a];
             if (t < k_exit) k_exit = t;  // (a NaN is ignored)
         }
         if (!(k_exit > float(k) + 1)) return k;
@@ -367,6 +367,7 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
     const detail::Classification& tab = *c.tf_table;
     const VF sv0 = hn::Set(df, r.sv[0]), sv1 = hn::Set(df, r.sv[1]), sv2 = hn::Set(df, r.sv[2]);
     const VF p00 = hn::Set(df, r.p0[0]), p01 = hn::Set(df, r.p0[1]), p02 = hn::Set(df, r.p0[2]);
+    const VF org0 = hn::Set(df, c.origin_f[0]), org1 = hn::Set(df, c.origin_f[1]), org2 = hn::Set(df, c.origin_f[2]);
     const VI zero = hn::Zero(di);
     const VI last0 = hn::Set(di, std::int32_t(c.dims[0] - 2)), last1 = hn::Set(di, std::int32_t(c.dims[1] - 2)),
              last2 = hn::Set(di, std::int32_t(c.dims[2] - 2));
@@ -403,8 +404,9 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         }
         const std::size_t n = std::size_t(std::min<std::int64_t>(std::int64_t(lanes), s.kb - k + 1));
         const VF kf = hn::ConvertTo(df, hn::Add(iota, hn::Set(di, std::int32_t(k))));
-        const VF px = hn::Add(hn::Mul(kf, sv0), p00), py = hn::Add(hn::Mul(kf, sv1), p01),
-                 pz = hn::Add(hn::Mul(kf, sv2), p02);
+        // (Brick: the global position, then local by subtracting the origin.)
+        const VF px = hn::Sub(hn::Add(hn::Mul(kf, sv0), p00), org0), py = hn::Sub(hn::Add(hn::Mul(kf, sv1), p01), org1),
+                 pz = hn::Sub(hn::Add(hn::Mul(kf, sv2), p02), org2);
         const VI cx = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(px)), zero), last0);
         const VI cy = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(py)), zero), last1);
         const VI cz = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(pz)), zero), last2);
@@ -480,7 +482,7 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
 void sample_range(const Lattice& r, double te, double tx, std::int64_t& ka, std::int64_t& kb) {
     const double lo = std::floor((std::max(te, r.t0) - r.t0) / r.dt);
     const double hi = std::ceil((std::min(tx, r.t1) - r.t0) / r.dt);
-    ka = std::max<std::int64_t>(0, std::int64_t(lo));
+    ka = std::max<std::int64_t>(r.k_first, std::int64_t(lo));
     kb = std::min(r.k_last, std::int64_t(hi));
 }
 
@@ -536,7 +538,8 @@ void walk_grid(const FrameContext& c, const Lattice& r, Segment all, Accum& acc)
 
 template <class T>
 void trace(const FrameContext& c, const Lattice& r, Accum& acc) {
-    Segment all{0, r.k_last, {0, 0, 0}, {std::int32_t(c.dims[0] - 1), std::int32_t(c.dims[1] - 1), std::int32_t(c.dims[2] - 1)}, c.gate_by_bits, false};
+    // The cells the frame owns (the whole grid, or a brick's).
+    Segment all{r.k_first, r.k_last, {c.own_lo[0], c.own_lo[1], c.own_lo[2]}, {c.own_hi[0], c.own_hi[1], c.own_hi[2]}, c.gate_by_bits, false};
     std::int64_t k_next = 0;
     if (c.skip == Skip::None) {
         march<T>(c, r, all, k_next, acc);
@@ -569,6 +572,10 @@ void trace(const FrameContext& c, const Lattice& r, Accum& acc) {
         while (it.next(leaf)) {
             const Box& b = c.tree->nodes[std::size_t(leaf.node)].box;
             Segment s{0, 0, {b.lo[0], b.lo[1], b.lo[2]}, {b.hi[0], b.hi[1], b.hi[2]}, c.gate_by_bits, false};
+            for (int a = 0; a < 3; ++a) {  // (a brick's owned cells)
+                s.lo[a] = std::max(s.lo[a], c.own_lo[a]);
+                s.hi[a] = std::min(s.hi[a], c.own_hi[a]);
+            }
             sample_range(r, leaf.t_enter, leaf.t_exit, s.ka, s.kb);
             march<T>(c, r, s, k_next, acc);
             if (acc.done) break;
@@ -584,21 +591,32 @@ template <class T>
 void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, detail::TileCounts& counts) {
     for (int py = y0; py < y1; ++py)
         for (int px = x0; px < x1; ++px) {
+            const std::size_t pixel = std::size_t(py) * std::size_t(c.width) + std::size_t(px);
+            if (c.alpha_in && c.alpha_in[pixel] < 0) continue;  // (a brick's pixel not rendered)
             const Lattice r = detail::setup_lattice(c.view->ray(px, py), c);
             Accum acc;
+            if (c.alpha_in) acc.a = c.alpha_in[pixel];
             if (r.hit()) {
                 ++counts.rays;
                 trace<T>(c, r, acc);
                 counts.samples += acc.samples;
                 counts.steps += acc.steps;
                 if (c.count_occupied)
-                    for (std::int64_t k = 0; k <= acc.k_end; ++k) {
+                    for (std::int64_t k = r.k_first; k <= acc.k_end; ++k) {
                         std::int32_t cell[3];
                         lattice_cell(c, r, k, cell);
                         counts.occupied += c.blocks ? cell_occupied_bits(c, cell) : cell_occupied_corners<T>(c, cell);
                     }
             }
-            std::uint8_t* out = c.rgba + (std::size_t(py) * std::size_t(c.width) + std::size_t(px)) * 4;
+            if (c.partial) {  // premultiplied floats (a brick's)
+                float* f = c.partial + pixel * 4;
+                f[0] = acc.r;
+                f[1] = acc.g;
+                f[2] = acc.b;
+                f[3] = acc.a;
+                continue;
+            }
+            std::uint8_t* out = c.rgba + pixel * 4;
             if (c.transparent) {
                 const float inv = acc.a > 0 ? 1 / acc.a : 0;
                 out[0] = to_byte(acc.r * inv);

@@ -115,7 +115,7 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
         r.d[a] = world.dir[a] / c.spacing[a];
         r.inv_d[a] = 1 / r.d[a];
         r.dir_world[a] = world.dir[a];
-        scale = std::max(scale, double(c.dims[a]));
+        scale = std::max(scale, double(c.global_dims[a]));
     }
     // Sample positions are floats near the volume (at most ~4 float
     // roundings of `scale`); the traversal pads boxes by 20x that.
@@ -123,7 +123,7 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
     r.dt = c.step * std::min({c.spacing[0], c.spacing[1], c.spacing[2]});
     double te = -INFINITY, tx = INFINITY;
     for (int a = 0; a < 3; ++a) {
-        const double hi = double(c.dims[a] - 1);
+        const double hi = double(c.global_dims[a] - 1);
         if (r.d[a] == 0) {
             if (r.o[a] < 0 || r.o[a] > hi) return r;
             continue;
@@ -137,6 +137,28 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
     for (int a = 0; a < 3; ++a) {
         r.p0[a] = float(std::fma(r.t0, r.d[a], r.o[a]));
         r.sv[a] = float(r.d[a] * r.dt);
+    }
+    if (c.brick) {
+        // The k whose positions may lie in the owned box (padded: positions
+        // are floats); the kernel's cell test decides each one exactly.
+        // Then the traversal's coordinates become the brick's.
+        double be = r.t0, bx = r.t1;
+        for (int a = 0; a < 3; ++a) {
+            const double lo = double(c.brick->own_lo[std::size_t(a)]), hi = double(c.brick->own_hi[std::size_t(a)]);
+            if (r.d[a] == 0) {
+                if (r.o[a] < lo - r.eps || r.o[a] > hi + r.eps) bx = -INFINITY;
+                continue;
+            }
+            clip_to_slab(lo, hi, r.o[a], r.inv_d[a], r.eps, be, bx);
+        }
+        if (!(be <= bx)) {
+            r.k_last = -1;
+            return r;
+        }
+        r.k_first = std::max<std::int64_t>(0, std::int64_t(std::floor((be - r.t0) / r.dt)));
+        r.k_last = std::min(r.k_last, std::int64_t(std::ceil((bx - r.t0) / r.dt)));
+        if (r.k_first > r.k_last) r.k_last = -1;
+        for (int a = 0; a < 3; ++a) r.o[a] -= double(c.origin[a]);
     }
     return r;
 }
@@ -215,18 +237,83 @@ std::int64_t Renderer::boxes() const {
 }
 
 Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats* stats) const {
+    Image img;
+    render_into(camera, o, nullptr, nullptr, &img, nullptr, stats);
+    return img;
+}
+
+PartialImage Renderer::render_brick(const Camera& camera, const RenderOptions& o, const Brick& brick,
+                                    const float* alpha_in, RenderStats* stats) const {
+    const Dims& d = volume_->dims();
+    for (std::size_t a = 0; a < 3; ++a) {
+        const std::int64_t n = brick.global_dims[a], lo = brick.own_lo[a], hi = brick.own_hi[a];
+        // The ghost voxels the kernel reads (one below, two above the owned
+        // cells, within the volume), and voxel 0 at the global origin.
+        const bool ok = n >= 2 && lo >= 0 && lo < hi && hi <= n - 1 && brick.origin[a] >= 0 &&
+                        brick.origin[a] <= std::max<std::int64_t>(lo - 1, 0) && (lo > 0 || brick.origin[a] == 0) &&
+                        brick.origin[a] + d[a] >= std::min(hi + 2, n) && brick.origin[a] + d[a] <= n;
+        if (!ok) throw Error("render_brick: the brick does not fit its volume or the renderer's voxels");
+    }
+    PartialImage partial;
+    render_into(camera, o, &brick, alpha_in, nullptr, &partial, stats);
+    return partial;
+}
+
+namespace {
+
+// Rounds to the nearest byte (x in [0, 1] after clamping), as the kernel does.
+std::uint8_t to_byte(float x) { return std::uint8_t(std::clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
+
+}  // namespace
+
+CameraFrame camera_frame(const Camera& camera, const Dims& dims, const std::array<double, 3>& spacing, int width,
+                         int height) {
+    const detail::View view(camera, dims, spacing, width, height);
+    return {view.eye(), view.forward()};
+}
+
+Image to_image(const PartialImage& partial, bool transparent) {
+    Image img;
+    img.width = partial.width;
+    img.height = partial.height;
+    img.rgba.resize(partial.rgba.size());
+    for (std::size_t i = 0; i + 3 < partial.rgba.size(); i += 4) {
+        const float* p = &partial.rgba[i];
+        std::uint8_t* out = &img.rgba[i];
+        if (transparent) {
+            const float inv = p[3] > 0 ? 1 / p[3] : 0;
+            for (int ch = 0; ch < 3; ++ch) out[ch] = to_byte(p[ch] * inv);
+            out[3] = to_byte(p[3]);
+        } else {
+            for (int ch = 0; ch < 3; ++ch) out[ch] = to_byte(p[ch]);
+            out[3] = 255;
+        }
+    }
+    return img;
+}
+
+void Renderer::render_into(const Camera& camera, const RenderOptions& o, const Brick* brick, const float* alpha_in,
+                           Image* image, PartialImage* partial, RenderStats* stats) const {
     check_render_input(camera, o);
     if (!tf_) throw Error("renderer: set_transfer_function() must come before render()");
     Stopwatch clock;
-    const detail::View view(camera, *volume_, o.width, o.height);
-    Image img;
-    img.width = o.width;
-    img.height = o.height;
-    img.rgba.assign(std::size_t(o.width) * std::size_t(o.height) * 4, 0);
     const Dims& d = volume_->dims();
+    const Dims& gd = brick ? brick->global_dims : d;
     const auto& sp = volume_->spacing();
+    const detail::View view(camera, gd, sp, o.width, o.height);
+    const std::size_t pixels = std::size_t(o.width) * std::size_t(o.height);
+    if (image) {
+        image->width = o.width;
+        image->height = o.height;
+        image->rgba.assign(pixels * 4, 0);
+    }
+    if (partial) {
+        partial->width = o.width;
+        partial->height = o.height;
+        partial->rgba.assign(pixels * 4, 0.0f);
+    }
     // Sample indices are exact in float up to 2^24.
-    const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
+    const double diagonal = std::hypot(double(gd[0] - 1) * sp[0], double(gd[1] - 1) * sp[1], double(gd[2] - 1) * sp[2]);
     if (diagonal / (o.step * std::min({sp[0], sp[1], sp[2]})) > double(1 << 23))
         throw Error("step too small for this volume: more than 2^23 samples per ray");
     // The table for another step than the cached one: built per frame.
@@ -242,7 +329,15 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
     for (int a = 0; a < 3; ++a) {
         c.dims[a] = d[std::size_t(a)];
         c.spacing[a] = sp[std::size_t(a)];
+        c.global_dims[a] = gd[std::size_t(a)];
+        c.origin[a] = brick ? brick->origin[std::size_t(a)] : 0;
+        c.origin_f[a] = float(c.origin[a]);
+        c.own_lo[a] = brick ? std::int32_t(brick->own_lo[std::size_t(a)] - c.origin[a]) : 0;
+        c.own_hi[a] = brick ? std::int32_t(brick->own_hi[std::size_t(a)] - c.origin[a]) : std::int32_t(d[std::size_t(a)] - 1);
     }
+    c.brick = brick;
+    c.partial = partial ? partial->rgba.data() : nullptr;
+    c.alpha_in = alpha_in;
     c.tf_table = table;
     c.tf = tf_.get();
     c.skip = skip_;
@@ -256,7 +351,7 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
     c.view = &view;
     c.width = o.width;
     c.transparent = o.transparent;
-    c.rgba = img.rgba.data();
+    c.rgba = image ? image->rgba.data() : nullptr;
 
     // Tiles of 16x16 pixels, dynamically scheduled: rays of a tile touch
     // nearby voxels, and the cost of tiles varies a lot.
@@ -284,13 +379,14 @@ Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats
         stats->samples_occupied = -1;
         stats->ms = ms;
         if (o.count_occupied) {  // the same frame again, counting (into a scratch image)
-            std::vector<std::uint8_t> scratch(img.rgba.size());
-            c.rgba = scratch.data();
+            std::vector<std::uint8_t> scratch(image ? image->rgba.size() : 0);
+            std::vector<float> scratch_f(partial ? partial->rgba.size() : 0);
+            c.rgba = image ? scratch.data() : nullptr;
+            c.partial = partial ? scratch_f.data() : nullptr;
             c.count_occupied = true;
             stats->samples_occupied = run(c).occupied;
         }
     }
-    return img;
 }
 
 std::vector<std::array<double, 6>> Renderer::box_list() const {

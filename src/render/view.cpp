@@ -31,10 +31,13 @@ constexpr double kMargin = 1.04;
 }  // namespace
 
 View::View(const Camera& camera, const Volume& volume, int width, int height)
+    : View(camera, volume.dims(), volume.spacing(), width, height) {}
+
+View::View(const Camera& camera, const Dims& dims, const std::array<double, 3>& spacing, int width, int height)
     : width_(width), height_(height), ortho_(camera.ortho) {
     Vec3 centre, extent;
     for (int a = 0; a < 3; ++a) {
-        extent[a] = double(volume.dims()[a] - 1) * volume.spacing()[a];
+        extent[a] = double(dims[std::size_t(a)] - 1) * spacing[std::size_t(a)];
         centre[a] = 0.5 * extent[a];
     }
     const double radius = 0.5 * std::hypot(extent[0], extent[1], extent[2]);

@@ -24,11 +24,15 @@ struct Projected {
 class View {
 public:
     View(const Camera& camera, const Volume& volume, int width, int height);
+    // The view of a volume of these dims and spacing (a brick's whole volume).
+    View(const Camera& camera, const Dims& dims, const std::array<double, 3>& spacing, int width, int height);
 
     // The ray through the centre of pixel (px, py), row 0 at the top.
     Ray ray(int px, int py) const;
     Projected project(const Vec3& world) const;
     bool ortho() const { return ortho_; }
+    const Vec3& eye() const { return eye_; }
+    const Vec3& forward() const { return forward_; }
     // Points with a smaller depth are behind the eye (perspective) or the
     // image plane (orthographic).
     double near_depth() const { return near_; }

@@ -94,6 +94,29 @@ inline constexpr const char* height = "height";
 inline constexpr const char* out = "out";  // the file written
 // build --alternate
 inline constexpr const char* alternate = "alternate";
+// kdskip-mpi (apps/mpi/)
+inline constexpr const char* ranks = "ranks";  // processes (kdskip-mpi)
+inline constexpr const char* rank = "rank";
+inline constexpr const char* bricks = "bricks";  // per rank: its cells (box) and the voxels it read
+inline constexpr const char* voxels_lo = "voxels_lo";
+inline constexpr const char* voxels_hi = "voxels_hi";
+inline constexpr const char* scattered = "scattered";  // the volume was read by rank 0 and sent (compressed or whole-file formats)
+inline constexpr const char* compositing = "compositing";  // "binary-swap", "direct-send" or "none"
+inline constexpr const char* visibility_order = "visibility_order";  // ranks front to back
+inline constexpr const char* render_ms = "render_ms";  // the slowest rank's (median frame)
+inline constexpr const char* composite_ms = "composite_ms";  // the slowest rank's (median frame)
+inline constexpr const char* gather_ms = "gather_ms";
+inline constexpr const char* rank_render_ms = "rank_render_ms";  // per rank, median frame
+inline constexpr const char* rank_composite_ms = "rank_composite_ms";  // per rank, median frame: exscan + swap + gather
+inline constexpr const char* rank_exscan_ms = "rank_exscan_ms";
+inline constexpr const char* rank_rerender_ms = "rank_rerender_ms";  // samples rendered again from the front opacity
+inline constexpr const char* rank_rerendered_pixels = "rank_rerendered_pixels";
+inline constexpr const char* rank_build_ms = "rank_build_ms";
+inline constexpr const char* rank_read_ms = "rank_read_ms";
+inline constexpr const char* rank_prepare_ms = "rank_prepare_ms";
+inline constexpr const char* rank_total_ms = "rank_total_ms";  // per rank, the median rebuild
+inline constexpr const char* rank_samples = "rank_samples";
+inline constexpr const char* rank_max_rss_bytes = "rank_max_rss_bytes";  // per rank, its peak resident memory
 }  // namespace field
 
 // The text of a JSON output. Strings that are not valid UTF-8 (a file name

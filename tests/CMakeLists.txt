@@ -32,6 +32,15 @@ target_compile_definitions(kdskip_tests PRIVATE
   KDSKIP_DATA_DIR_DEFAULT="${KDSKIP_DATA_DIR}"
   KDSKIP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(kdskip_tests kdskip_cli)
+# The brick and compositing helpers of kdskip-mpi (no MPI in them), and
+# kdskip-mpi itself for tests/test_mpi.cpp: not in sanitizer builds, where
+# OpenMPI's own leaks and races would fail every run.
+target_include_directories(kdskip_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+if(TARGET kdskip_mpi AND NOT KDSKIP_SANITIZE)
+  target_compile_definitions(kdskip_tests PRIVATE KDSKIP_MPI_PATH="$<TARGET_FILE:kdskip_mpi>"
+                             KDSKIP_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(kdskip_tests kdskip_mpi)
+endif()
 include(GoogleTest)
 gtest_discover_tests(kdskip_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
 

@@ -59,12 +59,15 @@ void agree(const std::function<void()>& step) {
     int mine = message.empty() ? g_size : g_rank, first = g_size;
     MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
     if (first == g_size) return;
+    int failed = message.empty() ? 0 : 1, failures = 0;
+    MPI_Allreduce(&failed, &failures, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
     int length = int(message.size());
     MPI_Bcast(&length, 1, MPI_INT, first, MPI_COMM_WORLD);
     message.resize(std::size_t(length));
     MPI_Bcast(message.data(), length, MPI_CHAR, first, MPI_COMM_WORLD);
     if (g_rank == 0) {
-        const std::string where = g_size > 1 ? "rank " + std::to_string(first) + ": " : "";
+        // (the rank only where some ranks failed and others did not)
+        const std::string where = failures < g_size ? "rank " + std::to_string(first) + ": " : "";
         std::fprintf(stderr, "kdskip-mpi: error: %s\n", cli::one_line(where + message).c_str());
     }
     throw Failed{};

@@ -154,9 +154,9 @@ TEST_F(Mpi, RenderRealVolume) {
 
 TEST_F(Mpi, RepeatAlternateKeepsTheImage) {
     REQUIRE_MPI();
-    const std::string blobs = save(procedural::sparse_blobs({40, 32, 30}, 10, 3), "rep_40x32x30_uint8.raw");
-    // Frames under 90:255, 30:255, 90:255, then the image's: 30:255.
-    compare(blobs, "--alpha-range 30:255 --size 40x40", {3}, "--repeat 3 --alternate 90:255");
+    const std::string blobs = save(procedural::sparse_blobs({48, 40, 36}, 16, 2), "rep_48x40x36_uint8.raw");
+    // Frames under 120:255, 30:255, 120:255, then the image's: 30:255.
+    compare(blobs, "--alpha-range 30:255 --size 40x40", {3}, "--repeat 3 --alternate 120:255");
 }
 
 // Occupancy of the grid of `mode` under an alpha range, directly.

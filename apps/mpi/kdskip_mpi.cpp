@@ -515,7 +515,7 @@ int run_render(const cli::RenderOptions& o) {
 
     const std::size_t pixels = std::size_t(ro.width) * std::size_t(ro.height);
     const bool power_of_two = (g_size & (g_size - 1)) == 0;
-    std::vector<double> render_ms, composite_ms, build_ms;
+    std::vector<double> render_ms, composite_ms, build_ms, wait_ms;
     std::vector<float> image(g_rank == 0 ? pixels * 4 : 0);
     RenderStats stats, stats2;
     Composited comp;
@@ -532,6 +532,10 @@ int run_render(const cli::RenderOptions& o) {
         PartialImage part;
         agree([&] { part = renderer->render_brick(camera, ro, brick, nullptr, &stats); });
         double rendered = clock.ms();
+        // (waiting for the slowest rank is timed apart from compositing)
+        Stopwatch wait_clock;
+        MPI_Barrier(MPI_COMM_WORLD);
+        double waited = wait_clock.ms();
         // 2. The opacity in front of every pixel (an exclusive scan in
         // visibility order); where the ray turns opaque inside this brick
         // behind others, its samples again from that opacity, so that it
@@ -554,6 +558,9 @@ int run_render(const cli::RenderOptions& o) {
         });
         if (redo > 0) apply_rerender(part.rgba, fix.rgba, start);
         comp.rerender_ms = again.ms();
+        wait_clock = Stopwatch();
+        MPI_Barrier(MPI_COMM_WORLD);
+        waited += wait_clock.ms();
         comp.rerendered = redo;
         rendered += comp.rerender_ms;
         // 3. Sort-last compositing of the partial images, front to back.
@@ -626,6 +633,7 @@ int run_render(const cli::RenderOptions& o) {
         if (timed) {
             render_ms.push_back(rendered);
             composite_ms.push_back(comp.exscan_ms + comp.swap_ms + comp.gather_ms);
+            wait_ms.push_back(waited);
         }
     };
     for (int i = 0; i < o.repeat; ++i) one_frame(other && i % 2 == 0 ? *other : tf, true);
@@ -638,7 +646,10 @@ int run_render(const cli::RenderOptions& o) {
                               rank_read = gather(piece.read_ms, MPI_DOUBLE),
                               rank_prepare = gather(renderer->prepare_ms(), MPI_DOUBLE),
                               rank_exscan = gather(comp.exscan_ms, MPI_DOUBLE),
-                              rank_rerender = gather(comp.rerender_ms, MPI_DOUBLE);
+                              rank_rerender = gather(comp.rerender_ms, MPI_DOUBLE),
+                              rank_wait = gather(report::median(wait_ms), MPI_DOUBLE),
+                              rank_swap = gather(comp.swap_ms, MPI_DOUBLE),
+                              rank_gather = gather(comp.gather_ms, MPI_DOUBLE);
     const std::vector<std::int64_t> rank_samples = gather(stats.samples + stats2.samples, MPI_INT64_T),
                                     rank_rerendered = gather(comp.rerendered, MPI_INT64_T),
                                     rss = gather(max_rss_bytes(), MPI_INT64_T);
@@ -679,6 +690,9 @@ int run_render(const cli::RenderOptions& o) {
     out[field::rank_composite_ms] = rank_composite;
     out[field::rank_exscan_ms] = rank_exscan;
     out[field::rank_rerender_ms] = rank_rerender;
+    out[field::rank_wait_ms] = rank_wait;
+    out[field::rank_swap_ms] = rank_swap;
+    out[field::rank_gather_ms] = rank_gather;
     out[field::rank_rerendered_pixels] = rank_rerendered;
     out[field::rank_build_ms] = rank_build;
     out[field::rank_read_ms] = rank_read;

@@ -353,6 +353,31 @@ void Renderer::render_into(const Camera& camera, const RenderOptions& o, const B
     c.transparent = o.transparent;
     c.rgba = image ? image->rgba.data() : nullptr;
 
+    // A brick's rays: only the pixels its owned box projects to (a pixel
+    // more all round), when the box lies in front of the eye; the rest stay 0.
+    int px0 = 0, py0 = 0, px1 = o.width, py1 = o.height;
+    if (brick) {
+        double lo_x = INFINITY, hi_x = -INFINITY, lo_y = INFINITY, hi_y = -INFINITY;
+        bool in_front = true;
+        for (int corner = 0; corner < 8; ++corner) {
+            detail::Vec3 w;
+            for (std::size_t a = 0; a < 3; ++a)
+                w[a] = double((corner >> a) & 1 ? brick->own_hi[a] : brick->own_lo[a]) * sp[a];
+            const detail::Projected q = view.project(w);
+            in_front = in_front && (view.ortho() || q.depth > view.near_depth());
+            lo_x = std::min(lo_x, q.x);
+            hi_x = std::max(hi_x, q.x);
+            lo_y = std::min(lo_y, q.y);
+            hi_y = std::max(hi_y, q.y);
+        }
+        if (in_front && std::isfinite(lo_x) && std::isfinite(hi_x) && std::isfinite(lo_y) && std::isfinite(hi_y)) {
+            px0 = int(std::clamp(std::floor(lo_x) - 2, 0.0, double(o.width)));
+            px1 = int(std::clamp(std::ceil(hi_x) + 2, 0.0, double(o.width)));
+            py0 = int(std::clamp(std::floor(lo_y) - 2, 0.0, double(o.height)));
+            py1 = int(std::clamp(std::ceil(hi_y) + 2, 0.0, double(o.height)));
+        }
+    }
+
     // Tiles of 16x16 pixels, dynamically scheduled: rays of a tile touch
     // nearby voxels, and the cost of tiles varies a lot.
     constexpr int kTile = 16;
@@ -360,9 +385,12 @@ void Renderer::render_into(const Camera& camera, const RenderOptions& o, const B
     auto run = [&](const detail::FrameContext& ctx) {
         std::atomic<std::int64_t> rays{0}, samples{0}, steps{0}, occupied{0};
         par::parallel_for(0, std::int64_t(tiles_x) * tiles_y, threads_, [&](std::int64_t tile) {
-            const int x0 = int(tile % tiles_x) * kTile, y0 = int(tile / tiles_x) * kTile;
+            const int x0 = std::max(int(tile % tiles_x) * kTile, px0), y0 = std::max(int(tile / tiles_x) * kTile, py0);
+            const int x1 = std::min({int(tile % tiles_x) * kTile + kTile, o.width, px1});
+            const int y1 = std::min({int(tile / tiles_x) * kTile + kTile, o.height, py1});
+            if (x0 >= x1 || y0 >= y1) return;
             detail::TileCounts counts;
-            detail::render_tile(ctx, x0, y0, std::min(x0 + kTile, o.width), std::min(y0 + kTile, o.height), counts);
+            detail::render_tile(ctx, x0, y0, x1, y1, counts);
             rays += counts.rays;
             samples += counts.samples;
             steps += counts.steps;

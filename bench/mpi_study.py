@@ -28,22 +28,32 @@ def run(cmd):
     return json.loads(r.stdout)
 
 single = run([os.path.join(a.build_dir, "kdskip"), "render", a.volume, *common, "--out", os.path.join(out, "s.png")])
-print(f"single process (`kdskip render`, {single['threads']} threads): frame {single['frame_ms']:.1f} ms (median of {a.repeat})\n")
-print("| ranks | compositing | render ms (slowest / mean rank) | rendered again | composite ms (slowest) | of which exscan | frame ms (render + composite) | TF rebuild ms | brick MiB (largest) | peak RSS MiB per rank (max) |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+mpi = lambda n, *extra: run(mpirun + ["-n", str(n), os.path.join(a.build_dir, "kdskip-mpi"), "render", a.volume,
+                                      *common, *extra, "--out", os.path.join(out, f"m{n}.png")])
+base = mpi(1, "--threads", "1")
+t1 = base["rank_render_cpu_ms"][0]
+cores = os.cpu_count()
+print(f"`kdskip render`: frame {single['frame_ms']:.1f} ms on {single['threads']} threads; one rank on one thread: "
+      f"render {base['render_ms']:.1f} ms, CPU {t1:.1f} ms (T1); {cores} cores, ranks oversubscribed beyond that; "
+      f"medians of {a.repeat} frames\n")
+print("| ranks | compositing | render CPU ms per rank: max (mean) | sum / T1 | rendered again | render wall ms (slowest) | "
+      "compositing wall ms (slowest): exscan + swap or send + gather | compositing CPU ms (max) | waiting for the slowest rank ms | "
+      "TF rebuild ms (slowest) | brick MiB (largest) | peak RSS MiB (largest rank) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for n in ranks:
-    j = run(mpirun + ["-n", str(n), os.path.join(a.build_dir, "kdskip-mpi"), "render", a.volume, *common,
-                      "--out", os.path.join(out, f"m{n}.png")])
-    rr = j["rank_render_ms"]
+    j = mpi(n, "--threads", "1")
+    rc = j["rank_render_cpu_ms"]
     again = sum(j["rank_rerendered_pixels"])
     brick = max(b["bytes"] for b in j["bricks"]) / 2**20
     rss = max(j["rank_max_rss_bytes"]) / 2**20
-    print(f"| {n} | {j['compositing']} | {max(rr):.1f} / {statistics.mean(rr):.1f} | {again} px | {j['composite_ms']:.1f} | "
-          f"{max(j['rank_exscan_ms']):.1f} | {max(rr) + j['composite_ms']:.1f} | {max(j['rank_build_ms']):.2f} | {brick:.1f} | {rss:.0f} |")
+    print(f"| {n} | {j['compositing']} | {max(rc):.1f} ({statistics.mean(rc):.1f}) | {sum(rc) / t1:.2f} | {again} px | "
+          f"{j['render_ms']:.1f} | {j['composite_ms']:.1f} = {max(j['rank_exscan_ms']):.1f} + {max(j['rank_swap_ms']):.1f} + "
+          f"{max(j['rank_gather_ms']):.1f} | {max(j['rank_composite_cpu_ms']):.1f} | {max(j['rank_wait_ms']):.1f} | "
+          f"{max(j['rank_build_ms']):.2f} | {brick:.1f} | {rss:.0f} |")
 print()
-print("| ranks | build: slowest rank's rebuild ms | gather ms | leaves | nodes |")
+print("| ranks | build: slowest rank's rebuild ms (median, every rebuild after a TF change) | gather ms | leaves | nodes |")
 print("|---|---|---|---|---|")
 for n in ranks:
     j = run(mpirun + ["-n", str(n), os.path.join(a.build_dir, "kdskip-mpi"), "build", a.volume, "--tf", a.tf,
-                      "--repeat", str(a.repeat), "--alternate", "1:2", "--json"])
+                      "--repeat", str(a.repeat), "--alternate", "1:2", "--threads", "1", "--json"])
     print(f"| {n} | {j['timings_ms']['total']:.2f} | {j['gather_ms']:.2f} | {j['leaf_count']} | {j['node_count']} |")

@@ -10,6 +10,7 @@
 //   mpirun -n 4 kdskip-mpi build VOLUME --alpha-range 40:255 --json
 #include <mpi.h>
 #include <sys/resource.h>
+#include <time.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -210,6 +211,16 @@ TransferFunction global_tf(const cli::InputOptions& in, std::array<double, 2> lo
 std::array<double, 2> local_range(const Volume& v) {
     const auto r = value_range(v);
     return r ? *r : std::array<double, 2>{INFINITY, -INFINITY};
+}
+
+// CPU time of the process (all its threads), in ms: the work a step took,
+// whatever share of the cores the rank got (oversubscribed, the wall clock
+// also counts the time other ranks ran). MPI's waits poll, so a step that
+// waits for messages counts that polling too.
+double cpu_ms() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
 }
 
 std::int64_t max_rss_bytes() {
@@ -515,7 +526,7 @@ int run_render(const cli::RenderOptions& o) {
 
     const std::size_t pixels = std::size_t(ro.width) * std::size_t(ro.height);
     const bool power_of_two = (g_size & (g_size - 1)) == 0;
-    std::vector<double> render_ms, composite_ms, build_ms, wait_ms;
+    std::vector<double> render_ms, composite_ms, build_ms, wait_ms, render_cpu_ms, composite_cpu_ms;
     std::vector<float> image(g_rank == 0 ? pixels * 4 : 0);
     RenderStats stats, stats2;
     Composited comp;
@@ -529,9 +540,11 @@ int run_render(const cli::RenderOptions& o) {
         MPI_Barrier(MPI_COMM_WORLD);
         // 1. Every brick from opacity 0.
         Stopwatch clock;
+        const double cpu_start = cpu_ms();
         PartialImage part;
         agree([&] { part = renderer->render_brick(camera, ro, brick, nullptr, &stats); });
         double rendered = clock.ms();
+        double rendered_cpu = cpu_ms() - cpu_start;
         // (waiting for the slowest rank is timed apart from compositing)
         Stopwatch wait_clock;
         MPI_Barrier(MPI_COMM_WORLD);
@@ -541,12 +554,15 @@ int run_render(const cli::RenderOptions& o) {
         // behind others, its samples again from that opacity, so that it
         // stops where the single-process ray stops; behind an opaque front,
         // nothing.
+        double composite_cpu = cpu_ms();
         Stopwatch scan_clock;
         std::vector<float> alpha(pixels), front(pixels, 0.0f);
         for (std::size_t i = 0; i < pixels; ++i) alpha[i] = part.rgba[i * 4 + 3];
         MPI_Exscan(alpha.data(), front.data(), int(pixels), MPI_FLOAT, alpha_op, vis);
         if (position == 0) std::fill(front.begin(), front.end(), 0.0f);
         comp.exscan_ms = scan_clock.ms();
+        composite_cpu = cpu_ms() - composite_cpu;
+        const double again_cpu = cpu_ms();
         Stopwatch again;
         std::int64_t redo = 0;
         const std::vector<float> start = plan_rerender(part.rgba, front, redo);
@@ -558,12 +574,14 @@ int run_render(const cli::RenderOptions& o) {
         });
         if (redo > 0) apply_rerender(part.rgba, fix.rgba, start);
         comp.rerender_ms = again.ms();
+        rendered_cpu += cpu_ms() - again_cpu;
         wait_clock = Stopwatch();
         MPI_Barrier(MPI_COMM_WORLD);
         waited += wait_clock.ms();
         comp.rerendered = redo;
         rendered += comp.rerender_ms;
         // 3. Sort-last compositing of the partial images, front to back.
+        const double swap_cpu = cpu_ms();
         Stopwatch swap_clock;
         int lo = 0, hi = int(pixels);  // the pixels this rank composites
         std::vector<float> mine_rgba;
@@ -630,10 +648,13 @@ int run_render(const cli::RenderOptions& o) {
             MPI_Recv(image.data(), int(pixels * 4), MPI_FLOAT, front_rank, 5, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
         }
         comp.gather_ms = gather_clock.ms();
+        composite_cpu += cpu_ms() - swap_cpu;
         if (timed) {
             render_ms.push_back(rendered);
             composite_ms.push_back(comp.exscan_ms + comp.swap_ms + comp.gather_ms);
             wait_ms.push_back(waited);
+            render_cpu_ms.push_back(rendered_cpu);
+            composite_cpu_ms.push_back(composite_cpu);
         }
     };
     for (int i = 0; i < o.repeat; ++i) one_frame(other && i % 2 == 0 ? *other : tf, true);
@@ -649,7 +670,9 @@ int run_render(const cli::RenderOptions& o) {
                               rank_rerender = gather(comp.rerender_ms, MPI_DOUBLE),
                               rank_wait = gather(report::median(wait_ms), MPI_DOUBLE),
                               rank_swap = gather(comp.swap_ms, MPI_DOUBLE),
-                              rank_gather = gather(comp.gather_ms, MPI_DOUBLE);
+                              rank_gather = gather(comp.gather_ms, MPI_DOUBLE),
+                              rank_render_cpu = gather(report::median(render_cpu_ms), MPI_DOUBLE),
+                              rank_composite_cpu = gather(report::median(composite_cpu_ms), MPI_DOUBLE);
     const std::vector<std::int64_t> rank_samples = gather(stats.samples + stats2.samples, MPI_INT64_T),
                                     rank_rerendered = gather(comp.rerendered, MPI_INT64_T),
                                     rss = gather(max_rss_bytes(), MPI_INT64_T);
@@ -691,6 +714,8 @@ int run_render(const cli::RenderOptions& o) {
     out[field::rank_exscan_ms] = rank_exscan;
     out[field::rank_rerender_ms] = rank_rerender;
     out[field::rank_wait_ms] = rank_wait;
+    out[field::rank_render_cpu_ms] = rank_render_cpu;
+    out[field::rank_composite_cpu_ms] = rank_composite_cpu;
     out[field::rank_swap_ms] = rank_swap;
     out[field::rank_gather_ms] = rank_gather;
     out[field::rank_rerendered_pixels] = rank_rerendered;

@@ -161,6 +161,14 @@ struct RenderOptions {
 // --size WxH and --camera AZ,EL[,DIST] (with --fov / --ortho of `options`).
 std::array<int, 2> parse_size(const std::string& text);
 Camera parse_camera(const std::string& text, const RenderOptions& options);
+// What render needs before any data, from the options, checked (sizes,
+// camera, step, --skip, --repeat, the tree parameters): cheap failures first.
+struct RenderSetup {
+    Camera camera;
+    kdskip::RenderOptions options;
+    Skip skip = kDefaultSkip;
+};
+RenderSetup render_setup(const RenderOptions& options);
 // Declares render's options (all but the input ones) on its subcommand.
 void add_render_options(CLI::App* cmd, RenderOptions& options);
 int run_render(const RenderOptions& options);

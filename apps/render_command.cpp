@@ -110,22 +110,32 @@ Camera parse_camera(const std::string& text, const RenderOptions& o) {
     return c;
 }
 
-int run_render(const RenderOptions& o) {
-    // Everything that can be checked without the data first: cheap failures.
+RenderSetup render_setup(const RenderOptions& o) {
+    RenderSetup r;
     const auto [width, height] = parse_size(o.size);
-    const Camera camera = parse_camera(o.camera, o);
-    kdskip::RenderOptions ro;
-    ro.width = width;
-    ro.height = height;
-    ro.step = o.step;
-    ro.shading = o.shading;
-    ro.transparent = o.transparent;
-    check_render_input(camera, ro);
+    r.camera = parse_camera(o.camera, o);
+    r.options.width = width;
+    r.options.height = height;
+    r.options.step = o.step;
+    r.options.shading = o.shading;
+    r.options.transparent = o.transparent;
+    check_render_input(r.camera, r.options);
     const auto skip = parse_skip(o.skip);
     if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree, grid or hybrid)");
-    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
+    r.skip = *skip;
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
+    return r;
+}
+
+int run_render(const RenderOptions& o) {
+    // Everything that can be checked without the data first: cheap failures.
+    const RenderSetup setup = render_setup(o);
+    const Camera& camera = setup.camera;
+    kdskip::RenderOptions ro = setup.options;
+    const int width = ro.width, height = ro.height;
+    const std::optional<Skip> skip = setup.skip;
+    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
     const int threads = resolve_threads(o.threads);
     check_png_out(o.out, o.force);  // before any work: a .png in a writable folder, never a device or link
     const TfRange tf_range = o.input.range();

@@ -251,6 +251,15 @@ nlohmann::json bricks_json(const std::vector<Box>& owned, const std::vector<std:
     return out;
 }
 
+// What build's and render's --json end with, printed.
+void print_json(nlohmann::json& out, const Bricks& bricks, const std::vector<std::array<Dims, 2>>& boxes,
+                const Piece& piece, const std::string& alternate) {
+    out[report::field::bricks] = bricks_json(bricks.boxes, boxes, piece.type);
+    out[report::field::scattered] = piece.scattered;
+    if (!alternate.empty()) out[report::field::alternate] = alternate;
+    std::cout << report::dump(out) << '\n';
+}
+
 // ------------------------------------------------------------------ build
 
 // The global tree: the bisection planes as inner nodes over the ranks' local
@@ -417,10 +426,7 @@ int run_build(const cli::BuildOptions& o) {
     out[field::rank_read_ms] = read;
     out[field::gather_ms] = gather_ms;
     out[field::rank_max_rss_bytes] = rss;
-    out[field::bricks] = bricks_json(bricks.boxes, boxes, piece.type);
-    out[field::scattered] = piece.scattered;
-    if (other) out[field::alternate] = o.alternate;
-    std::cout << report::dump(out) << '\n';
+    print_json(out, bricks, boxes, piece, other ? o.alternate : "");
     return 0;
 }
 
@@ -446,20 +452,11 @@ int run_render(const cli::RenderOptions& o) {
     int threads = 1;
     std::optional<TransferFunction> other;
     agree([&] {
-        const auto [width, height] = cli::parse_size(o.size);
-        camera = cli::parse_camera(o.camera, o);
-        ro.width = width;
-        ro.height = height;
-        ro.step = o.step;
-        ro.shading = o.shading;
-        ro.transparent = o.transparent;
-        check_render_input(camera, ro);
-        const auto s = parse_skip(o.skip);
-        if (!s) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree, grid or hybrid)");
-        skip = *s;
+        const cli::RenderSetup setup = cli::render_setup(o);
+        camera = setup.camera;
+        ro = setup.options;
+        skip = setup.skip;
         if (o.draw_boxes) throw Error("kdskip-mpi render does not take --draw-boxes");
-        if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
-        check_params(o.tree);
         threads = o.threads ? cli::resolve_threads(o.threads) : default_threads();
         if (g_rank == 0) cli::check_png_out(o.out, o.force);
         o.input.range();
@@ -725,10 +722,7 @@ int run_render(const cli::RenderOptions& o) {
     out[field::rank_samples] = rank_samples;
     out[field::rank_max_rss_bytes] = rss;
     out[field::visibility_order] = order;
-    out[field::bricks] = bricks_json(bricks.boxes, boxes, piece.type);
-    out[field::scattered] = piece.scattered;
-    if (other) out[field::alternate] = o.alternate;
-    std::cout << report::dump(out) << '\n';
+    print_json(out, bricks, boxes, piece, other ? o.alternate : "");
     return 0;
 }
 

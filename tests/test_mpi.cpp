@@ -62,7 +62,10 @@ CliRun run(const std::string& cmd) {
 // kdskip-mpi on `ranks` processes (a hang ends after 120 s, as a failure).
 CliRun mpirun(int ranks, const std::string& args, const std::string& env = "") {
     return run(env + " timeout 120 " + std::string(KDSKIP_MPIEXEC) +
-               " --allow-run-as-root --oversubscribe --bind-to none -n " + std::to_string(ranks) + " " +
+               // (as root in CI containers; more ranks than cores; no
+               // cross-memory attach, which containers often forbid)
+               " --allow-run-as-root --oversubscribe --bind-to none --mca btl_vader_single_copy_mechanism none -n " +
+               std::to_string(ranks) + " " +
                KDSKIP_MPI_PATH + " " + args);
 }
 

@@ -148,12 +148,36 @@ foreach(layer core render gl)
 endforeach()
 
 # --- the CLI: public headers and the tools only (cmake/check_layers.cmake).
+# The option helpers and commands that kdskip-mpi shares are one object library.
+set(KDSKIP_CLI_SHARED ${PROJECT_SOURCE_DIR}/apps/commands.cpp ${PROJECT_SOURCE_DIR}/apps/render_command.cpp)
+add_library(kdskip_cli_shared OBJECT ${KDSKIP_CLI_SHARED})
+target_link_libraries(kdskip_cli_shared PUBLIC kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 file(GLOB KDSKIP_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
-add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES})
+list(REMOVE_ITEM KDSKIP_CLI_SOURCES ${KDSKIP_CLI_SHARED})
+add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES} $<TARGET_OBJECTS:kdskip_cli_shared>)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
-target_link_libraries(kdskip_cli PRIVATE kdskip_core kdskip_render kdskip_gl kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(kdskip_cli PRIVATE kdskip_cli_shared)
 include(cmake/kdskipViewer.cmake)  # `kdskip view`, where GLFW and Dear ImGui are found
 kdskip_add_viewer(kdskip_cli)
+
+# --- kdskip-mpi (apps/mpi/, docs/distributed.md): build and render over MPI,
+# built when CMake finds MPI (Debian: libopenmpi-dev openmpi-bin). The
+# libraries never depend on MPI.
+if(NOT SKBUILD)  # (pip install . builds the Python module only)
+  find_package(MPI COMPONENTS CXX QUIET)
+endif()
+if(MPI_CXX_FOUND AND NOT SKBUILD)
+  add_executable(kdskip_mpi ${PROJECT_SOURCE_DIR}/apps/mpi/kdskip_mpi.cpp $<TARGET_OBJECTS:kdskip_cli_shared>)
+  set_target_properties(kdskip_mpi PROPERTIES OUTPUT_NAME kdskip-mpi)
+  target_include_directories(kdskip_mpi PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+  target_link_libraries(kdskip_mpi PRIVATE kdskip_cli_shared MPI::MPI_CXX)
+  if(KDSKIP_INSTALL)
+    install(TARGETS kdskip_mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+  message(STATUS "kdskip-mpi: built (MPI ${MPI_CXX_VERSION})")
+else()
+  message(STATUS "kdskip-mpi: MPI not found, not built")
+endif()
 
 if(KDSKIP_TESTS)
   enable_testing()

@@ -130,25 +130,35 @@ std::string camera_text(const Camera& camera) {
     return text;
 }
 
-int run_render(const RenderOptions& o) {
-    // Everything that can be checked without the data first: cheap failures.
+RenderSetup render_setup(const RenderOptions& o) {
+    RenderSetup r;
     const auto [width, height] = parse_size(o.size, "--size");
     Camera base;
     base.ortho = o.ortho;
     if (o.fov) base.fov = *o.fov;
-    const Camera camera = parse_camera(o.camera, base);
-    kdskip::RenderOptions ro;
-    ro.width = width;
-    ro.height = height;
-    ro.step = o.step;
-    ro.shading = o.shading;
-    ro.transparent = o.transparent;
-    check_render_input(camera, ro);
+    r.camera = parse_camera(o.camera, base);
+    r.options.width = width;
+    r.options.height = height;
+    r.options.step = o.step;
+    r.options.shading = o.shading;
+    r.options.transparent = o.transparent;
+    check_render_input(r.camera, r.options);
     const auto skip = parse_skip(o.skip);
     if (!skip) throw Error("--skip: unknown mode \"" + o.skip + "\" (none, kdtree, grid or hybrid)");
-    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
+    r.skip = *skip;
     if (o.repeat < 1) throw Error("--repeat must be at least 1, got " + std::to_string(o.repeat));
     check_params(o.tree);
+    return r;
+}
+
+int run_render(const RenderOptions& o) {
+    // Everything that can be checked without the data first: cheap failures.
+    const RenderSetup setup = render_setup(o);
+    const Camera& camera = setup.camera;
+    kdskip::RenderOptions ro = setup.options;
+    const int width = ro.width, height = ro.height;
+    const std::optional<Skip> skip = setup.skip;
+    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
     if (o.device != "cpu" && o.device != "gl") throw Error("--device: expected cpu or gl, got \"" + o.device + "\"");
     if (o.device == "gl" && o.builder != kDefaultBuilder)
         throw Error("--builder is for --device cpu (the GL renderer's structures come from the " +

@@ -7,6 +7,7 @@ packages=(cmake make g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev l
           libtiff-dev libexpat1-dev
           libepoxy-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri  # --device gl; Mesa's llvmpipe for its tests
           libglfw3-dev libimgui-dev xvfb xauth libglx-mesa0  # kdskip view and its tests (under Xvfb)
+          libopenmpi-dev openmpi-bin  # kdskip-mpi (apps/mpi/, docs/distributed.md)
           clang libclang-rt-14-dev)  # the last two: make fuzz (libFuzzer)
 [ $# -eq 0 ] || packages=("$@")
 missing=()

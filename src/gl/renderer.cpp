@@ -342,7 +342,7 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     check_render_input(camera, o);
     State& s = *s_;
     if (!s.have_tf) throw Error("renderer: set_transfer_function() must come before render()");
-    detail::check_samples_per_ray(*s.volume, o.step);
+    detail::check_samples_per_ray(s.volume->dims(), s.volume->spacing(), o.step);
     Stopwatch clock;
     if (o.step != s.table_step) {
         detail::Classification scratch;

@@ -36,9 +36,8 @@ struct RendererAccess {
 };
 
 // Sample indices are exact in float up to 2^24: the check of Renderer::render.
-inline void check_samples_per_ray(const Volume& v, double step) {
-    const Dims& d = v.dims();
-    const auto& sp = v.spacing();
+// (dims: the whole volume's, for a brick.)
+inline void check_samples_per_ray(const Dims& d, const std::array<double, 3>& sp, double step) {
     const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
     if (diagonal / (step * std::min({sp[0], sp[1], sp[2]})) > double(1 << 23))
         throw Error("step too small for this volume: more than 2^23 samples per ray");

@@ -132,7 +132,7 @@ Volume load_volume(const std::filesystem::path& path, const LoadOptions& options
 }
 
 std::optional<VoxelFile> locate_voxels(const std::filesystem::path& path, const LoadOptions& options) {
-    const std::string name = lowercase(path.filename().string());
+    const std::string name = ascii_lower(path.filename().string());
     std::error_code ec;
     if (name.ends_with(".vti") || name.ends_with(".tif") || name.ends_with(".tiff") ||
         std::filesystem::is_directory(path, ec) || path.string().find_first_of("*?[") != std::string::npos)

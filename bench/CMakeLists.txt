@@ -4,4 +4,4 @@ find_package(benchmark REQUIRED)
 add_executable(kdskip_micro micro.cpp)
 # White-box: the kernels are private headers of src/.
 target_include_directories(kdskip_micro PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(kdskip_micro PRIVATE kdskip_core benchmark::benchmark)
+target_link_libraries(kdskip_micro PRIVATE kdskip_core kdskip_render benchmark::benchmark)

@@ -3,16 +3,19 @@
 //   classify a row, build a 16-bit SVT of one 32^3 brick, a tight-box query
 //   (Vidal's shrinking over a full SVT), the split sweep of a whole tree; and
 //   a rebuild by every registered builder (whatever builder_names() lists),
-//   with the builder's own phase times.
+//   with the builder's own phase times; the renderer's work after a TF edit per skip mode.
 // Run: build/bench/kdskip_micro [--benchmark_filter=REGEX]
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <map>
 #include <random>
 
 #include "builders/split.hpp"
 #include "kdskip/builder.hpp"
+#include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
+#include "kdskip/render.hpp"
 #include "occupancy/bricks.hpp"
 #include "occupancy/classify.hpp"
 #include "occupancy/shrink.hpp"
@@ -125,6 +128,24 @@ void BM_Rebuild(benchmark::State& state, const std::string& name) {
     state.counters["index_ms"] = index / n;
     state.counters["split_ms"] = split / n;
 }
+
+// What a TF edit costs the renderer before its next frame, per skip mode, on
+// 256^3 blobs (or the 8-bit volume KDSKIP_MICRO_VOLUME names), all cores:
+// set_transfer_function alternating between two TFs (so that every call
+// classifies anew), as `kdskip view` does during a drag.
+void BM_RendererRebuild(benchmark::State& state) {
+    const Skip skip = Skip(state.range(0));
+    static const Volume named = [] {
+        const char* path = std::getenv("KDSKIP_MICRO_VOLUME");
+        return path && *path ? load_volume(path) : Volume();
+    }();
+    Renderer r(named.empty() ? blobs(256) : named, skip, default_threads());
+    const TransferFunction tfs[2] = {TransferFunction::alpha_range(40, 255), TransferFunction::alpha_range(41, 255)};
+    int i = 0;
+    for (auto _ : state) r.set_transfer_function(tfs[i++ & 1]);
+    state.SetLabel(std::string(skip_name(skip)));
+}
+BENCHMARK(BM_RendererRebuild)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
 
 const bool registered = [] {
     for (const auto& name : builder_names())

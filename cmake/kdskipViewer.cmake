@@ -4,8 +4,10 @@
 # sources) and OpenGL are found; otherwise the command says what is missing.
 # The viewer's code stays in apps/: no library layer sees GLFW or ImGui.
 option(KDSKIP_VIEWER "Build `kdskip view` when GLFW and Dear ImGui are found" ON)
+# Debian's libimgui.a has the glfw and opengl3 backends compiled in; where a
+# libimgui lacks them, their sources from this folder are compiled instead.
 set(KDSKIP_IMGUI_BACKENDS /usr/share/doc/libimgui-dev/examples/backends CACHE PATH
-    "Folder of Dear ImGui's imgui_impl_glfw.cpp and imgui_impl_opengl3.cpp")
+    "Folder of Dear ImGui's imgui_impl_glfw.cpp and imgui_impl_opengl3.cpp (used when libimgui lacks them)")
 
 function(kdskip_add_viewer target)
   set(missing "")
@@ -22,8 +24,26 @@ function(kdskip_add_viewer target)
     if(NOT KDSKIP_GLFW_FOUND)
       list(APPEND missing "GLFW 3.3 (libglfw3-dev)")
     endif()
-    if(NOT KDSKIP_IMGUI_FOUND OR NOT EXISTS ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_glfw.cpp
-       OR NOT EXISTS ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
+    set(backend_sources "")
+    if(KDSKIP_IMGUI_FOUND AND KDSKIP_GLFW_FOUND)
+      include(CheckCXXSourceCompiles)
+      include(CMakePushCheckState)
+      cmake_push_check_state(RESET)
+      set(CMAKE_REQUIRED_LIBRARIES PkgConfig::KDSKIP_IMGUI PkgConfig::KDSKIP_GLFW ${CMAKE_DL_LIBS})
+      set(CMAKE_REQUIRED_QUIET ON)
+      check_cxx_source_compiles([=[
+        struct GLFWwindow;
+        bool ImGui_ImplGlfw_InitForOpenGL(GLFWwindow*, bool);
+        bool ImGui_ImplOpenGL3_Init(const char*);
+        int main(int argc, char**) { return argc > 5 ? int(ImGui_ImplGlfw_InitForOpenGL(nullptr, true)) + int(ImGui_ImplOpenGL3_Init(nullptr)) : 0; }
+      ]=] KDSKIP_IMGUI_HAS_BACKENDS)
+      cmake_pop_check_state()
+      if(NOT KDSKIP_IMGUI_HAS_BACKENDS)
+        set(backend_sources ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_glfw.cpp ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
+      endif()
+    endif()
+    if(NOT KDSKIP_IMGUI_FOUND OR (backend_sources AND (NOT EXISTS ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_glfw.cpp
+                                   OR NOT EXISTS ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)))
       list(APPEND missing "Dear ImGui with its glfw and opengl3 backends (libimgui-dev)")
     endif()
     if(NOT OpenGL_OpenGL_FOUND AND NOT OPENGL_FOUND)
@@ -42,9 +62,10 @@ function(kdskip_add_viewer target)
   endif()
   message(STATUS "kdskip view: built (GLFW ${KDSKIP_GLFW_VERSION}, Dear ImGui ${KDSKIP_IMGUI_VERSION})")
   file(GLOB view_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/view/*.cpp)
-  set(backends ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_glfw.cpp ${KDSKIP_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
-  set_source_files_properties(${backends} PROPERTIES COMPILE_OPTIONS "-w")  # third-party code
-  target_sources(${target} PRIVATE ${view_sources} ${backends})
+  if(backend_sources)
+    set_source_files_properties(${backend_sources} PROPERTIES COMPILE_OPTIONS "-w")  # third-party code
+  endif()
+  target_sources(${target} PRIVATE ${view_sources} ${backend_sources})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/apps)
   target_include_directories(${target} SYSTEM PRIVATE /usr/include/imgui/backends)
   if(TARGET OpenGL::GL)

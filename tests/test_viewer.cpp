@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "kdskip/builder.hpp"
+#include "kdskip/gl.hpp"
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
 #include "kdskip/render.hpp"
@@ -58,16 +59,16 @@ protected:
         return volume_;
     }
     std::string volume_;
-    // `kdskip view ARGS` under xvfb().
-    kdskip::testing::CliRun run_view_x(const std::string& args) const;
+    // `kdskip view ARGS` under xvfb(), with `env` ("NAME=VALUE ...") set.
+    kdskip::testing::CliRun run_view_x(const std::string& args, const std::string& env = "") const;
 };
 
 }  // namespace
 
-kdskip::testing::CliRun Viewer::run_view_x(const std::string& args) const {
+kdskip::testing::CliRun Viewer::run_view_x(const std::string& args, const std::string& env) const {
     static int counter = 0;
     const fs::path err = dir_ / ("err_" + std::to_string(counter++));
-    const std::string cmd = xvfb() + KDSKIP_CLI_PATH + " view " + args + " 2>" + err.string() + " </dev/null";
+    const std::string cmd = xvfb() + env + " " + KDSKIP_CLI_PATH + " view " + args + " 2>" + err.string() + " </dev/null";
     kdskip::testing::CliRun r;
     FILE* pipe = ::popen(cmd.c_str(), "r");
     char buf[4096];
@@ -98,6 +99,12 @@ constexpr bool kSanitized = false;
             GTEST_SKIP() << "xvfb-run is missing (scripts/install-deps.sh installs xvfb)";            \
     } while (0)
 
+#define NEED_GL_VIEWER()                                                                          \
+    do {                                                                                          \
+        NEED_VIEWER();                                                                            \
+        if (!kdskip::gl::available()) GTEST_SKIP() << "kdskip is built without the GL renderer"; \
+    } while (0)
+
 std::vector<nlohmann::json> read_log(const fs::path& path) {
     std::ifstream in(path);
     std::vector<nlohmann::json> frames;
@@ -116,6 +123,26 @@ kdskip::TransferFunction tf_of(const nlohmann::json& frame) {
     std::vector<kdskip::OpacityPoint> points;
     for (const auto& p : frame["tf_points"]) points.push_back({p[0].get<double>(), p[1].get<double>()});
     return kdskip::TransferFunction::from_points(points);
+}
+
+// Every logged frame's tree is the one the CPU builder (cell mode, the
+// renderer's parameters) makes for that frame's TF; returns how many frames
+// were TF edits (action drag_point), each of which must have rebuilt.
+int expect_cpu_trees(const kdskip::Volume& volume, const std::vector<nlohmann::json>& frames) {
+    auto builder = kdskip::make_builder("fast", 2);
+    builder->prepare(volume, kdskip::kRenderMode);
+    int edits = 0;
+    for (const auto& f : frames) {
+        if (f["action"] == "drag_point") {
+            ++edits;
+            EXPECT_TRUE(f["rebuilt"].get<bool>()) << "frame " << f["frame"] << ": a TF edit without a rebuild";
+        }
+        const kdskip::Tree tree = builder->build(tf_of(f), kdskip::kRenderTreeParams);
+        EXPECT_EQ(f["nodes"].get<std::int64_t>(), std::int64_t(tree.nodes.size())) << "frame " << f["frame"];
+        EXPECT_EQ(f["nodes_crc32"].get<std::uint32_t>(), nodes_crc(tree)) << "frame " << f["frame"];
+        EXPECT_EQ(f["leaves"].get<std::int64_t>(), std::int64_t(tree.leaves.size())) << "frame " << f["frame"];
+    }
+    return edits;
 }
 
 // The fraction of pixels of the window's top-left width x height (the 3-D
@@ -154,9 +181,17 @@ TEST_F(Viewer, BadInputIsOneErrorLine) {
     if (kViewerBuilt) {
         EXPECT_NE(missing.err.find("kdskip: error: "), std::string::npos) << missing.err;
         EXPECT_EQ(std::count(missing.err.begin(), missing.err.end(), '\n'), 1) << missing.err;
+        // Without a display (or without the GL build): one error line.
+        const char* display = std::getenv("DISPLAY");
+        const std::string saved = display ? display : "";
+        ::unsetenv("DISPLAY");
         const auto gl = run_view(blobs_volume() + " --device gl");
+        if (display) ::setenv("DISPLAY", saved.c_str(), 1);
         EXPECT_EQ(gl.status, 2);
-        EXPECT_NE(gl.err.find("not built with the GL renderer"), std::string::npos) << gl.err;
+        EXPECT_EQ(std::count(gl.err.begin(), gl.err.end(), '\n'), 1) << gl.err;
+        if (!kdskip::gl::available()) {
+            EXPECT_NE(gl.err.find("built without the GL renderer"), std::string::npos) << gl.err;
+        }
         const fs::path script = scratch("bad_script.json");
         write_text(script, R"({"actions": [{"do": "fly"}]})");
         const auto bad = run_view(blobs_volume() + " --script " + script.string());
@@ -237,24 +272,9 @@ TEST_F(Viewer, ScriptedDragOnAneurism) {
     ASSERT_GE(frames.size(), 53u);
 
     const kdskip::Volume volume = kdskip::load_volume(vol);
-    auto builder = kdskip::make_builder("fast", 2);
-    builder->prepare(volume, kdskip::kRenderMode);
-    int rebuilt = 0, edits = 0;
-    std::string last_hash;
-    for (const auto& f : frames) {
-        const kdskip::TransferFunction tf = tf_of(f);
-        if (f["action"] == "drag_point") {
-            ++edits;
-            EXPECT_TRUE(f["rebuilt"].get<bool>()) << "frame " << f["frame"] << ": a TF edit without a rebuild";
-        }
-        rebuilt += f["rebuilt"].get<bool>();
-        const kdskip::Tree tree = builder->build(tf, kdskip::kRenderTreeParams);
-        EXPECT_EQ(f["nodes"].get<std::int64_t>(), std::int64_t(tree.nodes.size())) << "frame " << f["frame"];
-        EXPECT_EQ(f["nodes_crc32"].get<std::uint32_t>(), nodes_crc(tree)) << "frame " << f["frame"];
-        EXPECT_EQ(f["leaves"].get<std::int64_t>(), std::int64_t(tree.leaves.size())) << "frame " << f["frame"];
-        last_hash = f["tf_hash"];
-    }
-    EXPECT_EQ(edits, 50);
+    int rebuilt = 0;
+    for (const auto& f : frames) rebuilt += f["rebuilt"].get<bool>();
+    EXPECT_EQ(expect_cpu_trees(volume, frames), 50);
     EXPECT_GE(rebuilt, 50);
     // The TF moved: the first and the last trees differ.
     EXPECT_NE(frames.front()["nodes_crc32"], frames.back()["nodes_crc32"]);
@@ -331,4 +351,56 @@ TEST_F(Viewer, MouseOrbitsZoomsAndEditsTheTf) {
     EXPECT_EQ(points(frames.back()), 2u);  // the right click deleted it
     EXPECT_FALSE(frames.back()["coarse"].get<bool>());
     EXPECT_LT(camera(frames.back())[2], 4);  // the wheel zoomed in
+}
+
+// --device gl: the GL ray caster in the window's context. Its screenshot is
+// `kdskip render --device cpu`'s image within 2/255, and the GL renderer's
+// name is on screen.
+TEST_F(Viewer, GlScreenshotMatchesCpuRender) {
+    NEED_GL_VIEWER();
+    const std::string vol = blobs_volume();
+    const fs::path shot = scratch("gl_shot.png"), ref = scratch("gl_ref.png"), log = scratch("gl_shot.jsonl");
+    const std::string common = " --alpha-range 30:255 --camera 40,25,2.5 --size 160x120";
+    const auto v = run_view_x(vol + common + " --device gl --screenshot " + shot.string() + " --log " + log.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto r = run_cli("render " + vol + common + " --device cpu --threads 2 --out " + ref.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto window = kdskip::png::read_png(shot);
+    const auto reference = kdskip::png::read_png(ref);
+    EXPECT_GT(lit_pixels(reference, 160, 120), 200);
+    EXPECT_LE(mismatch(window, reference), 0.001);
+    const auto frames = read_log(log);
+    ASSERT_FALSE(frames.empty());
+    EXPECT_FALSE(frames.back().contains("message")) << frames.back();
+    EXPECT_NE(frames.back()["renderer"].get<std::string>(), "cpu");  // GL_RENDERER: the GL path drew it
+}
+
+// A window whose context is below 4.3 (Mesa capped at 3.3): one clear error.
+TEST_F(Viewer, GlNeedsOpenGl43) {
+    NEED_GL_VIEWER();
+    const auto v = run_view_x(blobs_volume() + " --device gl --size 64x64", "MESA_GL_VERSION_OVERRIDE=3.3");
+    EXPECT_EQ(v.status, 2);
+    EXPECT_NE(v.err.find("kdskip: error: --device gl: the window's OpenGL context is 3.3"), std::string::npos) << v.err;
+    EXPECT_NE(v.err.find("needs OpenGL 4.3"), std::string::npos) << v.err;
+    EXPECT_EQ(std::count(v.err.begin(), v.err.end(), '\n'), 1) << v.err;
+}
+
+// A short TF drag rendered by the GL ray caster: every frame's tree is the
+// CPU builder's for that frame's TF (the GL renderer uploads the CPU tree).
+TEST_F(Viewer, GlScriptedDragTreesMatchCpu) {
+    NEED_GL_VIEWER();
+    const fs::path script = scratch("gl_drag.json"), log = scratch("gl_drag.jsonl");
+    write_text(script, R"({"actions": [
+        {"do": "wait", "frames": 1},
+        {"do": "drag_point", "point": 0, "to": [140, 0], "frames": 4},
+        {"do": "wait", "frames": 1}]})");
+    const auto v = run_view_x(blobs_volume() + " --device gl --size 128x128 --script " +
+                              script.string() + " --log " + log.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 6u);
+    const kdskip::Volume volume = kdskip::load_volume(blobs_volume());
+    EXPECT_EQ(expect_cpu_trees(volume, frames), 4);
+    EXPECT_NE(frames.front()["nodes_crc32"], frames.back()["nodes_crc32"]);  // the drag changed the tree
+    for (const auto& f : frames) EXPECT_NE(f["renderer"].get<std::string>(), "cpu") << "frame " << f["frame"];
 }

@@ -6,6 +6,7 @@
 #include <chrono>
 
 #include "kdskip/error.hpp"
+#include "kdskip/gl.hpp"
 
 namespace kdskip::view {
 
@@ -30,7 +31,37 @@ private:
     Renderer r_;
 };
 
+// The GL ray caster in the current (the window's) context. Everything it
+// does is GL work, so all of it runs on the UI thread.
+class GlViewRenderer final : public ViewRenderer {
+public:
+    GlViewRenderer(const Volume& volume, Skip skip) : r_(volume, skip) {}
+    bool on_ui_thread() const override { return true; }
+    void set_transfer_function(const TransferFunction& tf, const TreeParams& params) override {
+        r_.set_transfer_function(tf, params);
+    }
+    Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats) override {
+        GlRenderStats gl;
+        Image image = r_.render(camera, options, stats ? &gl : nullptr);
+        if (stats) *stats = static_cast<const RenderStats&>(gl);  // ms, rays, samples
+        return image;
+    }
+    void draw_boxes(Image& image, const Camera& camera) const override { r_.draw_boxes(image, camera); }
+    double build_ms() const override { return r_.build_ms(); }
+    const Tree& tree() const override { return r_.tree(); }
+    std::int64_t boxes() const override { return r_.boxes(); }
+
+private:
+    GlRenderer r_;
+};
+
 }  // namespace
+
+RendererFactory gl_renderer() {
+    return [](const Volume& volume, Skip skip) -> std::unique_ptr<ViewRenderer> {
+        return std::make_unique<GlViewRenderer>(volume, skip);
+    };
+}
 
 RendererFactory cpu_renderer(int threads) {
     return [threads](const Volume& volume, Skip skip) -> std::unique_ptr<ViewRenderer> {

@@ -2,8 +2,8 @@
 #pragma once
 // What the viewer renders with, and where it runs.
 //
-// ViewRenderer is the shape kdskip::Renderer has (and the GPU GlRenderer of
-// include/kdskip/gl.hpp will have): a TF sets the tree, a camera gives an
+// ViewRenderer is the shape kdskip::Renderer and the GPU GlRenderer of
+// include/kdskip/gl.hpp have: a TF sets the tree, a camera gives an
 // image. RenderService runs one renderer's jobs: on a worker thread for the
 // CPU renderer, so that a rebuild or a frame never stalls the UI; inline on
 // the UI thread for a renderer that needs the UI thread's GL context
@@ -39,6 +39,11 @@ public:
 using RendererFactory = std::function<std::unique_ptr<ViewRenderer>(const Volume&, Skip)>;
 // kdskip::Renderer with `threads` threads.
 RendererFactory cpu_renderer(int threads);
+// kdskip::GlRenderer (the compute-shader ray caster) in the OpenGL 4.3+
+// context current on the calling thread: the window's. It runs on the UI
+// thread (on_ui_thread), set_transfer_function included (CPU tree build and
+// upload).
+RendererFactory gl_renderer();
 
 // One frame to draw: the TF when it changed since the last job, else none.
 struct Job {

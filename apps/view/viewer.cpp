@@ -14,11 +14,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "kdskip/error.hpp"
+#include "kdskip/gl.hpp"
 #include "util/atomic_file.hpp"
 #include "util/png.hpp"
 #include "view/backend.hpp"
@@ -55,7 +57,8 @@ std::string hex64(std::uint64_t v) {
 struct Window {
     GLFWwindow* window = nullptr;
     bool imgui = false, imgui_glfw = false, imgui_gl = false;
-    std::string gl_version;
+    std::string gl_version, gl_renderer;
+    int gl_major = 0, gl_minor = 0;
     Window(int width, int height, bool scripted) {
         glfwSetErrorCallback(on_glfw_error);
         if (!glfwInit())
@@ -82,6 +85,10 @@ struct Window {
         glfwSwapInterval(scripted ? 0 : 1);
         const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
         gl_version = version ? version : "?";
+        const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+        gl_renderer = renderer ? renderer : "?";
+        glGetIntegerv(GL_MAJOR_VERSION, &gl_major);
+        glGetIntegerv(GL_MINOR_VERSION, &gl_minor);
         IMGUI_CHECKVERSION();
         ImGui::CreateContext();
         imgui = true;
@@ -122,8 +129,10 @@ TransferFunction default_tf(double lo, double hi) {
 
 int run(const cli::ViewOptions& o) {
     // Everything that can be checked without the data or a window first.
-    if (o.device == "gl")
-        throw Error("--device gl: not built with the GL renderer (it needs kdskip::GlRenderer); use --device cpu");
+    const bool use_gl = o.device == "gl";
+    if (use_gl && !gl::available())
+        throw Error("--device gl: kdskip was built without the GL renderer (KDSKIP_GL off, or libepoxy-dev / "
+                    "libegl-dev missing); use --device cpu");
     const auto [width, height] = cli::parse_size(o.size, "--size");
     if (width < 16 || height < 16 || width > 4096 || height > 4096)
         throw Error("--size: the 3-D view must be 16x16 to 4096x4096, got " + o.size);
@@ -152,14 +161,32 @@ int run(const cli::ViewOptions& o) {
     const bool integer = volume.type() != ScalarType::Float32 && volume.type() != ScalarType::Float64;
     TfEditor editor(lo, hi, integer, Histogram::of(volume, lo, hi, 256));
     editor.set(have_tf ? cli::for_volume(preset, tf_range, volume) : default_tf(lo, hi));
-    // The renderer (and its first tree builder's prepare) before the window:
-    // a volume it refuses is a one-line error without a window flashing by.
-    // A renderer that needs the GL context (on_ui_thread) is made after the
-    // Window below instead.
-    RenderService service(volume, cpu_renderer(threads), initial_skip);
+    // The CPU renderer (and its first tree builder's prepare) before the
+    // window: a volume it refuses is a one-line error without a window
+    // flashing by. The GL renderer needs the window's context: it is made
+    // after the Window (and destroyed before it, while the context lives).
+    std::unique_ptr<RenderService> cpu_service;
+    if (!use_gl) cpu_service = std::make_unique<RenderService>(volume, cpu_renderer(threads), initial_skip);
 
     const int window_w = width + kPanelWidth, window_h = std::max(height, kMinHeight);
     Window win(window_w, window_h, scripted || !o.screenshot.empty());
+    std::unique_ptr<RenderService> gl_service;
+    if (use_gl) {
+        if (win.gl_major * 10 + win.gl_minor < 43)
+            throw Error("--device gl: the window's OpenGL context is " + win.gl_version + " (" + win.gl_renderer +
+                        "); the GL renderer needs OpenGL 4.3 (compute shaders); use --device cpu");
+        gl_service = std::make_unique<RenderService>(volume, gl_renderer(), initial_skip);
+    }
+    // GL state shared with Dear ImGui: GlRenderer leaves its program
+    // unbound and texture unit 0 active, and binds only a 3-D texture and
+    // shader-storage buffers; ImGui's opengl3 backend sets (and restores)
+    // everything it draws with every frame (ImGui_ImplOpenGL3_SetupRenderState:
+    // program, VAO, buffers, blend, scissor, viewport, unit 0's 2-D texture),
+    // and the upload of the image below sets its own unpack alignment.
+    RenderService& service = use_gl ? *gl_service : *cpu_service;
+    // What renders, on screen.
+    const std::string device_text = use_gl ? "gl renderer: " + win.gl_renderer
+                                           : win.gl_version + ", " + std::to_string(threads) + " threads, cpu renderer";
 
     // The state the UI edits.
     Camera camera = initial_camera;
@@ -383,7 +410,7 @@ int run(const cli::ViewOptions& o) {
         if (ImGui::Button("reset view")) reset_view();
         if (pan[0] != 0 || pan[1] != 0) ImGui::TextDisabled("pan %.0f,%.0f px (of the image; render centres it)", pan[0], pan[1]);
         ImGui::TextDisabled("left: orbit, right/shift: pan, wheel: zoom, R: reset");
-        ImGui::TextDisabled("%s, %d threads, %s", win.gl_version.c_str(), threads, "cpu renderer");
+        ImGui::TextDisabled("%s", device_text.c_str());
         if (!message.empty()) ImGui::TextColored(ImVec4(1, 0.45f, 0.4f, 1), "%s", message.c_str());
         ImGui::End();
 
@@ -493,6 +520,7 @@ int run(const cli::ViewOptions& o) {
             e["nodes_crc32"] = shown.tree.crc32;
             e["skipped"] = shown.tree.skipped;
             e["skip"] = skip_name(shown.skip);
+            e["renderer"] = use_gl ? win.gl_renderer : std::string("cpu");
             e["camera"] = cli::camera_text(camera);
             e["boxes"] = boxes;
             if (!shot.empty()) e["screenshot"] = shot;

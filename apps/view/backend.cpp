@@ -4,6 +4,7 @@
 #include <zlib.h>
 
 #include <chrono>
+#include <type_traits>
 
 #include "kdskip/error.hpp"
 #include "kdskip/gl.hpp"
@@ -12,15 +13,28 @@ namespace kdskip::view {
 
 namespace {
 
-class CpuRenderer final : public ViewRenderer {
+// kdskip::Renderer or kdskip::GlRenderer as a ViewRenderer. The GL one
+// works in the current (the window's) context: all of it, the TF rebuild
+// included, runs on the UI thread.
+template <class R>
+class Adapter final : public ViewRenderer {
 public:
-    CpuRenderer(const Volume& volume, Skip skip, int threads) : r_(volume, skip, threads) {}
-    bool on_ui_thread() const override { return false; }
+    static constexpr bool kGl = std::is_same_v<R, GlRenderer>;
+    template <class... Args>
+    Adapter(const Volume& volume, Skip skip, Args... args) : r_(volume, skip, args...) {}
+    bool on_ui_thread() const override { return kGl; }
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params) override {
         r_.set_transfer_function(tf, params);
     }
     Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats) override {
-        return r_.render(camera, options, stats);
+        if constexpr (kGl) {
+            GlRenderStats gl;
+            Image image = r_.render(camera, options, stats ? &gl : nullptr);
+            if (stats) *stats = static_cast<const RenderStats&>(gl);  // ms, rays, samples
+            return image;
+        } else {
+            return r_.render(camera, options, stats);
+        }
     }
     void draw_boxes(Image& image, const Camera& camera) const override { r_.draw_boxes(image, camera); }
     double build_ms() const override { return r_.build_ms(); }
@@ -28,44 +42,20 @@ public:
     std::int64_t boxes() const override { return r_.boxes(); }
 
 private:
-    Renderer r_;
-};
-
-// The GL ray caster in the current (the window's) context. Everything it
-// does is GL work, so all of it runs on the UI thread.
-class GlViewRenderer final : public ViewRenderer {
-public:
-    GlViewRenderer(const Volume& volume, Skip skip) : r_(volume, skip) {}
-    bool on_ui_thread() const override { return true; }
-    void set_transfer_function(const TransferFunction& tf, const TreeParams& params) override {
-        r_.set_transfer_function(tf, params);
-    }
-    Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats) override {
-        GlRenderStats gl;
-        Image image = r_.render(camera, options, stats ? &gl : nullptr);
-        if (stats) *stats = static_cast<const RenderStats&>(gl);  // ms, rays, samples
-        return image;
-    }
-    void draw_boxes(Image& image, const Camera& camera) const override { r_.draw_boxes(image, camera); }
-    double build_ms() const override { return r_.build_ms(); }
-    const Tree& tree() const override { return r_.tree(); }
-    std::int64_t boxes() const override { return r_.boxes(); }
-
-private:
-    GlRenderer r_;
+    R r_;
 };
 
 }  // namespace
 
 RendererFactory gl_renderer() {
     return [](const Volume& volume, Skip skip) -> std::unique_ptr<ViewRenderer> {
-        return std::make_unique<GlViewRenderer>(volume, skip);
+        return std::make_unique<Adapter<GlRenderer>>(volume, skip);
     };
 }
 
 RendererFactory cpu_renderer(int threads) {
     return [threads](const Volume& volume, Skip skip) -> std::unique_ptr<ViewRenderer> {
-        return std::make_unique<CpuRenderer>(volume, skip, threads);
+        return std::make_unique<Adapter<Renderer>>(volume, skip, threads);
     };
 }
 

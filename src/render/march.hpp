@@ -18,6 +18,7 @@
 // exact visible-set test, so such a sample gets opacity 0. (int32 and
 // float64 corners are rounded to float, so for those volumes every mode also
 // gates by the cell's occupancy bit.)
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -115,5 +116,25 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c);
 // Renders pixels [x0, x1) x [y0, y1) into c.rgba (best SIMD target, or the
 // baseline under KDSKIP_SIMD=baseline).
 void render_tile(const FrameContext& c, int x0, int y0, int x1, int y1, TileCounts& counts);
+
+// A ray's premultiplied colour as the image's 8-bit RGBA, rounded to the
+// nearest byte: un-premultiplied over a transparent background, else over
+// black (opaque). The one conversion of render() and to_image(), so that a
+// brick's composited image gets the bytes a whole render would.
+inline std::uint8_t to_byte(float x) { return std::uint8_t(std::clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
+inline void store_pixel(std::uint8_t* out, float r, float g, float b, float a, bool transparent) {
+    if (transparent) {
+        const float inv = a > 0 ? 1 / a : 0;
+        out[0] = to_byte(r * inv);
+        out[1] = to_byte(g * inv);
+        out[2] = to_byte(b * inv);
+        out[3] = to_byte(a);
+    } else {
+        out[0] = to_byte(r);
+        out[1] = to_byte(g);
+        out[2] = to_byte(b);
+        out[3] = 255;
+    }
+}
 
 }  // namespace kdskip::detail

@@ -596,9 +596,6 @@ void trace(const FrameContext& c, const Lattice& r, float t_lo, float t_hi, Accu
     if (!acc.done) acc.k_end = r.k_last;
 }
 
-// Rounds to the nearest byte (x in [0, 1] after clamping).
-std::uint8_t to_byte(float x) { return std::uint8_t(std::clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
-
 template <class T>
 void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, detail::TileCounts& counts) {
     // hybrid: where the tile's rays all meet the volume box, or all miss it,
@@ -649,18 +646,7 @@ void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, de
                 f[3] = acc.a;
                 continue;
             }
-            if (c.transparent) {
-                const float inv = acc.a > 0 ? 1 / acc.a : 0;
-                out[0] = to_byte(acc.r * inv);
-                out[1] = to_byte(acc.g * inv);
-                out[2] = to_byte(acc.b * inv);
-                out[3] = to_byte(acc.a);
-            } else {  // over black
-                out[0] = to_byte(acc.r);
-                out[1] = to_byte(acc.g);
-                out[2] = to_byte(acc.b);
-                out[3] = 255;
-            }
+            detail::store_pixel(out, acc.r, acc.g, acc.b, acc.a, c.transparent);
         }
 }
 

@@ -282,13 +282,6 @@ PartialImage Renderer::render_brick(const Camera& camera, const RenderOptions& o
     return partial;
 }
 
-namespace {
-
-// Rounds to the nearest byte (x in [0, 1] after clamping), as the kernel does.
-std::uint8_t to_byte(float x) { return std::uint8_t(std::clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
-
-}  // namespace
-
 CameraFrame camera_frame(const Camera& camera, const Dims& dims, const std::array<double, 3>& spacing, int width,
                          int height) {
     const detail::View view(camera, dims, spacing, width, height);
@@ -302,15 +295,7 @@ Image to_image(const PartialImage& partial, bool transparent) {
     img.rgba.resize(partial.rgba.size());
     for (std::size_t i = 0; i + 3 < partial.rgba.size(); i += 4) {
         const float* p = &partial.rgba[i];
-        std::uint8_t* out = &img.rgba[i];
-        if (transparent) {
-            const float inv = p[3] > 0 ? 1 / p[3] : 0;
-            for (int ch = 0; ch < 3; ++ch) out[ch] = to_byte(p[ch] * inv);
-            out[3] = to_byte(p[3]);
-        } else {
-            for (int ch = 0; ch < 3; ++ch) out[ch] = to_byte(p[ch]);
-            out[3] = 255;
-        }
+        detail::store_pixel(&img.rgba[i], p[0], p[1], p[2], p[3], transparent);
     }
     return img;
 }

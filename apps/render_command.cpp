@@ -157,8 +157,8 @@ int run_render(const RenderOptions& o) {
     const Camera& camera = setup.camera;
     kdskip::RenderOptions ro = setup.options;
     const int width = ro.width, height = ro.height;
-    const std::optional<Skip> skip = setup.skip;
-    if (o.draw_boxes && *skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
+    const Skip skip = setup.skip;
+    if (o.draw_boxes && skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
     if (o.device != "cpu" && o.device != "gl") throw Error("--device: expected cpu or gl, got \"" + o.device + "\"");
     if (o.device == "gl" && o.builder != kDefaultBuilder)
         throw Error("--builder is for --device cpu (the GL renderer's structures come from the " +
@@ -178,10 +178,10 @@ int run_render(const RenderOptions& o) {
     std::unique_ptr<GlRenderer> glr;
     if (gpu) {
         context.emplace();
-        glr = std::make_unique<GlRenderer>(volume, *skip);
+        glr = std::make_unique<GlRenderer>(volume, skip);
         glr->set_transfer_function(tf, o.tree);
     } else {
-        cpu = std::make_unique<Renderer>(volume, *skip, threads, o.builder);
+        cpu = std::make_unique<Renderer>(volume, skip, threads, o.builder);
         cpu->set_transfer_function(tf, o.tree);
     }
     Image image;
@@ -221,7 +221,7 @@ int run_render(const RenderOptions& o) {
         out[field::build_ms] = build_ms;
         out[field::prepare_ms] = prepare_ms;
         out[field::boxes] = boxes;
-        out[field::skip] = skip_name(*skip);
+        out[field::skip] = skip_name(skip);
         out[field::width] = width;
         out[field::height] = height;
         out[field::threads] = threads;
@@ -248,8 +248,8 @@ int run_render(const RenderOptions& o) {
                     context->renderer().c_str(), context->platform().c_str(), glr->volume_upload_ms(),
                     glr->tf_upload_ms(), report::median(gpu_ms), report::median(dispatch_ms));
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
-                std::string(skip_name(*skip)).c_str(), (long long)boxes,
-                *skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
+                std::string(skip_name(skip)).c_str(), (long long)boxes,
+                skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
     std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples (%.0f M/s), %lld steps\n",
                 median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, build_ms, prepare_ms, (long long)stats.rays, (long long)stats.samples,
                 median_ms > 0 ? double(stats.samples) / (median_ms * 1e3) : 0.0, (long long)stats.steps);

@@ -160,7 +160,7 @@ int run(const cli::ViewOptions& o) {
     const double lo = values ? (*values)[0] : 0.0, hi = values && (*values)[1] > lo ? (*values)[1] : lo + 1;
     const bool integer = volume.type() != ScalarType::Float32 && volume.type() != ScalarType::Float64;
     TfEditor editor(lo, hi, integer, Histogram::of(volume, lo, hi, 256));
-    editor.set(have_tf ? cli::for_volume(preset, tf_range, volume) : default_tf(lo, hi));
+    editor.set(have_tf ? cli::for_values(preset, tf_range, values) : default_tf(lo, hi));
     // The CPU renderer (and its first tree builder's prepare) before the
     // window: a volume it refuses is a one-line error without a window
     // flashing by. The GL renderer needs the window's context: it is made

@@ -171,19 +171,57 @@ private:
     float inv_sv_[3];
 };
 
-// Corner pairs (x, x+1) at element offsets o of one row of the cell, as
-// floats. 8-bit volumes read one 32-bit word holding both bytes: the first
-// row forwards (bytes o .. o+3, inside since a cell's last corner is at
-// o + sy + sz + 1), the others backwards (bytes o-2 .. o+1, inside since
-// o >= sy >= 2). 16-bit volumes read the pair as one word.
+// 32-bit words at byte offsets o from base (unaligned). Up to 8 lanes
+// (AVX2 and narrower) loaded lane by lane, which the compiler turns into
+// vmovd/vpinsrd: on the AMD Zen 1 machine of docs/rendering.md faster than
+// vpgatherdd, which AMD's cores before Zen 3 run slowly (microcoded); with
+// 16 lanes (AVX-512) the hardware gather.
+HWY_INLINE VI gather_words(const void* base, VI o) {
+    const DI di;
+#if HWY_MAX_BYTES <= 32
+    alignas(HWY_MAX_BYTES) std::int32_t offset[kMaxLanes], word[kMaxLanes];
+    hn::Store(o, di, offset);
+    const auto* bytes = static_cast<const unsigned char*>(base);
+    for (std::size_t i = 0; i < hn::Lanes(di); ++i) std::memcpy(&word[i], bytes + offset[i], sizeof word[i]);
+    return hn::Load(di, word);
+#else
+    return hn::GatherOffset(di, static_cast<const std::int32_t*>(base), o);
+#endif
+}
+
+// The four rows of the cells at element offsets o (rows y, y+1 of planes z,
+// z+1: element offsets 0, sy, sz, sy + sz) of an 8- or 16-bit volume, one
+// 32-bit word per row holding the pair (x, x+1). 8-bit volumes: the first
+// row's word read forwards (bytes o .. o+3, inside since a cell's last
+// corner is at o + sy + sz + 1), the others' backwards (bytes o-2 .. o+1,
+// inside since o >= sy >= 2). Lane by lane (as gather_words), all four
+// words of a lane from one offset.
 template <class T>
-HWY_INLINE void load_pair(const T* data, VI o, bool first_row, VF& v0, VF& v1) {
+HWY_INLINE void gather_rows(const T* data, VI o, std::int32_t sy, std::int32_t sz, VI w[4]) {
+    static_assert(sizeof(T) <= 2);
+    const DI di;
+    constexpr std::int32_t size = sizeof(T), back = sizeof(T) == 1 ? 2 : 0;
+    const std::int32_t row[4] = {0, sy * size - back, sz * size - back, (sy + sz) * size - back};
+    const VI bytes = sizeof(T) == 1 ? o : hn::ShiftLeft<1>(o);
+#if HWY_MAX_BYTES <= 32
+    alignas(HWY_MAX_BYTES) std::int32_t offset[kMaxLanes], word[4][kMaxLanes];
+    hn::Store(bytes, di, offset);
+    const auto* base = static_cast<const unsigned char*>(static_cast<const void*>(data));
+    for (std::size_t i = 0; i < hn::Lanes(di); ++i)
+        for (int j = 0; j < 4; ++j) std::memcpy(&word[j][i], base + offset[i] + row[j], sizeof(std::int32_t));
+    for (int j = 0; j < 4; ++j) w[j] = hn::Load(di, word[j]);
+#else
+    for (int j = 0; j < 4; ++j) w[j] = gather_words(data, hn::Add(bytes, hn::Set(di, row[j])));
+#endif
+}
+
+// The pair (x, x+1) of one row's word (gather_rows) as floats.
+template <class T>
+HWY_INLINE void decode_pair(VI w, bool first_row, VF& v0, VF& v1) {
     const DF df;
     const DI di;
     const DU du;
     if constexpr (sizeof(T) == 1) {
-        const auto* base = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(data));
-        const VI w = first_row ? hn::GatherOffset(di, base, o) : hn::GatherOffset(di, base, hn::Sub(o, hn::Set(di, 2)));
         VI a, b;
         if constexpr (std::is_signed_v<T>) {
             a = first_row ? hn::ShiftRight<24>(hn::ShiftLeft<24>(w)) : hn::ShiftRight<24>(hn::ShiftLeft<8>(w));
@@ -196,9 +234,8 @@ HWY_INLINE void load_pair(const T* data, VI o, bool first_row, VF& v0, VF& v1) {
         }
         v0 = hn::ConvertTo(df, a);
         v1 = hn::ConvertTo(df, b);
-    } else if constexpr (sizeof(T) == 2) {
-        const auto* base = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(data));
-        const VI w = hn::GatherOffset(di, base, hn::ShiftLeft<1>(o));
+    } else {
+        static_assert(sizeof(T) == 2);
         if constexpr (std::is_signed_v<T>) {
             v0 = hn::ConvertTo(df, hn::ShiftRight<16>(hn::ShiftLeft<16>(w)));
             v1 = hn::ConvertTo(df, hn::ShiftRight<16>(w));
@@ -207,13 +244,23 @@ HWY_INLINE void load_pair(const T* data, VI o, bool first_row, VF& v0, VF& v1) {
             v0 = hn::ConvertTo(df, hn::BitCast(di, hn::And(u, hn::Set(du, 0xFFFFu))));
             v1 = hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<16>(u)));
         }
-    } else if constexpr (std::is_same_v<T, float>) {
-        v0 = hn::GatherIndex(df, data, o);
-        v1 = hn::GatherIndex(df, data, hn::Add(o, hn::Set(di, 1)));
+    }
+}
+
+// Corner pairs (x, x+1) at element offsets o of one row of the cell of a
+// 32- or 64-bit volume, as floats.
+template <class T>
+HWY_INLINE void load_pair(const T* data, VI o, VF& v0, VF& v1) {
+    const DF df;
+    const DI di;
+    if constexpr (std::is_same_v<T, float>) {
+        v0 = hn::BitCast(df, gather_words(data, hn::ShiftLeft<2>(o)));
+        v1 = hn::BitCast(df, gather_words(data, hn::ShiftLeft<2>(hn::Add(o, hn::Set(di, 1)))));
     } else if constexpr (std::is_same_v<T, std::int32_t>) {
-        v0 = hn::ConvertTo(df, hn::GatherIndex(di, data, o));
-        v1 = hn::ConvertTo(df, hn::GatherIndex(di, data, hn::Add(o, hn::Set(di, 1))));
+        v0 = hn::ConvertTo(df, gather_words(data, hn::ShiftLeft<2>(o)));
+        v1 = hn::ConvertTo(df, gather_words(data, hn::ShiftLeft<2>(hn::Add(o, hn::Set(di, 1)))));
     } else {  // double: rounded to float lane by lane
+        static_assert(std::is_same_v<T, double>);
         alignas(HWY_MAX_BYTES) std::int32_t idx[kMaxLanes];
         alignas(HWY_MAX_BYTES) float a[kMaxLanes], b[kMaxLanes];
         hn::Store(o, di, idx);
@@ -240,10 +287,19 @@ HWY_INLINE VF interpolate(const T* data, VI o, std::int32_t sy, std::int32_t sz,
                           hn::Mask<DF>& not_nan) {
     const DI di;
     VF c00, c01, c10, c11, c20, c21, c30, c31;
-    load_pair(data, o, true, c00, c01);
-    load_pair(data, hn::Add(o, hn::Set(di, sy)), false, c10, c11);
-    load_pair(data, hn::Add(o, hn::Set(di, sz)), false, c20, c21);
-    load_pair(data, hn::Add(o, hn::Set(di, sy + sz)), false, c30, c31);
+    if constexpr (sizeof(T) <= 2) {
+        VI w[4];
+        gather_rows(data, o, sy, sz, w);
+        decode_pair<T>(w[0], true, c00, c01);
+        decode_pair<T>(w[1], false, c10, c11);
+        decode_pair<T>(w[2], false, c20, c21);
+        decode_pair<T>(w[3], false, c30, c31);
+    } else {
+        load_pair(data, o, c00, c01);
+        load_pair(data, hn::Add(o, hn::Set(di, sy)), c10, c11);
+        load_pair(data, hn::Add(o, hn::Set(di, sz)), c20, c21);
+        load_pair(data, hn::Add(o, hn::Set(di, sy + sz)), c30, c31);
+    }
     if constexpr (std::is_floating_point_v<T>) {
         not_nan = hn::And(hn::And(hn::And(c00 == c00, c01 == c01), hn::And(c10 == c10, c11 == c11)),
                           hn::And(hn::And(c20 == c20, c21 == c21), hn::And(c30 == c30, c31 == c31)));
@@ -273,16 +329,19 @@ HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz, VI& dis
     const auto& n = c.blocks->dims();
     const VI by = hn::ShiftRight<2>(cy), bz = hn::ShiftRight<2>(cz);
     const VI block = hn::Add(hn::ShiftRight<2>(cx), hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, n[1]))), hn::Set(di, n[0])));
-    const auto* dist = reinterpret_cast<const std::int32_t*>(static_cast<const void*>(c.blocks->data()));
-    const VI d = hn::And(hn::GatherOffset(di, dist, block), hn::Set(di, 0xFF));
+    const VI d = hn::And(gather_words(c.blocks->data(), block), hn::Set(di, 0xFF));
     dist_out = d;
+    const MI in_occupied_block = d == hn::Zero(di);
+    // (Most vectors without an occupied lane lie in no occupied block: they
+    // need no bits.)
+    if (hn::AllFalse(di, in_occupied_block)) return in_occupied_block;
     const VI line = hn::Add(hn::ShiftRight<5>(cx),
                             hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, std::int32_t(c.bits.blocks[1])))),
                                     hn::Set(di, std::int32_t(c.bits.blocks[0]))));
     const VI row = hn::Add(hn::ShiftLeft<2>(hn::And(cz, hn::Set(di, 3))), hn::And(cy, hn::Set(di, 3)));
-    const VI word = hn::GatherIndex(di, reinterpret_cast<const std::int32_t*>(c.bits.rows), hn::Add(hn::ShiftLeft<4>(line), row));
+    const VI word = gather_words(c.bits.rows, hn::ShiftLeft<2>(hn::Add(hn::ShiftLeft<4>(line), row)));
     const auto bit = hn::And(hn::BitCast(du, word) >> hn::BitCast(du, hn::And(cx, hn::Set(di, 31))), hn::Set(du, 1u));
-    return hn::And(d == hn::Zero(di), hn::RebindMask(di, bit == hn::Set(du, 1u)));
+    return hn::And(in_occupied_block, hn::RebindMask(di, bit == hn::Set(du, 1u)));
 }
 
 // Double-precision trilinear value for the shading gradients.
@@ -326,17 +385,20 @@ void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rg
 
 // Composites the visible lanes (bits over the lanes) of one vector into
 // acc, front to back, with the accumulators in registers; returns the lane
-// where the ray turned opaque, or -1.
+// where the ray turned opaque, or -1. Each lane's colour and opacity are
+// read from its table entry here (one 16-byte entry per lane), not
+// gathered: only visible lanes need them.
 template <class T, bool kShading>
-HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t visible_bits,
-                         const float* const rgba[4], const float* const pos[3], Accum& acc) {
+HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t visible_bits, const float* table,
+                         const std::int32_t* entry, const float* const pos[3], Accum& acc) {
     float cr = acc.r, cg = acc.g, cb = acc.b, ca = acc.a;
     int opaque = -1;
     for (; visible_bits; visible_bits &= visible_bits - 1) {
         const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
-        const float alpha = rgba[3][i];
+        const float* e = table + entry[i];
+        const float alpha = e[3];
         if (!(alpha > 0)) continue;
-        float rgb[3] = {rgba[0][i], rgba[1][i], rgba[2][i]};
+        float rgb[3] = {e[0], e[1], e[2]};
         if constexpr (kShading) {
             const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};
             shade<T>(c, r, p, rgb);
@@ -380,9 +442,8 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
     const VI table_last = hn::Set(di, detail::kTableSize - 1);
     const VI iota = hn::Iota(di, 0);
     alignas(HWY_MAX_BYTES) std::int32_t used[kMaxLanes];  // lane distances, after an empty vector
-    alignas(HWY_MAX_BYTES) float ar[kMaxLanes], ag[kMaxLanes], ab[kMaxLanes], aa[kMaxLanes];
+    alignas(HWY_MAX_BYTES) std::int32_t entries[kMaxLanes];  // the lanes' table entries (x4: float offsets)
     alignas(HWY_MAX_BYTES) float px_[kMaxLanes], py_[kMaxLanes], pz_[kMaxLanes];
-    const float* const lanes_rgba[4] = {ar, ag, ab, aa};
     const float* const pos[3] = {px_, py_, pz_};
 
     // Leaps are tried where a segment starts and after a vector without an
@@ -446,11 +507,7 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         const VI entry = hn::ShiftLeft<2>(
             hn::Min(hn::Max(hn::ConvertTo(di, hn::Mul(hn::Sub(hn::IfThenElseZero(vis, v), base), scale)), zero),
                     table_last));
-        const float* rgba = tab.rgba.data();
-        hn::Store(hn::IfThenElseZero(vis, hn::GatherIndex(df, rgba + 3, entry)), df, aa);
-        hn::Store(hn::GatherIndex(df, rgba, entry), df, ar);
-        hn::Store(hn::GatherIndex(df, rgba + 1, entry), df, ag);
-        hn::Store(hn::GatherIndex(df, rgba + 2, entry), df, ab);
+        hn::Store(entry, di, entries);
         if (c.shading) {
             hn::Store(px, df, px_);
             hn::Store(py, df, py_);
@@ -465,8 +522,8 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         std::memcpy(&taken, taken_bytes, sizeof taken);
         std::memcpy(&visible_bits, vis_bytes, sizeof visible_bits);
         acc.samples += std::int64_t(hwy::PopCount(taken));
-        const int opaque = c.shading ? composite<T, true>(c, r, visible_bits, lanes_rgba, pos, acc)
-                                     : composite<T, false>(c, r, visible_bits, lanes_rgba, pos, acc);
+        const int opaque = c.shading ? composite<T, true>(c, r, visible_bits, tab.rgba.data(), entries, pos, acc)
+                                     : composite<T, false>(c, r, visible_bits, tab.rgba.data(), entries, pos, acc);
         if (opaque >= 0) {
             const std::size_t i = std::size_t(opaque);
             acc.done = true;

@@ -422,8 +422,13 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
 
 // The samples of segment s, from max(s.ka, k_next), into acc; k_next moves
 // past what a leap proved empty.
-template <class T>
-void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
+//
+// kBoxed: the segment's cells are not the whole grid or the frame is a
+// brick's (positions made local, lanes outside the box left out); without
+// it both steps are identities (the clamped cells lie in the grid, and the
+// origin is 0) and are skipped.
+template <class T, bool kBoxed>
+void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
     const DF df;
     const DI di;
     const std::size_t lanes = hn::Lanes(df);
@@ -469,14 +474,20 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         const std::size_t n = std::size_t(std::min<std::int64_t>(std::int64_t(lanes), s.kb - k + 1));
         const VF kf = hn::ConvertTo(df, hn::Add(iota, hn::Set(di, std::int32_t(k))));
         // (Brick: the global position, then local by subtracting the origin.)
-        const VF px = hn::Sub(hn::Add(hn::Mul(kf, sv0), p00), org0), py = hn::Sub(hn::Add(hn::Mul(kf, sv1), p01), org1),
-                 pz = hn::Sub(hn::Add(hn::Mul(kf, sv2), p02), org2);
+        VF px = hn::Add(hn::Mul(kf, sv0), p00), py = hn::Add(hn::Mul(kf, sv1), p01), pz = hn::Add(hn::Mul(kf, sv2), p02);
+        if constexpr (kBoxed) {
+            px = hn::Sub(px, org0);
+            py = hn::Sub(py, org1);
+            pz = hn::Sub(pz, org2);
+        }
         const VI cx = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(px)), zero), last0);
         const VI cy = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(py)), zero), last1);
         const VI cz = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(pz)), zero), last2);
         MI mask = hn::FirstN(di, n);
-        mask = hn::And(mask, hn::And(hn::AndNot(cx < lo0, cx < hi0), hn::AndNot(cy < lo1, cy < hi1)));
-        mask = hn::And(mask, hn::AndNot(cz < lo2, cz < hi2));
+        if constexpr (kBoxed) {
+            mask = hn::And(mask, hn::And(hn::AndNot(cx < lo0, cx < hi0), hn::AndNot(cy < lo1, cy < hi1)));
+            mask = hn::And(mask, hn::AndNot(cz < lo2, cz < hi2));
+        }
         VI dist = zero;
         if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz, dist));
         acc.steps += std::int64_t(n);
@@ -535,6 +546,16 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
         }
         k += std::int64_t(n);
     }
+}
+
+template <class T>
+void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
+    bool boxed = c.brick != nullptr;
+    for (int a = 0; a < 3; ++a) boxed = boxed || s.lo[a] > 0 || s.hi[a] < std::int32_t(c.dims[a] - 1);
+    if (boxed)
+        march_in<T, true>(c, r, s, k_next, acc);
+    else
+        march_in<T, false>(c, r, s, k_next, acc);
 }
 
 // [ka, kb]: the samples whose t lies in [te, tx], rounded outwards, clipped

@@ -7,7 +7,10 @@ writes them), each skip mode of each binary, `render --repeat N --json`,
 the whole matrix `--rounds` times; medians of the rounds.
 
   bench/render_compare.py OLD_KDSKIP NEW_KDSKIP [--rounds 3] [--repeat 5]
-      [--threads 2] [--size 512x512] VOLUME:LO ...
+      [--threads 2] [--size 512x512] VOLUME:LO[:HI] ...
+
+HI (the top of the box and of the grey ramp) is 255 unless given: give the
+data's maximum for 16-bit volumes (vs_t1_mr: 600:1826).
 """
 import argparse
 import json
@@ -18,10 +21,10 @@ import sys
 import tempfile
 
 
-def box_tf(path, lo, alpha):
+def box_tf(path, lo, hi, alpha):
     with open(path, "w") as f:
-        f.write('[{"Name":"box","ColorSpace":"RGB","RGBPoints":[0,0,0,0,255,1,1,1],'
-                f'"Points":[0,0,0.5,0,{lo - 0.5},0,0.5,0,{lo},{alpha},0.5,0,255,{alpha},0.5,0]}}]\n')
+        f.write(f'[{{"Name":"box","ColorSpace":"RGB","RGBPoints":[0,0,0,0,{hi},1,1,1],'
+                f'"Points":[0,0,0.5,0,{lo - 0.5},0,0.5,0,{lo},{alpha},0.5,0,{hi},{alpha},0.5,0]}}]\n')
 
 
 def modes(binary):
@@ -33,7 +36,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("old")
     ap.add_argument("new")
-    ap.add_argument("specs", nargs="+", help="VOLUME:LO")
+    ap.add_argument("specs", nargs="+", help="VOLUME:LO[:HI]")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
@@ -43,13 +46,17 @@ def main():
     tmp = tempfile.mkdtemp(prefix="render_compare_")
     rows = []
     for spec in a.specs:
-        vol, lo = spec.rsplit(":", 1)
+        vol, _, rng = spec.partition(":")
+        lo, _, hi = rng.partition(":")
+        hi = hi or "255"
+        if not vol or not lo:
+            sys.exit(f"render_compare: expected VOLUME:LO[:HI], got '{spec}'")
         for alpha in a.alphas.split(","):
-            tf = os.path.join(tmp, f"tf_{lo}_{alpha}.json")
-            box_tf(tf, float(lo), float(alpha))
+            tf = os.path.join(tmp, f"tf_{lo}_{hi}_{alpha}.json")
+            box_tf(tf, float(lo), float(hi), float(alpha))
             for label, binary in (("old", a.old), ("new", a.new)):
                 for m in modes(binary):
-                    rows.append((os.path.basename(vol).split("_")[0], f"{lo}:255 A={alpha}", label, m, binary, vol, tf))
+                    rows.append((os.path.basename(vol).split("_")[0], f"{lo}:{hi} A={alpha}", label, m, binary, vol, tf))
     times = {i: [] for i in range(len(rows))}
     info = {}
     for r in range(a.rounds):

@@ -171,22 +171,26 @@ private:
     float inv_sv_[3];
 };
 
-// 32-bit words at byte offsets o from base (unaligned). Up to 8 lanes
-// (AVX2 and narrower) loaded lane by lane, which the compiler turns into
-// vmovd/vpinsrd: on the AMD Zen 1 machine of docs/rendering.md faster than
-// vpgatherdd, which AMD's cores before Zen 3 run slowly (microcoded); with
-// 16 lanes (AVX-512) the hardware gather.
+// How the kernel gathers 32-bit words: lane by lane on targets of up to 8
+// lanes (AVX2 and narrower; scalar loads the compiler turns into
+// vmovd/vpinsrd), the hardware gather with 16 lanes (AVX-512). AMD's cores
+// before Zen 3 run vpgatherdd microcoded and slowly; the lane loads made
+// frames 1.1x to 1.5x faster on Zen 1 and no slower on Zen 3
+// (docs/design/render-speed.md, fourth round).
+constexpr bool kLaneLoads = HWY_MAX_BYTES <= 32;
+
+// 32-bit words at byte offsets o from base (unaligned), as kLaneLoads says.
 HWY_INLINE VI gather_words(const void* base, VI o) {
     const DI di;
-#if HWY_MAX_BYTES <= 32
-    alignas(HWY_MAX_BYTES) std::int32_t offset[kMaxLanes], word[kMaxLanes];
-    hn::Store(o, di, offset);
-    const auto* bytes = static_cast<const unsigned char*>(base);
-    for (std::size_t i = 0; i < hn::Lanes(di); ++i) std::memcpy(&word[i], bytes + offset[i], sizeof word[i]);
-    return hn::Load(di, word);
-#else
-    return hn::GatherOffset(di, static_cast<const std::int32_t*>(base), o);
-#endif
+    if constexpr (kLaneLoads) {
+        alignas(HWY_MAX_BYTES) std::int32_t offset[kMaxLanes], word[kMaxLanes];
+        hn::Store(o, di, offset);
+        const auto* bytes = static_cast<const unsigned char*>(base);
+        for (std::size_t i = 0; i < hn::Lanes(di); ++i) std::memcpy(&word[i], bytes + offset[i], sizeof word[i]);
+        return hn::Load(di, word);
+    } else {
+        return hn::GatherOffset(di, static_cast<const std::int32_t*>(base), o);
+    }
 }
 
 // The four rows of the cells at element offsets o (rows y, y+1 of planes z,
@@ -194,8 +198,8 @@ HWY_INLINE VI gather_words(const void* base, VI o) {
 // 32-bit word per row holding the pair (x, x+1). 8-bit volumes: the first
 // row's word read forwards (bytes o .. o+3, inside since a cell's last
 // corner is at o + sy + sz + 1), the others' backwards (bytes o-2 .. o+1,
-// inside since o >= sy >= 2). Lane by lane (as gather_words), all four
-// words of a lane from one offset.
+// inside since o >= sy >= 2). With kLaneLoads all four words of a lane
+// come from one stored offset.
 template <class T>
 HWY_INLINE void gather_rows(const T* data, VI o, std::int32_t sy, std::int32_t sz, VI w[4]) {
     static_assert(sizeof(T) <= 2);
@@ -203,16 +207,16 @@ HWY_INLINE void gather_rows(const T* data, VI o, std::int32_t sy, std::int32_t s
     constexpr std::int32_t size = sizeof(T), back = sizeof(T) == 1 ? 2 : 0;
     const std::int32_t row[4] = {0, sy * size - back, sz * size - back, (sy + sz) * size - back};
     const VI bytes = sizeof(T) == 1 ? o : hn::ShiftLeft<1>(o);
-#if HWY_MAX_BYTES <= 32
-    alignas(HWY_MAX_BYTES) std::int32_t offset[kMaxLanes], word[4][kMaxLanes];
-    hn::Store(bytes, di, offset);
-    const auto* base = static_cast<const unsigned char*>(static_cast<const void*>(data));
-    for (std::size_t i = 0; i < hn::Lanes(di); ++i)
-        for (int j = 0; j < 4; ++j) std::memcpy(&word[j][i], base + offset[i] + row[j], sizeof(std::int32_t));
-    for (int j = 0; j < 4; ++j) w[j] = hn::Load(di, word[j]);
-#else
-    for (int j = 0; j < 4; ++j) w[j] = gather_words(data, hn::Add(bytes, hn::Set(di, row[j])));
-#endif
+    if constexpr (kLaneLoads) {
+        alignas(HWY_MAX_BYTES) std::int32_t offset[kMaxLanes], word[4][kMaxLanes];
+        hn::Store(bytes, di, offset);
+        const auto* base = static_cast<const unsigned char*>(static_cast<const void*>(data));
+        for (std::size_t i = 0; i < hn::Lanes(di); ++i)
+            for (int j = 0; j < 4; ++j) std::memcpy(&word[j][i], base + offset[i] + row[j], sizeof(std::int32_t));
+        for (int j = 0; j < 4; ++j) w[j] = hn::Load(di, word[j]);
+    } else {
+        for (int j = 0; j < 4; ++j) w[j] = gather_words(data, hn::Add(bytes, hn::Set(di, row[j])));
+    }
 }
 
 // The pair (x, x+1) of one row's word (gather_rows) as floats.

@@ -27,6 +27,26 @@ def box_tf(path, lo, hi, alpha):
                 f'"Points":[0,0,0.5,0,{lo - 0.5},0,0.5,0,{lo},{alpha},0.5,0,{hi},{alpha},0.5,0]}}]\n')
 
 
+def is_number(text):
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
+def parse_spec(spec):
+    """VOLUME:LO[:HI] -> (volume, lo, hi), split from the right (a path may hold colons)."""
+    vol, _, lo = spec.rpartition(":")
+    hi = "255"
+    head, sep, last = vol.rpartition(":")
+    if sep and is_number(last):  # VOLUME:LO:HI
+        vol, lo, hi = head, last, lo
+    if not vol or not is_number(lo):
+        sys.exit(f"render_compare: expected VOLUME:LO[:HI], got '{spec}'")
+    return vol, lo, hi
+
+
 def modes(binary):
     help_text = subprocess.run([binary, "render", "--help"], capture_output=True, text=True).stdout
     return [m for m in ("none", "kdtree", "grid", "hybrid") if m == "none" or m in help_text]
@@ -46,11 +66,7 @@ def main():
     tmp = tempfile.mkdtemp(prefix="render_compare_")
     rows = []
     for spec in a.specs:
-        vol, _, rng = spec.partition(":")
-        lo, _, hi = rng.partition(":")
-        hi = hi or "255"
-        if not vol or not lo:
-            sys.exit(f"render_compare: expected VOLUME:LO[:HI], got '{spec}'")
+        vol, lo, hi = parse_spec(spec)
         for alpha in a.alphas.split(","):
             tf = os.path.join(tmp, f"tf_{lo}_{hi}_{alpha}.json")
             box_tf(tf, float(lo), float(hi), float(alpha))

@@ -6,6 +6,12 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# Every float operation rounds as written: no fused multiply-adds formed by
+# the compiler (GCC fuses across statements by default where the target has
+# FMA, Clang within expressions). The renderer's lossless skipping needs it:
+# a sample's cell is computed both in SIMD and in scalar code (leaps, counts)
+# and the two must agree, bit for bit (src/render/march.hpp).
+add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-ffp-contract=off>)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()

@@ -7,7 +7,7 @@ writes them), each skip mode of each binary, `render --repeat N --json`,
 the whole matrix `--rounds` times; medians of the rounds.
 
   bench/render_compare.py OLD_KDSKIP NEW_KDSKIP [--rounds 3] [--repeat 5]
-      [--threads 2] [--size 512x512] VOLUME:LO[:HI] ...
+      [--threads 2] [--size 512x512] [--modes none,kdtree,grid,hybrid] VOLUME:LO[:HI] ...
 
 HI (the top of the box and of the grey ramp) is 255 unless given: give the
 data's maximum for 16-bit volumes (vs_t1_mr: 600:1826).
@@ -62,6 +62,7 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--size", default="512x512")
     ap.add_argument("--alphas", default="0.05,1")
+    ap.add_argument("--modes", default="none,kdtree,grid,hybrid", help="skip modes to time (those a binary has)")
     a = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="render_compare_")
     rows = []
@@ -71,7 +72,7 @@ def main():
             tf = os.path.join(tmp, f"tf_{lo}_{hi}_{alpha}.json")
             box_tf(tf, float(lo), float(hi), float(alpha))
             for label, binary in (("old", a.old), ("new", a.new)):
-                for m in modes(binary):
+                for m in (m for m in modes(binary) if m in a.modes.split(",")):
                     rows.append((os.path.basename(vol).split("_")[0], f"{lo}:{hi} A={alpha}", label, m, binary, vol, tf))
     times = {i: [] for i in range(len(rows))}
     info = {}

@@ -53,7 +53,8 @@ dvec3 g_o, g_d, g_inv;
 double g_t0, g_t1;
 int g_klast;
 vec3 g_p0, g_sv, g_dirw;
-vec4 g_acc;
+vec3 g_rgb;  // premultiplied colour
+float g_t;   // transmittance (1 - opacity), as the CPU's Accum carries it
 bool g_done;
 uint g_samples;
 
@@ -172,7 +173,7 @@ int leap_from(int k, int kb, inout ivec3 cell) {
 }
 
 // Samples [max(ka, k_next), kb] whose cell lies in [lo, hi) (and, with
-// `occupancy`, whose bit is set), composited into g_acc.
+// `occupancy`, whose bit is set), composited into g_rgb and g_t.
 void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout int k_next) {
     bool probe = leaps;
     int k = max(ka, k_next);
@@ -227,10 +228,13 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
         }
         vec3 rgb = e.rgb;
         if (u_shading != 0) rgb = shade(p, rgb);
-        precise float w = (1.0 - g_acc.a) * e.a;
-        precise vec4 acc = g_acc + vec4(w * rgb, w);
-        g_acc = acc;
-        if (g_acc.a >= kOpaque) {
+        precise float w = g_t * e.a;
+        precise vec3 acc = g_rgb + w * rgb;
+        precise float t = g_t * (1.0 - e.a);
+        g_rgb = acc;
+        g_t = t;
+        precise float opacity = 1.0 - g_t;
+        if (opacity >= kOpaque) {
             g_done = true;
             return;
         }
@@ -424,7 +428,8 @@ uint to_byte(float x) { return uint(clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
 void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     if (px.x >= u_size.x || px.y >= u_size.y) return;
-    g_acc = vec4(0.0);
+    g_rgb = vec3(0.0);
+    g_t = 1.0;
     g_done = false;
     g_samples = 0u;
     bool hit = setup_ray(px);
@@ -460,11 +465,12 @@ void main() {
     }
     uint pixel = uint(px.y) * uint(u_size.x) + uint(px.x);
     uvec4 c;
+    precise float opacity = 1.0 - g_t;
     if (u_transparent != 0) {
-        float inv = g_acc.a > 0.0 ? 1.0 / g_acc.a : 0.0;
-        c = uvec4(to_byte(g_acc.r * inv), to_byte(g_acc.g * inv), to_byte(g_acc.b * inv), to_byte(g_acc.a));
+        float inv = opacity > 0.0 ? 1.0 / opacity : 0.0;
+        c = uvec4(to_byte(g_rgb.r * inv), to_byte(g_rgb.g * inv), to_byte(g_rgb.b * inv), to_byte(opacity));
     } else {
-        c = uvec4(to_byte(g_acc.r), to_byte(g_acc.g), to_byte(g_acc.b), 255u);
+        c = uvec4(to_byte(g_rgb.r), to_byte(g_rgb.g), to_byte(g_rgb.b), 255u);
     }
     u_pixels[pixel] = c.r | (c.g << 8) | (c.b << 16) | (c.a << 24);
     if (u_count != 0) u_counts[pixel] = uvec2(hit ? 1u : 0u, g_samples);

@@ -57,10 +57,18 @@ using MI = hn::Mask<DI>;
 constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(float);
 
 struct Accum {
-    float r = 0, g = 0, b = 0, a = 0;  // premultiplied colour, opacity
-    bool done = false;                 // opaque: early ray termination
+    // Premultiplied colour and the transmittance (1 - opacity) in front: the
+    // transmittance, not the opacity, is carried from sample to sample, so
+    // that a sample's step of the chain is one multiply (t *= 1 - alpha)
+    // rather than a subtract, a multiply and an add.
+    // (t apart from r, g and b: kept next to them, the compiler packs all
+    // four into one vector register and lengthens the chain with shuffles.)
+    float t = 1;
+    bool done = false;  // opaque: early ray termination
     std::int64_t samples = 0, steps = 0;
     std::int64_t k_end = -1;  // the last k the ray needs (its end, or where it turned opaque)
+    float r = 0, g = 0, b = 0;
+    float opacity() const { return 1 - t; }
 };
 
 // The samples [ka, kb] of a ray whose cell lies in [lo, hi); `occupancy`:
@@ -395,7 +403,7 @@ void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rg
 template <class T, bool kShading>
 HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t visible_bits, const float* table,
                          const std::int32_t* entry, const float* const pos[3], Accum& acc) {
-    float cr = acc.r, cg = acc.g, cb = acc.b, ca = acc.a;
+    float cr = acc.r, cg = acc.g, cb = acc.b, t = acc.t;
     int opaque = -1;
     for (; visible_bits; visible_bits &= visible_bits - 1) {
         const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
@@ -407,12 +415,12 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
             const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};
             shade<T>(c, r, p, rgb);
         }
-        const float w = (1 - ca) * alpha;
+        const float w = t * alpha;
         cr += w * rgb[0];
         cg += w * rgb[1];
         cb += w * rgb[2];
-        ca += w;
-        if (ca >= detail::kOpaque) {
+        t *= 1 - alpha;
+        if (1 - t >= detail::kOpaque) {
             opaque = int(i);
             break;
         }
@@ -420,7 +428,7 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
     acc.r = cr;
     acc.g = cg;
     acc.b = cb;
-    acc.a = ca;
+    acc.t = t;
     return opaque;
 }
 
@@ -698,7 +706,7 @@ void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, de
                 continue;
             }
             Accum acc;
-            if (c.alpha_in) acc.a = c.alpha_in[pixel];
+            if (c.alpha_in) acc.t = 1 - c.alpha_in[pixel];
             {
                 const Lattice r = detail::setup_lattice(c.view->ray(px, py), c);
                 if (r.hit()) {
@@ -725,10 +733,10 @@ void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, de
                 f[0] = acc.r;
                 f[1] = acc.g;
                 f[2] = acc.b;
-                f[3] = acc.a;
+                f[3] = acc.opacity();
                 continue;
             }
-            detail::store_pixel(out, acc.r, acc.g, acc.b, acc.a, c.transparent);
+            detail::store_pixel(out, acc.r, acc.g, acc.b, acc.opacity(), c.transparent);
         }
 }
 

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // The fast builder's occupancy bits (src/occupancy/cell_bits.hpp), read
 // through their view, against the brute-force occupancy of the reference,
-// across TF changes (blocks turning empty keep stale lines: the view must
-// not report them).
+// across TF changes: every cell's bit, read from its line without the
+// non-zero masks (the lines of blocks that turned empty must be cleared),
+// and the masks (a block marked zero holds no occupied cell).
 #include <algorithm>
 #include <random>
 
@@ -41,7 +42,8 @@ TEST(CellBits, MatchTheReferenceAcrossTfChanges) {
                 for (std::int64_t z = 0; z < g[2]; ++z)
                     for (std::int64_t y = 0; y < g[1]; ++y)
                         for (std::int64_t x = 0; x < g[0]; ++x, ++i)
-                            mismatches += bits.occupied(x, y, z) != (occ[std::size_t(i)] != 0);
+                            mismatches += bits.occupied(x, y, z) != (occ[std::size_t(i)] != 0) ||
+                                          (occ[std::size_t(i)] != 0 && !bits.block_nonzero(x / 32, y / 4, z / 4));
                 occupied += std::count(occ.begin(), occ.end(), 1);
                 cells += std::int64_t(occ.size());
                 ASSERT_EQ(mismatches, 0) << "round " << round << ", mode " << mode_name(mode);

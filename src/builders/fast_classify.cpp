@@ -126,16 +126,15 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
                 }
                 const int n = int(std::min<std::int64_t>(kBlockX, cells[0] - bx * kBlockX));
                 if (next != r.state[b]) {
-                    // A zero block's line is never read (the non-zero masks
-                    // skip it), and turning full or mixed rewrites every row
-                    // inside the grid (rows beyond it stay zero): only full
-                    // blocks need their line written.
-                    if (next == detail::kFull) {
-                        const std::uint32_t word = n == 32 ? ~0u : (1u << n) - 1;
-                        for (std::int64_t zz = 0; zz < kBlockZ; ++zz)
-                            for (std::int64_t yy = 0; yy < kBlockY; ++yy)
-                                out[bx].rows[zz * kBlockY + yy] = zz < z1 - z0 && yy < y1 - y0 ? word : 0u;
-                    }
+                    // Every line holds its block's bits, a zero block's too
+                    // (the renderer reads bits without the non-zero masks),
+                    // and turning mixed rewrites every row inside the grid
+                    // (rows beyond it stay zero): full and zero blocks get
+                    // their line written here, only when their state changes.
+                    const std::uint32_t word = next == detail::kZero ? 0u : n == 32 ? ~0u : (1u << n) - 1;
+                    for (std::int64_t zz = 0; zz < kBlockZ; ++zz)
+                        for (std::int64_t yy = 0; yy < kBlockY; ++yy)
+                            out[bx].rows[zz * kBlockY + yy] = zz < z1 - z0 && yy < y1 - y0 ? word : 0u;
                     r.state[b] = next;
                     grid.set_nonzero(column, bx, next != detail::kZero);
                 }

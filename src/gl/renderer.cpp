@@ -278,18 +278,13 @@ void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreePar
     detail::Classification scratch;
     s.upload_table(RendererAccess::table(cpu, RenderOptions{}.step, scratch));
 
-    // The per-cell bits, lines of empty blocks zeroed (the builder keeps stale
-    // ones behind its masks), and the block distances.
+    // The per-cell bits (every line, an empty block's zero) and the block
+    // distances.
     detail::CellBitsView view;
     std::vector<std::uint32_t> bits, dist, coarse;
     if (const detail::CellBitsView* b = RendererAccess::bits(cpu, view)) {
         const auto& nb = b->blocks;
-        bits.assign(std::size_t(nb[0] * nb[1] * nb[2] * 16), 0u);
-        for (std::int64_t z = 0; z < nb[2]; ++z)
-            for (std::int64_t y = 0; y < nb[1]; ++y)
-                for (std::int64_t x = 0; x < nb[0]; ++x)
-                    if (b->block_nonzero(x, y, z))
-                        std::memcpy(&bits[std::size_t(((z * nb[1] + y) * nb[0] + x) * 16)], b->line(x, y, z), 64);
+        bits.assign(b->rows, b->rows + std::size_t(nb[0] * nb[1] * nb[2] * 16));
         s.bit_blocks = {std::int32_t(nb[0]), std::int32_t(nb[1]), std::int32_t(nb[2])};
         const detail::BlockDistance& bd = *RendererAccess::blocks(cpu);
         s.dist_dims = bd.dims();

@@ -3,10 +3,11 @@
 // A read-only view of a 1-bit-per-cell occupancy grid as the fast builder
 // keeps it: blocks of 32x4x4 cells, each one 64-byte line of 16 32-bit rows
 // (row (yy, zz) is word 4 * zz + yy, bit xx is cell x = 32 * bx + xx), and
-// per block column (by, bz) a mask of its non-zero blocks. A block outside
-// that mask holds no occupied cell, whatever its line says (the builder does
-// not clear lines of blocks that turn empty). The renderer reads it to skip
-// empty cells inside the tree's leaves.
+// per block column (by, bz) a mask of its non-zero blocks. Every line holds
+// its block's bits, an empty block's too (all zero: the builder clears the
+// line of a block that turns empty), so a reader may test any cell's bit
+// without the masks; they let a sweep skip empty blocks. The renderer reads
+// the bits to skip empty cells.
 #include <array>
 #include <cstdint>
 
@@ -26,14 +27,14 @@ struct CellBitsView {
     bool block_nonzero(std::int64_t bx, std::int64_t by, std::int64_t bz) const {
         return mask_bit(nonzero + (bz * blocks[1] + by) * column_words, bx);
     }
-    // The 16 row words of block (bx, by, bz) (valid only if block_nonzero).
+    // The 16 row words of block (bx, by, bz).
     const std::uint32_t* line(std::int64_t bx, std::int64_t by, std::int64_t bz) const {
         return rows + ((bz * blocks[1] + by) * blocks[0] + bx) * 16;
     }
-    // Is cell (x, y, z) occupied? (Inside the grid.)
+    // Is cell (x, y, z) occupied? (Inside the grid.) Its bit alone, as the
+    // renderer's SIMD test reads it.
     bool occupied(std::int64_t x, std::int64_t y, std::int64_t z) const {
         const std::int64_t bx = x / kBlockX, by = y / kBlockY, bz = z / kBlockZ;
-        if (!block_nonzero(bx, by, bz)) return false;
         return (line(bx, by, bz)[(z % kBlockZ) * kBlockY + (y % kBlockY)] >> (x % kBlockX)) & 1u;
     }
 };

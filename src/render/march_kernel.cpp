@@ -92,7 +92,6 @@ void lattice_cell(const FrameContext& c, const Lattice& r, std::int64_t k, std::
 }
 
 bool cell_occupied_bits(const FrameContext& c, const std::int32_t cell[3]) {
-    if (c.blocks->distance(cell[0] >> 2, cell[1] >> 2, cell[2] >> 2) != 0) return false;
     return c.bits.occupied(cell[0], cell[1], cell[2]);
 }
 
@@ -333,27 +332,18 @@ HWY_INLINE hn::Mask<DF> visible(const detail::Classification& t, VF v) {
     return m;
 }
 
-// The occupancy bit of each lane's cell: its 4^3 block at distance 0 (so its
-// 32x4x4 bit block is non-zero and its line valid), and the cell's bit.
-HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz, VI& dist_out) {
+// The occupancy bit of each lane's cell (every line holds its block's
+// bits, an empty block's too: cell_bits.hpp).
+HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz) {
     const DI di;
     const DU du;
-    const auto& n = c.blocks->dims();
-    const VI by = hn::ShiftRight<2>(cy), bz = hn::ShiftRight<2>(cz);
-    const VI block = hn::Add(hn::ShiftRight<2>(cx), hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, n[1]))), hn::Set(di, n[0])));
-    const VI d = hn::And(gather_words(c.blocks->data(), block), hn::Set(di, 0xFF));
-    dist_out = d;
-    const MI in_occupied_block = d == hn::Zero(di);
-    // (Most vectors without an occupied lane lie in no occupied block: they
-    // need no bits.)
-    if (hn::AllFalse(di, in_occupied_block)) return in_occupied_block;
     const VI line = hn::Add(hn::ShiftRight<5>(cx),
-                            hn::Mul(hn::Add(by, hn::Mul(bz, hn::Set(di, std::int32_t(c.bits.blocks[1])))),
+                            hn::Mul(hn::Add(hn::ShiftRight<2>(cy), hn::Mul(hn::ShiftRight<2>(cz), hn::Set(di, std::int32_t(c.bits.blocks[1])))),
                                     hn::Set(di, std::int32_t(c.bits.blocks[0]))));
     const VI row = hn::Add(hn::ShiftLeft<2>(hn::And(cz, hn::Set(di, 3))), hn::And(cy, hn::Set(di, 3)));
     const VI word = gather_words(c.bits.rows, hn::ShiftLeft<2>(hn::Add(hn::ShiftLeft<4>(line), row)));
     const auto bit = hn::And(hn::BitCast(du, word) >> hn::BitCast(du, hn::And(cx, hn::Set(di, 31))), hn::Set(du, 1u));
-    return hn::And(in_occupied_block, hn::RebindMask(di, bit == hn::Set(du, 1u)));
+    return hn::RebindMask(di, bit == hn::Set(du, 1u));
 }
 
 // Double-precision trilinear value for the shading gradients.
@@ -458,7 +448,7 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
     const VF base = hn::Set(df, tab.base), scale = hn::Set(df, tab.scale);
     const VI table_last = hn::Set(di, detail::kTableSize - 1);
     const VI iota = hn::Iota(di, 0);
-    alignas(HWY_MAX_BYTES) std::int32_t used[kMaxLanes];  // lane distances, after an empty vector
+    alignas(HWY_MAX_BYTES) std::int32_t lane_cell[3][kMaxLanes];  // after an empty vector: its cells
     alignas(HWY_MAX_BYTES) std::int32_t entries[kMaxLanes];  // the lanes' table entries (x4: float offsets)
     alignas(HWY_MAX_BYTES) float px_[kMaxLanes], py_[kMaxLanes], pz_[kMaxLanes];
     const float* const pos[3] = {px_, py_, pz_};
@@ -500,15 +490,16 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
             mask = hn::And(mask, hn::And(hn::AndNot(cx < lo0, cx < hi0), hn::AndNot(cy < lo1, cy < hi1)));
             mask = hn::And(mask, hn::AndNot(cz < lo2, cz < hi2));
         }
-        VI dist = zero;
-        if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz, dist));
+        if (s.occupancy) mask = hn::And(mask, occupied_lanes(c, cx, cy, cz));
         acc.steps += std::int64_t(n);
         const bool empty = hn::AllFalse(di, mask);
         if (empty && s.leaps) {
             // A leap pays where the vector's last sample is at least 2 blocks
             // from occupied ones (nearer, it would pass one block at most).
-            hn::Store(dist, di, used);
-            probe = used[n - 1] >= 2;
+            hn::Store(cx, di, lane_cell[0]);
+            hn::Store(cy, di, lane_cell[1]);
+            hn::Store(cz, di, lane_cell[2]);
+            probe = c.blocks->distance(lane_cell[0][n - 1] >> 2, lane_cell[1][n - 1] >> 2, lane_cell[2][n - 1] >> 2) >= 2;
         } else {
             probe = false;
         }

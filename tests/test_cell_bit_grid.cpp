@@ -16,8 +16,10 @@ namespace {
 
 using detail::CellBitGrid;
 
-// A grid with a random pattern: blocks zero, full of random bits, sparse or
-// with stale bits outside the non-zero mask. Returns the cells it holds.
+// A grid with a random pattern: blocks zero, full of random bits, sparse, or
+// zero but marked non-zero (as the builder leaves a mixed block none of whose
+// cells is occupied; a block marked zero always has a zero line). Returns the
+// cells it holds.
 std::vector<std::uint8_t> fill(CellBitGrid& g, std::mt19937& rng) {
     const auto& c = g.cells();
     const auto& nb = g.blocks();
@@ -28,8 +30,9 @@ std::vector<std::uint8_t> fill(CellBitGrid& g, std::mt19937& rng) {
         for (std::int64_t bx = 0; bx < nb[0]; ++bx) {
             const int k = kind(rng);
             CellBitGrid::Block& b = g.block(column, bx);
-            for (int r = 0; r < CellBitGrid::kRows; ++r) b.rows[r] = k == 0 ? 0u : k == 2 ? word(rng) & word(rng) & word(rng) : word(rng);
-            const bool nonzero = k != 3;  // 3: stale bits that the mask hides
+            for (int r = 0; r < CellBitGrid::kRows; ++r)
+                b.rows[r] = k == 0 || k == 3 ? 0u : k == 2 ? word(rng) & word(rng) & word(rng) : word(rng);
+            const bool nonzero = k != 0;  // 3: a zero line marked non-zero
             g.set_nonzero(column, bx, nonzero);
             const std::int64_t by = column % nb[1], bz = column / nb[1];
             for (int r = 0; r < CellBitGrid::kRows; ++r) {

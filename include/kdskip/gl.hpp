@@ -14,7 +14,7 @@
 // renderer is used or destroyed; it never creates one itself.
 //
 // Same model as the CPU: each ray's lattice t_k = t0 + k * step, positions
-// float(k) * step_vec + p0, the same clamped trilinear lerps and TF tables
+// float(k) * step_vec + p0, the same trilinear lerps (clamped to the corners) and TF tables
 // (the CPU's Classification), opacity correction, front-to-back compositing,
 // termination at 0.99. The skip modes walk the CPU's structures, uploaded as
 // buffers: the cell-mode tree's nodes (kdtree), the macrocell flags (grid),

@@ -5,9 +5,9 @@
 // one 64-byte cache line of 16 32-bit rows (row (yy, zz) is word 4 * zz + yy,
 // bit xx is cell x = 32 * bx + xx), and per block column (by, bz) -- the
 // blocks of 4x4 rows along x -- a mask of its non-zero blocks. A block
-// outside its column's mask holds no occupied cell, whatever its line says:
-// a block that turns empty is only dropped from the mask, its line is left
-// as it was. CellBitsView (cell_bits.hpp) is the read-only view of it.
+// outside its column's mask has a zero line: the builder clears the line of
+// a block that turns empty (the renderer reads bits without the masks).
+// CellBitsView (cell_bits.hpp) is the read-only view of it.
 #include <array>
 #include <bit>
 #include <cstdint>

@@ -12,7 +12,7 @@
 // chooses which k reach the kernel, in increasing order, and may leave out a
 // k only if its opacity is exactly 0: its cell (the one the trilinear lookup
 // reads) is unoccupied in `cell` mode. The interpolated value lies within the
-// cell's corner range (each lerp is clamped to its two inputs; the corners of
+// cell's corner range (the result is clamped to it; the corners of
 // 8- and 16-bit and float32 volumes are exact in float), an unoccupied
 // cell's range holds no visible value, and the table lookup is gated by the
 // exact visible-set test, so such a sample gets opacity 0. (int32 and

@@ -284,12 +284,8 @@ HWY_INLINE void load_pair(const T* data, VI o, VF& v0, VF& v1) {
     }
 }
 
-// a + f (b - a), clamped to [min(a, b), max(a, b)]: rounding never leaves
-// the corners' range (the skipping proof needs it).
-HWY_INLINE VF lerp(VF a, VF b, VF f) {
-    const VF x = hn::Add(a, hn::Mul(f, hn::Sub(b, a)));
-    return hn::Min(hn::Max(x, hn::Min(a, b)), hn::Max(a, b));
-}
+// a + f (b - a).
+HWY_INLINE VF lerp(VF a, VF b, VF f) { return hn::Add(a, hn::Mul(f, hn::Sub(b, a))); }
 
 // Trilinear value at fractions (fx, fy, fz) of the cells at offsets o; nan:
 // lanes with a NaN corner (float volumes), which are never visible.
@@ -317,7 +313,12 @@ HWY_INLINE VF interpolate(const T* data, VI o, std::int32_t sy, std::int32_t sz,
     }
     const VF x00 = lerp(c00, c01, fx), x10 = lerp(c10, c11, fx);
     const VF x01 = lerp(c20, c21, fx), x11 = lerp(c30, c31, fx);
-    return lerp(lerp(x00, x10, fy), lerp(x01, x11, fy), fz);
+    const VF v = lerp(lerp(x00, x10, fy), lerp(x01, x11, fy), fz);
+    // Clamped to the corners' range, which rounding could leave by an ulp
+    // (the skipping proof needs the value inside it).
+    const VF lo = hn::Min(hn::Min(hn::Min(c00, c01), hn::Min(c10, c11)), hn::Min(hn::Min(c20, c21), hn::Min(c30, c31)));
+    const VF hi = hn::Max(hn::Max(hn::Max(c00, c01), hn::Max(c10, c11)), hn::Max(hn::Max(c20, c21), hn::Max(c30, c31)));
+    return hn::Min(hn::Max(v, lo), hi);
 }
 
 HWY_INLINE hn::Mask<DF> visible(const detail::Classification& t, VF v) {
@@ -399,7 +400,9 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
         const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
         const float* e = table + entry[i];
         const float alpha = e[3];
-        if (!(alpha > 0)) continue;
+        // (An entry of opacity 0 adds exactly nothing: w = 0, t *= 1. Only
+        // shading, which costs, needs to leave it out.)
+        if (kShading && !(alpha > 0)) continue;
         float rgb[3] = {e[0], e[1], e[2]};
         if constexpr (kShading) {
             const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};

@@ -137,6 +137,10 @@ TEST(Render, EmptyTfGivesBackgroundAndNoSamplesWithSkipping) {
 TEST(Render, RejectsBadInput) {
     const Volume flat = procedural::sparse_blobs({8, 8, 1}, 1, 1);
     EXPECT_THROW(Renderer(flat, Skip::None), Error);
+    const Volume long_axis = Volume::zeros({kMaxRenderExtent + 1, 2, 2}, ScalarType::UInt8);  // 32 MB
+    EXPECT_THROW(Renderer(long_axis, Skip::None), Error);
+    const Volume longest = Volume::zeros({kMaxRenderExtent, 2, 2}, ScalarType::UInt8);
+    EXPECT_NO_THROW(Renderer(longest, Skip::None));
     const Volume v = procedural::sparse_blobs({8, 8, 8}, 1, 1);
     Renderer r(v, Skip::Grid);
     EXPECT_THROW(r.render(Camera{}, RenderOptions{}), Error);  // no TF yet

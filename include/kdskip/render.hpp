@@ -75,6 +75,9 @@ inline constexpr Skip kDefaultSkip = Skip::Hybrid;
 // The mode of the renderer's trees, always: conservative for trilinear sampling.
 inline constexpr Mode kRenderMode = Mode::Cell;
 inline constexpr TreeParams kRenderTreeParams{.dl = 4, .leaf_div = 1000, .gain_div = 20};
+// The most voxels per axis a Renderer takes: sample positions are floats,
+// which hold every integer up to 2^23 with room for the fraction.
+inline constexpr std::int64_t kMaxRenderExtent = std::int64_t{1} << 23;
 
 struct RenderOptions {
     int width = 512, height = 512;

@@ -284,6 +284,18 @@ HWY_INLINE void load_pair(const T* data, VI o, VF& v0, VF& v1) {
     }
 }
 
+// A float holding an integer in [0, 2^23) as that integer: its bits after
+// adding 2^23, whose mantissa it then is (exact). Cheaper than ConvertTo,
+// which must also handle values out of int32's range; the cells' floats are
+// clamped to the grid, which has at most kMaxRenderExtent voxels per axis.
+HWY_INLINE VI small_int(VF integral) {
+    static_assert(kMaxRenderExtent <= (std::int64_t{1} << 23));
+    const DF df;
+    const DI di;
+    const VF two23 = hn::Set(df, 8388608.0f);
+    return hn::Sub(hn::BitCast(di, hn::Add(integral, two23)), hn::BitCast(di, two23));
+}
+
 // a + f (b - a).
 HWY_INLINE VF lerp(VF a, VF b, VF f) { return hn::Add(a, hn::Mul(f, hn::Sub(b, a))); }
 
@@ -443,13 +455,13 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
     const VF sv0 = hn::Set(df, r.sv[0]), sv1 = hn::Set(df, r.sv[1]), sv2 = hn::Set(df, r.sv[2]);
     const VF p00 = hn::Set(df, r.p0[0]), p01 = hn::Set(df, r.p0[1]), p02 = hn::Set(df, r.p0[2]);
     const VF org0 = hn::Set(df, c.origin_f[0]), org1 = hn::Set(df, c.origin_f[1]), org2 = hn::Set(df, c.origin_f[2]);
-    const VI zero = hn::Zero(di);
-    const VI last0 = hn::Set(di, std::int32_t(c.dims[0] - 2)), last1 = hn::Set(di, std::int32_t(c.dims[1] - 2)),
-             last2 = hn::Set(di, std::int32_t(c.dims[2] - 2));
+    const VF zero_f = hn::Zero(df);
+    const VF last0 = hn::Set(df, float(c.dims[0] - 2)), last1 = hn::Set(df, float(c.dims[1] - 2)),
+             last2 = hn::Set(df, float(c.dims[2] - 2));
     const VI lo0 = hn::Set(di, s.lo[0]), lo1 = hn::Set(di, s.lo[1]), lo2 = hn::Set(di, s.lo[2]);
     const VI hi0 = hn::Set(di, s.hi[0]), hi1 = hn::Set(di, s.hi[1]), hi2 = hn::Set(di, s.hi[2]);
     const VF base = hn::Set(df, tab.base), scale = hn::Set(df, tab.scale);
-    const VI table_last = hn::Set(di, detail::kTableSize - 1);
+    const VF table_last = hn::Set(df, float(detail::kTableSize - 1));
     const VI iota = hn::Iota(di, 0);
     alignas(HWY_MAX_BYTES) std::int32_t lane_cell[3][kMaxLanes];  // after an empty vector: its cells
     alignas(HWY_MAX_BYTES) std::int32_t entries[kMaxLanes];  // the lanes' table entries (x4: float offsets)
@@ -485,9 +497,11 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
             py = hn::Sub(py, org1);
             pz = hn::Sub(pz, org2);
         }
-        const VI cx = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(px)), zero), last0);
-        const VI cy = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(py)), zero), last1);
-        const VI cz = hn::Min(hn::Max(hn::ConvertTo(di, hn::Floor(pz)), zero), last2);
+        // The cells, clamped to the grid, as floats and as integers.
+        const VF fcx = hn::Min(hn::Max(hn::Floor(px), zero_f), last0);
+        const VF fcy = hn::Min(hn::Max(hn::Floor(py), zero_f), last1);
+        const VF fcz = hn::Min(hn::Max(hn::Floor(pz), zero_f), last2);
+        const VI cx = small_int(fcx), cy = small_int(fcy), cz = small_int(fcz);
         MI mask = hn::FirstN(di, n);
         if constexpr (kBoxed) {
             mask = hn::And(mask, hn::And(hn::AndNot(cx < lo0, cx < hi0), hn::AndNot(cy < lo1, cy < hi1)));
@@ -510,8 +524,7 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
             k += std::int64_t(n);
             continue;
         }
-        const VF fx = hn::Sub(px, hn::ConvertTo(df, cx)), fy = hn::Sub(py, hn::ConvertTo(df, cy)),
-                 fz = hn::Sub(pz, hn::ConvertTo(df, cz));
+        const VF fx = hn::Sub(px, fcx), fy = hn::Sub(py, fcy), fz = hn::Sub(pz, fcz);
         const VI offset = hn::Add(cx, hn::Add(hn::Mul(cy, hn::Set(di, sy)), hn::Mul(cz, hn::Set(di, sz))));
         auto not_nan = fx == fx;  // all true
         const VF v = interpolate(data, offset, sy, sz, fx, fy, fz, not_nan);
@@ -521,9 +534,8 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
             k += std::int64_t(n);
             continue;
         }
-        const VI entry = hn::ShiftLeft<2>(
-            hn::Min(hn::Max(hn::ConvertTo(di, hn::Mul(hn::Sub(hn::IfThenElseZero(vis, v), base), scale)), zero),
-                    table_last));
+        const VF x = hn::Mul(hn::Sub(hn::IfThenElseZero(vis, v), base), scale);
+        const VI entry = hn::ShiftLeft<2>(small_int(hn::Floor(hn::Min(hn::Max(x, zero_f), table_last))));
         hn::Store(entry, di, entries);
         if (c.shading) {
             hn::Store(px, df, px_);

@@ -170,8 +170,12 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
 Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder)
     : volume_(&volume), skip_(skip), threads_(threads) {
     check_threads(threads);
-    for (auto n : volume.dims())
+    for (auto n : volume.dims()) {
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
+        if (n > kMaxRenderExtent)
+            throw Error("rendering supports at most " + std::to_string(kMaxRenderExtent) +
+                        " voxels per axis (sample positions are floats), got " + std::to_string(n));
+    }
     if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");
     check_spacing(volume.spacing(), "render");
     // KDSKIP_SIMD is read here, outside any parallel region: a bad value

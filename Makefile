@@ -65,7 +65,8 @@ bench: build bench-render
 # The render benchmark (issue 11): VTK's CPU ray caster against every kdskip
 # --skip mode, side by side in one run; installs VTK (Debian packages) if
 # missing and regenerates the render-study section of docs/rendering.md and
-# docs/images/render-study/ (about 5 minutes on a quiet 2-core machine).
+# docs/images/render-study/ (three rounds of the matrix, medians: about 4 minutes on a quiet
+# 2-core machine).
 .PHONY: bench-render
 bench-render: build
 	BUILD=$(BUILD) bench/render_study.sh

@@ -51,6 +51,10 @@ EXTRA_FIELDS = ["build_ms", "prepare_ms", "rays", "boxes"]  # kept in results.js
 # Frames: like the peer script (two untimed frames, then FRAMES timed ones).
 WARMUP = 2
 FRAMES = 5
+# Rounds: the whole matrix run this many times, one round after the other, and
+# every frame time the median over the rounds (the machine's load drifts over
+# minutes; one round alone put VTK's time on a row 20-50 % apart between runs).
+ROUNDS = 3
 STEP = 0.5
 CAMERA = (30, 20)
 CALL_TIMEOUT_S = 300  # one renderer call; the whole study is about 16 rows x 5 calls
@@ -228,6 +232,31 @@ def mad(a, b):
         die("images differ in size: %s vs %s" % (a.shape, b.shape))
     d = np.abs(a - b)
     return float(d.mean()), int(d.max())
+
+
+def study_rounds(args, rows, modes):
+    """study() args.rounds times; the first round's results with every time the median over the
+    rounds (each round's in round_times_ms), and images identical across modes in every round."""
+    start = time.time()
+    runs = []
+    for n in range(args.rounds):
+        if args.rounds > 1:
+            log("round %d of %d" % (n + 1, args.rounds))
+        runs.append(study(args, rows, modes))
+    results, unsupported, _ = runs[0]
+    for i, res in enumerate(results):
+        cells = [("vtk", None)] + [("kdskip", m) for m in res["kdskip"]]
+        for kind, m in cells:
+            own = res[kind] if m is None else res[kind][m]
+            times = []
+            for r, _, _ in runs:
+                other = r[i][kind] if m is None else r[i][kind].get(m)
+                if other is not None:
+                    times.append(other["time_ms"])
+            own["round_times_ms"] = times
+            own["time_ms"] = statistics.median(times)
+        res["modes_identical"] = all(r[i]["modes_identical"] for r, _, _ in runs)
+    return results, unsupported, time.time() - start
 
 
 def study(args, rows, modes):
@@ -440,8 +469,9 @@ def section(args, results, modes, unsupported, seconds, mach, load, chart_rel):
              "step %g voxel, trilinear, no shading, opacity corrected per step."
              % (vtk["version"], os.path.relpath(args.vtk_peer, ROOT), vtk["threads"], args.threads,
                 CAMERA[0], CAMERA[1], STEP),
-             "- Frame ms: VTK the median of %d frames after %d untimed ones; kdskip %s." % (
-                 args.frames, WARMUP,
+             "- Frame ms: the median over %d rounds of the whole matrix, one after the other; in each, "
+             "VTK the median of %d frames after %d untimed ones; kdskip %s." % (
+                 args.rounds, args.frames, WARMUP,
                  "the same (`%s` of `render --json`)" % FRAMES_FIELD if exact else
                  "the median of `--repeat %d` (`render --json` gives only the median, so the %d "
                  "warm-up frames are among the %d)" % (WARMUP + args.frames, WARMUP, WARMUP + args.frames)),
@@ -503,6 +533,8 @@ def main():
     ap.add_argument("--default-mode", default=os.environ.get("DEFAULT_MODE", DEFAULT_MODE),
                     help="the mode compared with VTK (falls back to %s); env DEFAULT_MODE" % FALLBACK_DEFAULT)
     ap.add_argument("--frames", type=int, default=int(os.environ.get("FRAMES", FRAMES)), help="timed frames; env FRAMES")
+    ap.add_argument("--rounds", type=int, default=int(os.environ.get("ROUNDS", ROUNDS)),
+                    help="run the whole matrix this many times; times are the medians over the rounds; env ROUNDS")
     ap.add_argument("--threads", type=int, default=int(os.environ.get("THREADS", os.cpu_count() or 1)),
                     help="kdskip --threads and VTK's threads (default: the cores); env THREADS")
     ap.add_argument("--data", default=os.environ.get("KDSKIP_DATA_DIR", os.path.join(ROOT, "..", "shared", "data")))
@@ -532,9 +564,11 @@ def main():
         die("the real volumes (%s) are absent; nothing to measure" % args.data)
 
     load_before = loadavg()
-    log("%d rows, modes %s, %d threads, %d frames after %d warm-up" % (
-        len(rows), ",".join(modes), args.threads, args.frames, WARMUP))
-    results, unsupported, seconds = study(args, rows, modes)
+    log("%d rows, modes %s, %d threads, %d frames after %d warm-up, %d round(s)" % (
+        len(rows), ",".join(modes), args.threads, args.frames, WARMUP, args.rounds))
+    if args.rounds < 1:
+        die("--rounds must be at least 1")
+    results, unsupported, seconds = study_rounds(args, rows, modes)
     mach, load = machine(), (load_before, loadavg())
 
     out_dir = IMAGES if args.docs else args.work
@@ -542,7 +576,7 @@ def main():
     png = os.path.join(out_dir, "speedup.png")
     chart(args, results, modes, png)
     doc = {"machine": mach, "load_average": load, "seconds": seconds, "threads": args.threads,
-           "frames": args.frames, "warmup": WARMUP, "step": STEP, "camera": CAMERA, "modes": modes,
+           "frames": args.frames, "rounds": args.rounds, "warmup": WARMUP, "step": STEP, "camera": CAMERA, "modes": modes,
            "unsupported_modes": unsupported, "results": results}
     # Image paths point into the work folder, which is not published: relative to the repository.
     for r in results:

@@ -46,8 +46,8 @@ void chebyshev_lines(const std::uint8_t* in, std::uint8_t* out, std::int64_t cou
 void BlockDistance::build(const CellBitsView& bits, int threads) {
     for (int a = 0; a < 3; ++a) n_[a] = std::int32_t((bits.grid[a] + kBlock - 1) / kBlock);
     const std::int64_t nx = n_[0], ny = n_[1], nz = n_[2], total = nx * ny * nz;
-    dist_.assign(std::size_t(total + 3), 0);
-    tmp_.resize(std::size_t(total + 3));
+    dist_.assign(std::size_t(total), 0);
+    tmp_.resize(std::size_t(total));
     if (total == 0) {
         build_coarse(bits.grid);
         return;

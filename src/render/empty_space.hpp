@@ -41,8 +41,7 @@ public:
     std::uint8_t distance(std::int32_t bx, std::int32_t by, std::int32_t bz) const {
         return dist_[std::size_t((std::int64_t(bz) * n_[1] + by) * n_[0] + bx)];
     }
-    // One byte per block, x fastest, then 3 bytes of padding (so that 32-bit
-    // gathers at any block stay inside).
+    // One byte per block, x fastest (what the GL renderer uploads).
     const std::uint8_t* data() const { return dist_.data(); }
 
     const std::array<std::int32_t, 3>& coarse_dims() const { return nc_; }

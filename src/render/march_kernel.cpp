@@ -91,10 +91,6 @@ void lattice_cell(const FrameContext& c, const Lattice& r, std::int64_t k, std::
     }
 }
 
-bool cell_occupied_bits(const FrameContext& c, const std::int32_t cell[3]) {
-    return c.bits.occupied(cell[0], cell[1], cell[2]);
-}
-
 // Exact cell-mode occupancy from the 8 corners (NaN corners ignored), for
 // the samples_occupied count of modes without bits.
 template <class T>
@@ -730,7 +726,7 @@ void render_tile_typed(const FrameContext& c, int x0, int y0, int x1, int y1, de
                         for (std::int64_t k = r.k_first; k <= acc.k_end; ++k) {
                             std::int32_t cell[3];
                             lattice_cell(c, r, k, cell);
-                            counts.occupied += c.blocks ? cell_occupied_bits(c, cell) : cell_occupied_corners<T>(c, cell);
+                            counts.occupied += c.blocks ? c.bits.occupied(cell[0], cell[1], cell[2]) : cell_occupied_corners<T>(c, cell);
                         }
                 }
             }

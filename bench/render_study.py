@@ -562,12 +562,12 @@ def main():
         args.docs = len(rows) == len(ROWS)
     if not os.path.isdir(args.data):
         die("the real volumes (%s) are absent; nothing to measure" % args.data)
+    if args.rounds < 1:
+        die("--rounds must be at least 1")
 
     load_before = loadavg()
     log("%d rows, modes %s, %d threads, %d frames after %d warm-up, %d round(s)" % (
         len(rows), ",".join(modes), args.threads, args.frames, WARMUP, args.rounds))
-    if args.rounds < 1:
-        die("--rounds must be at least 1")
     results, unsupported, seconds = study_rounds(args, rows, modes)
     mach, load = machine(), (load_before, loadavg())
 

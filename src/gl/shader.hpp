@@ -88,8 +88,8 @@ bool occupied(ivec3 c, out uint dist) {
     return ((u_bits[word] >> uint(c.x & 31)) & 1u) != 0u;
 }
 
-// a + f (b - a).
-float lerp_exact(float a, float b, float f) {
+// a + f (b - a), each operation rounded on its own (precise), as the CPU's lerp.
+float lerp(float a, float b, float f) {
     precise float d = b - a;
     precise float m = f * d;
     precise float x = a + m;
@@ -212,9 +212,9 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
             continue;
         }
 #endif
-        float x00 = lerp_exact(c00, c01, f.x), x10 = lerp_exact(c10, c11, f.x);
-        float x01 = lerp_exact(c20, c21, f.x), x11 = lerp_exact(c30, c31, f.x);
-        float v = lerp_exact(lerp_exact(x00, x10, f.y), lerp_exact(x01, x11, f.y), f.z);
+        float x00 = lerp(c00, c01, f.x), x10 = lerp(c10, c11, f.x);
+        float x01 = lerp(c20, c21, f.x), x11 = lerp(c30, c31, f.x);
+        float v = lerp(lerp(x00, x10, f.y), lerp(x01, x11, f.y), f.z);
         // Clamped to the corners' range, as the CPU's interpolate does.
         float lo = min(min(min(c00, c01), min(c10, c11)), min(min(c20, c21), min(c30, c31)));
         float hi = max(max(max(c00, c01), max(c10, c11)), max(max(c20, c21), max(c30, c31)));

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -13,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "kdskip/builder.hpp"
@@ -59,16 +62,21 @@ protected:
         return volume_;
     }
     std::string volume_;
-    // `kdskip view ARGS` under xvfb(), with `env` ("NAME=VALUE ...") set.
-    kdskip::testing::CliRun run_view_x(const std::string& args, const std::string& env = "") const;
+    // `kdskip view ARGS` under xvfb(), with `env` ("NAME=VALUE ...") set,
+    // `wrap` (a command such as /usr/bin/time ...) before it; killed after
+    // `timeout_s` (status 124), so that a viewer that hangs fails its test.
+    kdskip::testing::CliRun run_view_x(const std::string& args, const std::string& env = "",
+                                       const std::string& wrap = "", int timeout_s = 300) const;
 };
 
 }  // namespace
 
-kdskip::testing::CliRun Viewer::run_view_x(const std::string& args, const std::string& env) const {
+kdskip::testing::CliRun Viewer::run_view_x(const std::string& args, const std::string& env, const std::string& wrap,
+                                           int timeout_s) const {
     static int counter = 0;
     const fs::path err = dir_ / ("err_" + std::to_string(counter++));
-    const std::string cmd = xvfb() + env + " " + KDSKIP_CLI_PATH + " view " + args + " 2>" + err.string() + " </dev/null";
+    const std::string cmd = xvfb() + env + " timeout -k 10 " + std::to_string(timeout_s) + " " + wrap + " " +
+                            KDSKIP_CLI_PATH + " view " + args + " 2>" + err.string() + " </dev/null";
     kdskip::testing::CliRun r;
     FILE* pipe = ::popen(cmd.c_str(), "r");
     char buf[4096];
@@ -403,4 +411,30 @@ TEST_F(Viewer, GlScriptedDragTreesMatchCpu) {
     EXPECT_EQ(expect_cpu_trees(volume, frames), 4);
     EXPECT_NE(frames.front()["nodes_crc32"], frames.back()["nodes_crc32"]);  // the drag changed the tree
     for (const auto& f : frames) EXPECT_NE(f["renderer"].get<std::string>(), "cpu") << "frame " << f["frame"];
+}
+
+// Script numbers that are not what their field needs, and a screenshot that
+// is not a PNG: one error line before any window opens (issue 25: 3e9 was an
+// undefined double-to-int conversion, 0.5 silently point 0, x.jpg got PNG
+// bytes).
+TEST_F(Viewer, ScriptRefusesBadIndicesAndNonPngScreenshots) {
+    if (!kViewerBuilt) GTEST_SKIP() << "kdskip view is not built here (GLFW / Dear ImGui missing)";
+    const fs::path script = scratch("bad_numbers.json");
+    const std::pair<std::string, std::string> cases[] = {
+        {R"({"do": "drag_point", "point": 3e9, "to": [1, 1]})", R"("point" must be a point's index, a whole number 0..2147483647, got 3e+09)"},
+        {R"({"do": "delete_point", "point": 0.5})", R"("point" must be a point's index, a whole number 0..2147483647, got 0.5)"},
+        {R"({"do": "delete_point", "point": -1})", R"("point" must be a point's index)"},
+        {R"({"do": "delete_point"})", R"("point" is missing)"},
+        {R"({"do": "mouse", "at": [1, 1], "button": 1.5})", R"("button" must be 0, 1 or 2 (left, right, middle), got 1.5)"},
+        {R"({"do": "mouse", "at": [1, 1], "button": 3e9})", R"("button" must be 0, 1 or 2)"},
+        {R"({"do": "screenshot", "file": "x.jpg"})", "(screenshot): x.jpg: kdskip writes PNG images only; give a name ending in .png"},
+    };
+    for (const auto& [action, error] : cases) {
+        write_text(script, R"({"actions": [{"do": "wait"}, )" + action + "]}");
+        const auto v = run_view(blobs_volume() + " --script " + script.string());
+        EXPECT_EQ(v.status, 2) << action;
+        EXPECT_NE(v.err.find("kdskip: error: --script " + script.string() + ": action 1 "), std::string::npos) << v.err;
+        EXPECT_NE(v.err.find(error), std::string::npos) << action << "\n" << v.err;
+        EXPECT_EQ(std::count(v.err.begin(), v.err.end(), '\n'), 1) << v.err;
+    }
 }

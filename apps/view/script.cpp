@@ -2,11 +2,15 @@
 #include "view/script.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "kdskip/error.hpp"
+#include "util/format.hpp"
+#include "util/text.hpp"
 
 namespace kdskip::view {
 
@@ -40,7 +44,11 @@ Script load_script(const std::string& path) {
     if (!in) throw Error("--script " + path + ": cannot open it");
     std::stringstream text;
     text << in.rdbuf();
-    const nlohmann::json doc = nlohmann::json::parse(text.str(), nullptr, false);
+    return parse_script(text.str(), path);
+}
+
+Script parse_script(std::string_view text, const std::string& path) {
+    const nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
     if (doc.is_discarded()) throw Error("--script " + path + ": malformed JSON");
     const nlohmann::json* list = &doc;
     Script script;
@@ -75,10 +83,20 @@ Script load_script(const std::string& path) {
                 throw Error(where + " (" + what + "): \"" + key + "\" must be a finite number");
             return a[key].get<double>();
         };
+        // An index or button: a whole number in lo..hi, checked as a double
+        // first (3e9 or 0.5 must be refused, not converted: a double out of
+        // int's range is undefined behaviour, 0.5 would silently be 0).
+        const auto whole = [&](const char* key, double fallback, int lo, int hi, const std::string& what_it_is) {
+            const double v = number(key, fallback);
+            if (!(v >= lo && v <= hi && v == std::floor(v)))
+                throw Error(where + " (" + what + "): \"" + key + "\" must be " + what_it_is + ", got " + format_number(v));
+            return int(v);
+        };
         const auto pair = [&](const char* key) {
             if (!a.contains(key) || !a[key].is_array() || a[key].size() != 2 || !a[key][0].is_number() ||
-                !a[key][1].is_number())
-                throw Error(where + " (" + what + "): \"" + key + "\" must be [number, number]");
+                !a[key][1].is_number() || !std::isfinite(a[key][0].get<double>()) ||
+                !std::isfinite(a[key][1].get<double>()))
+                throw Error(where + " (" + what + "): \"" + key + "\" must be [number, number], both finite");
             return std::array<double, 2>{a[key][0].get<double>(), a[key][1].get<double>()};
         };
         const auto string = [&](const char* key) {
@@ -102,8 +120,11 @@ Script load_script(const std::string& path) {
                 break;
             case Action::Kind::DragPoint:
             case Action::Kind::DeletePoint:
-                act.index = int(number("point", -1));
-                if (act.index < 0) throw Error(where + " (" + what + "): \"point\" must be an index >= 0");
+                // Whether the TF has that point is known only when the action
+                // plays (a message then, as for a bad file).
+                if (!a.contains("point")) throw Error(where + " (" + what + "): \"point\" is missing (the point's index)");
+                act.index = whole("point", 0, 0, std::numeric_limits<int>::max(),
+                                  "a point's index, a whole number 0.." + std::to_string(std::numeric_limits<int>::max()));
                 if (act.kind == Action::Kind::DragPoint) act.xy = pair("to");
                 break;
             case Action::Kind::AddPoint: act.xy = pair("at"); break;
@@ -114,15 +135,21 @@ Script load_script(const std::string& path) {
             case Action::Kind::Skip: act.text = string("mode"); break;
             case Action::Kind::ColorMap: act.text = string("name"); break;
             case Action::Kind::LoadTf:
-            case Action::Kind::SaveTf:
-            case Action::Kind::Screenshot: act.text = string("file"); break;
+            case Action::Kind::SaveTf: act.text = string("file"); break;
+            case Action::Kind::Screenshot:
+                // PNG only, as --screenshot and `kdskip render --out`; whether
+                // the file can be written shows when the action plays.
+                act.text = string("file");
+                if (ascii_lower(std::filesystem::path(act.text).extension().string()) != ".png")
+                    throw Error(where + " (screenshot): " + act.text +
+                                ": kdskip writes PNG images only; give a name ending in .png");
+                break;
             case Action::Kind::Mouse:
                 // The pointer moved to `at` (window pixels) over the frames,
                 // a button pressed or released, the wheel turned: the events
                 // the window gets from GLFW.
                 act.xy = pair("at");
-                act.index = int(number("button", 0));
-                if (act.index < 0 || act.index > 2) throw Error(where + " (mouse): \"button\" must be 0, 1 or 2");
+                act.index = whole("button", 0, 0, 2, "0, 1 or 2 (left, right, middle)");
                 if (a.contains("down")) {
                     if (!a["down"].is_boolean()) throw Error(where + " (mouse): \"down\" must be true or false");
                     act.down = a["down"].get<bool>();

@@ -6,6 +6,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace kdskip::view {
@@ -37,5 +38,8 @@ struct Script {
 
 // A script file; kdskip::Error naming the file and action.
 Script load_script(const std::string& path);
+// The same from the file's text; `path` only names it in errors (the fuzz
+// target fuzz/fuzz_view_script.cpp parses through here).
+Script parse_script(std::string_view text, const std::string& path);
 
 }  // namespace kdskip::view

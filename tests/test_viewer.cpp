@@ -438,3 +438,84 @@ TEST_F(Viewer, ScriptRefusesBadIndicesAndNonPngScreenshots) {
         EXPECT_EQ(std::count(v.err.begin(), v.err.end(), '\n'), 1) << v.err;
     }
 }
+
+namespace {
+
+// Cameras the renderer refuses (issue 25: the viewer waited for their frame
+// forever and wrote no log): each is a message in the log, the view stays,
+// the script goes on to its end, exit 0, with the log and --screenshot.
+void expect_refused_cameras_end(const kdskip::testing::CliRun& v, const std::vector<nlohmann::json>& frames,
+                                const fs::path& shot) {
+    ASSERT_NE(v.status, 124) << "the viewer hung (killed after its timeout)";
+    ASSERT_EQ(v.status, 0) << v.err;
+    ASSERT_GE(frames.size(), 7u);
+    const auto message = [&](std::size_t i) {
+        return frames[i].contains("message") ? frames[i]["message"].get<std::string>() : std::string();
+    };
+    // 0: the refused camera before any image, 1: zoom x1e7, 3, 4: the
+    // other refused cameras, then waits.
+    EXPECT_NE(message(0).find("script: camera: camera distance must be positive"), std::string::npos) << frames[0];
+    EXPECT_NE(message(1).find("script: zoom: camera distance must be positive"), std::string::npos) << frames[1];
+    EXPECT_NE(message(3).find("script: camera: camera elevation must be within -90..90 degrees, got 95"), std::string::npos)
+        << frames[3];
+    EXPECT_NE(message(4).find("script: camera: camera angles must be finite"), std::string::npos) << frames[4];
+    for (const auto& f : frames) EXPECT_EQ(f["camera"].get<std::string>(), "30,20,3") << f;  // never taken
+    EXPECT_FALSE(frames.back()["coarse"].get<bool>());
+    EXPECT_EQ(frames.back()["image"][0].get<int>(), 64);  // a full frame of the view that stayed
+    EXPECT_TRUE(fs::exists(shot));
+}
+
+const char* kRefusedCameras = R"({"actions": [
+    {"do": "camera", "camera": "0,0,2e6"},
+    {"do": "zoom", "factor": 1e7},
+    {"do": "wait"},
+    {"do": "camera", "camera": "0,95"},
+    {"do": "camera", "camera": "nan,0"},
+    {"do": "wait", "frames": 2}]})";
+
+}  // namespace
+
+TEST_F(Viewer, RefusedCameraIsAMessageAndTheScriptEnds) {
+    NEED_VIEWER();
+    const fs::path script = scratch("refused.json"), log = scratch("refused.jsonl"), shot = scratch("refused.png");
+    write_text(script, kRefusedCameras);
+    const auto v = run_view_x(blobs_volume() + " --size 64x64 --camera 30,20,3 --threads 2 --script " + script.string() +
+                                  " --log " + log.string() + " --screenshot " + shot.string(),
+                              "", "", 60);
+    expect_refused_cameras_end(v, read_log(log), shot);
+}
+
+TEST_F(Viewer, GlRefusedCameraIsAMessageAndTheScriptEnds) {
+    NEED_GL_VIEWER();
+    const fs::path script = scratch("gl_refused.json"), log = scratch("gl_refused.jsonl"), shot = scratch("gl_refused.png");
+    write_text(script, kRefusedCameras);
+    const auto v = run_view_x(blobs_volume() + " --device gl --size 64x64 --camera 30,20,3 --script " + script.string() +
+                                  " --log " + log.string() + " --screenshot " + shot.string(),
+                              "", "", 120);
+    expect_refused_cameras_end(v, read_log(log), shot);
+}
+
+// A screenshot action whose file cannot be written (issue 25: exit 2, no
+// log): a message as for save_tf, and the script goes on.
+TEST_F(Viewer, ScreenshotToABadFolderIsAMessage) {
+    NEED_VIEWER();
+    const fs::path script = scratch("bad_shot.json"), log = scratch("bad_shot.jsonl"), good = scratch("good_shot.png");
+    fs::remove(good);
+    write_text(script, R"({"actions": [
+        {"do": "wait"},
+        {"do": "screenshot", "file": "/nonexistent-folder/x.png"},
+        {"do": "screenshot", "file": ")" + good.string() + R"("},
+        {"do": "wait"}]})");
+    const auto v = run_view_x(blobs_volume() + " --size 64x64 --threads 2 --script " + script.string() + " --log " +
+                                  log.string(),
+                              "", "", 60);
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 4u);
+    ASSERT_TRUE(frames[1].contains("message")) << frames[1];
+    EXPECT_EQ(frames[1]["message"].get<std::string>(),
+              "script: screenshot: /nonexistent-folder/x.png: no such folder /nonexistent-folder");
+    EXPECT_FALSE(frames[1].contains("screenshot")) << frames[1];
+    EXPECT_EQ(frames[2]["screenshot"].get<std::string>(), good.string());
+    EXPECT_GE(kdskip::png::read_png(good).width, 64 + 400);
+}

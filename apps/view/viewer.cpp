@@ -14,7 +14,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -213,10 +215,45 @@ int run(const cli::ViewOptions& o) {
     std::array<float, 2> script_mouse{-1, -1};
     std::array<bool, 3> script_mouse_down{false, false, false};
     bool script_mouse_used = false;
-    std::vector<std::string> log;
+    // The log is written as the frames go (a TF of 10^6 points is tens of
+    // MB a line), and kept whatever ends the session: an error below still
+    // leaves every frame before it.
+    std::optional<AtomicFile> log;
+    if (!o.log.empty()) log.emplace(o.log, o.force);
+    struct KeepLog {
+        std::optional<AtomicFile>& file;
+        ~KeepLog() {
+            if (!file || std::uncaught_exceptions() == 0) return;  // (a normal end commits below)
+            try {
+                file->commit();
+            } catch (...) {  // the error on its way out is the one to report
+            }
+        }
+    } keep_log{log};
     int frame = 0;
     bool done = false;
     bool first_full_shot = !scripted && !o.screenshot.empty();
+    // The newest job's result: whether it has come, and its error. A frame
+    // that failed is never waited for again: the full frame after a motion,
+    // a screenshot and the end of the script go on without it.
+    std::uint64_t last_result_id = 0;
+    std::string last_error;
+
+    // A camera the renderer refuses (a distance past 1e6 radii, an
+    // elevation past 90 degrees, a NaN angle) is never taken: the view stays
+    // and the message says why, instead of a frame that cannot come.
+    const auto take_camera = [&](const Camera& c, const char* what) {
+        try {
+            const Camera q = quantised(c);
+            check_render_input(q, full);
+            camera = q;
+            view_dirty = true;
+            return true;
+        } catch (const std::exception& e) {
+            message = std::string("script: ") + what + ": " + e.what();
+            return false;
+        }
+    };
 
     while (!done && !glfwWindowShouldClose(win.window)) {
         const auto frame_start = Clock::now();
@@ -255,23 +292,24 @@ int run(const cli::ViewOptions& o) {
                 case Action::Kind::Wait: break;
                 case Action::Kind::Camera:
                     try {
-                        camera = quantised(cli::parse_camera(a.text, camera));
-                        view_dirty = true;
+                        take_camera(cli::parse_camera(a.text, camera), "camera");
                     } catch (const std::exception& e) {
-                        message = e.what();
+                        message = "script: camera: " + std::string(e.what());
                     }
                     break;
-                case Action::Kind::Orbit:
-                    camera.azimuth += a.xy[0] * part;
-                    camera.elevation = std::clamp(camera.elevation + a.xy[1] * part, -90.0, 90.0);
-                    camera = quantised(camera);
-                    view_dirty = script_motion = true;
+                case Action::Kind::Orbit: {
+                    Camera c = camera;
+                    c.azimuth += a.xy[0] * part;
+                    c.elevation = std::clamp(c.elevation + a.xy[1] * part, -90.0, 90.0);
+                    script_motion = take_camera(c, "orbit");
                     break;
-                case Action::Kind::Zoom:
-                    camera.distance = *quantised(camera).distance * std::pow(a.factor, part);
-                    camera = quantised(camera);
-                    view_dirty = script_motion = true;
+                }
+                case Action::Kind::Zoom: {
+                    Camera c = camera;
+                    c.distance = *quantised(camera).distance * std::pow(a.factor, part);
+                    script_motion = take_camera(c, "zoom");
                     break;
+                }
                 case Action::Kind::Pan:
                     pan[0] += float(a.xy[0] * part);
                     pan[1] += float(a.xy[1] * part);
@@ -329,7 +367,16 @@ int run(const cli::ViewOptions& o) {
                 }
                 case Action::Kind::LoadTf: tf_dirty |= editor.load(a.text); break;
                 case Action::Kind::SaveTf: editor.save(a.text, o.force); break;
-                case Action::Kind::Screenshot: screenshot_now = a.text; break;
+                case Action::Kind::Screenshot:
+                    // A file that cannot be written is a message, as for
+                    // save_tf; the script goes on.
+                    try {
+                        cli::check_png_out(a.text, o.force, "script: screenshot");
+                        screenshot_now = a.text;
+                    } catch (const std::exception& e) {
+                        message = e.what();
+                    }
+                    break;
                 case Action::Kind::Mouse: script_motion = script_mouse_moving; break;  // (applied above)
             }
             if (++action_step >= a.frames) {
@@ -416,7 +463,9 @@ int run(const cli::ViewOptions& o) {
 
         // --- a job when something changed; the full frame once input settles
         const bool interacting = scripted ? script_motion : (ms_since(last_input) < kSettleMs || editor.dragging());
-        const bool need_full = !interacting && have_image && shown.coarse && last_job_coarse;
+        const bool last_in = last_result_id + 1 == next_id;  // the newest job's result has come
+        const bool last_failed = last_in && !last_error.empty();
+        const bool need_full = !interacting && last_job_coarse && ((have_image && shown.coarse) || last_failed);
         const bool want_full_now = !screenshot_now.empty() || (first_full_shot && frame >= 1);
         bool submitted = false;
         if (tf_dirty || view_dirty || need_full || (want_full_now && last_job_coarse)) {
@@ -448,6 +497,8 @@ int run(const cli::ViewOptions& o) {
         }
         const bool new_result = result.has_value();
         if (result) {
+            last_result_id = std::max(last_result_id, result->id);
+            if (result->id + 1 == next_id) last_error = result->error;
             if (!result->error.empty()) {
                 message = "frame failed: " + result->error;
             } else {
@@ -482,27 +533,42 @@ int run(const cli::ViewOptions& o) {
         glClear(GL_COLOR_BUFFER_BIT);
         ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
 
-        const bool full_shown = have_image && !shown.coarse;
-        std::string shot = screenshot_now;
-        if (first_full_shot && full_shown && frame >= 1) shot = o.screenshot, done = true;
+        // The newest job is a full frame and its result is in: on screen, or
+        // failed (its message is).
+        const bool settled = last_result_id + 1 == next_id && !last_job_coarse && !tf_dirty && !view_dirty;
+        std::string end_shot;  // --screenshot
+        if (first_full_shot && settled && frame >= 1) {
+            if (!last_error.empty()) throw Error("--screenshot: the frame failed: " + last_error);
+            end_shot = o.screenshot, done = true;
+        }
         // The script is over once its last action has run and a full frame
-        // of the final state is on screen: --screenshot saves that one.
-        if (scripted && action >= script.size() && full_shown && !last_job_coarse && !tf_dirty && !view_dirty &&
-            service.idle()) {
-            if (!o.screenshot.empty()) shot = o.screenshot;
+        // of the final state is on screen (or failed, with its message):
+        // --screenshot saves that one.
+        if (scripted && action >= script.size() && settled && service.idle()) {
+            end_shot = o.screenshot;
             done = true;
         }
-        if (!shot.empty()) {
+        if (!screenshot_now.empty() || !end_shot.empty()) {
             const auto pixels = read_window(fb_w, fb_h);
-            png::write_png(shot, fb_w, fb_h, pixels.data(), o.force);
+            if (!screenshot_now.empty()) {
+                try {  // (checked when the action played; a message as for save_tf if it still fails)
+                    png::write_png(screenshot_now, fb_w, fb_h, pixels.data(), o.force);
+                } catch (const std::exception& e) {
+                    message = e.what();
+                    screenshot_now.clear();
+                }
+            }
+            // --screenshot was checked before the window opened: an error now ends the session.
+            if (!end_shot.empty()) png::write_png(end_shot, fb_w, fb_h, pixels.data(), o.force);
         }
+        const std::string& shot = !screenshot_now.empty() ? screenshot_now : end_shot;
         glfwSwapBuffers(win.window);
 
-        if (!o.log.empty()) {
+        if (log) {
             nlohmann::json e;
             e["frame"] = frame;
             e["action"] = action_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(action_name);
-            const TransferFunction tf = editor.transfer_function();
+            const TransferFunction& tf = editor.transfer_function();
             auto points = nlohmann::json::array();
             for (const auto& p : tf.opacity_points()) points.push_back({p.x, p.alpha});
             e["tf_points"] = std::move(points);
@@ -526,18 +592,12 @@ int run(const cli::ViewOptions& o) {
             if (!shot.empty()) e["screenshot"] = shot;
             const std::string& m = !message.empty() ? message : editor.message();
             if (!m.empty()) e["message"] = m;
-            log.push_back(e.dump());
+            log->write(e.dump() + "\n");
         }
         ++frame;
     }
     glDeleteTextures(1, &texture);
-    if (!o.log.empty()) {
-        std::string text;
-        for (const auto& line : log) text += line + "\n";
-        AtomicFile file(o.log, o.force);
-        file.write(text.data(), text.size());
-        file.commit();
-    }
+    if (log) log->commit();
     return 0;
 }
 

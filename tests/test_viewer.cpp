@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -26,6 +27,7 @@
 #include "real_data.hpp"
 #include "test_util.hpp"
 #include "util/png.hpp"
+#include "view/curve.hpp"
 
 namespace fs = std::filesystem;
 using kdskip::testing::run_cli;
@@ -518,4 +520,83 @@ TEST_F(Viewer, ScreenshotToABadFolderIsAMessage) {
     EXPECT_FALSE(frames[1].contains("screenshot")) << frames[1];
     EXPECT_EQ(frames[2]["screenshot"].get<std::string>(), good.string());
     EXPECT_GE(kdskip::png::read_png(good).width, 64 + 400);
+}
+
+// The TF editor's curve, thinned for drawing: at most 4 points per pixel
+// column, each column's first, last, lowest and highest kept, so that the
+// drawn curve covers the same pixels; a curve with a point or less per
+// column is kept whole.
+TEST(ThinPolyline, KeepsEachColumnsExtremesAndEnds) {
+    std::vector<std::array<float, 2>> curve;
+    const std::size_t n = 1000000;
+    for (std::size_t i = 0; i < n; ++i)
+        curve.push_back({10.0f + 400.0f * float(i) / float(n), 150.0f * float(0.5 + 0.5 * std::sin(double(i) * 0.01))});
+    const auto keep = kdskip::view::thin_polyline(n, [&](std::size_t i) { return curve[i]; });
+    EXPECT_LE(keep.size(), 4u * 401u);
+    ASSERT_FALSE(keep.empty());
+    EXPECT_EQ(keep.front(), 0u);
+    EXPECT_EQ(keep.back(), n - 1);
+    EXPECT_TRUE(std::is_sorted(keep.begin(), keep.end()));
+    // Per column, the kept points span what all of them span.
+    std::map<int, std::array<float, 2>> all, kept;
+    const auto span = [](std::map<int, std::array<float, 2>>& m, const std::array<float, 2>& p) {
+        const int c = int(std::floor(p[0]));
+        auto [it, fresh] = m.try_emplace(c, std::array<float, 2>{p[1], p[1]});
+        it->second = {std::min(it->second[0], p[1]), std::max(it->second[1], p[1])};
+    };
+    for (const auto& p : curve) span(all, p);
+    for (std::size_t i : keep) span(kept, curve[i]);
+    EXPECT_EQ(all, kept);
+    // The points where the curve crosses from one column to the next are kept.
+    for (std::size_t i = 1; i < n; ++i)
+        if (std::floor(curve[i][0]) != std::floor(curve[i - 1][0])) {
+            EXPECT_TRUE(std::binary_search(keep.begin(), keep.end(), i - 1)) << i;
+            EXPECT_TRUE(std::binary_search(keep.begin(), keep.end(), i)) << i;
+        }
+
+    const std::vector<std::array<float, 2>> few = {{0, 5}, {3.5f, 1}, {3.6f, 2}, {10, 7}};
+    const auto all_few = kdskip::view::thin_polyline(few.size(), [&](std::size_t i) { return few[i]; });
+    EXPECT_EQ(all_few, (std::vector<std::size_t>{0, 1, 2, 3}));
+}
+
+// A TF of 10^6 points (issue 25: the editor handed every point to ImGui's
+// AddPolyline, which overflowed the stack; at 2e5 a frame took 10 s and
+// 1.2 GB): the viewer opens it and screenshots it, in bounded time and
+// memory, and renders every point of it (the same image as `kdskip render`).
+TEST_F(Viewer, TfOfAMillionPoints) {
+    NEED_VIEWER();
+    if (std::system("test -x /usr/bin/time") != 0) GTEST_SKIP() << "GNU time (/usr/bin/time) is missing";
+    const fs::path tf = scratch("million.json"), shot = scratch("million.png"), ref = scratch("million_ref.png"),
+                   rss = scratch("million.rss");
+    {
+        std::ofstream out(tf, std::ios::binary);
+        out << R"([{"Name": "million", "Points": [)";
+        const int n = 1000000;
+        char buf[64];
+        for (int i = 0; i < n; ++i) {
+            // Opacity 0 below 30 and a ripple above, in ParaView's [0, 1]
+            // (spread over the volume's values).
+            const double x = double(i) / (n - 1), a = x < 30.0 / 255 ? 0.0 : 0.5 + 0.4 * std::sin(i * 0.01);
+            std::snprintf(buf, sizeof buf, "%s%.9g, %.6g, 0.5, 0", i ? ", " : "", x, a);
+            out << buf;
+        }
+        out << "]}]";
+    }
+    fs::remove(shot);
+    fs::remove(ref);
+    const std::string common = " --tf " + tf.string() + " --camera 40,25,2.5 --size 96x96 --threads 2";
+    const auto v = run_view_x(blobs_volume() + common + " --screenshot " + shot.string(), "",
+                              "/usr/bin/time -f %M -o " + rss.string(), 120);
+    ASSERT_NE(v.status, 124) << "the viewer took over 120 s";
+    ASSERT_EQ(v.status, 0) << v.err;
+    std::ifstream in(rss);
+    long kb = 0;
+    in >> kb;
+    EXPECT_GT(kb, 0);
+    EXPECT_LT(kb, 800L * 1024) << "peak RSS " << kb << " KB";  // the TF itself, parsed, is about 200 MB
+    const auto r = run_cli("render " + blobs_volume() + common + " --out " + ref.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto window = kdskip::png::read_png(shot), reference = kdskip::png::read_png(ref);
+    EXPECT_GT(lit_pixels(reference, 96, 96), 200);
+    EXPECT_LE(mismatch(window, reference), 0.001);
 }

@@ -12,6 +12,7 @@
 #include <type_traits>
 
 #include "kdskip/error.hpp"
+#include "view/curve.hpp"
 
 namespace kdskip::view {
 
@@ -89,7 +90,10 @@ TfEditor::TfEditor(double lo, double hi, bool integer, Histogram histogram)
     map_ = builtin_color_maps()[0];
 }
 
-TransferFunction TfEditor::transfer_function() const {
+const TransferFunction& TfEditor::transfer_function() const {
+    // Made once per edit, not per call: the panel, a job and the log each
+    // ask every frame, and a TF of 10^6 points takes a while to make.
+    if (tf_) return *tf_;
     std::vector<ColorPoint> colors;
     for (ColorPoint c : map_.points) {
         c.x = lo_ + c.x * (hi_ - lo_);
@@ -97,10 +101,12 @@ TransferFunction TfEditor::transfer_function() const {
     }
     TransferFunction tf = TransferFunction::from_points(points_, std::move(colors));
     tf.set_name("kdskip view");
-    return tf;
+    tf_ = std::move(tf);
+    return *tf_;
 }
 
 void TfEditor::set(const TransferFunction& tf) {
+    tf_.reset();
     points_ = tf.opacity_points();
     if (points_.empty() && !tf.visible().empty())  // an alpha range: its step points
         points_ = TransferFunction::parse_paraview(tf.to_paraview()).opacity_points();
@@ -130,6 +136,7 @@ int TfEditor::add(double x, double alpha) {
                                      [](double v, const OpacityPoint& q) { return v < q.x; });
     const auto index = at - points_.begin();  // (before the insert, which may reallocate)
     points_.insert(at, p);
+    tf_.reset();
     return int(index);
 }
 
@@ -142,17 +149,22 @@ bool TfEditor::move(int index, double x, double alpha) {
     const OpacityPoint p{v, std::clamp(alpha, 0.0, 1.0)};
     if (p.x == points_[i].x && p.alpha == points_[i].alpha) return false;
     points_[i] = p;
+    tf_.reset();
     return true;
 }
 
 bool TfEditor::remove(int index) {
     if (index < 0 || index >= int(points_.size()) || points_.size() <= 1) return false;
     points_.erase(points_.begin() + index);
+    tf_.reset();
     drag_ = -1;
     return true;
 }
 
-void TfEditor::set_color_map(const ColorMap& map) { map_ = map; }
+void TfEditor::set_color_map(const ColorMap& map) {
+    map_ = map;
+    tf_.reset();
+}
 
 bool TfEditor::load(const std::string& path) {
     try {
@@ -203,25 +215,40 @@ bool TfEditor::draw() {
     const auto from_screen = [&](ImVec2 m) {
         return OpacityPoint{lo_ + double((m.x - p0.x) / width) * (hi_ - lo_), double((p1.y - m.y) / height)};
     };
-    // The opacity curve, clamped outside the points.
+    // The opacity curve, clamped outside the points: at most 4 points per
+    // pixel column drawn (thin_polyline), whatever the TF holds.
+    const std::vector<std::size_t> drawn = thin_polyline(points_.size(), [&](std::size_t i) {
+        const ImVec2 s = to_screen(points_[i]);
+        return std::array<float, 2>{s.x, s.y};
+    });
     if (!points_.empty()) {
         std::vector<ImVec2> line;
+        line.reserve(drawn.size() + 2);
         line.push_back(ImVec2(p0.x, to_screen(points_.front()).y));
-        for (const auto& p : points_) line.push_back(to_screen(p));
+        for (std::size_t i : drawn) line.push_back(to_screen(points_[i]));
         line.push_back(ImVec2(p1.x, to_screen(points_.back()).y));
         dl->AddPolyline(line.data(), int(line.size()), IM_COL32(255, 200, 60, 255), 0, 2.0f);
     }
+    // The point under the mouse: only those within 8 pixels of it across
+    // (the points are sorted by value, so by x on screen).
+    constexpr float kGrab = 8;
     int near = -1;
-    float best = 8 * 8;
-    for (std::size_t i = 0; i < points_.size(); ++i) {
-        const ImVec2 s = to_screen(points_[i]);
+    float best = kGrab * kGrab;
+    const auto from = std::lower_bound(points_.begin(), points_.end(), mouse.x - kGrab,
+                                       [&](const OpacityPoint& p, float x) { return to_screen(p).x < x; });
+    for (auto it = from; it != points_.end() && to_screen(*it).x <= mouse.x + kGrab; ++it) {
+        const ImVec2 s = to_screen(*it);
         const float d = (s.x - mouse.x) * (s.x - mouse.x) + (s.y - mouse.y) * (s.y - mouse.y);
-        if (d <= best) best = d, near = int(i);
+        if (d <= best) best = d, near = int(it - points_.begin());
     }
-    for (std::size_t i = 0; i < points_.size(); ++i) {
+    const auto marker = [&](std::size_t i) {
         const bool hot = int(i) == near || int(i) == drag_;
         dl->AddCircleFilled(to_screen(points_[i]), hot ? 6.0f : 4.5f, hot ? IM_COL32(255, 255, 255, 255) : IM_COL32(255, 200, 60, 255));
-    }
+    };
+    for (std::size_t i : drawn) marker(i);
+    // The grabbed and the hovered point on top, even where thinning left them out.
+    for (int i : {near, drag_})
+        if (i >= 0 && std::size_t(i) < points_.size()) marker(std::size_t(i));
     // Mouse: left adds or grabs a point, drags it; right deletes one.
     if (hovered && ImGui::IsMouseClicked(ImGuiMouseButton_Left)) {
         if (near >= 0) {
@@ -245,7 +272,7 @@ bool TfEditor::draw() {
         ImGui::SetTooltip("value %.6g, opacity %.3f", points_[std::size_t(near)].x, points_[std::size_t(near)].alpha);
     // The colour bar.
     const ImVec2 c0(p0.x, p1.y + 3);
-    const TransferFunction tf = transfer_function();
+    const TransferFunction& tf = transfer_function();
     constexpr int kSegments = 96;
     for (int s = 0; s < kSegments; ++s) {
         const double v = lo_ + (hi_ - lo_) * (s + 0.5) / kSegments;
@@ -267,7 +294,7 @@ bool TfEditor::draw() {
         for (std::size_t i = 0; i < maps.size(); ++i)
             if (ImGui::Selectable(maps[i].name.c_str(), int(i) == map_choice_)) {
                 map_choice_ = int(i);
-                map_ = maps[i];
+                set_color_map(maps[i]);
                 changed = true;
             }
         ImGui::EndCombo();
@@ -279,7 +306,7 @@ bool TfEditor::draw() {
     ImGui::SameLine();
     if (ImGui::Button("load colour map")) {
         try {
-            map_ = load_color_map(path_.data());
+            set_color_map(load_color_map(path_.data()));
             map_choice_ = -1;
             message_.clear();
             changed = true;

@@ -41,7 +41,8 @@ public:
     TfEditor(double lo, double hi, bool integer, Histogram histogram);
 
     // The TF of the points and colour map; colours spread over the range.
-    TransferFunction transfer_function() const;
+    // Valid until the next edit.
+    const TransferFunction& transfer_function() const;
     // Takes a TF's opacity points (an alpha range as its step points) and
     // its colours as the colour map "from file" (white if it has none).
     void set(const TransferFunction& tf);
@@ -79,6 +80,7 @@ private:
     double peak_log_ = 1;
     std::vector<OpacityPoint> points_;
     ColorMap map_;
+    mutable std::optional<TransferFunction> tf_;  // of points_ and map_; reset by every edit
     std::string message_;
     int drag_ = -1;
     std::array<char, 512> path_{};

@@ -14,6 +14,15 @@ target_sources(fuzz_cli PRIVATE ${kdskip_fuzz_cli_sources})
 target_compile_definitions(fuzz_cli PRIVATE main=kdskip_cli_main KDSKIP_CLI_PARSE_ONLY)
 target_link_libraries(fuzz_cli PRIVATE kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 
+# The viewer's script parser (apps/view/script.cpp: JSON to actions, no
+# window, GLFW or Dear ImGui), through parse_script. Appended to the list
+# after the loop above, which links every listed target by name alone.
+list(APPEND KDSKIP_FUZZ_TARGETS fuzz_view_script)
+add_executable(fuzz_view_script fuzz_view_script.cpp ${PROJECT_SOURCE_DIR}/apps/view/script.cpp)
+target_include_directories(fuzz_view_script PRIVATE ${PROJECT_SOURCE_DIR}/apps ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(fuzz_view_script PRIVATE kdskip_core nlohmann_json::nlohmann_json)
+target_link_options(fuzz_view_script PRIVATE -fsanitize=fuzzer)
+
 add_executable(fuzz_make_seeds make_seeds.cpp)
 target_link_libraries(fuzz_make_seeds PRIVATE kdskip_core ZLIB::ZLIB)
 

@@ -110,6 +110,15 @@ int main(int argc, char** argv) {
                                    R"( "RGBPoints": [0, 0, 0, 1, 100, 1, 1, 1]}])");
     seed("fuzz_tf_json", "object", R"({"Name": "steps", "Points": [10, 0, 0.5, 0, 10, 0.8, 0.5, 0, 20, 0.8, 0.5, 0, 20.5, 0, 0.5, 0]})");
     seed("fuzz_tf_json", "two", R"([{"Name": "a", "Points": [-1e300, 0, 0.5, 0, 1e300, 1, 0.5, 0]}, {"Name": "b", "Points": []}])");
+    // Every action of docs/viewer.md's table, and the bare-array form.
+    seed("fuzz_view_script", "every_action",
+         R"({"wait_for_images": false, "actions": [{"do": "wait", "frames": 2}, {"do": "camera", "camera": "30,20,3.5"},)"
+         R"( {"do": "orbit", "by": [10, -5], "frames": 3}, {"do": "zoom", "factor": 0.5}, {"do": "pan", "by": [4, 2]},)"
+         R"( {"do": "reset_view"}, {"do": "add_point", "at": [120, 0.5]}, {"do": "delete_point", "point": 1},)"
+         R"( {"do": "boxes", "on": true}, {"do": "skip", "mode": "grid"}, {"do": "colormap", "name": "viridis"},)"
+         R"( {"do": "load_tf", "file": "a.json"}, {"do": "save_tf", "file": "b.json"}, {"do": "screenshot", "file": "c.png"},)"
+         R"( {"do": "mouse", "at": [100, 90], "frames": 5, "button": 1, "down": true, "wheel": -2}]})");
+    seed("fuzz_view_script", "drag", R"([{"do": "drag_point", "point": 0, "to": [95, 0], "frames": 50}, {"do": "wait"}])");
 
     for (const auto& [name, volume] : {std::pair{"blobs", &blobs8}, std::pair{"noise", &noise16}}) {
         for (Mode mode : {Mode::Voxel, Mode::Cell}) {

@@ -14,6 +14,7 @@ shift
 seconds=${FUZZ_SECONDS:-180}
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tf_json fuzz_tree_file fuzz_cli)
+[ $# -gt 0 ] || targets+=(fuzz_view_script)  # the viewer's script parser (fuzz/CMakeLists.txt, its own block)
 corpus="$build/fuzz-corpus"
 crashes="$build/fuzz-crashes"
 logs="$build/fuzz-logs"

@@ -46,6 +46,13 @@ struct LoadOptions {
 std::uint64_t available_memory();
 std::uint64_t machine_memory();
 
+// Throws an OutOfMemory kdskip::Error ("where: what needs 4.0 GiB, more
+// than ...") if `bytes` are more than `max_memory` (unset: the memory
+// available now) or than the machine has: the check every reader makes
+// before it allocates a volume, for programs that make volumes of their own.
+void check_memory(std::uint64_t bytes, const std::optional<std::uint64_t>& max_memory, const std::string& where,
+                  const std::string& what);
+
 // "4G", "512M", "64k", "1.5G", "1000000" (bytes): binary units K, M, G, T,
 // an optional trailing "B" or "iB", any case. Nullopt for anything else.
 std::optional<std::uint64_t> parse_memory_size(std::string_view text);

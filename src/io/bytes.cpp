@@ -223,6 +223,9 @@ Volume read_volume(const fs::path& path, const std::string& where, const Payload
         return Volume();
     }
     std::shared_ptr<std::byte> voxels;
+    if (payload.gzip)  // the skipped bytes and the voxels from what follows the offset
+        check_stored(checked_sum(payload.skip, size, where, "the data's size"),
+                     file_size > payload.offset ? file_size - payload.offset : 0, kDeflateExpansion, where, what);
     if (!payload.gzip) {
         check_plain_extent(file_size, where, payload, size, what);
         // Mapped where the voxels are aligned for their type in the file.

@@ -93,6 +93,31 @@ std::string format_bytes(std::uint64_t bytes);
 // Throws OutOfMemory if `size` bytes are more than the limit of `options`
 // (default: the memory available) or than the machine has.
 void check_memory(std::size_t size, const LoadOptions& options, const std::string& where, const std::string& what);
+
+// At most how many bytes one stored byte of each kind of data becomes.
+// Deflate (zlib, gzip, TIFF's Deflate): 1032 (a 258-byte match in 2 bits).
+inline constexpr std::uint64_t kPlainExpansion = 1;
+inline constexpr std::uint64_t kDeflateExpansion = 1032;
+// No bound known (an exotic codec): only the memory limit applies.
+inline constexpr std::uint64_t kUnboundedExpansion = 0;
+
+// Every reader's one path from a size its file declares to an allocation:
+// `size` bytes (computed with overflow checks: voxel_bytes, checked_size)
+// must fit in the memory limit of `options` (check_memory) and in what the
+// `stored` bytes actually present can hold when each becomes at most
+// `expansion` bytes, before anything of that size is allocated or
+// zero-filled. So a file of a few hundred bytes cannot make a reader take
+// gigabytes, whatever its header claims.
+void check_declared(std::uint64_t size, std::uint64_t stored, std::uint64_t expansion, const LoadOptions& options,
+                    const std::string& where, const std::string& what);
+// The second half of check_declared alone (for a reader that checked the
+// memory already).
+void check_stored(std::uint64_t size, std::uint64_t stored, std::uint64_t expansion, const std::string& where,
+                  const std::string& what);
+
+// a * b and a + b, or an error naming `what` where they pass 64 bits.
+std::uint64_t checked_product(std::uint64_t a, std::uint64_t b, const std::string& where, const std::string& what);
+std::uint64_t checked_sum(std::uint64_t a, std::uint64_t b, const std::string& where, const std::string& what);
 // Writable memory for `size` bytes: a vector when small, else an anonymous
 // mapping whose pages are committed only when written.
 std::shared_ptr<std::byte> allocate_voxels(std::size_t size, const std::string& where);
@@ -111,7 +136,8 @@ void write_little_endian(const fs::path& path, const std::byte* data, std::size_
 // write_little_endian of the volume after `header` (an empty volume refused).
 void save_little_endian(const Volume& volume, const fs::path& path, bool overwrite, std::string_view header);
 
-// The format readers; of `options` they use max_memory only.
+// The format readers; of `options` they use max_memory only (and load_vti
+// the array name).
 Volume load_nrrd(const fs::path& path, const LoadOptions& options = {});
 Volume load_nifti(const fs::path& path, const LoadOptions& options = {});
 

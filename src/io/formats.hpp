@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "kdskip/io.hpp"
 #include "kdskip/volume.hpp"
 
 namespace kdskip::io_detail {
@@ -26,12 +27,13 @@ std::optional<std::vector<fs::path>> tiff_slice_files(const fs::path& path);
 
 // One TIFF file (all its pages, in order) or a stack of them (the pages of
 // every file, in the order given): one page per z slice, all of one size and
-// sample type, one sample per pixel. `where` names the stack in messages.
-Volume load_tiff(const std::vector<fs::path>& files, const std::string& where);
+// sample type, one sample per pixel. `where` names the stack in messages. Of
+// `options` it uses max_memory only.
+Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, const LoadOptions& options);
 
-// A VTK XML image data file (.vti): the point-data array named `array`, or
-// the first one.
-Volume load_vti(const fs::path& path, const std::optional<std::string>& array);
+// A VTK XML image data file (.vti): the point-data array named
+// options.array, or the first one; options.max_memory bounds it.
+Volume load_vti(const fs::path& path, const LoadOptions& options);
 
 // An attached NRRD file: header, then the raw little-endian voxels.
 void save_nrrd(const Volume& volume, const fs::path& path, bool overwrite);

@@ -117,16 +117,16 @@ Volume load_volume(const std::filesystem::path& path, const LoadOptions& options
     if (options.array && !vti) fail(where, "an array name (--array) is only for .vti files", ErrorCode::Argument);
     // A folder or a glob pattern is a stack of TIFF slices.
     if (!path.empty())
-        if (const auto slices = tiff_slice_files(path)) return load_tiff(*slices, where);
+        if (const auto slices = tiff_slice_files(path)) return load_tiff(*slices, where, options);
     const std::uintmax_t file_size = checked_file_size(path, where);
-    if (vti) return load_vti(path, options.array);
-    if (name.ends_with(".tif") || name.ends_with(".tiff")) return load_tiff({path}, where);
+    if (vti) return load_vti(path, options);
+    if (name.ends_with(".tif") || name.ends_with(".tiff")) return load_tiff({path}, where, options);
     if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path, options);
     if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path, options);
     const bool raw_named = name.ends_with(".raw") || name.ends_with(".raw.gz");
     if (!raw_named && !(options.dims && options.type)) {
         if (has_nrrd_magic(path)) return load_nrrd(path, options);
-        if (has_tiff_magic(path)) return load_tiff({path}, where);
+        if (has_tiff_magic(path)) return load_tiff({path}, where, options);
     }
     return load_raw(path, where, options, file_size);
 }

@@ -83,6 +83,24 @@ std::optional<std::uint64_t> parse_memory_size(std::string_view text) {
     return (whole << shift) + static_cast<std::uint64_t>(std::floor(fraction * static_cast<double>(std::uint64_t{1} << shift)));
 }
 
+void check_memory(std::uint64_t size, const std::optional<std::uint64_t>& max_memory, const std::string& where,
+                  const std::string& what) {
+    const std::uint64_t machine = machine_memory();
+    const std::uint64_t limit = max_memory ? *max_memory : available_memory();
+    // Exact counts where the rounded ones would read "4.0 KiB, more than 4.0 KiB".
+    const auto show = [&](std::uint64_t n, std::uint64_t other) {
+        return io_detail::format_bytes(n) == io_detail::format_bytes(other) ? std::to_string(n) + " bytes" : io_detail::format_bytes(n);
+    };
+    const std::string needs = what + " needs " + show(size, limit) + ", more than ";
+    if (machine > 0 && size > machine)
+        io_detail::fail(where, needs + "this machine's " + io_detail::format_bytes(machine) + " of memory", ErrorCode::OutOfMemory);
+    if (size <= limit) return;
+    if (max_memory)
+        io_detail::fail(where, needs + "the memory limit of " + show(limit, size) + " (max memory)", ErrorCode::OutOfMemory);
+    io_detail::fail(where, needs + "the " + io_detail::format_bytes(limit) + " of memory available (a larger max memory allows up to " +
+                    io_detail::format_bytes(machine) + ")", ErrorCode::OutOfMemory);
+}
+
 namespace io_detail {
 
 std::string format_bytes(std::uint64_t bytes) {
@@ -97,20 +115,37 @@ std::string format_bytes(std::uint64_t bytes) {
 }
 
 void check_memory(std::size_t size, const LoadOptions& options, const std::string& where, const std::string& what) {
-    const std::uint64_t machine = machine_memory();
-    const std::uint64_t limit = options.max_memory ? *options.max_memory : available_memory();
-    // Exact counts where the rounded ones would read "4.0 KiB, more than 4.0 KiB".
-    const auto show = [&](std::uint64_t n, std::uint64_t other) {
-        return format_bytes(n) == format_bytes(other) ? std::to_string(n) + " bytes" : format_bytes(n);
-    };
-    const std::string needs = what + " needs " + show(size, limit) + ", more than ";
-    if (machine > 0 && size > machine)
-        fail(where, needs + "this machine's " + format_bytes(machine) + " of memory", ErrorCode::OutOfMemory);
-    if (size <= limit) return;
-    if (options.max_memory)
-        fail(where, needs + "the memory limit of " + show(limit, size) + " (max memory)", ErrorCode::OutOfMemory);
-    fail(where, needs + "the " + format_bytes(limit) + " of memory available (a larger max memory allows up to " +
-                    format_bytes(machine) + ")", ErrorCode::OutOfMemory);
+    kdskip::check_memory(size, options.max_memory, where, what);
+}
+
+void check_stored(std::uint64_t size, std::uint64_t stored, std::uint64_t expansion, const std::string& where,
+                  const std::string& what) {
+    if (expansion == kUnboundedExpansion) return;
+    const std::uint64_t most = stored > UINT64_MAX / expansion ? UINT64_MAX : stored * expansion;
+    if (size <= most) return;
+    fail(where, "truncated: " + what + " needs " + std::to_string(size) + " bytes, but the file holds only " +
+                    std::to_string(stored) + (expansion == 1 ? std::string(" bytes of them")
+                                                             : " compressed bytes (at most " + std::to_string(most) +
+                                                                   " bytes decompressed)"));
+}
+
+void check_declared(std::uint64_t size, std::uint64_t stored, std::uint64_t expansion, const LoadOptions& options,
+                    const std::string& where, const std::string& what) {
+    // The limit first: a header asking for too much is told so, whatever else is wrong.
+    kdskip::check_memory(size, options.max_memory, where, what);
+    check_stored(size, stored, expansion, where, what);
+}
+
+std::uint64_t checked_product(std::uint64_t a, std::uint64_t b, const std::string& where, const std::string& what) {
+    std::uint64_t out = 0;
+    if (__builtin_mul_overflow(a, b, &out)) fail(where, what + " overflows 64 bits (" + std::to_string(a) + " x " + std::to_string(b) + ")");
+    return out;
+}
+
+std::uint64_t checked_sum(std::uint64_t a, std::uint64_t b, const std::string& where, const std::string& what) {
+    std::uint64_t out = 0;
+    if (__builtin_add_overflow(a, b, &out)) fail(where, what + " overflows 64 bits (" + std::to_string(a) + " + " + std::to_string(b) + ")");
+    return out;
 }
 
 namespace {

@@ -9,6 +9,7 @@
 #include <type_traits>
 
 #include "io/detail.hpp"
+#include "util/format.hpp"
 
 namespace kdskip::io_detail {
 
@@ -87,19 +88,29 @@ Volume scaled_volume(const Dims& dims, const std::byte* raw, std::size_t raw_byt
     return Volume(dims, scalar_type_of<F>(), std::move(out), spacing);
 }
 
+// Whether the scaled values of type T are stored as float32 (see above).
+template <class T>
+bool scales_to_float32(double slope, double inter) {
+    bool narrow = std::is_same_v<T, float> || (std::is_integral_v<T> && sizeof(T) <= 2);
+    if constexpr (std::is_integral_v<T>) {
+        constexpr double kFloatMax = std::numeric_limits<float>::max();
+        const double lo = static_cast<double>(std::numeric_limits<T>::min()) * slope + inter;
+        const double hi = static_cast<double>(std::numeric_limits<T>::max()) * slope + inter;
+        narrow = narrow && std::abs(lo) <= kFloatMax && std::abs(hi) <= kFloatMax;
+    }
+    return narrow;
+}
+
+std::size_t scaled_value_size(ScalarType type, double slope, double inter) {
+    return dispatch_scalar(type, [&](auto t) { return scales_to_float32<decltype(t)>(slope, inter) ? 4u : 8u; });
+}
+
 Volume apply_scaling(const Dims& dims, ScalarType type, const std::byte* raw, std::size_t raw_bytes, double slope,
                      double inter, const std::array<double, 3>& spacing) {
     return dispatch_scalar(type, [&](auto t) {
         using T = decltype(t);
-        bool narrow = std::is_same_v<T, float> || (std::is_integral_v<T> && sizeof(T) <= 2);
-        if constexpr (std::is_integral_v<T>) {
-            constexpr double kFloatMax = std::numeric_limits<float>::max();
-            const double lo = static_cast<double>(std::numeric_limits<T>::min()) * slope + inter;
-            const double hi = static_cast<double>(std::numeric_limits<T>::max()) * slope + inter;
-            narrow = narrow && std::abs(lo) <= kFloatMax && std::abs(hi) <= kFloatMax;
-        }
-        return narrow ? scaled_volume<float, T>(dims, raw, raw_bytes, slope, inter, spacing)
-                      : scaled_volume<double, T>(dims, raw, raw_bytes, slope, inter, spacing);
+        return scales_to_float32<T>(slope, inter) ? scaled_volume<float, T>(dims, raw, raw_bytes, slope, inter, spacing)
+                                                  : scaled_volume<double, T>(dims, raw, raw_bytes, slope, inter, spacing);
     });
 }
 
@@ -147,19 +158,24 @@ Volume load_nifti(const fs::path& path, const LoadOptions& options) {
     const float vox_offset = h.f32(108);
     // Extensions may sit between the header and the data, but not a gigabyte.
     if (!(vox_offset >= kHeaderSize && vox_offset <= float(1 << 30)) || vox_offset != std::floor(vox_offset))
-        fail(where, "bad NIfTI header: vox_offset " + std::to_string(vox_offset) + " (need a whole number >= 348)");
+        fail(where, "bad NIfTI header: vox_offset " + format_number(vox_offset) + " (need a whole number >= 348)");
 
     std::array<double, 3> spacing{};
     for (int a = 0; a < 3; ++a) {
         const double v = std::abs(h.f32(80 + 4 * a));  // pixdim[1..3]
-        spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;
+        spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;  // (a float: always within kMinSpacing..kMaxSpacing)
     }
 
     const float slope = h.f32(112), inter = h.f32(116);  // scl_slope, scl_inter
     // As NIfTI-1 and nibabel: a slope of 0 (or NaN, inf) means unscaled.
     const bool scaled = std::isfinite(slope) && slope != 0 && !(slope == 1 && inter == 0);
     if (scaled && !std::isfinite(inter))
-        fail(where, "bad NIfTI header: scl_slope " + std::to_string(slope) + " with a non-finite scl_inter");
+        fail(where, "bad NIfTI header: scl_slope " + format_number(slope) + " with a non-finite scl_inter");
+    if (scaled) {  // the stored voxels and their scaled values at once
+        const std::uint64_t voxels = voxel_bytes(dims, *type, where) / scalar_size(*type);
+        check_memory(static_cast<std::size_t>(voxels * (scalar_size(*type) + scaled_value_size(*type, slope, inter))),
+                     options, where, describe(dims, *type) + " and its values scaled to float");
+    }
 
     // Only the first volume of a 4-D image is read; later ones may follow.
     Volume stored = read_volume(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},

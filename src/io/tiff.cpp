@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <memory>
 
 #include "io/detail.hpp"
@@ -85,9 +86,13 @@ struct TiffCloser {
 };
 using TiffHandle = std::unique_ptr<TIFF, TiffCloser>;
 
-TiffHandle open_tiff(const fs::path& path, Messages& messages) {
+TiffHandle open_tiff(const fs::path& path, Messages& messages, const LoadOptions& options) {
     std::unique_ptr<TIFFOpenOptions, void (*)(TIFFOpenOptions*)> opts(TIFFOpenOptionsAlloc(), TIFFOpenOptionsFree);
     if (!opts) fail(path.string(), "cannot allocate libtiff options", ErrorCode::OutOfMemory);
+    // libtiff's own buffers (strip offsets, raw strips) within the limit too.
+    if (options.max_memory)
+        TIFFOpenOptionsSetMaxSingleMemAlloc(opts.get(), static_cast<tmsize_t>(std::min<std::uint64_t>(
+                                                            *options.max_memory, std::numeric_limits<tmsize_t>::max())));
     TIFFOpenOptionsSetErrorHandlerExtR(opts.get(), on_error, &messages);
     TIFFOpenOptionsSetWarningHandlerExtR(opts.get(), on_warning, &messages);
     TiffHandle tif(TIFFOpenExt(path.string().c_str(), "r", opts.get()));
@@ -158,25 +163,84 @@ std::string describe_page(const PageFormat& f) {
     fail(where, "cannot decode the TIFF data" + (m.first_error.empty() ? std::string() : ": " + m.first_error));
 }
 
-// Decodes the current page into `dst` (width * height samples, row 0 first).
-void read_page(TIFF* tif, const PageFormat& f, std::byte* dst, const std::string& where, const Messages& m) {
+// At most how many bytes one stored byte of the page's compression decodes
+// to: PackBits 128 from 2, LZW at most 4096 from a 9-bit code, Deflate 1032;
+// unbounded for the others (then only the memory limit applies).
+std::uint64_t expansion_of(TIFF* tif) {
+    std::uint16_t compression = COMPRESSION_NONE;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    switch (compression) {
+        case COMPRESSION_NONE: return kPlainExpansion;
+        case COMPRESSION_PACKBITS: return 64;
+        case COMPRESSION_LZW: return 4096;
+        case COMPRESSION_DEFLATE:
+        case COMPRESSION_ADOBE_DEFLATE: return kDeflateExpansion;
+        default: return kUnboundedExpansion;
+    }
+}
+
+// The bytes one tile of the page decodes to (0 for a stripped page), its
+// tile dims checked.
+std::uint64_t tile_buffer_bytes(TIFF* tif, const PageFormat& f, const std::string& where) {
+    if (!TIFFIsTiled(tif)) return 0;
+    std::uint32_t tw = 0, th = 0;
+    TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
+    TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
+    const tmsize_t tile_bytes = TIFFTileSize(tif);
+    if (tw == 0 || th == 0 || tile_bytes <= 0 ||
+        static_cast<std::uint64_t>(tile_bytes) != std::uint64_t{tw} * th * scalar_size(f.type))
+        fail(where, "bad TIFF tile size");
+    return static_cast<std::uint64_t>(tile_bytes);
+}
+
+// What decoding the page takes, checked before anything is allocated: its
+// strips or tiles decode to `decoded` bytes, which its stored bytes must be
+// able to hold under its compression (check_declared), and a tiled page
+// needs a tile buffer besides the volume.
+std::uint64_t check_page_sizes(TIFF* tif, const PageFormat& f, const std::string& where, std::uint64_t file_size,
+                               const LoadOptions& options) {
+    const std::uint64_t sample = scalar_size(f.type);
+    const std::uint64_t tile = tile_buffer_bytes(tif, f, where);
+    std::uint64_t decoded = 0;
+    if (tile != 0) {
+        std::uint32_t tw = 0, th = 0;
+        TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
+        TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
+        const std::uint64_t tiles = ((std::uint64_t(f.width) + tw - 1) / tw) * ((std::uint64_t(f.height) + th - 1) / th);
+        decoded = checked_product(tiles, tile, where, "the page's tiles");
+    } else {
+        decoded = std::uint64_t(f.width) * std::uint64_t(f.height) * sample;
+    }
+    std::uint64_t stored = 0;
+    const std::uint32_t striles = TIFFNumberOfStrips(tif);  // (strips or tiles)
+    for (std::uint32_t i = 0; i < striles && stored < file_size; ++i)
+        stored = checked_sum(stored, TIFFGetStrileByteCount(tif, i), where, "the byte counts");
+    stored = std::min(stored, file_size);  // byte counts may claim more than the file has
+    check_declared(decoded, stored, expansion_of(tif), options, where,
+                   "the " + std::string(tile ? "tiles" : "strips") + " of a " + std::to_string(f.width) + "x" +
+                       std::to_string(f.height) + " " + std::string(scalar_name(f.type)) + " page");
+    return tile;
+}
+
+// Decodes the current page into `dst` (width * height samples, row 0 first),
+// through `tile` (of `tile_capacity` bytes) if it is tiled.
+void read_page(TIFF* tif, const PageFormat& f, std::byte* dst, std::byte* tile, std::uint64_t tile_capacity,
+               const std::string& where, const Messages& m) {
     const std::size_t sample = scalar_size(f.type);
     const std::size_t row_bytes = static_cast<std::size_t>(f.width) * sample;
     if (TIFFIsTiled(tif)) {
         std::uint32_t tw = 0, th = 0;
         TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
         TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
-        const tmsize_t tile_bytes = TIFFTileSize(tif);
-        if (tw == 0 || th == 0 || tile_bytes <= 0 || static_cast<std::uint64_t>(tile_bytes) != std::uint64_t{tw} * th * sample)
-            fail(where, "bad TIFF tile size");
-        std::vector<std::byte> tile(static_cast<std::size_t>(tile_bytes));
+        const auto tile_bytes = static_cast<tmsize_t>(tile_buffer_bytes(tif, f, where));
+        if (static_cast<std::uint64_t>(tile_bytes) > tile_capacity) fail(where, "the file changed while it was read", ErrorCode::Io);
         for (std::uint32_t y = 0; y < f.height; y += th)
             for (std::uint32_t x = 0; x < f.width; x += tw) {
-                if (TIFFReadEncodedTile(tif, TIFFComputeTile(tif, x, y, 0, 0), tile.data(), tile_bytes) != tile_bytes)
+                if (TIFFReadEncodedTile(tif, TIFFComputeTile(tif, x, y, 0, 0), tile, tile_bytes) != tile_bytes)
                     fail_read(where, m);
                 const std::size_t cols = std::min<std::size_t>(tw, static_cast<std::size_t>(f.width) - x);
                 for (std::uint32_t r = 0; r < th && y + r < f.height; ++r)
-                    std::memcpy(dst + (y + r) * row_bytes + x * sample, tile.data() + std::size_t{r} * tw * sample,
+                    std::memcpy(dst + (y + r) * row_bytes + x * sample, tile + std::size_t{r} * tw * sample,
                                 cols * sample);
             }
         return;
@@ -262,23 +326,27 @@ std::optional<std::vector<fs::path>> tiff_slice_files(const fs::path& path) {
     return files;
 }
 
-Volume load_tiff(const std::vector<fs::path>& files, const std::string& where) {
+Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, const LoadOptions& options) {
     const bool several = files.size() > 1;
-    // First pass: every page's format, checked before anything is allocated.
+    // First pass: every page's format and sizes, checked before anything is
+    // allocated.
     std::optional<PageFormat> format;
     std::array<double, 3> spacing{1.0, 1.0, 1.0};
     std::int64_t pages = 0;
+    std::uint64_t tile_bytes = 0;  // the largest tile buffer a page needs
     for (const fs::path& file : files) {
-        checked_file_size(file, file.string());
+        const std::uint64_t file_size = checked_file_size(file, file.string());
         Messages m;
-        TiffHandle tif = open_tiff(file, m);
+        TiffHandle tif = open_tiff(file, m, options);
         int page = 0;
         do {
             const std::string page_where = page_name(file, page, several);
             const PageFormat f = page_format(tif.get(), page_where);
+            tile_bytes = std::max(tile_bytes, check_page_sizes(tif.get(), f, page_where, file_size, options));
             if (!format) {
                 format = f;
                 spacing = page_spacing(tif.get());
+                if (const auto why = spacing_problem(spacing)) fail(page_where, "TIFF resolution or ImageJ " + *why);
             } else if (!(f == *format)) {
                 fail(page_where, "is " + describe_page(f) + ", but the stack's first page is " + describe_page(*format) +
                                      " (every slice must have the same size and type)");
@@ -290,26 +358,28 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where) {
     }
     const Dims dims{format->width, format->height, pages};
     const std::size_t size = voxel_bytes(dims, format->type, where);
-    // Grown page by page (geometrically), so that headers promising more
-    // than the files hold cost only the pages that really decode.
-    std::vector<std::byte> data;
+    const std::string what = describe(dims, format->type);
+    check_memory(checked_sum(size, tile_bytes, where, "the volume and its tile buffer"), options, where,
+                 tile_bytes ? what + " with a " + format_bytes(tile_bytes) + " tile buffer" : what);
+    // Lazily committed memory, decoded into in place: pages that never
+    // decode (a file cut short) cost nothing, and nothing is zero-filled first.
+    std::shared_ptr<std::byte> data = allocate_voxels(size, where);
+    const std::shared_ptr<std::byte> tile = tile_bytes ? allocate_voxels(tile_bytes, where) : nullptr;
     const std::size_t slice = static_cast<std::size_t>(format->width * format->height) * scalar_size(format->type);
     std::size_t z = 0;
     for (const fs::path& file : files) {
         Messages m;
-        TiffHandle tif = open_tiff(file, m);
+        TiffHandle tif = open_tiff(file, m, options);
         int page = 0;
         do {
             if (z == static_cast<std::size_t>(pages)) fail(file.string(), "the file changed while it was read", ErrorCode::Io);
-            if (data.capacity() < (z + 1) * slice) data.reserve(std::min(size, std::max((z + 1) * slice, 2 * data.capacity())));
-            data.resize((z + 1) * slice);
-            read_page(tif.get(), *format, data.data() + z * slice, page_name(file, page, several), m);
+            read_page(tif.get(), *format, data.get() + z * slice, tile.get(), tile_bytes, page_name(file, page, several), m);
             ++z;
             ++page;
         } while (TIFFReadDirectory(tif.get()));
     }
     if (z != static_cast<std::size_t>(pages)) fail(where, "the files changed while they were read", ErrorCode::Io);
-    return Volume(dims, format->type, std::move(data), spacing);
+    return Volume::adopt(dims, format->type, std::move(data), spacing);
 }
 
 }  // namespace kdskip::io_detail

@@ -290,15 +290,14 @@ std::uint64_t read_uint(Bytes& in, int width, bool little) {
 // block count, block size, size of the last block if partial, then the
 // compressed size of each block).
 std::vector<std::byte> read_binary(Bytes& in, const std::string& where, std::size_t size, bool compressed, int width,
-                                   bool little, const std::string& what) {
+                                   bool little, const std::string& what, const LoadOptions& options) {
     std::vector<std::byte> out;
     if (!compressed) {
         const std::uint64_t n = read_uint(in, width, little);
         if (n != size)
             fail(where, "the array's header says " + std::to_string(n) + " bytes, expected " + std::to_string(size) +
                             " for " + what);
-        // Before allocating: a small file cannot hold what its header claims.
-        if (size > in.left()) fail(where, "truncated: the data end before the " + std::to_string(size) + " bytes of " + what);
+        check_declared(size, in.left(), kPlainExpansion, options, where, what);
         out.resize(size);
         in.read(out.data(), size);
         return out;
@@ -306,23 +305,28 @@ std::vector<std::byte> read_binary(Bytes& in, const std::string& where, std::siz
     const std::uint64_t blocks = read_uint(in, width, little);
     const std::uint64_t block = read_uint(in, width, little);
     const std::uint64_t last = read_uint(in, width, little);
-    const std::uint64_t total = blocks == 0 ? 0 : (blocks - 1) * block + (last ? last : block);
-    if (blocks > size + 1 || block == 0 || last > block || total != size)
+    // The blocks must add up to exactly the array: (blocks - 1) full blocks
+    // and the last one, each term checked so that nothing wraps (a block of
+    // 2^63 bytes must not pass as a small total).
+    std::uint64_t total = 0;
+    const bool adds_up = blocks == 0 ? size == 0
+                         : block != 0 && last <= block && blocks - 1 <= size / block &&
+                               !__builtin_add_overflow((blocks - 1) * block, last ? last : block, &total) && total == size;
+    if (!adds_up)
         fail(where, "bad zlib block header: " + std::to_string(blocks) + " blocks of " + std::to_string(block) +
                         " bytes (last " + std::to_string(last) + "), expected " + std::to_string(size) + " bytes for " +
                         what);
-    if (blocks * static_cast<std::uint64_t>(width) > in.left()) fail(where, "truncated: the zlib block header is cut off");
+    if (blocks > in.left() / static_cast<std::uint64_t>(width)) fail(where, "truncated: the zlib block header is cut off");
     std::vector<std::uint64_t> packed(blocks);
     std::uint64_t packed_total = 0;
     for (auto& p : packed) {
         p = read_uint(in, width, little);
-        packed_total += std::min<std::uint64_t>(p, std::uint64_t{1} << 40);
+        if (p > in.left() || packed_total > in.left() - p)
+            fail(where, "truncated: the zlib blocks say " + std::to_string(p) + " more compressed bytes than the " +
+                            std::to_string(in.left()) + " left for " + what);
+        packed_total += p;
     }
-    // Deflate expands at most about 1032 to 1: refuse before allocating what
-    // the blocks could never hold.
-    if (packed_total < size / 1032)
-        fail(where, "bad zlib block header: " + std::to_string(packed_total) + " compressed bytes cannot hold the " +
-                        std::to_string(size) + " bytes of " + what);
+    check_declared(size, packed_total, kDeflateExpansion, options, where, what);
     out.resize(size);
     std::vector<std::byte> buf;
     for (std::uint64_t b = 0; b < blocks; ++b) {
@@ -386,7 +390,8 @@ std::uint64_t appended_begin(const fs::path& path, const std::string& where, std
 
 }  // namespace
 
-Volume load_vti(const fs::path& path, const std::optional<std::string>& wanted) {
+Volume load_vti(const fs::path& path, const LoadOptions& options) {
+    const std::optional<std::string>& wanted = options.array;
     const std::string where = path.string();
     const std::uintmax_t file_size = checked_file_size(path, where);
     if (file_size == 0) fail(where, "empty file, expected a VTK XML file");
@@ -417,14 +422,20 @@ Volume load_vti(const fs::path& path, const std::optional<std::string>& wanted) 
     const auto extent = numbers<std::int64_t>(where, "WholeExtent", *whole, 6);
     Dims dims{};
     for (int a = 0; a < 3; ++a) {
-        if (extent[2 * a + 1] < extent[2 * a] || extent[2 * a + 1] - extent[2 * a] >= kMaxAxisExtent)
-            fail(where, "bad WholeExtent " + quote(*whole));
-        dims[a] = extent[2 * a + 1] - extent[2 * a] + 1;
+        std::int64_t span = 0;  // (without overflow: the extent's numbers may be anything)
+        if (extent[2 * a + 1] < extent[2 * a] || __builtin_sub_overflow(extent[2 * a + 1], extent[2 * a], &span))
+            fail(where, "bad WholeExtent " + quote(*whole) + ": axis " + "xyz"[a] + " ends before it begins or spans more than 2^63 voxels");
+        if (span >= kMaxAxisExtent)
+            fail(where, "bad WholeExtent " + quote(*whole) + ": " + std::to_string(span) + " + 1 voxels on axis " +
+                            "xyz"[a] + " (limit " + std::to_string(kMaxAxisExtent) + ")");
+        dims[a] = span + 1;
     }
     std::array<double, 3> spacing{1.0, 1.0, 1.0};
     if (const std::string* s = attr(d.image, "Spacing")) {
         const auto v = numbers<double>(where, "Spacing", *s, 3);
-        for (int a = 0; a < 3; ++a) spacing[a] = std::isfinite(v[a]) && v[a] != 0 ? std::abs(v[a]) : 1.0;
+        // 0 is VTK's "unset"; a negative spacing is a flipped axis, its length the spacing.
+        for (int a = 0; a < 3; ++a) spacing[a] = v[a] != 0 ? std::abs(v[a]) : 1.0;
+        if (const auto why = spacing_problem(spacing)) fail(where, "Spacing " + quote(*s) + ": " + *why);
     }
     if (d.pieces == 0) fail(where, "ImageData without a Piece (truncated file?)");
     if (d.pieces > 1)
@@ -458,6 +469,7 @@ Volume load_vti(const fs::path& path, const std::optional<std::string>& wanted) 
         const auto count = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
         if (a.text.size() + 1 < 2 * count)  // each value at least a character and a separator
             fail(array_where, "truncated: the ascii array is too short for the " + std::to_string(count) + " values of the extent");
+        check_memory(size, options, where, what);
         data.resize(size);
         dispatch_scalar(type, [&](auto t) {
             parse_ascii_values<decltype(t)>(array_where, a.text, data, count);
@@ -466,7 +478,7 @@ Volume load_vti(const fs::path& path, const std::optional<std::string>& wanted) 
     }
     if (a.format == "binary") {
         Base64Bytes in(a.text, array_where);
-        data = read_binary(in, array_where, size, compressed, width, little, what);
+        data = read_binary(in, array_where, size, compressed, width, little, what, options);
     } else if (a.format == "appended") {
         if (!d.appended) fail(array_where, "is appended, but the file has no AppendedData (truncated file?)");
         const auto offset = a.offset ? parse_number<std::uint64_t>(*a.offset) : std::nullopt;
@@ -475,15 +487,16 @@ Volume load_vti(const fs::path& path, const std::optional<std::string>& wanted) 
         if (d.appended_encoding == "raw") {
             if (*offset > file_size - begin) fail(array_where, "offset " + *a.offset + " lies past the end of the file (truncated?)");
             FileBytes in(path, begin + *offset, file_size, array_where);
-            data = read_binary(in, array_where, size, compressed, width, little, what);
+            data = read_binary(in, array_where, size, compressed, width, little, what, options);
         } else if (d.appended_encoding == "base64") {
+            check_memory(static_cast<std::size_t>(file_size - begin), options, where, "the appended base64 data");
             std::string text(static_cast<std::size_t>(file_size - begin), '\0');
             std::ifstream f(path, std::ios::binary);
             f.seekg(static_cast<std::streamoff>(begin));
             f.read(text.data(), static_cast<std::streamsize>(text.size()));
             if (*offset > text.size()) fail(array_where, "offset " + *a.offset + " lies past the end of the file (truncated?)");
             Base64Bytes in(std::string_view(text).substr(static_cast<std::size_t>(*offset)), array_where);
-            data = read_binary(in, array_where, size, compressed, width, little, what);
+            data = read_binary(in, array_where, size, compressed, width, little, what, options);
         } else {
             fail(where, "unsupported AppendedData encoding " + quote(d.appended_encoding) + " (raw or base64)", ErrorCode::Unsupported);
         }

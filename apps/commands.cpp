@@ -112,6 +112,15 @@ std::string one_line(std::string_view message) {
     return line;
 }
 
+void refuse_empty_values(CLI::App& app) {
+    const CLI::Validator non_empty(
+        [](std::string& value) { return value.empty() ? std::string("an empty value (give one, or leave the option out)") : std::string(); },
+        "", "non-empty");
+    for (CLI::Option* option : app.get_options())
+        if (option->get_type_size() != 0) option->check(non_empty);
+    for (CLI::App* sub : app.get_subcommands({})) refuse_empty_values(*sub);
+}
+
 void warn(const std::string& message) { std::fprintf(stderr, "kdskip: warning: %s\n", one_line(message).c_str()); }
 
 TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume) {

@@ -73,6 +73,11 @@ TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
 // sequence in a path, preset name or option value) written as C escapes
 // (\n, \t, \x1b). Every error and warning line goes through it.
 std::string one_line(std::string_view message);
+
+// Makes every option of `app` and its subcommands that takes a value refuse
+// an empty one ("--save ''" would otherwise read as no --save at all).
+// Called once the options are all added.
+void refuse_empty_values(CLI::App& app);
 // "kdskip: warning: MESSAGE" on stderr (one line: one_line()).
 void warn(const std::string& message);
 // Fails before any work when `path` cannot take a PNG: a missing or

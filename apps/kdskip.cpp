@@ -147,6 +147,7 @@ int main(int argc, char** argv) {
     kdskip::cli::add_input_options(v, view.input, true);
     kdskip::cli::add_view_options(v, view);
 
+    kdskip::cli::refuse_empty_values(app);
     try {
         check_command(app, argc, argv);
         app.parse(argc, argv);

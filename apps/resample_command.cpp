@@ -50,6 +50,11 @@ int run_resample(const ResampleOptions& o) {
         throw Error(o.out + ": the name says type " + std::string(scalar_name(named->type)) + ", the volume is " +
                     std::string(scalar_name(in.type())));
     check_output_file(o.out, false);  // before the work: never overwritten, never a device
+    // The input and the output at once, within --max-memory (as every reader's volume).
+    const std::uint64_t out_bytes = std::uint64_t(dims[0] * dims[1] * dims[2]) * scalar_size(in.type());
+    check_memory(in.byte_size() + out_bytes, in_options.max_memory, o.out,
+                 "resampling to " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) +
+                     " " + std::string(scalar_name(in.type())) + " (the input and the output)");
     {
         // SIGINT/SIGTERM stop the resampling between slices and nothing is
         // written (exit 130/143); during the writing, the signal waits until

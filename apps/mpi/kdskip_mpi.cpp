@@ -750,6 +750,7 @@ int main(int argc, char** argv) {
                   "with --repeat: rebuild and render alternately under this alpha range and the TF (a TF being "
                   "dragged); the image written is the TF's")
         ->type_name("LO:HI");
+    cli::refuse_empty_values(app);
     int status = 0;
     try {
         app.parse(argc, argv);

@@ -43,11 +43,21 @@ class Error : public std::runtime_error {
 public:
     // Without a code: a bad argument, what most throw sites report.
     explicit Error(const std::string& message) : Error(ErrorCode::Argument, message) {}
-    Error(ErrorCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
+    Error(ErrorCode code, const std::string& message) : std::runtime_error(without_nul(message)), code_(code) {}
 
     ErrorCode code() const noexcept { return code_; }
 
 private:
+    // what() is a C string: a NUL inside the message (a name read from a
+    // file) would end it there, so it is written as \x00, as the CLI
+    // writes the other control characters.
+    static std::string without_nul(const std::string& message) {
+        if (message.find('\0') == std::string::npos) return message;
+        std::string out;
+        for (const char c : message) c == '\0' ? out += "\\x00" : out += c;
+        return out;
+    }
+
     ErrorCode code_;
 };
 

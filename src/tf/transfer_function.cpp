@@ -11,6 +11,7 @@
 
 #include "kdskip/error.hpp"
 #include "util/atomic_file.hpp"
+#include "util/format.hpp"
 #include "util/text.hpp"
 
 namespace kdskip {
@@ -347,23 +348,14 @@ TfRange TfRange::parse(std::string_view text, std::string_view option) {
     if (text == "data") return {Kind::Data};
     if (text == "preset") return {Kind::Preset};
     const auto colon = text.find(':');
-    auto number = [&](std::string_view part) -> std::optional<double> {
-        const std::string s(part);
-        if (s.empty()) return std::nullopt;
-        std::size_t used = 0;
-        try {
-            const double v = std::stod(s, &used);
-            if (used != s.size() || !std::isfinite(v)) return std::nullopt;
-            return v;
-        } catch (const std::exception&) {
-            return std::nullopt;
-        }
-    };
-    const auto lo = colon == std::string_view::npos ? std::nullopt : number(text.substr(0, colon));
-    const auto hi = colon == std::string_view::npos ? std::nullopt : number(text.substr(colon + 1));
+    const auto lo = colon == std::string_view::npos ? std::nullopt : parse_finite(text.substr(0, colon));
+    const auto hi = colon == std::string_view::npos ? std::nullopt : parse_finite(text.substr(colon + 1));
     if (!lo || !hi)
-        throw Error(opt + ": expected data, preset, auto or LO:HI (numbers), got \"" + std::string(text) + "\"");
+        throw Error(opt + ": expected data, preset, auto or LO:HI (finite decimal numbers), got \"" + std::string(text) + "\"");
     if (!(*lo < *hi)) throw Error(opt + ": LO must be less than HI in \"" + std::string(text) + "\"");
+    // A preset's points are spread over HI - LO, which must be a number too.
+    if (!std::isfinite(*hi - *lo))
+        throw Error(opt + ": the range \"" + std::string(text) + "\" is wider than a double holds (HI - LO overflows)");
     return {Kind::Explicit, *lo, *hi};
 }
 

@@ -30,10 +30,17 @@ constexpr Rgb kPalette[] = {{160, 166, 175}, {78, 121, 167}, {242, 142, 43}, {89
 constexpr int kLeft = 64, kRight = 16, kTop = 62, kPlotHeight = 240, kBottom = 52;
 constexpr int kBarGap = 6, kGroupGap = 22, kMinBar = 22;
 
+// Texts are cut to this many characters ("..." at the end): a label is a
+// few words, and the canvas (and stb's vertex buffer, 1.5 KiB a character)
+// is sized from them.
+constexpr std::size_t kMaxTextChars = 160;
+// The widest canvas drawn (about 700 bars); a wider chart is refused.
+constexpr std::int64_t kMaxWidth = 16384;
+
 // stb_easy_font has glyphs for printable ASCII only and indexes its tables
 // by the character: anything else becomes '?'.
 std::string printable(const std::string& s) {
-    std::string out = s;
+    std::string out = s.size() > kMaxTextChars ? s.substr(0, kMaxTextChars - 3) + "..." : s;
     for (char& c : out)
         if (c != '\n' && (c < 32 || c > 126)) c = '?';
     return out;
@@ -87,11 +94,14 @@ int text_width(const std::string& s, int scale = 1) {
     std::string copy = printable(s);
     return stb_easy_font_width(copy.data()) * scale;
 }
+// The lines of a bar label, at most kMaxLines of them (room below the bars).
+constexpr std::size_t kMaxLines = 4;
 std::vector<std::string> lines(const std::string& s) {
     std::vector<std::string> out;
     std::size_t start = 0;
-    for (std::size_t nl; (nl = s.find('\n', start)) != std::string::npos; start = nl + 1) out.push_back(s.substr(start, nl - start));
-    out.push_back(s.substr(start));
+    for (std::size_t nl; out.size() + 1 < kMaxLines && (nl = s.find('\n', start)) != std::string::npos; start = nl + 1)
+        out.push_back(s.substr(start, nl - start));
+    out.push_back(s.substr(start, s.find('\n', start) - start));
     return out;
 }
 
@@ -128,15 +138,19 @@ png::Pixels render(const StackedBars& chart) {
             max = std::max(max, bar_total(b));
         }
     std::vector<int> group_w;
-    int plot_w = kGroupGap;
+    std::int64_t plot_w = kGroupGap, legend_w = 0;  // (64 bits: counted before the width is refused)
     for (const auto& g : chart.groups) {
-        const int bars = int(g.bars.size()) * (bar_w + kBarGap) - kBarGap;
-        group_w.push_back(std::max(bars, text_width(g.label)));
+        const std::int64_t bars = std::int64_t(g.bars.size()) * (bar_w + kBarGap) - kBarGap;
+        group_w.push_back(int(std::min<std::int64_t>(std::max<std::int64_t>(bars, text_width(g.label)), kMaxWidth)));
         plot_w += group_w.back() + kGroupGap;
     }
-    int legend_w = 0;
     for (const auto& s : chart.series) legend_w += 14 + text_width(s) + 14;
-    const int width = kLeft + std::max({plot_w, legend_w, text_width(chart.title, 2)}) + kRight;
+    const std::int64_t wide = kLeft + std::max<std::int64_t>({plot_w, legend_w, text_width(chart.title, 2)}) + kRight;
+    if (wide > kMaxWidth)
+        throw Error("chart: " + std::to_string(chart.groups.size()) + " groups of bars and " +
+                    std::to_string(chart.series.size()) + " series need " + std::to_string(wide) +
+                    " pixels of width, more than " + std::to_string(kMaxWidth) + "; split it into several charts");
+    const int width = int(wide);
     const int height = kTop + kPlotHeight + kBottom;
     Canvas c(width, height);
 

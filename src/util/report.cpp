@@ -12,6 +12,7 @@
 
 #include "kdskip/render.hpp"
 #include "kdskip/version.hpp"
+#include "util/format.hpp"
 #include "util/thread_pool.hpp"
 
 namespace kdskip::report {
@@ -133,12 +134,9 @@ PhaseTimes median_times(const std::vector<PhaseTimes>& runs) {
 namespace {
 
 double parse_number(const std::string& s, const std::string& what) {
-    double v = 0;
-    const char* end = s.data() + s.size();
-    auto [ptr, ec] = std::from_chars(s.data(), end, v);
-    if (s.empty() || ec != std::errc() || ptr != end || !std::isfinite(v))
-        throw Error(what + ": \"" + s + "\" is not a finite number");
-    return v;
+    const auto v = parse_finite(s);
+    if (!v) throw Error(what + ": \"" + s + "\" is not a finite number");
+    return *v;
 }
 
 }  // namespace

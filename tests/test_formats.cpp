@@ -19,6 +19,7 @@
 namespace kdskip {
 namespace {
 
+using testing::base64;
 using testing::run_cli;
 namespace fs = std::filesystem;
 
@@ -231,18 +232,6 @@ TEST_F(Tiff, BadStacksAreRefusedClearly) {
 }
 
 // --- VTK XML image data, in vtkXMLImageDataWriter's byte format -----------
-
-std::string base64(const std::string& in) {
-    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (std::size_t i = 0; i < in.size(); i += 3) {
-        const std::size_t n = std::min<std::size_t>(3, in.size() - i);
-        std::uint32_t b = 0;
-        for (std::size_t j = 0; j < 3; ++j) b = b << 8 | (j < n ? static_cast<unsigned char>(in[i + j]) : 0u);
-        for (std::size_t j = 0; j < 4; ++j) out += j <= n ? k[(b >> (18 - 6 * j)) & 63] : '=';
-    }
-    return out;
-}
 
 struct VtiStyle {
     std::string format = "appended";  // ascii, binary, appended

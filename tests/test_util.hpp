@@ -7,6 +7,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -37,6 +38,19 @@ inline std::string gzip(const std::string& in) {
     EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
     out.resize(zs.total_out);
     deflateEnd(&zs);
+    return out;
+}
+
+// `in` in base64 with '=' padding (the .vti writer's binary arrays).
+inline std::string base64(const std::string& in) {
+    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (std::size_t i = 0; i < in.size(); i += 3) {
+        const std::size_t n = std::min<std::size_t>(3, in.size() - i);
+        std::uint32_t b = 0;
+        for (std::size_t j = 0; j < 3; ++j) b = b << 8 | (j < n ? static_cast<unsigned char>(in[i + j]) : 0u);
+        for (std::size_t j = 0; j < 4; ++j) out += j <= n ? k[(b >> (18 - 6 * j)) & 63] : '=';
+    }
     return out;
 }
 

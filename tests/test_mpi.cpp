@@ -277,6 +277,13 @@ TEST_F(Mpi, ARankThatCannotReadItsBrickStopsEveryRank) {
     EXPECT_EQ(c.err.find("kdskip-mpi: error:"), c.err.rfind("kdskip-mpi: error:")) << c.err;
     EXPECT_NE(c.err.find("kdskip-mpi: error:"), std::string::npos) << c.err;
     EXPECT_FALSE(fs::exists(out));
+    // An error every rank shares names no rank (docs/distributed.md): it
+    // reads as the kdskip CLI's line for the same input.
+    EXPECT_NE(c.err.find("kdskip-mpi: error: " + cut.string() + ": "), std::string::npos) << c.err;
+    EXPECT_EQ(c.err.find("rank "), std::string::npos) << c.err;
+    const CliRun empty = mpirun(2, "build " + path + " --alpha-range 40:255 --threads ''");
+    EXPECT_EQ(empty.status, 2);
+    EXPECT_NE(empty.err.find("kdskip-mpi: error: --threads: an empty value"), std::string::npos) << empty.err;
 }
 
 }  // namespace

@@ -69,7 +69,9 @@ GLuint compile_program(ScalarType type) {
     const bool is_signed = type == ScalarType::Int8 || type == ScalarType::Int16 || type == ScalarType::Int32;
     const std::string source = std::string("#version 430\n#define VOLUME_SAMPLER ") +
                                (is_float ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
-                               "\n#define FLOAT_VOLUME " + (is_float ? "1" : "0") + "\n" + gl::detail::kRayCastShader;
+                               "\n#define FLOAT_VOLUME " + (is_float ? "1" : "0") +
+                               "\n#define DOUBLE_GRADIENT " + (is_float || type == ScalarType::Int32 ? "1" : "0") + "\n" +
+                               gl::detail::kRayCastShader;
     const GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
     const char* text = source.c_str();
     glShaderSource(shader, 1, &text, nullptr);
@@ -368,6 +370,16 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     const Dims& d = s.volume->dims();
     const auto& sp = s.volume->spacing();
     glProgramUniform3d(p, s.loc("u_spacing"), sp[0], sp[1], sp[2]);
+    {
+        // The 8- and 16-bit shading's 1 / (2 spacing) as a float mantissa
+        // and an exponent: as a float it overflows or underflows for
+        // spacings far from 1 (shader.hpp's shade).
+        float m[3];
+        int e[3];
+        for (std::size_t a = 0; a < 3; ++a) m[a] = float(std::frexp(0.5 / sp[a], &e[a]));
+        glProgramUniform3f(p, s.loc("u_grad_m"), m[0], m[1], m[2]);
+        glProgramUniform3i(p, s.loc("u_grad_e"), e[0], e[1], e[2]);
+    }
     ivec3("u_dims", {std::int32_t(d[0]), std::int32_t(d[1]), std::int32_t(d[2])});
     glProgramUniform1d(p, s.loc("u_dt"), o.step * std::min({sp[0], sp[1], sp[2]}));
     glProgramUniform1d(p, s.loc("u_eps"), 1e-5 * double(std::max<std::int64_t>({1, d[0], d[1], d[2]})));

@@ -6,6 +6,7 @@
 // The renderer prepends "#version 430" and the volume type's defines:
 //   VOLUME_SAMPLER  usampler3D, isampler3D or sampler3D
 //   FLOAT_VOLUME    1 for float textures (NaN corners are never visible)
+//   DOUBLE_GRADIENT 1 for float and int32 volumes (shading in double)
 //
 // Rounding: `precise` keeps every multiply and add of the sample positions,
 // lerps and compositing apart (no fused multiply-add), as the CPU's SIMD
@@ -33,6 +34,8 @@ uniform dvec2 u_half;
 uniform int u_ortho;
 uniform ivec2 u_size;
 uniform dvec3 u_spacing;
+uniform vec3 u_grad_m;  // 1 / (2 spacing) = u_grad_m * 2^u_grad_e (8- and 16-bit shading)
+uniform ivec3 u_grad_e;
 uniform ivec3 u_dims;
 uniform double u_dt, u_eps, u_inf;
 uniform float u_base, u_scale;
@@ -53,6 +56,7 @@ dvec3 g_o, g_d, g_inv;
 double g_t0, g_t1;
 int g_klast;
 vec3 g_p0, g_sv, g_dirw;
+dvec3 g_dir;  // (the shading's, double gradients)
 vec3 g_rgb;  // premultiplied colour
 float g_t;   // transmittance (1 - opacity), as the CPU's Accum carries it
 bool g_done;
@@ -106,6 +110,41 @@ bool visible(float v) {
     return false;
 }
 
+#if DOUBLE_GRADIENT
+double lerp1(double a, double b, double t) { return a + t * (b - a); }
+double fetch_d(ivec3 c) { return double(texelFetch(u_volume, c, 0).r); }
+
+// The trilinear value at p clamped into the volume, in double from the
+// voxels' own values (for the gradients), as the CPU's value_clamped.
+double value_clamped(dvec3 p) {
+    dvec3 x = clamp(p, dvec3(0.0), dvec3(u_dims - 1));
+    ivec3 c = clamp(ivec3(floor(x)), ivec3(0), u_dims - 2);
+    dvec3 f = x - dvec3(c);
+    double x00 = lerp1(fetch_d(c), fetch_d(c + ivec3(1, 0, 0)), f.x);
+    double x10 = lerp1(fetch_d(c + ivec3(0, 1, 0)), fetch_d(c + ivec3(1, 1, 0)), f.x);
+    double x01 = lerp1(fetch_d(c + ivec3(0, 0, 1)), fetch_d(c + ivec3(1, 0, 1)), f.x);
+    double x11 = lerp1(fetch_d(c + ivec3(0, 1, 1)), fetch_d(c + ivec3(1, 1, 1)), f.x);
+    return lerp1(lerp1(x00, x10, f.y), lerp1(x01, x11, f.y), f.z);
+}
+
+// Blinn-Phong with a headlight (central differences in world units), in
+// double as the CPU's: float, with values of any float magnitude (tiny,
+// denormal, near the float maximum) or int32 ones, loses the gradient.
+vec3 shade(vec3 pos, vec3 rgb) {
+    dvec3 g;
+    for (int a = 0; a < 3; ++a) {
+        dvec3 p1 = dvec3(pos), p0 = dvec3(pos);
+        p1[a] += 1.0;
+        p0[a] -= 1.0;
+        g[a] = (value_clamped(p1) - value_clamped(p0)) / (2.0 * u_spacing[a]);
+    }
+    double len2 = g.x * g.x + g.y * g.y + g.z * g.z;
+    if (!(len2 > 0.0)) return rgb;  // flat (or NaN): unshaded
+    float ndotv = float(abs(dot(g, g_dir) / sqrt(len2)));
+    float spec = 0.3 * pow(ndotv, 32.0);
+    return rgb * (0.25 + 0.75 * ndotv) + spec;
+}
+#else
 float lerp1(float a, float b, float t) { return a + t * (b - a); }
 
 // The trilinear value at p clamped into the volume (for the gradients).
@@ -120,21 +159,33 @@ float value_clamped(vec3 p) {
     return lerp1(lerp1(x00, x10, f.y), lerp1(x01, x11, f.y), f.z);
 }
 
-// Blinn-Phong with a headlight (central differences in world units).
+// Blinn-Phong with a headlight (central differences in world units), 8- and
+// 16-bit volumes. The CPU's gradient is in double; in float its components
+// (differences over spacings from 1e-100 to 1e100) and their squares
+// overflow or underflow. n.v does not change with the gradient's scale, so
+// each component is kept as a mantissa and an exponent (frexp; 1 / (2
+// spacing) comes as u_grad_m * 2^u_grad_e) and all are brought to the
+// largest one's exponent before squaring.
 vec3 shade(vec3 pos, vec3 rgb) {
-    vec3 g;
+    vec3 f;
+    ivec3 e;
     for (int a = 0; a < 3; ++a) {
         vec3 p1 = pos, p0 = pos;
         p1[a] += 1.0;
         p0[a] -= 1.0;
-        g[a] = (value_clamped(p1) - value_clamped(p0)) / float(2.0 * u_spacing[a]);
+        f[a] = frexp((value_clamped(p1) - value_clamped(p0)) * u_grad_m[a], e[a]);
+        e[a] = f[a] != 0.0 ? e[a] + u_grad_e[a] : -2147483647;
     }
+    int top = max(max(e.x, e.y), e.z);
+    if (top == -2147483647) return rgb;  // flat: unshaded
+    // (A component 2^-64 below the largest adds nothing a float holds.)
+    vec3 g = ldexp(f, max(e - top, ivec3(-64)));
     float len2 = g.x * g.x + g.y * g.y + g.z * g.z;
-    if (!(len2 > 0.0)) return rgb;
     float ndotv = abs(dot(g, g_dirw) / sqrt(len2));
     float spec = 0.3 * pow(ndotv, 32.0);
     return rgb * (0.25 + 0.75 * ndotv) + spec;
 }
+#endif
 
 // Leaps over the empty cube around k's block (march_kernel.cpp's Leaper).
 int leap_from(int k, int kb, inout ivec3 cell) {
@@ -406,6 +457,7 @@ bool setup_ray(ivec2 px) {
         dir /= sqrt(len2);
     }
     g_dirw = vec3(dir);
+    g_dir = dir;
     g_o = origin / u_spacing;
     g_d = dir / u_spacing;
     g_inv = dvec3(1.0) / g_d;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -153,8 +154,23 @@ private:
     GLuint query_ = 0;
 };
 
+// llvmpipe ends a shader invocation after 65535 loop iterations
+// (LP_MAX_TGSI_LOOP_ITERATIONS, one count shared by every loop of the
+// shader) and counts them per SIMD batch of invocations, whose lanes may
+// each be in another iteration of an outer loop: the lanes per batch (its
+// GL_RENDERER says "llvmpipe (LLVM 15.0.6, 256 bits)": 8), or 0 for another
+// driver (which has no such limit).
+int llvmpipe_lanes(const std::string& renderer) {
+    if (renderer.find("llvmpipe") == std::string::npos) return 0;
+    const std::size_t bits = renderer.find(" bits)");
+    std::size_t from = bits;
+    while (from > 0 && renderer[from - 1] >= '0' && renderer[from - 1] <= '9') --from;
+    const int width = bits == std::string::npos || from == bits ? 512 : std::atoi(renderer.substr(from, bits - from).c_str());
+    return std::clamp(width / 32, 1, 64);
+}
+
 // Buffer bindings of shader.hpp.
-enum Binding { kTable, kVisible, kBits, kDist, kCoarse, kNodes, kMacro, kPixels, kCounts, kBindings };
+enum Binding { kTable, kVisible, kBits, kDist, kCoarse, kNodes, kMacro, kPixels, kCounts, kState, kBindings };
 
 }  // namespace
 
@@ -177,10 +193,13 @@ struct GlRenderer::State {
     std::int32_t node_count = 0;
     double prepare_ms = 0, build_ms = 0, volume_upload_ms = 0, tf_upload_ms = 0;
     std::string renderer;
+    // llvmpipe's invocations per SIMD batch (0: another driver); see render().
+    int loop_lanes = 0;
     // The table of the last frame's step, when it is not the default one.
     mutable double table_step = -1;
     float table_base = 0, table_scale = 0;
     GLint table_visible = 0;
+    int table_search = 1;  // loop iterations of the shader's visible-set test, at most
 
     GLint loc(const char* name) const { return glGetUniformLocation(program, name); }
     template <class T>
@@ -202,6 +221,24 @@ struct GlRenderer::State {
         table_scale = c.scale;
         table_visible = GLint(c.visible.size());
         table_step = c.step;
+        // shader.hpp's visible(): a few intervals one by one; more, the
+        // bisection's iterations, then the scan from the first interval whose
+        // hi is not below v over those whose lo is not above it (one, or more
+        // where rounded bounds overlap).
+        const std::size_t n = c.visible.size();
+        if (n <= 8) {
+            table_search = int(std::max<std::size_t>(n, 1));
+            return;
+        }
+        int bisection = 0;
+        while ((std::size_t{1} << bisection) <= n) ++bisection;
+        std::size_t scan = 1;
+        for (std::size_t i = 0, j = 0; i < n; ++i) {
+            j = std::max(j, i);
+            while (j + 1 < n && c.visible[j + 1].lo <= c.visible[i].hi) ++j;
+            scan = std::max(scan, j - i + 1);
+        }
+        table_search = bisection + int(std::min<std::size_t>(scan, std::size_t{1} << 20)) + 1;
     }
 };
 
@@ -211,6 +248,7 @@ GlRenderer::GlRenderer(const Volume& volume, Skip skip) : s_(std::make_unique<St
     s_->volume = &volume;
     s_->skip = skip;
     s_->renderer = gl::current_renderer();
+    s_->loop_lanes = llvmpipe_lanes(s_->renderer);
     s_->cpu = std::make_unique<Renderer>(volume, skip, default_threads());
     const Dims& d = volume.dims();
     GLint max_side = 0;
@@ -404,6 +442,25 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glProgramUniform1i(p, s.loc("u_volume"), 0);
     check_gl("setting the ray caster's uniforms");
 
+    // On llvmpipe (llvmpipe_lanes) a long ray would silently stop short: each
+    // dispatch there takes at most `chunk` samples of every ray, at a bound on
+    // a sample's loop iterations (the march loop, the visible-set test, a
+    // leap's, the shading's) with 2048 left to the traversal per lane, and
+    // the rays' colour, transmittance and termination wait in a buffer
+    // between dispatches. One dispatch for most frames there (the aneurism at
+    // step 1, ~450 samples per ray), and always on other drivers.
+    std::int64_t chunk = std::numeric_limits<std::int32_t>::max(), dispatches = 1;
+    const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
+    const std::int64_t ray_samples = std::int64_t(diagonal / (o.step * std::min({sp[0], sp[1], sp[2]}))) + 2;
+    if (s.loop_lanes > 0) {
+        const std::int64_t per_sample = 8 + s.table_search + (o.shading ? 3 : 0);
+        chunk = std::max<std::int64_t>(1, (65535 / s.loop_lanes - 2048) / per_sample);
+        dispatches = (ray_samples + chunk - 1) / chunk;
+    }
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kState]);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(dispatches > 1 ? pixels * 32 : 16), nullptr, GL_STREAM_COPY);
+    check_gl("allocating the rays' state (" + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
+
     glUseProgram(p);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_3D, s.texture);
@@ -411,7 +468,14 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glFinish();  // the uploads above are not the frame's
     Stopwatch dispatch_clock;
     s.timer->begin();
-    glDispatchCompute(GLuint((o.width + 7) / 8), GLuint((o.height + 7) / 8), 1);
+    for (std::int64_t i = 0; i < dispatches; ++i) {
+        glProgramUniform1i(p, s.loc("u_k_begin"), GLint(i * chunk));
+        glProgramUniform1i(p, s.loc("u_k_end"), GLint(i + 1 == dispatches ? std::numeric_limits<std::int32_t>::max() : (i + 1) * chunk));
+        glProgramUniform1i(p, s.loc("u_first"), i == 0 ? 1 : 0);
+        glProgramUniform1i(p, s.loc("u_last"), i + 1 == dispatches ? 1 : 0);
+        if (i > 0) glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+        glDispatchCompute(GLuint((o.width + 7) / 8), GLuint((o.height + 7) / 8), 1);
+    }
     const double gpu_ms = s.timer->end_ms();
     glFinish();
     const double dispatch_ms = dispatch_clock.ms();

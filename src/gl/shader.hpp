@@ -28,6 +28,7 @@ layout(std430, binding = 5) readonly buffer TreeNodes { int u_nodes[]; };    // 
 layout(std430, binding = 6) readonly buffer MacroFlags { uint u_macro[]; };  // bytes, per macrocell
 layout(std430, binding = 7) writeonly buffer Pixels { uint u_pixels[]; };    // RGBA8, rows top to bottom
 layout(std430, binding = 8) writeonly buffer Counts { uvec2 u_counts[]; };   // per pixel: hit, samples
+layout(std430, binding = 9) buffer RayState { vec4 u_state[]; };             // per pixel: rgb, t; done, samples (< 2^24)
 
 uniform dvec3 u_eye, u_forward, u_right, u_up;
 uniform dvec2 u_half;
@@ -46,6 +47,8 @@ uniform ivec3 u_box_lo, u_box_hi;  // hybrid: the occupied blocks' box, one cell
 uniform int u_box_valid;
 uniform ivec3 u_bit_blocks, u_dist_dims, u_coarse_dims, u_macro_dims;
 uniform int u_node_count;
+uniform int u_k_begin, u_k_end;  // this dispatch's samples of each ray: [u_k_begin, u_k_end)
+uniform int u_first, u_last;     // the frame's first and last dispatch (else the rays' state is in u_state)
 
 const int kTableLast = 4095;
 const float kOpaque = 0.99;
@@ -100,13 +103,36 @@ float lerp(float a, float b, float f) {
     return x;
 }
 
+// The visible-set test, in a few loop iterations however many intervals the
+// TF has (llvmpipe ends an invocation after 65535 iterations of all its
+// loops together; see GlRenderer::render). A few intervals: each in turn.
+// More: they are sorted and disjoint and their float bounds nondecreasing
+// (rounded outwards, so neighbours may overlap): bisection finds the first
+// interval whose hi is not below v, and v can lie only in it or in the next
+// ones whose lo is not above v.
+bool in_interval(vec4 iv, float v) {
+    bool above = iv.z != 0.0 ? v >= iv.x : v > iv.x;
+    bool below = iv.w != 0.0 ? v <= iv.y : v < iv.y;
+    return above && below;
+}
 bool visible(float v) {
-    for (int i = 0; i < u_nvis; ++i) {
-        vec4 iv = u_vis[i];
-        bool above = iv.z != 0.0 ? v >= iv.x : v > iv.x;
-        bool below = iv.w != 0.0 ? v <= iv.y : v < iv.y;
-        if (above && below) return true;
+    if (u_nvis <= 8) {
+        for (int i = 0; i < u_nvis; ++i)
+            if (in_interval(u_vis[i], v)) return true;
+        return false;
     }
+    int first = 0;
+    for (int n = u_nvis; n > 0;) {
+        int m = n >> 1;
+        if (u_vis[first + m].y < v) {
+            first += m + 1;
+            n -= m + 1;
+        } else {
+            n = m;
+        }
+    }
+    for (int i = first; i < u_nvis && u_vis[i].x <= v; ++i)
+        if (in_interval(u_vis[i], v)) return true;
     return false;
 }
 
@@ -227,7 +253,8 @@ int leap_from(int k, int kb, inout ivec3 cell) {
 // `occupancy`, whose bit is set), composited into g_rgb and g_t.
 void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout int k_next) {
     bool probe = leaps;
-    int k = max(ka, k_next);
+    int k = max(max(ka, k_next), u_k_begin);
+    kb = min(kb, u_k_end - 1);
     while (k <= kb) {
         vec3 p;
         if (probe) {
@@ -484,12 +511,20 @@ uint to_byte(float x) { return uint(clamp(double(x), 0.0, 1.0) * 255.0 + 0.5); }
 void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     if (px.x >= u_size.x || px.y >= u_size.y) return;
+    uint pixel = uint(px.y) * uint(u_size.x) + uint(px.x);
     g_rgb = vec3(0.0);
     g_t = 1.0;
     g_done = false;
     g_samples = 0u;
+    if (u_first == 0) {
+        vec4 acc = u_state[2u * pixel], rest = u_state[2u * pixel + 1u];
+        g_rgb = acc.rgb;
+        g_t = acc.a;
+        g_done = rest.x != 0.0;
+        g_samples = uint(rest.y);
+    }
     bool hit = setup_ray(px);
-    if (hit) {
+    if (hit && !g_done && u_k_begin <= g_klast) {
         ivec3 all_lo = ivec3(0), all_hi = u_dims - 1;
         int k_next = 0;
         if (u_mode == 0) {
@@ -519,7 +554,11 @@ void main() {
             }
         }
     }
-    uint pixel = uint(px.y) * uint(u_size.x) + uint(px.x);
+    if (u_last == 0) {
+        u_state[2u * pixel] = vec4(g_rgb, g_t);
+        u_state[2u * pixel + 1u] = vec4(g_done ? 1.0 : 0.0, float(g_samples), 0.0, 0.0);
+        return;
+    }
     uvec4 c;
     precise float opacity = 1.0 - g_t;
     if (u_transparent != 0) {

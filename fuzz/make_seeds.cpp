@@ -3,9 +3,12 @@
 // from real data): fuzz_make_seeds OUT_DIR makes OUT_DIR/<target>/ with small
 // valid inputs of every kind each target reads, from the library's own
 // procedural volumes, writers and builders.
+#include <tiffio.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <bit>
+#include <iterator>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -76,6 +79,77 @@ std::string nrrd(const Volume& v, const std::string& type, const std::string& en
     return header + "\n" + (encoding == "raw" ? bytes_of(v) : gzip(bytes_of(v)));
 }
 
+// A TIFF of the volume's slices (one page each) as libtiff writes it, read
+// back as bytes: strips of 3 rows, or 16x16 tiles, in `compression`.
+std::string tiff_file(const Volume& v, std::uint16_t compression, bool tiled) {
+    const fs::path path = out_dir / "seed.tif";
+    TIFF* tif = TIFFOpen(path.c_str(), "w");
+    if (!tif) return {};
+    const auto& d = v.dims();
+    const std::size_t sample = scalar_size(v.type());
+    for (std::int64_t z = 0; z < d[2]; ++z) {
+        TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, std::uint32_t(d[0]));
+        TIFFSetField(tif, TIFFTAG_IMAGELENGTH, std::uint32_t(d[1]));
+        TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, std::uint16_t(8 * sample));
+        TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
+        TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+        TIFFSetField(tif, TIFFTAG_COMPRESSION, compression);
+        if (z == 0) TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, "ImageJ=1.11a\nspacing=2.5\n");
+        const auto* slice = reinterpret_cast<const unsigned char*>(v.data()) + std::size_t(z * d[0] * d[1]) * sample;
+        std::vector<unsigned char> buf;
+        if (tiled) {
+            TIFFSetField(tif, TIFFTAG_TILEWIDTH, 16u);
+            TIFFSetField(tif, TIFFTAG_TILELENGTH, 16u);
+            for (std::uint32_t y = 0; y < d[1]; y += 16)
+                for (std::uint32_t x = 0; x < d[0]; x += 16) {
+                    buf.assign(16 * 16 * sample, 0);
+                    for (std::uint32_t r = 0; r < 16 && y + r < d[1]; ++r)
+                        std::memcpy(&buf[r * 16 * sample], slice + ((y + r) * d[0] + x) * sample,
+                                    std::min<std::size_t>(16, std::size_t(d[0] - x)) * sample);
+                    TIFFWriteTile(tif, buf.data(), x, y, 0, 0);
+                }
+        } else {
+            TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, 3u);
+            for (std::uint32_t y = 0; y < d[1]; ++y) {
+                buf.assign(slice + y * d[0] * sample, slice + (y + 1) * d[0] * sample);
+                TIFFWriteScanline(tif, buf.data(), y, 0);
+            }
+        }
+        TIFFWriteDirectory(tif);
+    }
+    TIFFClose(tif);
+    std::ifstream in(path, std::ios::binary);
+    std::string out((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    fs::remove(path);
+    return out;
+}
+
+std::string le64(std::uint64_t v) {
+    std::string out(8, '\0');
+    for (int i = 0; i < 8; ++i) out[std::size_t(i)] = static_cast<char>(v >> (8 * i));
+    return out;
+}
+
+std::string zlib_block(const std::string& in) {
+    uLongf n = compressBound(static_cast<uLong>(in.size()));
+    std::string out(n, '\0');
+    compress2(reinterpret_cast<Bytef*>(out.data()), &n, reinterpret_cast<const Bytef*>(in.data()), static_cast<uLong>(in.size()), 9);
+    out.resize(n);
+    return out;
+}
+
+// A .vti of a 4x4x4 UInt8 array in `format`, the appended bytes `appended`.
+std::string vti(const std::string& format, const std::string& inline_text, const std::string& appended, bool zlib) {
+    std::string xml = "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+                      "header_type=\"UInt64\"" + std::string(zlib ? " compressor=\"vtkZLibDataCompressor\"" : "") +
+                      ">\n<ImageData WholeExtent=\"0 3 0 3 0 3\" Origin=\"0 0 0\" Spacing=\"0.5 1 2\">\n"
+                      "<Piece Extent=\"0 3 0 3 0 3\">\n<PointData Scalars=\"v\">\n<DataArray type=\"UInt8\" Name=\"v\" format=\"" + format + "\"";
+    if (format == "appended")
+        return xml + " offset=\"0\"/>\n</PointData>\n</Piece>\n</ImageData>\n<AppendedData encoding=\"raw\">\n_" +
+               appended + "\n</AppendedData>\n</VTKFile>\n";
+    return xml + ">\n" + inline_text + "\n</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -105,6 +179,27 @@ int main(int argc, char** argv) {
     seed("fuzz_gzip", "raw_uint8", std::string(1, '\0') + gzip(bytes_of(blobs8)));
     seed("fuzz_gzip", "raw_uint16", std::string(1, '\1') + gzip(bytes_of(noise16)));
     seed("fuzz_gzip", "nii", std::string(1, '\2') + gzip(nifti(floats, 16)));
+
+    for (const auto& [name, compression] : {std::pair{"none", COMPRESSION_NONE}, std::pair{"deflate", COMPRESSION_ADOBE_DEFLATE},
+                                             std::pair{"lzw", COMPRESSION_LZW}, std::pair{"packbits", COMPRESSION_PACKBITS}}) {
+        seed("fuzz_tiff", std::string("strips_") + name, tiff_file(blobs8, std::uint16_t(compression), false));
+        seed("fuzz_tiff", std::string("tiles_") + name, tiff_file(blobs8, std::uint16_t(compression), true));
+    }
+    seed("fuzz_tiff", "uint16_deflate", tiff_file(noise16, COMPRESSION_ADOBE_DEFLATE, false));
+
+    std::string values;
+    for (int i = 0; i < 64; ++i) values += std::string(1, static_cast<char>(i * 7));
+    std::string ascii;
+    for (int i = 0; i < 64; ++i) ascii += std::to_string((i * 7) % 256) + " ";
+    seed("fuzz_vti", "ascii", vti("ascii", ascii, "", false));
+    seed("fuzz_vti", "appended_raw", vti("appended", "", le64(64) + values, false));
+    // VTK's small-array zlib header: one block of its 32 KiB default, the last (only) one partial.
+    const std::string packed = zlib_block(values);
+    seed("fuzz_vti", "appended_zlib", vti("appended", "", le64(1) + le64(32768) + le64(64) + le64(packed.size()) + packed, true));
+    // Two full blocks of 32 bytes, the first one's stream longer than its block (a corrupt file).
+    const std::string long0 = zlib_block(values + values), half1 = zlib_block(values.substr(32));
+    seed("fuzz_vti", "appended_zlib_long_block",
+         vti("appended", "", le64(2) + le64(32) + le64(0) + le64(long0.size()) + le64(half1.size()) + long0 + half1, true));
 
     seed("fuzz_tf_json", "preset", R"([{"Name": "ramp", "Points": [0, 0, 0.5, 0, 100, 1, 0.5, 0],)"
                                    R"( "RGBPoints": [0, 0, 0, 1, 100, 1, 1, 1]}])");

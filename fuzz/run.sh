@@ -13,7 +13,7 @@ build=${1:?usage: fuzz/run.sh BUILD_DIR [TARGET...]}
 shift
 seconds=${FUZZ_SECONDS:-180}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tf_json fuzz_tree_file fuzz_cli)
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tiff fuzz_vti fuzz_tf_json fuzz_tree_file fuzz_cli)
 [ $# -gt 0 ] || targets+=(fuzz_view_script)  # the viewer's script parser (fuzz/CMakeLists.txt, its own block)
 corpus="$build/fuzz-corpus"
 crashes="$build/fuzz-crashes"

@@ -217,8 +217,8 @@ std::uint64_t check_page_sizes(TIFF* tif, const PageFormat& f, const std::string
         stored = checked_sum(stored, TIFFGetStrileByteCount(tif, i), where, "the byte counts");
     stored = std::min(stored, file_size);  // byte counts may claim more than the file has
     check_declared(decoded, stored, expansion_of(tif), options, where,
-                   "the " + std::string(tile ? "tiles" : "strips") + " of a " + std::to_string(f.width) + "x" +
-                       std::to_string(f.height) + " " + std::string(scalar_name(f.type)) + " page");
+                   "a " + std::to_string(f.width) + "x" + std::to_string(f.height) + " " + std::string(scalar_name(f.type)) +
+                       " TIFF page in " + (tile ? "tiles" : "strips"));
     return tile;
 }
 

@@ -200,3 +200,50 @@ def test_nifti_scaling_matches_nibabel(tmp_path, dtype, slope, inter):
     np.testing.assert_array_equal(got, want.transpose(2, 1, 0).astype(got.dtype))
     np.testing.assert_array_equal(got, _numpy_scaled(raw, slope, inter).transpose(2, 1, 0)
                                   if slope != 0.0 else raw.transpose(2, 1, 0))
+
+
+def _tiny_tiff(width: int, height: int, data: bytes) -> bytes:
+    """A little-endian one-strip 8-bit TIFF whose header claims width x height."""
+    tags = [(256, 4, width), (257, 4, height), (258, 3, 8), (259, 3, 1), (262, 3, 1),
+            (273, 4, 8 + 2 + 12 * 9 + 4), (277, 3, 1), (278, 4, height), (279, 4, len(data))]
+    ifd = struct.pack("<H", len(tags)) + b"".join(
+        struct.pack("<HHI", tag, kind, 1) + (struct.pack("<HH", value, 0) if kind == 3 else struct.pack("<I", value))
+        for tag, kind, value in tags) + struct.pack("<I", 0)
+    return b"II*\0" + struct.pack("<I", 8) + ifd + data
+
+
+def _peak_rss_of_load(path: Path, max_memory: str | None) -> tuple[str, int]:
+    """kdskip.load in a fresh interpreter: the error's type and message, and its peak RSS in KiB."""
+    import subprocess
+    import sys
+    code = (
+        "import resource, sys, kdskip\n"
+        "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "try:\n"
+        f"    kdskip.load(sys.argv[1]{'' if max_memory is None else ', max_memory=' + repr(max_memory)})\n"
+        "    print('loaded')\n"
+        "except Exception as e:\n"
+        "    print(type(e).__name__ + ': ' + str(e))\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, check=True).stdout
+    message, grown = out.strip().rsplit("\n", 1)
+    return message, int(grown)
+
+
+@pytest.mark.parametrize("max_memory", ["64M", None])
+def test_tiff_and_vti_declaring_gigabytes_stay_within_the_limit(tmp_path, max_memory):
+    """Issue 25: the TIFF and .vti readers took gigabytes from files of a few hundred bytes."""
+    tif = tmp_path / "claim.tif"
+    tif.write_bytes(_tiny_tiff(60000, 60000, bytes(16)))  # 3.6 GB declared
+    vti = tmp_path / "claim.vti"
+    vti.write_bytes(
+        b'<?xml version="1.0"?>\n<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" header_type="UInt64">'
+        b'<ImageData WholeExtent="0 2999 0 999 0 999" Origin="0 0 0" Spacing="1 1 1"><Piece Extent="0 2999 0 999 0 999">'
+        b'<PointData><DataArray type="UInt8" Name="v" format="appended" offset="0"/></PointData></Piece></ImageData>'
+        b'<AppendedData encoding="raw">_' + struct.pack("<Q", 3_000_000_000) + b"0123456789</AppendedData></VTKFile>\n")
+    for path in (tif, vti):
+        message, grown_kib = _peak_rss_of_load(path, max_memory)
+        assert message.startswith(("MemoryError", "ValueError")), message
+        assert "memory limit of 64.0 MiB" in message or "truncated" in message, message
+        assert grown_kib < 64 * 1024, (path.name, message, grown_kib)

@@ -5,6 +5,7 @@
 #include <epoxy/gl.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -68,9 +69,11 @@ std::string one_line(std::string s) {
 GLuint compile_program(ScalarType type) {
     const bool is_float = type == ScalarType::Float32 || type == ScalarType::Float64;
     const bool is_signed = type == ScalarType::Int8 || type == ScalarType::Int16 || type == ScalarType::Int32;
+    const bool is_double = type == ScalarType::Float64;
     const std::string source = std::string("#version 430\n#define VOLUME_SAMPLER ") +
-                               (is_float ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
+                               (is_float && !is_double ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
                                "\n#define FLOAT_VOLUME " + (is_float ? "1" : "0") +
+                               "\n#define DOUBLE_VOLUME " + (is_double ? "1" : "0") +
                                "\n#define DOUBLE_GRADIENT " + (is_float || type == ScalarType::Int32 ? "1" : "0") + "\n" +
                                gl::detail::kRayCastShader;
     const GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
@@ -131,8 +134,10 @@ TexFormat tex_format(ScalarType t) {
         case ScalarType::UInt16: return {GL_R16UI, GL_RED_INTEGER, GL_UNSIGNED_SHORT};
         case ScalarType::Int16: return {GL_R16I, GL_RED_INTEGER, GL_SHORT};
         case ScalarType::Int32: return {GL_R32I, GL_RED_INTEGER, GL_INT};
-        case ScalarType::Float32:
-        case ScalarType::Float64: break;  // float64 is rounded to float32, as the CPU samples it
+        // float64: its two words (the shader rounds samples to float, as the
+        // CPU does, and shades from the double values, as the CPU does).
+        case ScalarType::Float64: return {GL_RG32UI, GL_RG_INTEGER, GL_UNSIGNED_INT};
+        case ScalarType::Float32: break;
     }
     return {GL_R32F, GL_RED, GL_FLOAT};
 }
@@ -280,19 +285,11 @@ GlRenderer::GlRenderer(const Volume& volume, Skip skip) : s_(std::make_unique<St
     }
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     const std::int64_t slice = d[0] * d[1];
-    const std::int64_t slab = std::max<std::int64_t>(1, (std::int64_t{64} << 20) / std::max<std::int64_t>(1, slice * 4));
-    std::vector<float> converted;
+    const std::int64_t slab = std::max<std::int64_t>(1, (std::int64_t{64} << 20) / std::max<std::int64_t>(1, slice * 8));
+    static_assert(std::endian::native == std::endian::little, "float64 voxels upload as (low, high) words");
     for (std::int64_t z = 0; z < d[2]; z += slab) {
         const std::int64_t n = std::min(slab, d[2] - z);
-        const void* src = nullptr;
-        if (volume.type() == ScalarType::Float64) {
-            const double* v = volume.as<double>() + z * slice;
-            converted.resize(std::size_t(n * slice));
-            for (std::size_t i = 0; i < converted.size(); ++i) converted[i] = float(v[i]);
-            src = converted.data();
-        } else {
-            src = volume.data() + std::size_t(z * slice) * scalar_size(volume.type());
-        }
+        const void* src = volume.data() + std::size_t(z * slice) * scalar_size(volume.type());
         glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, GLint(z), GLsizei(d[0]), GLsizei(d[1]), GLsizei(n), f.format, f.type, src);
     }
     s_->volume_upload_ms = s_->timer->end_ms();

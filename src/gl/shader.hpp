@@ -5,7 +5,8 @@
 // include/kdskip/traversal.hpp's LeafIterator, one invocation per pixel.
 // The renderer prepends "#version 430" and the volume type's defines:
 //   VOLUME_SAMPLER  usampler3D, isampler3D or sampler3D
-//   FLOAT_VOLUME    1 for float textures (NaN corners are never visible)
+//   FLOAT_VOLUME    1 for float32 and float64 volumes (NaN corners are never visible)
+//   DOUBLE_VOLUME   1 for float64 volumes (a usampler3D of RG32UI)
 //   DOUBLE_GRADIENT 1 for float and int32 volumes (shading in double)
 //
 // Rounding: `precise` keeps every multiply and add of the sample positions,
@@ -65,7 +66,15 @@ float g_t;   // transmittance (1 - opacity), as the CPU's Accum carries it
 bool g_done;
 uint g_samples;
 
+#if DOUBLE_VOLUME
+// float64 voxels as two 32-bit words (RG32UI), so that the shading's
+// gradients see the values the CPU's do; samples take them rounded to float,
+// as the CPU's.
+double fetch_d(ivec3 c) { return packDouble2x32(texelFetch(u_volume, c, 0).rg); }
+float fetch(ivec3 c) { return float(fetch_d(c)); }
+#else
 float fetch(ivec3 c) { return float(texelFetch(u_volume, c, 0).r); }
+#endif
 bool is_nan(float x) { return (floatBitsToUint(x) & 0x7fffffffu) > 0x7f800000u; }
 
 uint byte_of(uint word, uint i) { return (word >> ((i & 3u) * 8u)) & 0xffu; }
@@ -138,7 +147,9 @@ bool visible(float v) {
 
 #if DOUBLE_GRADIENT
 double lerp1(double a, double b, double t) { return a + t * (b - a); }
+#if !DOUBLE_VOLUME
 double fetch_d(ivec3 c) { return double(texelFetch(u_volume, c, 0).r); }
+#endif
 
 // The trilinear value at p clamped into the volume, in double from the
 // voxels' own values (for the gradients), as the CPU's value_clamped.

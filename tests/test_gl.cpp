@@ -2,13 +2,19 @@
 // The GL ray caster (on Mesa's llvmpipe here): on every case of the CPU
 // image-equality tests (test_render.cpp), each GL skip mode gives the GL
 // `none` image byte for byte, with no more samples, and the GL image equals
-// the CPU's within 2/255 per channel on 99.9 % of the pixels; errors; the CLI.
+// the CPU's within 2/255 per channel on 99.9 % of the pixels, on hostile
+// inputs too (extreme spacings and values, TFs of thousands of features,
+// long rays); errors; the CLI.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <random>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -129,6 +135,151 @@ TEST_F(Gl, MatchesTheCpuOnRealVolumes) {
     const int tested = real_volume_cases(
         [&](const RenderCase& c) { compare_case(c.volume, c.tf, c.camera, c.options, c.params, c.what, totals); });
     if (tested == 0) KDSKIP_SKIP_NO_DATA("no real volumes in " << testing::shared_data());
+    expect_close_overall(totals);
+}
+
+// Hostile inputs, randomized but seeded: spacings from 1e-100 to 1e100
+// (tiny, huge, anisotropic), float volumes with values near +-1e20, +-1e30,
+// +-1e37 and the float maximum, denormals and mixes of those magnitudes,
+// int32 values near +-1e9, float64 values whose structure float cannot hold,
+// shading on and off, TFs of thousands of features (more than the
+// 4096-entry table resolves) at small steps; each case in every GL mode
+// against the CPU (compare_case: within 2/255 on 99.9 % of the pixels, the
+// GL modes identical to GL none).
+enum class Magnitude { Bytes, Unit, E20, E30, E37, Max, Denormal, Mixed, Int32, Fine64, Count };
+
+const char* magnitude_name(Magnitude m) {
+    constexpr const char* names[] = {"uint8",  "unit",  "1e20",  "1e30",     "1e37",
+                                     "3.4e38", "denormal", "mixed", "int32 1e9", "float64 1e8"};
+    return names[int(m)];
+}
+
+// sparse_blobs' smooth structure, as uint8 or as values (b - 128) * scale:
+// neighbouring voxels differ by about the scale. Mixed: the blobs at 1e30,
+// the background denormal or tiny, of random sign. Fine64: 1e8 + b - 128,
+// multiples of 8 in float (the samples), every integer in double (the
+// shading).
+Volume extreme_volume(const Dims& d, Magnitude m, std::uint32_t seed) {
+    const Volume bytes = procedural::sparse_blobs(d, 6, seed);
+    if (m == Magnitude::Bytes) return bytes;
+    const std::uint8_t* b = bytes.as<std::uint8_t>();
+    if (m == Magnitude::Int32 || m == Magnitude::Fine64) {
+        Volume v = Volume::zeros(d, m == Magnitude::Int32 ? ScalarType::Int32 : ScalarType::Float64);
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+            const int x = int(b[i]) - 128;
+            if (m == Magnitude::Int32) v.mutable_as<std::int32_t>()[i] = x * (1 << 23);
+            else v.mutable_as<double>()[i] = 1e8 + x;
+        }
+        return v;
+    }
+    std::mt19937 rng(seed);
+    Volume v = Volume::zeros(d, ScalarType::Float32);
+    float* out = v.mutable_as<float>();
+    const double scale = m == Magnitude::Unit ? 1.0 / 128 : m == Magnitude::E20 ? 1e20 / 128 : m == Magnitude::E30 ? 1e30 / 128
+                         : m == Magnitude::E37 ? 1e37 / 128 : m == Magnitude::Max ? 3.4e38 / 128
+                         : m == Magnitude::Denormal ? 1e-40 / 128 : 1e30 / 128;
+    for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+        if (m == Magnitude::Mixed && b[i] < 64) {
+            const double tiny = std::ldexp(double(rng() % 1000), -int(130 + rng() % 30));  // 2^-159 .. 2^-120
+            out[i] = float(rng() % 2 ? tiny : -tiny);
+        } else {
+            out[i] = float((int(b[i]) - 128) * scale);
+        }
+    }
+    return v;
+}
+
+TEST_F(Gl, MatchesTheCpuOnExtremeInputs) {
+    std::mt19937 rng(25);
+    auto pick = [&](int n) { return int(rng() % unsigned(n)); };
+    auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * double(rng()) / 4294967296.0; };
+    constexpr double kSpacings[] = {1, 1e-20, 1e-37, 1e-100, 1e20, 1e37, 1e100};
+    Totals totals;
+    const int kinds = int(Magnitude::Count), cases = testing::quick() ? kinds : 2 * kinds;
+    for (int i = 0; i < cases; ++i) {
+        const Dims d{24 + pick(17), 24 + pick(17), 24 + pick(17)};
+        const Magnitude m = Magnitude(i % kinds);
+        Volume v = extreme_volume(d, m, std::uint32_t(100 + i));
+        // Tiny or huge spacing, anisotropic up to 4x (more would take more
+        // than 2^23 samples per ray at the small steps).
+        const double s = kSpacings[pick(7)];
+        auto axis = [&] { return s > 1 ? s / uniform(1, 4) : s * uniform(1, 4); };  // (within 1e-100..1e100)
+        v.set_spacing({axis(), axis(), axis()});
+        const auto range = value_range(v);
+        ASSERT_TRUE(range);
+        const double lo = (*range)[0], hi = (*range)[1];
+        RenderOptions opt;
+        opt.width = 20 + pick(9);
+        opt.height = 20 + pick(9);
+        opt.shading = (i / kinds + i % kinds / 2) % 2 == 1;  // (and shaded and not)
+        TransferFunction tf;
+        std::string tf_name;
+        if ((i + i / kinds) % 2 == 0) {  // (each magnitude gets both kinds of TF)
+            // Thousands of features: opacity alternating between 0 and up to
+            // 1, at small steps.
+            const int n = 2000 + pick(3001);
+            std::vector<OpacityPoint> points;
+            for (int p = 0; p < n; ++p)
+                points.push_back({lo + (hi - lo) * (double(p) / (n - 1)), p % 2 ? uniform(0.2, 1) : 0.0});
+            std::vector<ColorPoint> colors;
+            for (int c = 0; c < 5; ++c) colors.push_back({lo + (hi - lo) * c / 4, uniform(0, 1), uniform(0, 1), uniform(0, 1)});
+            tf = TransferFunction::from_points(points, colors);
+            tf_name = std::to_string(n) + " points";
+            opt.step = std::array{0.01, 0.02, 0.05}[std::size_t(pick(3))];
+        } else {
+            const auto tfs = test_tfs(lo, hi);
+            const int t = pick(int(tfs.size()));
+            tf = tfs[std::size_t(t)];
+            tf_name = "test tf " + std::to_string(t);
+            opt.step = std::array{0.01, 0.3, 1.0, 1.7}[std::size_t(pick(4))];
+        }
+        Camera cam;
+        cam.azimuth = uniform(-180, 180);
+        cam.elevation = uniform(-80, 80);
+        cam.ortho = pick(3) == 0;
+        char what[256];
+        std::snprintf(what, sizeof what, "case %d: %lldx%lldx%lld %s, spacing %g, values %g..%g, %s, step %g%s", i,
+                      (long long)d[0], (long long)d[1], (long long)d[2], magnitude_name(m), v.spacing()[0], lo, hi,
+                      tf_name.c_str(), opt.step, opt.shading ? ", shaded" : "");
+        Totals one;
+        const auto start = std::chrono::steady_clock::now();
+        compare_case(v, tf, cam, opt, kRenderTreeParams, what, one);
+        std::printf("%s: %lld of %lld pixels off, worst %d/255 (%.1f s)\n", what, (long long)one.off_pixels,
+                    (long long)one.pixels, one.worst, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+        totals.frames += one.frames;
+        totals.pixels += one.pixels;
+        totals.off_pixels += one.off_pixels;
+        totals.worst = std::max(totals.worst, one.worst);
+    }
+    expect_close_overall(totals);
+}
+
+// llvmpipe ends a shader invocation after 65535 iterations of all its loops
+// together: a ray of 60,000 samples (600 voxels at step 0.01, a faint TF
+// that never turns it opaque) would stop at about half (GlRenderer::render
+// splits such frames into dispatches).
+TEST_F(Gl, LongRaysKeepEverySample) {
+    Volume v = Volume::zeros({600, 4, 4}, ScalarType::UInt8);
+    std::uint8_t* x = v.mutable_as<std::uint8_t>();
+    for (std::int64_t i = 0; i < v.voxel_count(); ++i) x[i] = std::uint8_t(100 + i % 7);
+    const TransferFunction tf = TransferFunction::from_points({{0, 0.002}, {255, 0.002}});
+    Camera along;  // from the -x end, a narrow view down the volume's length
+    along.azimuth = 270;
+    along.elevation = 0;
+    along.distance = 1.05;
+    along.fov = 0.25;
+    RenderOptions opt;
+    opt.width = 8;
+    opt.height = 8;
+    opt.step = 0.01;
+    // Every ray passes all 600 voxels: 1 - 0.998^600 = 0.70 opaque (at half
+    // the samples, 0.45).
+    Renderer cpu(v, kDefaultSkip, 2);
+    cpu.set_transfer_function(tf);
+    const Image img = cpu.render(along, opt);
+    for (std::size_t i = 0; i < img.rgba.size(); i += 4) ASSERT_NEAR(img.rgba[i], 0.70 * 255, 3) << "pixel " << i / 4;
+    Totals totals;
+    compare_case(v, tf, along, opt, kRenderTreeParams, "600 voxels at step 0.01", totals);
     expect_close_overall(totals);
 }
 

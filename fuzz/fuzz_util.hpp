@@ -58,8 +58,10 @@ inline const ScratchDir& scratch() {
 }
 
 // Loads `path` with the fuzzing memory limit; a kdskip::Error is the expected
-// answer to a bad file. A volume that loads is read to its last byte, so that
-// a buffer (or mapping) shorter than the volume shows.
+// answer to a bad file, but an Internal one (a broken invariant: a check
+// that should have refused the file earlier) is a finding. A volume that
+// loads is read to its last byte, so that a buffer (or mapping) shorter than
+// the volume shows.
 inline void load_and_touch(const std::filesystem::path& path, LoadOptions options = {}) {
     options.max_memory = kMaxMemory;
     try {
@@ -70,7 +72,8 @@ inline void load_and_touch(const std::filesystem::path& path, LoadOptions option
         const auto& d = v.dims();
         (void)v.value(d[0] - 1, d[1] - 1, d[2] - 1);
         asm volatile("" : : "g"(sum) : "memory");  // every byte read: the sum must be computed
-    } catch (const Error&) {
+    } catch (const Error& e) {
+        if (e.code() == ErrorCode::Internal) std::abort();
     }
 }
 

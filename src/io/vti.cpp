@@ -336,6 +336,11 @@ std::vector<std::byte> read_binary(Bytes& in, const std::string& where, std::siz
         buf.resize(packed[b]);
         in.read(buf.data(), buf.size());
         const std::uint64_t want = b + 1 == blocks && last ? last : block;
+        // The header check above makes every block lie inside the array; zlib
+        // is never told more room than that, whatever a header says.
+        if (b * block > out.size() || want > out.size() - b * block)
+            fail(where, "zlib block " + std::to_string(b) + " lies outside the " + std::to_string(out.size()) +
+                            "-byte array (a header check missed it)", ErrorCode::Internal);
         uLongf got = static_cast<uLongf>(want);
         const int rc = uncompress(reinterpret_cast<Bytef*>(out.data() + b * block), &got,
                                   reinterpret_cast<const Bytef*>(buf.data()), static_cast<uLong>(buf.size()));

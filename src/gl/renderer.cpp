@@ -66,7 +66,15 @@ std::string one_line(std::string s) {
     return s;
 }
 
-GLuint compile_program(ScalarType type) {
+// Program variants beyond the volume type, so that a frame needing none
+// runs the shader it ran before them: kBisect, a TF of more than 8 visible
+// intervals (the visible-set test bisects them); kChunked, a frame of
+// several dispatches (llvmpipe's loop limit; see render()); kScaled, the
+// shading of an 8- or 16-bit volume with a spacing outside [1e-10, 1e10]
+// (its gradient kept as mantissas and exponents).
+enum Variant { kBisect = 1, kChunked = 2, kScaled = 4, kVariants = 8 };
+
+GLuint compile_program(ScalarType type, int variant) {
     const bool is_float = type == ScalarType::Float32 || type == ScalarType::Float64;
     const bool is_signed = type == ScalarType::Int8 || type == ScalarType::Int16 || type == ScalarType::Int32;
     const bool is_double = type == ScalarType::Float64;
@@ -74,7 +82,10 @@ GLuint compile_program(ScalarType type) {
                                (is_float && !is_double ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
                                "\n#define FLOAT_VOLUME " + (is_float ? "1" : "0") +
                                "\n#define DOUBLE_VOLUME " + (is_double ? "1" : "0") +
-                               "\n#define DOUBLE_GRADIENT " + (is_float || type == ScalarType::Int32 ? "1" : "0") + "\n" +
+                               "\n#define DOUBLE_GRADIENT " + (is_float || type == ScalarType::Int32 ? "1" : "0") +
+                               "\n#define BISECT_VISIBLE " + (variant & kBisect ? "1" : "0") +
+                               "\n#define CHUNKED " + (variant & kChunked ? "1" : "0") +
+                               "\n#define SCALED_GRADIENT " + (variant & kScaled ? "1" : "0") + "\n" +
                                gl::detail::kRayCastShader;
     const GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
     const char* text = source.c_str();
@@ -107,19 +118,21 @@ GLuint compile_program(ScalarType type) {
     return program;
 }
 
-// Programs per (HeadlessContext, volume type); see programs.hpp.
+// Programs per (HeadlessContext, volume type and variant); see programs.hpp.
 std::mutex programs_mutex;
 std::map<std::pair<const void*, int>, GLuint> programs;
 
-// The program for `type` in the current context, and whether the caller owns it.
-GLuint program_for(ScalarType type, bool& owned) {
+// The program for `type` and `variant` in the current context, and whether
+// the caller owns it.
+GLuint program_for(ScalarType type, int variant, bool& owned) {
     const void* context = gl::detail::current_headless_context();
     owned = context == nullptr;
-    if (owned) return compile_program(type);
+    if (owned) return compile_program(type, variant);
     const std::lock_guard<std::mutex> lock(programs_mutex);
-    const auto key = std::make_pair(context, int(type));
+    const auto key = std::make_pair(context, int(type) * kVariants + variant);
     auto it = programs.find(key);
-    if (it == programs.end() || !glIsProgram(it->second)) it = programs.insert_or_assign(key, compile_program(type)).first;
+    if (it == programs.end() || !glIsProgram(it->second))
+        it = programs.insert_or_assign(key, compile_program(type, variant)).first;
     return it->second;
 }
 
@@ -188,8 +201,9 @@ struct GlRenderer::State {
     const Volume* volume = nullptr;
     Skip skip = kDefaultSkip;
     std::unique_ptr<Renderer> cpu;  // the structures, tables and overlay
-    GLuint program = 0, texture = 0;
-    bool owns_program = true;  // false: the context's cached program
+    GLuint program = 0, texture = 0;  // program: the frame's variant (of `variants`)
+    GLuint variants[kVariants] = {};
+    bool owns_program = true;  // false: the context's cached programs
     GLuint buffers[kBindings] = {};
     std::unique_ptr<GpuTimer> timer;
     std::array<std::int32_t, 3> box_lo{0, 0, 0}, box_hi{0, 0, 0};
@@ -263,7 +277,7 @@ GlRenderer::GlRenderer(const Volume& volume, Skip skip) : s_(std::make_unique<St
                     " exceeds this GL device's largest 3-D texture (" + std::to_string(max_side) +
                     " per side, GL_MAX_3D_TEXTURE_SIZE; kdskip does not brick volumes on the GPU): render it with "
                     "--device cpu, or resample it");
-    s_->program = program_for(volume.type(), s_->owns_program);
+    s_->program = s_->variants[0] = program_for(volume.type(), 0, s_->owns_program);
     s_->timer = std::make_unique<GpuTimer>();
     glGenBuffers(kBindings, s_->buffers);
 
@@ -302,7 +316,9 @@ GlRenderer::~GlRenderer() {
     s_->timer.reset();
     glDeleteBuffers(kBindings, s_->buffers);
     if (s_->texture) glDeleteTextures(1, &s_->texture);
-    if (s_->program && s_->owns_program) glDeleteProgram(s_->program);
+    if (s_->owns_program)
+        for (GLuint v : s_->variants)
+            if (v) glDeleteProgram(v);
 }
 
 void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
@@ -389,6 +405,40 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(count ? pixels * 8 : 16), nullptr, GL_STREAM_READ);
     check_gl("allocating the image (" + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
 
+    // On llvmpipe (llvmpipe_lanes) a long ray would silently stop short: each
+    // dispatch there takes at most `chunk` samples of every ray. A sample
+    // costs a march iteration and the visible-set test's (and the shading's
+    // three), or a march iteration and a leap's probe (up to 6); the
+    // traversal takes the rest of a lane's share: the DDA's macrocells, the
+    // tree's nodes (each popped once, restarts aside; at most half the share,
+    // so that a ray through a tree of thousands of nodes keeps its samples'
+    // budget). The rays' colour, transmittance and termination wait in a
+    // buffer between dispatches. One dispatch for most frames there (the
+    // aneurism at step 1, shaded or not), and always on other drivers.
+    std::int64_t chunk = std::numeric_limits<std::int32_t>::max(), dispatches = 1;
+    if (s.loop_lanes > 0) {
+        const Dims& d = s.volume->dims();
+        const auto& sp = s.volume->spacing();
+        const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
+        const std::int64_t ray_samples = std::int64_t(diagonal / (o.step * std::min({sp[0], sp[1], sp[2]}))) + 2;
+        const std::int64_t share = 65535 / s.loop_lanes;
+        std::int64_t traversal = 64;  // the setup's and the hybrid box's
+        if (s.skip == Skip::Grid) traversal += std::int64_t(s.macro_dims[0]) + s.macro_dims[1] + s.macro_dims[2];
+        if (s.skip == Skip::KdTree) traversal += std::int64_t(s.node_count);
+        traversal = std::min(traversal, share / 2);
+        const std::int64_t per_sample = 2 + std::max<std::int64_t>(s.table_search + (o.shading ? 3 : 0), 6);
+        chunk = std::max<std::int64_t>(1, (share - traversal) / per_sample);
+        dispatches = (ray_samples + chunk - 1) / chunk;
+    }
+    const ScalarType type = s.volume->type();
+    const bool small_ints = type != ScalarType::Float32 && type != ScalarType::Float64 && type != ScalarType::Int32;
+    bool extreme_spacing = false;
+    for (double x : s.volume->spacing()) extreme_spacing = extreme_spacing || !(x >= 1e-10 && x <= 1e10);
+    const int variant = (s.table_visible > 8 ? kBisect : 0) | (dispatches > 1 ? kChunked : 0) |
+                        (o.shading && small_ints && extreme_spacing ? kScaled : 0);
+    if (!s.variants[variant]) s.variants[variant] = program_for(type, variant, s.owns_program);
+    s.program = s.variants[variant];
+
     const GLuint p = s.program;
     auto dvec3 = [&](const char* name, const detail::Vec3& v) { glProgramUniform3d(p, s.loc(name), v[0], v[1], v[2]); };
     auto ivec3 = [&](const char* name, const std::array<std::int32_t, 3>& v) {
@@ -439,21 +489,6 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glProgramUniform1i(p, s.loc("u_volume"), 0);
     check_gl("setting the ray caster's uniforms");
 
-    // On llvmpipe (llvmpipe_lanes) a long ray would silently stop short: each
-    // dispatch there takes at most `chunk` samples of every ray, at a bound on
-    // a sample's loop iterations (the march loop, the visible-set test, a
-    // leap's, the shading's) with 2048 left to the traversal per lane, and
-    // the rays' colour, transmittance and termination wait in a buffer
-    // between dispatches. One dispatch for most frames there (the aneurism at
-    // step 1, ~450 samples per ray), and always on other drivers.
-    std::int64_t chunk = std::numeric_limits<std::int32_t>::max(), dispatches = 1;
-    const double diagonal = std::hypot(double(d[0] - 1) * sp[0], double(d[1] - 1) * sp[1], double(d[2] - 1) * sp[2]);
-    const std::int64_t ray_samples = std::int64_t(diagonal / (o.step * std::min({sp[0], sp[1], sp[2]}))) + 2;
-    if (s.loop_lanes > 0) {
-        const std::int64_t per_sample = 8 + s.table_search + (o.shading ? 3 : 0);
-        chunk = std::max<std::int64_t>(1, (65535 / s.loop_lanes - 2048) / per_sample);
-        dispatches = (ray_samples + chunk - 1) / chunk;
-    }
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kState]);
     glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(dispatches > 1 ? pixels * 32 : 16), nullptr, GL_STREAM_COPY);
     check_gl("allocating the rays' state (" + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");

@@ -7,6 +7,10 @@
 //   VOLUME_SAMPLER  usampler3D, isampler3D or sampler3D
 //   FLOAT_VOLUME    1 for float32 and float64 volumes (NaN corners are never visible)
 //   DOUBLE_VOLUME   1 for float64 volumes (a usampler3D of RG32UI)
+//   BISECT_VISIBLE  1 for TFs of more than 8 visible intervals (visible())
+//   SCALED_GRADIENT 1 for shaded 8- and 16-bit volumes of extreme spacings
+//   CHUNKED         1 for a frame of several dispatches, each of the samples
+//                   [u_k_begin, u_k_end) of every ray (llvmpipe's loop limit)
 //   DOUBLE_GRADIENT 1 for float and int32 volumes (shading in double)
 //
 // Rounding: `precise` keeps every multiply and add of the sample positions,
@@ -114,8 +118,8 @@ float lerp(float a, float b, float f) {
 
 // The visible-set test, in a few loop iterations however many intervals the
 // TF has (llvmpipe ends an invocation after 65535 iterations of all its
-// loops together; see GlRenderer::render). A few intervals: each in turn.
-// More: they are sorted and disjoint and their float bounds nondecreasing
+// loops together; see GlRenderer::render). Up to 8 intervals: each in turn.
+// More (BISECT_VISIBLE): they are sorted and disjoint and their float bounds nondecreasing
 // (rounded outwards, so neighbours may overlap): bisection finds the first
 // interval whose hi is not below v, and v can lie only in it or in the next
 // ones whose lo is not above v.
@@ -125,11 +129,11 @@ bool in_interval(vec4 iv, float v) {
     return above && below;
 }
 bool visible(float v) {
-    if (u_nvis <= 8) {
-        for (int i = 0; i < u_nvis; ++i)
-            if (in_interval(u_vis[i], v)) return true;
-        return false;
-    }
+#if !BISECT_VISIBLE
+    for (int i = 0; i < u_nvis; ++i)
+        if (in_interval(u_vis[i], v)) return true;
+    return false;
+#else
     int first = 0;
     for (int n = u_nvis; n > 0;) {
         int m = n >> 1;
@@ -143,6 +147,7 @@ bool visible(float v) {
     for (int i = first; i < u_nvis && u_vis[i].x <= v; ++i)
         if (in_interval(u_vis[i], v)) return true;
     return false;
+#endif
 }
 
 #if DOUBLE_GRADIENT
@@ -196,10 +201,12 @@ float value_clamped(vec3 p) {
     return lerp1(lerp1(x00, x10, f.y), lerp1(x01, x11, f.y), f.z);
 }
 
+#if SCALED_GRADIENT
 // Blinn-Phong with a headlight (central differences in world units), 8- and
-// 16-bit volumes. The CPU's gradient is in double; in float its components
-// (differences over spacings from 1e-100 to 1e100) and their squares
-// overflow or underflow. n.v does not change with the gradient's scale, so
+// 16-bit volumes of a spacing outside [1e-10, 1e10] (SCALED_GRADIENT). The
+// CPU's gradient is in double; in float its components (differences over
+// spacings down to 1e-100 or up to 1e100) and their squares overflow or
+// underflow. n.v does not change with the gradient's scale, so
 // each component is kept as a mantissa and an exponent (frexp; 1 / (2
 // spacing) comes as u_grad_m * 2^u_grad_e) and all are brought to the
 // largest one's exponent before squaring.
@@ -222,6 +229,26 @@ vec3 shade(vec3 pos, vec3 rgb) {
     float spec = 0.3 * pow(ndotv, 32.0);
     return rgb * (0.25 + 0.75 * ndotv) + spec;
 }
+#else
+// Blinn-Phong with a headlight (central differences in world units), 8- and
+// 16-bit volumes of spacings within [1e-10, 1e10]: no component or square
+// leaves the floats' normal range (the cheaper code: llvmpipe runs it under
+// a mask for every sample, shaded or not).
+vec3 shade(vec3 pos, vec3 rgb) {
+    vec3 g;
+    for (int a = 0; a < 3; ++a) {
+        vec3 p1 = pos, p0 = pos;
+        p1[a] += 1.0;
+        p0[a] -= 1.0;
+        g[a] = (value_clamped(p1) - value_clamped(p0)) / float(2.0 * u_spacing[a]);
+    }
+    float len2 = g.x * g.x + g.y * g.y + g.z * g.z;
+    if (!(len2 > 0.0)) return rgb;
+    float ndotv = abs(dot(g, g_dirw) / sqrt(len2));
+    float spec = 0.3 * pow(ndotv, 32.0);
+    return rgb * (0.25 + 0.75 * ndotv) + spec;
+}
+#endif
 #endif
 
 // Leaps over the empty cube around k's block (march_kernel.cpp's Leaper).
@@ -264,8 +291,12 @@ int leap_from(int k, int kb, inout ivec3 cell) {
 // `occupancy`, whose bit is set), composited into g_rgb and g_t.
 void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout int k_next) {
     bool probe = leaps;
+#if CHUNKED
     int k = max(max(ka, k_next), u_k_begin);
     kb = min(kb, u_k_end - 1);
+#else
+    int k = max(ka, k_next);
+#endif
     while (k <= kb) {
         vec3 p;
         if (probe) {
@@ -527,6 +558,7 @@ void main() {
     g_t = 1.0;
     g_done = false;
     g_samples = 0u;
+#if CHUNKED
     if (u_first == 0) {
         vec4 acc = u_state[2u * pixel], rest = u_state[2u * pixel + 1u];
         g_rgb = acc.rgb;
@@ -536,6 +568,10 @@ void main() {
     }
     bool hit = setup_ray(px);
     if (hit && !g_done && u_k_begin <= g_klast) {
+#else
+    bool hit = setup_ray(px);
+    if (hit) {
+#endif
         ivec3 all_lo = ivec3(0), all_hi = u_dims - 1;
         int k_next = 0;
         if (u_mode == 0) {
@@ -565,11 +601,13 @@ void main() {
             }
         }
     }
+#if CHUNKED
     if (u_last == 0) {
         u_state[2u * pixel] = vec4(g_rgb, g_t);
         u_state[2u * pixel + 1u] = vec4(g_done ? 1.0 : 0.0, float(g_samples), 0.0, 0.0);
         return;
     }
+#endif
     uvec4 c;
     precise float opacity = 1.0 - g_t;
     if (u_transparent != 0) {

@@ -429,6 +429,9 @@ TEST_F(Viewer, ScriptRefusesBadIndicesAndNonPngScreenshots) {
         {R"({"do": "delete_point"})", R"("point" is missing)"},
         {R"({"do": "mouse", "at": [1, 1], "button": 1.5})", R"("button" must be 0, 1 or 2 (left, right, middle), got 1.5)"},
         {R"({"do": "mouse", "at": [1, 1], "button": 3e9})", R"("button" must be 0, 1 or 2)"},
+        {R"({"do": "mouse", "at": [1e300, 1]})", R"("at" must lie within +-1e6 (pixels or degrees))"},
+        {R"({"do": "pan", "by": [0, -1e39]})", R"("by" must lie within +-1e6)"},
+        {R"({"do": "mouse", "at": [1, 1], "wheel": 1e40})", R"("wheel" must lie within +-1e6)"},
         {R"({"do": "screenshot", "file": "x.jpg"})", "(screenshot): x.jpg: kdskip writes PNG images only; give a name ending in .png"},
     };
     for (const auto& [action, error] : cases) {

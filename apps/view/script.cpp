@@ -99,6 +99,15 @@ Script parse_script(std::string_view text, const std::string& path) {
                 throw Error(where + " (" + what + "): \"" + key + "\" must be [number, number], both finite");
             return std::array<double, 2>{a[key][0].get<double>(), a[key][1].get<double>()};
         };
+        // Window pixels and degrees (mouse, orbit, pan, wheel) become floats in
+        // GLFW and ImGui: far beyond any screen is refused, not turned into inf.
+        constexpr double kMaxScreen = 1e6;
+        const auto screen_pair = [&](const char* key) {
+            const auto xy = pair(key);
+            if (std::abs(xy[0]) > kMaxScreen || std::abs(xy[1]) > kMaxScreen)
+                throw Error(where + " (" + what + "): \"" + key + "\" must lie within +-1e6 (pixels or degrees)");
+            return xy;
+        };
         const auto string = [&](const char* key) {
             if (!a.contains(key) || !a[key].is_string() || a[key].get<std::string>().empty())
                 throw Error(where + " (" + what + "): \"" + key + "\" must be a non-empty string");
@@ -112,8 +121,8 @@ Script parse_script(std::string_view text, const std::string& path) {
             case Action::Kind::Wait:
             case Action::Kind::ResetView: break;
             case Action::Kind::Camera: act.text = string("camera"); break;
-            case Action::Kind::Orbit: act.xy = pair("by"); break;
-            case Action::Kind::Pan: act.xy = pair("by"); break;
+            case Action::Kind::Orbit: act.xy = screen_pair("by"); break;
+            case Action::Kind::Pan: act.xy = screen_pair("by"); break;
             case Action::Kind::Zoom:
                 act.factor = number("factor", 1);
                 if (!(act.factor > 0)) throw Error(where + " (zoom): \"factor\" must be positive");
@@ -148,13 +157,15 @@ Script parse_script(std::string_view text, const std::string& path) {
                 // The pointer moved to `at` (window pixels) over the frames,
                 // a button pressed or released, the wheel turned: the events
                 // the window gets from GLFW.
-                act.xy = pair("at");
+                act.xy = screen_pair("at");
                 act.index = whole("button", 0, 0, 2, "0, 1 or 2 (left, right, middle)");
                 if (a.contains("down")) {
                     if (!a["down"].is_boolean()) throw Error(where + " (mouse): \"down\" must be true or false");
                     act.down = a["down"].get<bool>();
                 }
                 act.wheel = number("wheel", 0);
+                if (std::abs(act.wheel) > kMaxScreen)
+                    throw Error(where + " (mouse): \"wheel\" must lie within +-1e6");
                 break;
         }
         actions.push_back(std::move(act));

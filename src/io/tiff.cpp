@@ -179,18 +179,24 @@ std::uint64_t expansion_of(TIFF* tif) {
     }
 }
 
-// The bytes one tile of the page decodes to (0 for a stripped page), its
-// tile dims checked.
-std::uint64_t tile_buffer_bytes(TIFF* tif, const PageFormat& f, const std::string& where) {
-    if (!TIFFIsTiled(tif)) return 0;
-    std::uint32_t tw = 0, th = 0;
-    TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
-    TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
+// A tiled page's tiles: their dims and the bytes one decodes to (all 0 for
+// a stripped page), checked against each other.
+struct TileShape {
+    std::uint32_t width = 0, height = 0;
+    std::uint64_t bytes = 0;
+};
+
+TileShape tile_shape(TIFF* tif, const PageFormat& f, const std::string& where) {
+    TileShape t;
+    if (!TIFFIsTiled(tif)) return t;
+    TIFFGetField(tif, TIFFTAG_TILEWIDTH, &t.width);
+    TIFFGetField(tif, TIFFTAG_TILELENGTH, &t.height);
     const tmsize_t tile_bytes = TIFFTileSize(tif);
-    if (tw == 0 || th == 0 || tile_bytes <= 0 ||
-        static_cast<std::uint64_t>(tile_bytes) != std::uint64_t{tw} * th * scalar_size(f.type))
+    if (t.width == 0 || t.height == 0 || tile_bytes <= 0 ||
+        static_cast<std::uint64_t>(tile_bytes) != std::uint64_t{t.width} * t.height * scalar_size(f.type))
         fail(where, "bad TIFF tile size");
-    return static_cast<std::uint64_t>(tile_bytes);
+    t.bytes = static_cast<std::uint64_t>(tile_bytes);
+    return t;
 }
 
 // What decoding the page takes, checked before anything is allocated: its
@@ -199,17 +205,12 @@ std::uint64_t tile_buffer_bytes(TIFF* tif, const PageFormat& f, const std::strin
 // needs a tile buffer besides the volume.
 std::uint64_t check_page_sizes(TIFF* tif, const PageFormat& f, const std::string& where, std::uint64_t file_size,
                                const LoadOptions& options) {
-    const std::uint64_t sample = scalar_size(f.type);
-    const std::uint64_t tile = tile_buffer_bytes(tif, f, where);
-    std::uint64_t decoded = 0;
-    if (tile != 0) {
-        std::uint32_t tw = 0, th = 0;
-        TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
-        TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
-        const std::uint64_t tiles = ((std::uint64_t(f.width) + tw - 1) / tw) * ((std::uint64_t(f.height) + th - 1) / th);
-        decoded = checked_product(tiles, tile, where, "the page's tiles");
-    } else {
-        decoded = std::uint64_t(f.width) * std::uint64_t(f.height) * sample;
+    const TileShape tile = tile_shape(tif, f, where);
+    std::uint64_t decoded = std::uint64_t(f.width) * std::uint64_t(f.height) * scalar_size(f.type);
+    if (tile.bytes != 0) {
+        const std::uint64_t tiles = ((std::uint64_t(f.width) + tile.width - 1) / tile.width) *
+                                    ((std::uint64_t(f.height) + tile.height - 1) / tile.height);
+        decoded = checked_product(tiles, tile.bytes, where, "the page's tiles");
     }
     std::uint64_t stored = 0;
     const std::uint32_t striles = TIFFNumberOfStrips(tif);  // (strips or tiles)
@@ -218,22 +219,20 @@ std::uint64_t check_page_sizes(TIFF* tif, const PageFormat& f, const std::string
     stored = std::min(stored, file_size);  // byte counts may claim more than the file has
     check_declared(decoded, stored, expansion_of(tif), options, where,
                    "a " + std::to_string(f.width) + "x" + std::to_string(f.height) + " " + std::string(scalar_name(f.type)) +
-                       " TIFF page in " + (tile ? "tiles" : "strips"));
-    return tile;
+                       " TIFF page in " + (tile.bytes ? "tiles" : "strips"));
+    return tile.bytes;
 }
 
 // Decodes the current page into `dst` (width * height samples, row 0 first),
-// through `tile` (of `tile_capacity` bytes) if it is tiled.
+// through `tile` (of `tile_capacity` bytes) if it is tiled (tile_shape).
 void read_page(TIFF* tif, const PageFormat& f, std::byte* dst, std::byte* tile, std::uint64_t tile_capacity,
                const std::string& where, const Messages& m) {
     const std::size_t sample = scalar_size(f.type);
     const std::size_t row_bytes = static_cast<std::size_t>(f.width) * sample;
-    if (TIFFIsTiled(tif)) {
-        std::uint32_t tw = 0, th = 0;
-        TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
-        TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
-        const auto tile_bytes = static_cast<tmsize_t>(tile_buffer_bytes(tif, f, where));
-        if (static_cast<std::uint64_t>(tile_bytes) > tile_capacity) fail(where, "the file changed while it was read", ErrorCode::Io);
+    if (const TileShape t = tile_shape(tif, f, where); t.bytes != 0) {
+        const std::uint32_t tw = t.width, th = t.height;
+        const auto tile_bytes = static_cast<tmsize_t>(t.bytes);
+        if (t.bytes > tile_capacity) fail(where, "the file changed while it was read", ErrorCode::Io);
         for (std::uint32_t y = 0; y < f.height; y += th)
             for (std::uint32_t x = 0; x < f.width; x += tw) {
                 if (TIFFReadEncodedTile(tif, TIFFComputeTile(tif, x, y, 0, 0), tile, tile_bytes) != tile_bytes)

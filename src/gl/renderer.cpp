@@ -219,6 +219,7 @@ struct GlRenderer::State {
     float table_base = 0, table_scale = 0;
     GLint table_visible = 0;
     int table_search = 1;  // loop iterations of the shader's visible-set test, at most
+    GLsizeiptr state_bytes = 0;  // the size of buffers[kState] (the rays' state between dispatches)
 
     GLint loc(const char* name) const { return glGetUniformLocation(program, name); }
     template <class T>
@@ -490,8 +491,12 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     check_gl("setting the ray caster's uniforms");
 
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kState]);
-    glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(dispatches > 1 ? pixels * 32 : 16), nullptr, GL_STREAM_COPY);
-    check_gl("allocating the rays' state (" + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
+    // (reallocated only when its size changes, not on every frame)
+    if (const auto state_bytes = GLsizeiptr(dispatches > 1 ? pixels * 32 : 16); state_bytes != s.state_bytes) {
+        glBufferData(GL_SHADER_STORAGE_BUFFER, state_bytes, nullptr, GL_STREAM_COPY);
+        check_gl("allocating the rays' state (" + std::to_string(o.width) + "x" + std::to_string(o.height) + ")");
+        s.state_bytes = state_bytes;
+    }
 
     glUseProgram(p);
     glActiveTexture(GL_TEXTURE0);

@@ -135,16 +135,21 @@ if(KDSKIP_GL_ENABLED)
   target_include_directories(kdskip_gl PRIVATE $<TARGET_PROPERTY:PkgConfig::EGL,INTERFACE_INCLUDE_DIRECTORIES>)
 endif()
 
+# kdskip::front: make_renderer, the one way every frontend makes a renderer
+# of either device (include/kdskip/front.hpp).
+kdskip_add_layer(kdskip_front front front)
+target_link_libraries(kdskip_front PUBLIC kdskip_gl kdskip_render kdskip_core)
+
 kdskip_add_layer(kdskip_tools tools tools)
 target_include_directories(kdskip_tools PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
-target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render kdskip_gl nlohmann_json::nlohmann_json PRIVATE PNG::PNG hwy::hwy)
+target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render kdskip_gl kdskip_front nlohmann_json::nlohmann_json PRIVATE PNG::PNG hwy::hwy)
 target_compile_definitions(kdskip_tools PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 
 # The linker's half of the layering: each library, all of its objects, links
 # with only the layers below it. An undefined reference here is a call to a
 # layer above.
 file(GENERATE OUTPUT ${PROJECT_BINARY_DIR}/layer_links_alone.cpp CONTENT "int main() { return 0; }\n")
-foreach(layer core render gl)
+foreach(layer core render gl front)
   add_executable(kdskip_${layer}_links_alone ${PROJECT_BINARY_DIR}/layer_links_alone.cpp)
   if(CMAKE_VERSION VERSION_GREATER_EQUAL 3.24)
     target_link_libraries(kdskip_${layer}_links_alone PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,kdskip_${layer}>")
@@ -210,7 +215,7 @@ if(KDSKIP_INSTALL)
   install(TARGETS kdskip_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/kdskip DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           FILES_MATCHING PATTERN "*.hpp" PATTERN "*.h"
-          PATTERN "gl.hpp" EXCLUDE)  # kdskip_gl is not installed (yet): built with the CLI and Python module
+          PATTERN "gl.hpp" EXCLUDE PATTERN "front.hpp" EXCLUDE)  # kdskip_gl and kdskip_front are not installed (yet): built with the CLI and Python module
   install(FILES ${PROJECT_BINARY_DIR}/include/kdskip/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kdskip)
   install(EXPORT kdskipTargets NAMESPACE kdskip:: DESTINATION ${KDSKIP_CMAKE_DIR})
   configure_package_config_file(cmake/kdskipConfig.cmake.in ${PROJECT_BINARY_DIR}/kdskipConfig.cmake

@@ -13,8 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "kdskip/gl.hpp"
-#include "kdskip/render.hpp"
+#include "kdskip/front.hpp"
 #include "util/interrupt.hpp"
 #include "util/png.hpp"
 #include "util/simd.hpp"
@@ -159,82 +158,61 @@ int run_render(const RenderOptions& o) {
     const int width = ro.width, height = ro.height;
     const Skip skip = setup.skip;
     if (o.draw_boxes && skip == Skip::None) throw Error("--draw-boxes needs --skip kdtree, grid or hybrid");
-    if (o.device != "cpu" && o.device != "gl") throw Error("--device: expected cpu or gl, got \"" + o.device + "\"");
-    if (o.device == "gl" && o.builder != kDefaultBuilder)
-        throw Error("--builder is for --device cpu (the GL renderer's structures come from the " +
-                    std::string(kDefaultBuilder) + " builder)");
-    const int threads = resolve_threads(o.threads);
+    RendererConfig config;
+    config.device = parse_device(o.device, "--device");
+    config.skip = skip;
+    config.threads = resolve_threads(o.threads);
+    config.builder = o.builder;
+    config.tree = o.tree;
+    check_config(config);
     check_png_out(o.out, o.force);  // before any work: a .png in a writable folder, never a device or link
     const TfRange tf_range = o.input.range();
     const TransferFunction preset = o.input.transfer_function();
     const Volume volume = o.input.load();
     const TransferFunction tf = for_volume(preset, tf_range, volume);
 
-    const bool gpu = o.device == "gl";
-    // --device gl: a headless context first (no GL, no render), then the
+    // --device gl: the headless context first (no GL, no render), then the
     // volume's upload.
-    std::optional<gl::HeadlessContext> context;
-    std::unique_ptr<Renderer> cpu;
-    std::unique_ptr<GlRenderer> glr;
-    if (gpu) {
-        context.emplace();
-        glr = std::make_unique<GlRenderer>(volume, skip);
-        glr->set_transfer_function(tf, o.tree);
-    } else {
-        cpu = std::make_unique<Renderer>(volume, skip, threads, o.builder);
-        cpu->set_transfer_function(tf, o.tree);
-    }
+    const std::unique_ptr<VolumeRenderer> renderer = make_renderer(volume, config);
+    renderer->set_transfer_function(tf);
+    const bool gpu = config.device == Device::Gl;
     Image image;
-    GlRenderStats stats;
+    FrameStats stats;
     std::vector<double> frame_ms, gpu_ms, dispatch_ms;
     // SIGINT/SIGTERM from here on: the frames stop, nothing is written (exit
     // 130/143); during the writing, the signal waits until the PNG is whole.
     const interrupt::Scope interruptible;
     for (int i = 0; i < o.repeat; ++i) {
         interrupt::check();
+        // cpu --json: the last frame also counts the occupied samples (in an
+        // untimed second pass of the renderer's).
+        ro.count_occupied = !gpu && o.json && i == o.repeat - 1;
+        image = renderer->render(camera, ro, &stats);
         if (gpu) {
-            image = glr->render(camera, ro, &stats);
             gpu_ms.push_back(stats.frame_ms);
             dispatch_ms.push_back(stats.dispatch_ms);
-        } else {
-            // --json: the last frame also counts the occupied samples (in an
-            // untimed second pass of the renderer's).
-            ro.count_occupied = o.json && i == o.repeat - 1;
-            image = cpu->render(camera, ro, &stats);
         }
         frame_ms.push_back(stats.ms);
         if (o.repeat > 1) std::fprintf(stderr, "kdskip render: frame %d of %d: %.2f ms\n", i + 1, o.repeat, stats.ms);
     }
     interrupt::check();
     const double median_ms = report::median(frame_ms);
-    if (o.draw_boxes) gpu ? glr->draw_boxes(image, camera) : cpu->draw_boxes(image, camera);
+    if (o.draw_boxes) renderer->draw_boxes(image, camera);
     png::write_png(o.out, image.width, image.height, image.rgba.data(), o.force);
-    const double build_ms = gpu ? glr->build_ms() : cpu->build_ms();
-    const double prepare_ms = gpu ? glr->prepare_ms() : cpu->prepare_ms();
-    const std::int64_t boxes = gpu ? glr->boxes() : cpu->boxes();
 
     if (o.json) {
         namespace field = report::field;
         RenderStats median_frame = stats;
         median_frame.ms = median_ms;
         nlohmann::json out = report::render_stats_json(median_frame);
-        out[field::build_ms] = build_ms;
-        out[field::prepare_ms] = prepare_ms;
-        out[field::boxes] = boxes;
-        out[field::skip] = skip_name(skip);
+        out.update(report::renderer_json(*renderer));
         out[field::width] = width;
         out[field::height] = height;
-        out[field::threads] = threads;
         out[field::repeat] = o.repeat;
         out[field::out] = o.out;
         out[field::simd_target] = simd::target_name();
         out[field::frames_ms] = frame_ms;
-        out[field::device] = o.device;
         if (gpu) {
-            out[field::gl_renderer] = context->renderer();
-            out[field::gl_platform] = context->platform();
-            out[field::volume_upload_ms] = glr->volume_upload_ms();
-            out[field::tf_upload_ms] = glr->tf_upload_ms();
             out[field::gpu_frame_ms] = report::median(gpu_ms);
             out[field::gpu_frames_ms] = gpu_ms;
             out[field::dispatch_ms] = report::median(dispatch_ms);
@@ -242,16 +220,20 @@ int run_render(const RenderOptions& o) {
         std::cout << report::dump(out) << '\n';
         return 0;
     }
-    if (gpu)
+    const std::int64_t boxes = renderer->boxes();
+    if (gpu) {
+        const GlDetails gl = renderer->gl_details();
         std::printf("device gl: %s (EGL %s); GPU times: volume upload %.2f ms, TF upload %.2f ms, frame %.2f ms; "
                     "dispatch to glFinish %.2f ms\n",
-                    context->renderer().c_str(), context->platform().c_str(), glr->volume_upload_ms(),
-                    glr->tf_upload_ms(), report::median(gpu_ms), report::median(dispatch_ms));
+                    gl.renderer.c_str(), gl.platform.c_str(), gl.volume_upload_ms, gl.tf_upload_ms,
+                    report::median(gpu_ms), report::median(dispatch_ms));
+    }
     std::printf("%s: %dx%d, skip %s (%lld %s), %d threads\n", o.out.c_str(), width, height,
                 std::string(skip_name(skip)).c_str(), (long long)boxes,
-                skip == Skip::Grid ? "visible macrocells" : "leaves", threads);
+                skip == Skip::Grid ? "visible macrocells" : "leaves", renderer->threads());
     std::printf("frame %.2f ms (%s%d), build %.2f ms, prepare %.2f ms; %lld rays, %lld samples (%.0f M/s), %lld steps\n",
-                median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, build_ms, prepare_ms, (long long)stats.rays, (long long)stats.samples,
+                median_ms, o.repeat > 1 ? "median of " : "frames: ", o.repeat, renderer->build_ms(),
+                renderer->prepare_ms(), (long long)stats.rays, (long long)stats.samples,
                 median_ms > 0 ? double(stats.samples) / (median_ms * 1e3) : 0.0, (long long)stats.steps);
     return 0;
 }

@@ -9,18 +9,21 @@
 #   kdskip::render  src/render; include/kdskip/render.hpp
 #   kdskip::gl      src/gl; include/kdskip/gl.hpp: the OpenGL ray caster
 #                   (without epoxy/EGL, only src/gl/unavailable.cpp)
+#   kdskip::front   src/front; include/kdskip/front.hpp: one way to make a
+#                   renderer of either device (not installed, as gl)
 #   kdskip::tools   src/util/{report,chart,png}, src/tools: what the CLI,
 #                   tests and benchmarks share (not installed)
 #   apps/           the CLI: public headers, src/util and its own files
 #
 # A library may use only the ones above it in this list (core < render <
-# gl < tools); a new top folder of src/ must be added here, or configuring stops.
+# gl < front < tools); a new top folder of src/ must be added here, or configuring stops.
 
 # Folders of src/ per layer. Within core, a folder may include the headers
 # of the folders before it on its line in KDSKIP_CORE_ORDER, and its own.
 set(KDSKIP_CORE_DIRS util io tf tree occupancy builders)
 set(KDSKIP_RENDER_DIRS render)
 set(KDSKIP_GL_DIRS gl)
+set(KDSKIP_FRONT_DIRS front)
 set(KDSKIP_TOOLS_DIRS tools)
 # Files of src/util that are tools, not core (by stem: .hpp and .cpp).
 set(KDSKIP_TOOLS_UTIL_STEMS report chart png read_pass)
@@ -32,6 +35,7 @@ set(KDSKIP_PUBLIC_HEADER_tf transfer_function.hpp)
 set(KDSKIP_PUBLIC_HEADER_builders builder.hpp reference.hpp)
 set(KDSKIP_PUBLIC_HEADER_render render.hpp)
 set(KDSKIP_PUBLIC_HEADER_gl gl.hpp)
+set(KDSKIP_PUBLIC_HEADER_front front.hpp)
 
 # What each folder of core may include besides itself and base (its public
 # headers above and its private headers alike).
@@ -69,6 +73,11 @@ function(kdskip_layer_sources layer out)
       endif()
       list(APPEND files ${found})
     endforeach()
+  elseif(layer STREQUAL "front")
+    foreach(dir IN LISTS KDSKIP_FRONT_DIRS)
+      file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
+      list(APPEND files ${found})
+    endforeach()
   elseif(layer STREQUAL "tools")
     foreach(stem IN LISTS KDSKIP_TOOLS_UTIL_STEMS)
       if(EXISTS ${src}/util/${stem}.cpp)
@@ -89,7 +98,7 @@ endfunction()
 # would silently not be built.
 function(kdskip_check_layer_dirs)
   file(GLOB entries LIST_DIRECTORIES true RELATIVE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/src/*)
-  set(known ${KDSKIP_CORE_DIRS} ${KDSKIP_RENDER_DIRS} ${KDSKIP_GL_DIRS} ${KDSKIP_TOOLS_DIRS})
+  set(known ${KDSKIP_CORE_DIRS} ${KDSKIP_RENDER_DIRS} ${KDSKIP_GL_DIRS} ${KDSKIP_FRONT_DIRS} ${KDSKIP_TOOLS_DIRS})
   foreach(entry IN LISTS entries)
     if(IS_DIRECTORY ${PROJECT_SOURCE_DIR}/src/${entry} AND NOT entry IN_LIST known)
       message(FATAL_ERROR "src/${entry}/ belongs to no layer: add it to cmake/kdskipLayers.cmake")

@@ -13,10 +13,8 @@ find_package(nanobind CONFIG REQUIRED)
 nanobind_add_module(_kdskip NB_STATIC src/bindings.cpp)
 # Public headers and the tools' report serialisers (src/util/report.hpp),
 # which give the dicts the CLI's field names (cmake/check_layers.cmake).
-target_link_libraries(_kdskip PRIVATE kdskip::core kdskip::render kdskip_gl kdskip_tools)
+target_link_libraries(_kdskip PRIVATE kdskip::core kdskip::render kdskip_gl kdskip_front kdskip_tools)
 install(TARGETS _kdskip LIBRARY DESTINATION kdskip)
-# kdskip.render binds the renderer (include/kdskip/render.hpp, kdskip::render).
-target_compile_definitions(_kdskip PRIVATE KDSKIP_HAVE_RENDER=1)
 # The `kdskip` command, the same C++ CLI as `make build`'s, installed into the
 # wheel's scripts folder: pip puts it beside python in the environment's bin/
 # (no Python launcher in between, so it starts and exits as the C++ binary).

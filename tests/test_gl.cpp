@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "kdskip/front.hpp"
 #include "kdskip/gl.hpp"
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
@@ -397,6 +398,41 @@ TEST_F(Gl, CliRendersAndReportsTheDevice) {
     const auto builder = run_cli("render " + vol + " --alpha-range 100:255 --device gl --builder ser --out " + png + "3.png");
     EXPECT_EQ(builder.status, 2);
     EXPECT_NE(builder.err.find("kdskip: error:"), std::string::npos) << builder.err;
+}
+
+// The front's device gl: the GL renderer's image, its CPU part on the
+// threads asked for (and reported), and the process's own headless context
+// made current only around its calls.
+TEST_F(Gl, FrontRendersWithTheThreadsAskedFor) {
+    const Volume v = procedural::sparse_blobs({40, 36, 30}, 6, 2);
+    const TransferFunction tf = TransferFunction::alpha_range(100, 255);
+    RenderOptions o;
+    o.width = 40;
+    o.height = 32;
+    for (int threads : {1, 2}) {
+        RendererConfig config;
+        config.device = Device::Gl;
+        config.threads = threads;
+        const auto front = make_renderer(v, config);
+        front->set_transfer_function(tf);
+        EXPECT_EQ(front->threads(), threads);
+        EXPECT_FALSE(front->gl_details().renderer.empty());
+        const Image a = front->render(Camera{}, o);
+        // The test's own context is current again after each call.
+        GlRenderer direct(v, kDefaultSkip, threads);
+        EXPECT_EQ(direct.threads(), threads);
+        direct.set_transfer_function(tf);
+        EXPECT_EQ(a.rgba, direct.render(Camera{}, o).rgba);
+        EXPECT_THROW(front->render_brick(Camera{}, o, Brick{}), Error);
+    }
+    const std::string vol = blobs({40, 36, 30}, 6, 2);
+    const auto r = run_cli("render " + vol + " --alpha-range 100:255 --size 32x24 --device gl --threads 1 --json --out " +
+                           (dir_ / "t1.png").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["device"], "gl");
+    EXPECT_EQ(j["threads"], 1);
+    EXPECT_EQ(j["builder"], "fast");
 }
 
 }  // namespace

@@ -4,58 +4,17 @@
 #include <zlib.h>
 
 #include <chrono>
-#include <type_traits>
 
 #include "kdskip/error.hpp"
-#include "kdskip/gl.hpp"
 
 namespace kdskip::view {
 
-namespace {
-
-// kdskip::Renderer or kdskip::GlRenderer as a ViewRenderer. The GL one
-// works in the current (the window's) context: all of it, the TF rebuild
-// included, runs on the UI thread.
-template <class R>
-class Adapter final : public ViewRenderer {
-public:
-    static constexpr bool kGl = std::is_same_v<R, GlRenderer>;
-    template <class... Args>
-    Adapter(const Volume& volume, Skip skip, Args... args) : r_(volume, skip, args...) {}
-    bool on_ui_thread() const override { return kGl; }
-    void set_transfer_function(const TransferFunction& tf, const TreeParams& params) override {
-        r_.set_transfer_function(tf, params);
-    }
-    Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats) override {
-        if constexpr (kGl) {
-            GlRenderStats gl;
-            Image image = r_.render(camera, options, stats ? &gl : nullptr);
-            if (stats) *stats = static_cast<const RenderStats&>(gl);  // ms, rays, samples
-            return image;
-        } else {
-            return r_.render(camera, options, stats);
-        }
-    }
-    void draw_boxes(Image& image, const Camera& camera) const override { r_.draw_boxes(image, camera); }
-    double build_ms() const override { return r_.build_ms(); }
-    const Tree& tree() const override { return r_.tree(); }
-    std::int64_t boxes() const override { return r_.boxes(); }
-
-private:
-    R r_;
-};
-
-}  // namespace
-
-RendererFactory gl_renderer() {
-    return [](const Volume& volume, Skip skip) -> std::unique_ptr<ViewRenderer> {
-        return std::make_unique<Adapter<GlRenderer>>(volume, skip);
-    };
-}
-
-RendererFactory cpu_renderer(int threads) {
-    return [threads](const Volume& volume, Skip skip) -> std::unique_ptr<ViewRenderer> {
-        return std::make_unique<Adapter<Renderer>>(volume, skip, threads);
+RendererFactory renderer_factory(RendererConfig config) {
+    if (config.device == Device::Gl) config.gl_context = GlContext::Current;
+    return [config](const Volume& volume, Skip skip) {
+        RendererConfig c = config;
+        c.skip = skip;
+        return make_renderer(volume, c);
     };
 }
 
@@ -86,7 +45,7 @@ RenderService::RenderService(const Volume& volume, RendererFactory factory, Skip
     // The first renderer tells where they run; a CPU one gets the worker.
     renderer_ = factory_(volume_, skip);
     renderer_skip_ = skip;
-    inline_ = renderer_->on_ui_thread();
+    inline_ = renderer_->needs_calling_thread();
     if (!inline_) worker_ = std::thread([this] { loop(); });
 }
 
@@ -172,13 +131,15 @@ Result RenderService::run(Job& job) {
             if (!job.tf && tf_) job.tf = *tf_;
         }
         if (job.tf) {
-            renderer_->set_transfer_function(*job.tf, kRenderTreeParams);
+            renderer_->set_transfer_function(*job.tf);
             tf_ = std::move(job.tf);
             r.rebuilt = true;
             r.rebuild_ms = renderer_->build_ms();
         }
         if (!tf_) throw Error("no transfer function yet");
-        r.image = renderer_->render(job.camera, job.options, &r.stats);
+        FrameStats stats;
+        r.image = renderer_->render(job.camera, job.options, &stats);
+        r.stats = stats;  // ms, rays, samples
         if (job.boxes && job.skip != Skip::None) renderer_->draw_boxes(r.image, job.camera);
         r.boxes = renderer_->boxes();
         r.tree = TreeId::of(renderer_->tree());

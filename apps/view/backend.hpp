@@ -2,12 +2,10 @@
 #pragma once
 // What the viewer renders with, and where it runs.
 //
-// ViewRenderer is the shape kdskip::Renderer and the GPU GlRenderer of
-// include/kdskip/gl.hpp have: a TF sets the tree, a camera gives an
-// image. RenderService runs one renderer's jobs: on a worker thread for the
-// CPU renderer, so that a rebuild or a frame never stalls the UI; inline on
-// the UI thread for a renderer that needs the UI thread's GL context
-// (on_ui_thread()).
+// The renderers are the front's (include/kdskip/front.hpp). RenderService
+// runs one renderer's jobs: on a worker thread for the CPU renderer, so
+// that a rebuild or a frame never stalls the UI; inline on the UI thread for
+// a renderer that needs the UI thread's GL context (needs_calling_thread()).
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -17,33 +15,17 @@
 #include <string>
 #include <thread>
 
-#include "kdskip/render.hpp"
+#include "kdskip/front.hpp"
 
 namespace kdskip::view {
 
-class ViewRenderer {
-public:
-    virtual ~ViewRenderer() = default;
-    // Whether render and set_transfer_function must run on the UI thread
-    // (they need its current GL context).
-    virtual bool on_ui_thread() const = 0;
-    virtual void set_transfer_function(const TransferFunction& tf, const TreeParams& params) = 0;
-    virtual Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats) = 0;
-    virtual void draw_boxes(Image& image, const Camera& camera) const = 0;
-    virtual double build_ms() const = 0;
-    virtual const Tree& tree() const = 0;
-    virtual std::int64_t boxes() const = 0;
-};
-
 // Makes the renderer of a skip mode (a toggle in the window makes a new one).
-using RendererFactory = std::function<std::unique_ptr<ViewRenderer>(const Volume&, Skip)>;
-// kdskip::Renderer with `threads` threads.
-RendererFactory cpu_renderer(int threads);
-// kdskip::GlRenderer (the compute-shader ray caster) in the OpenGL 4.3+
-// context current on the calling thread: the window's. It runs on the UI
-// thread (on_ui_thread), set_transfer_function included (CPU tree build and
-// upload).
-RendererFactory gl_renderer();
+using RendererFactory = std::function<std::unique_ptr<VolumeRenderer>(const Volume&, Skip)>;
+// make_renderer with `config` but its skip mode. Device gl renders in the
+// OpenGL 4.3+ context current on the calling thread, the window's
+// (GlContext::Current): it runs on the UI thread, set_transfer_function
+// included (CPU tree build and upload).
+RendererFactory renderer_factory(RendererConfig config);
 
 // One frame to draw: the TF when it changed since the last job, else none.
 struct Job {
@@ -101,7 +83,7 @@ private:
 
     const Volume& volume_;
     RendererFactory factory_;
-    std::unique_ptr<ViewRenderer> renderer_;
+    std::unique_ptr<VolumeRenderer> renderer_;
     std::optional<Skip> renderer_skip_;
     std::optional<TransferFunction> tf_;  // the renderer's TF (kept for a new skip mode)
     bool inline_ = false;

@@ -168,7 +168,10 @@ int run(const cli::ViewOptions& o) {
     // flashing by. The GL renderer needs the window's context: it is made
     // after the Window (and destroyed before it, while the context lives).
     std::unique_ptr<RenderService> cpu_service;
-    if (!use_gl) cpu_service = std::make_unique<RenderService>(volume, cpu_renderer(threads), initial_skip);
+    RendererConfig config;
+    config.device = use_gl ? Device::Gl : Device::Cpu;
+    config.threads = threads;
+    if (!use_gl) cpu_service = std::make_unique<RenderService>(volume, renderer_factory(config), initial_skip);
 
     const int window_w = width + kPanelWidth, window_h = std::max(height, kMinHeight);
     Window win(window_w, window_h, scripted || !o.screenshot.empty());
@@ -177,7 +180,7 @@ int run(const cli::ViewOptions& o) {
         if (win.gl_major * 10 + win.gl_minor < 43)
             throw Error("--device gl: the window's OpenGL context is " + win.gl_version + " (" + win.gl_renderer +
                         "); the GL renderer needs OpenGL 4.3 (compute shaders); use --device cpu");
-        gl_service = std::make_unique<RenderService>(volume, gl_renderer(), initial_skip);
+        gl_service = std::make_unique<RenderService>(volume, renderer_factory(config), initial_skip);
     }
     // GL state shared with Dear ImGui: GlRenderer leaves its program
     // unbound and texture unit 0 active, and binds only a 3-D texture and
@@ -187,7 +190,7 @@ int run(const cli::ViewOptions& o) {
     // and the upload of the image below sets its own unpack alignment.
     RenderService& service = use_gl ? *gl_service : *cpu_service;
     // What renders, on screen.
-    const std::string device_text = use_gl ? "gl renderer: " + win.gl_renderer
+    const std::string device_text = use_gl ? "gl renderer: " + win.gl_renderer + ", " + std::to_string(threads) + " threads"
                                            : win.gl_version + ", " + std::to_string(threads) + " threads, cpu renderer";
 
     // The state the UI edits.

@@ -26,6 +26,10 @@
 
 namespace kdskip {
 
+namespace detail {
+class CellOccupancy;  // src/occupancy/cell_occupancy.hpp
+}
+
 // Wall-clock milliseconds of each phase (spec section 4).
 struct PhaseTimes {
     double prepare = 0;   // once per volume, not part of total
@@ -51,6 +55,9 @@ public:
     // For benchmarks: the blocks the last build classified voxel by voxel,
     // if the builder works that way (fast); nullopt otherwise.
     virtual std::optional<ClassifiedBlocks> classified_blocks() const { return std::nullopt; }
+    // The per-cell occupancy bits the renderers read (the fast builder's), or
+    // null for a builder that keeps none.
+    virtual detail::CellOccupancy* cell_occupancy() { return nullptr; }
     int threads() const { return threads_; }
     Mode mode() const { return mode_; }
 

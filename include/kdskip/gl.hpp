@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "kdskip/render.hpp"
+#include "kdskip/threads.hpp"
 
 namespace kdskip {
 
@@ -80,6 +81,23 @@ private:
     std::string renderer_, version_, platform_;
 };
 
+// Makes a headless context current on this thread for a scope, then makes
+// current again what was current before (another context, a window's, or
+// none): a renderer in the process's context never leaves it behind.
+class CurrentScope {
+public:
+    explicit CurrentScope(const HeadlessContext& context);
+    ~CurrentScope();
+    CurrentScope(const CurrentScope&) = delete;
+    CurrentScope& operator=(const CurrentScope&) = delete;
+
+private:
+    void* display_ = nullptr;  // EGL's (opaque pointers): what was current
+    void* draw_ = nullptr;
+    void* read_ = nullptr;
+    void* context_ = nullptr;
+};
+
 // GL_RENDERER of the current context.
 std::string current_renderer();
 
@@ -97,10 +115,11 @@ struct GlRenderStats : RenderStats {
 
 class GlRenderer {
 public:
-    // Once per volume: the CPU structures' preparation and the volume as a
-    // 3-D texture (integer types as integer textures, float64 as float32).
-    // Throws when the volume exceeds GL_MAX_3D_TEXTURE_SIZE or device memory.
-    explicit GlRenderer(const Volume& volume, Skip skip = kDefaultSkip);
+    // Once per volume: the CPU structures' preparation (on `threads`
+    // threads, as their rebuild at each TF) and the volume as a 3-D texture
+    // (integer types as integer textures, float64 as float32). Throws when
+    // the volume exceeds GL_MAX_3D_TEXTURE_SIZE or device memory.
+    explicit GlRenderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = default_threads());
     ~GlRenderer();
     GlRenderer(const GlRenderer&) = delete;
     GlRenderer& operator=(const GlRenderer&) = delete;
@@ -114,6 +133,10 @@ public:
     void draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba = {90, 220, 255, 150}) const;
 
     Skip skip() const;
+    int threads() const;        // of the CPU part
+    // As Renderer's: the value range the TF tables span.
+    std::array<double, 2> value_range() const;
+    void set_value_range(double lo, double hi);
     double prepare_ms() const;  // CPU preparation and volume upload (wall clock)
     double build_ms() const;    // of the last set_transfer_function (CPU build + upload)
     double volume_upload_ms() const;  // GPU time of the volume upload

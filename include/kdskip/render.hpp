@@ -27,7 +27,6 @@
 #include <array>
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -39,14 +38,6 @@
 #include "kdskip/volume.hpp"
 
 namespace kdskip {
-
-namespace detail {
-class Macrocells;     // src/render/macrocells.hpp
-class BlockDistance;  // src/render/empty_space.hpp
-class FastBuilder;    // src/builders/fast.hpp
-struct Classification;  // src/render/march.hpp
-struct RendererAccess;  // src/render/access.hpp: what the GL renderer reads
-}
 
 // A camera orbiting the volume centre, looking at it. Up is +z; azimuth 0
 // looks along +y (x to the right), azimuth 90 along -x; elevation 90 looks
@@ -177,20 +168,17 @@ public:
     // The value range the TF tables span: the volume's (NaN ignored; lo > hi
     // when every voxel is NaN) unless set, as a brick sets the whole volume's
     // before set_transfer_function so that its tables are the whole one's.
-    std::array<double, 2> value_range() const { return {data_lo_, data_hi_}; }
-    void set_value_range(double lo, double hi) {
-        data_lo_ = lo;
-        data_hi_ = hi;
-    }
+    std::array<double, 2> value_range() const;
+    void set_value_range(double lo, double hi);
 
     // Draws the edges of the boxes the rays visit (tree leaves, or visible
     // macrocells) over an image rendered with the same camera.
     void draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba = {90, 220, 255, 150}) const;
 
-    Skip skip() const { return skip_; }
-    int threads() const { return threads_; }
-    double prepare_ms() const { return prepare_ms_; }
-    double build_ms() const { return build_ms_; }   // of the last set_transfer_function
+    Skip skip() const;
+    int threads() const;
+    double prepare_ms() const;
+    double build_ms() const;  // of the last set_transfer_function
     // The tree of the current TF (KdTree, Hybrid; empty otherwise). Hybrid
     // builds it here on first use after a TF change (not counted in
     // build_ms()).
@@ -199,31 +187,8 @@ public:
     std::int64_t boxes() const;
 
 private:
-    friend struct detail::RendererAccess;
-    // Boxes in continuous voxel coordinates, lo then hi per axis.
-    std::vector<std::array<double, 6>> box_list() const;
-    // render() and render_brick(): into img (bytes) or partial (floats).
-    void render_into(const Camera& camera, const RenderOptions& o, const Brick* brick, const float* alpha_in,
-                     Image* img, PartialImage* partial, RenderStats* stats) const;
-
-    const Volume* volume_;
-    Skip skip_;
-    int threads_;
-    std::unique_ptr<Builder> builder_;
-    detail::FastBuilder* fast_ = nullptr;  // builder_ when it is the fast one
-    std::unique_ptr<detail::BlockDistance> blocks_;
-    std::unique_ptr<detail::Macrocells> grid_;
-    std::unique_ptr<TransferFunction> tf_;
-    std::unique_ptr<detail::Classification> table_;  // for the default step
-    double data_lo_ = 0, data_hi_ = 0;               // value range (NaN ignored)
-    bool gate_by_bits_ = false;                      // int32 / float64 volumes
-    // Hybrid: the tree is split from the bits only when asked for.
-    mutable Tree tree_;
-    mutable bool tree_pending_ = false;
-    mutable std::mutex tree_mutex_;
-    TreeParams tree_params_;
-    std::int64_t visible_macrocells_ = 0;
-    double prepare_ms_ = 0, build_ms_ = 0;
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace kdskip

@@ -104,10 +104,13 @@ public:
         if (scalar_type_of<T>() != type_) throw Error("volume accessed with the wrong scalar type");
         return reinterpret_cast<const T*>(data_);
     }
-    // Writable access, only for volumes that own their voxels.
+    // Writable access, only for volumes that own their voxels. It forgets
+    // the value range value_range() remembers: write through the pointer
+    // before the range is asked for again.
     template <class T>
     T* mutable_as() {
         if (scalar_type_of<T>() != type_ || !storage_) throw Error("volume is not writable as this type");
+        forget_value_range();
         return reinterpret_cast<T*>(storage_.get());
     }
 
@@ -115,16 +118,23 @@ public:
     double value(std::int64_t x, std::int64_t y, std::int64_t z) const;
 
 private:
+    friend std::optional<std::array<double, 2>> value_range(const Volume& volume);
+    struct RangeMemo;  // the value range, once scanned (volume.cpp)
+    void forget_value_range();
+
     Dims dims_{0, 0, 0};
     ScalarType type_ = ScalarType::UInt8;
     std::array<double, 3> spacing_{1.0, 1.0, 1.0};
     std::shared_ptr<std::byte> storage_;  // owned voxels (a vector's or a mapping's); null for a view
     std::shared_ptr<const void> owner_;
     const std::byte* data_ = nullptr;
+    // Shared by the copies of a volume, which share its voxels.
+    std::shared_ptr<RangeMemo> range_;  // null for an empty volume
 };
 
 // The smallest and largest voxel value, NaN ignored; nullopt when every
-// voxel is NaN. One parallel pass over the voxels.
+// voxel is NaN. One parallel pass over the voxels the first time it is asked
+// of a volume (or its copies); remembered until mutable_as().
 std::optional<std::array<double, 2>> value_range(const Volume& volume);
 
 }  // namespace kdskip

@@ -34,10 +34,7 @@
 #include "kdskip/version.hpp"
 #include "kdskip/volume.hpp"
 #include "util/report.hpp"
-#ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
-#include "kdskip/gl.hpp"
-#include "kdskip/render.hpp"
-#endif
+#include "kdskip/front.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -290,41 +287,28 @@ private:
     ValueRange value_range_;
 };
 
-#ifdef KDSKIP_HAVE_RENDER
-// A renderer over a volume that views a numpy array (as PyBuilder does).
+// A renderer over a volume that views a numpy array (as PyBuilder does),
+// made by the front (include/kdskip/front.hpp): device gl in the process's
+// headless context.
 class PyRenderer {
 public:
     PyRenderer(VolumeArray array, std::array<double, 3> spacing, const std::string& skip, int threads,
                const std::string& builder, const std::string& device)
         : array_(std::move(array)) {
-        if (device != "cpu" && device != "gl")
-            throw kdskip::Error("device: expected \"cpu\" or \"gl\", got \"" + device + "\"");
-        if (device == "gl" && builder != kdskip::kDefaultBuilder)
-            throw kdskip::Error("builder is for device \"cpu\" (the GL renderer's structures come from the " +
-                                std::string(kdskip::kDefaultBuilder) + " builder)");
+        kdskip::RendererConfig config;
+        config.device = kdskip::parse_device(device, "device");
+        config.skip = kdskip::parse_skip_mode(skip, "skip");
+        config.threads = threads;
+        config.builder = builder;
+        kdskip::check_config(config);
         const auto type = scalar_type_of(array_.dtype());
         if (!type) throw nb::type_error("kdskip: unsupported volume dtype");
-        const auto s = kdskip::parse_skip(skip);
-        if (!s) throw kdskip::Error("skip: unknown mode \"" + skip + "\" (none, kdtree, grid or hybrid)");
         const kdskip::Dims dims{std::int64_t(array_.shape(2)), std::int64_t(array_.shape(1)),
                                 std::int64_t(array_.shape(0))};
         kdskip::check_dims(dims, "volume");
         volume_ = kdskip::Volume::view(array_.data(), dims, *type, spacing);
         nb::gil_scoped_release release;
-        if (device == "gl") {
-            const std::lock_guard<std::mutex> gl_lock(gl_mutex());
-            gl_context().make_current();
-            gl_ = std::make_unique<kdskip::GlRenderer>(volume_, *s);
-        } else {
-            renderer_ = std::make_unique<kdskip::Renderer>(volume_, *s, threads, builder);
-        }
-    }
-
-    ~PyRenderer() {
-        if (!gl_) return;
-        const std::lock_guard<std::mutex> gl_lock(gl_mutex());
-        gl_context().make_current();
-        gl_.reset();
+        renderer_ = kdskip::make_renderer(volume_, config);
     }
 
     void set_transfer_function(const kdskip::TransferFunction& tf, int dl, int leaf_div, int gain_div) {
@@ -332,13 +316,7 @@ public:
         kdskip::check_params(params);
         nb::gil_scoped_release release;
         std::lock_guard<std::mutex> lock(mutex_);
-        if (gl_) {
-            const std::lock_guard<std::mutex> gl_lock(gl_mutex());
-            gl_context().make_current();
-            gl_->set_transfer_function(tf, params);
-        } else {
-            renderer_->set_transfer_function(tf, params);
-        }
+        renderer_->set_transfer_function(tf, params);
         has_tf_ = true;
     }
 
@@ -361,71 +339,51 @@ public:
         options.count_occupied = count_occupied;
         kdskip::check_render_input(camera, options);
         if (!has_tf_) throw kdskip::Error("render: no transfer function set");
-        if (draw_boxes && skip_mode() == kdskip::Skip::None)
+        if (draw_boxes && renderer_->config().skip == kdskip::Skip::None)
             throw kdskip::Error("draw_boxes needs skip \"kdtree\", \"grid\" or \"hybrid\"");
         auto* image = new kdskip::Image();
         nb::capsule owner(image, [](void* p) noexcept { delete static_cast<kdskip::Image*>(p); });
-        kdskip::GlRenderStats stats;
+        kdskip::FrameStats stats;
         {
             nb::gil_scoped_release release;
             std::lock_guard<std::mutex> lock(mutex_);
-            if (gl_) {
-                const std::lock_guard<std::mutex> gl_lock(gl_mutex());
-                gl_context().make_current();
-                *image = gl_->render(camera, options, &stats);
-                if (draw_boxes) gl_->draw_boxes(*image, camera);
-            } else {
-                *image = renderer_->render(camera, options, &stats);
-                if (draw_boxes) renderer_->draw_boxes(*image, camera);
-            }
+            *image = renderer_->render(camera, options, &stats);
+            if (draw_boxes) renderer_->draw_boxes(*image, camera);
         }
         nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<3>> a(
             image->rgba.data(), {std::size_t(image->height), std::size_t(image->width), std::size_t(4)}, owner);
         namespace field = kdskip::report::field;
         nlohmann::json j = kdskip::report::render_stats_json(stats);
-        j[field::device] = gl_ ? "gl" : "cpu";
-        if (gl_) {
-            j[field::gl_renderer] = stats.renderer;
+        j[field::device] = device();
+        if (renderer_->config().device == kdskip::Device::Gl) {
+            const kdskip::GlDetails gl = renderer_->gl_details();
+            j[field::gl_renderer] = gl.renderer;
             j[field::gpu_frame_ms] = stats.frame_ms;
             j[field::dispatch_ms] = stats.dispatch_ms;
-            j[field::volume_upload_ms] = gl_->volume_upload_ms();
-            j[field::tf_upload_ms] = gl_->tf_upload_ms();
+            j[field::volume_upload_ms] = gl.volume_upload_ms;
+            j[field::tf_upload_ms] = gl.tf_upload_ms;
         }
         return nb::make_tuple(nb::cast(a), to_python(j));
     }
 
     std::optional<std::array<double, 2>> value_range() { return value_range_.of(volume_); }
 
-    std::string skip() const { return std::string(kdskip::skip_name(skip_mode())); }
-    int threads() const { return gl_ ? 1 : renderer_->threads(); }
-    double prepare_ms() const { return gl_ ? gl_->prepare_ms() : renderer_->prepare_ms(); }
-    double build_ms() const { return gl_ ? gl_->build_ms() : renderer_->build_ms(); }
-    std::int64_t boxes() const { return gl_ ? gl_->boxes() : renderer_->boxes(); }
-    std::string device() const { return gl_ ? "gl" : "cpu"; }
+    std::string skip() const { return std::string(kdskip::skip_name(renderer_->config().skip)); }
+    int threads() const { return renderer_->threads(); }
+    double prepare_ms() const { return renderer_->prepare_ms(); }
+    double build_ms() const { return renderer_->build_ms(); }
+    std::int64_t boxes() const { return renderer_->boxes(); }
+    std::string device() const { return std::string(kdskip::device_name(renderer_->config().device)); }
     std::uintptr_t data_address() const { return reinterpret_cast<std::uintptr_t>(volume_.data()); }
 
 private:
-    kdskip::Skip skip_mode() const { return gl_ ? gl_->skip() : renderer_->skip(); }
-    // device "gl": one headless context for the process, made current on the
-    // calling thread for every GL call, one call at a time.
-    static std::mutex& gl_mutex() {
-        static std::mutex m;
-        return m;
-    }
-    static kdskip::gl::HeadlessContext& gl_context() {
-        static kdskip::gl::HeadlessContext context;  // (a throw leaves it to be tried again)
-        return context;
-    }
-
     VolumeArray array_;  // keeps the voxels alive; declared first, destroyed last
     kdskip::Volume volume_;
-    std::unique_ptr<kdskip::Renderer> renderer_;
-    std::unique_ptr<kdskip::GlRenderer> gl_;
+    std::unique_ptr<kdskip::VolumeRenderer> renderer_;
     std::mutex mutex_;
     bool has_tf_ = false;
     ValueRange value_range_;
 };
-#endif
 
 // load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
 nb::tuple load(nb::handle path_object, std::optional<std::array<std::int64_t, 3>> dims,
@@ -475,7 +433,6 @@ nb::dict defaults() {
     d["max_threads"] = kdskip::kMaxThreads;
     d["tf_range"] = kdskip::TfRange{kdskip::kDefaultTfRange}.str();
     d["build"] = build;
-#ifdef KDSKIP_HAVE_RENDER
     const kdskip::Camera camera;
     const kdskip::RenderOptions options;
     nb::dict render;
@@ -490,7 +447,6 @@ nb::dict defaults() {
     render["shading"] = options.shading;
     render["transparent"] = options.transparent;
     d["render"] = render;
-#endif
     return d;
 }
 
@@ -673,7 +629,6 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("value_range", &PyBuilder::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("array", &PyBuilder::array);
 
-#ifdef KDSKIP_HAVE_RENDER
     nb::class_<PyRenderer>(m, "Renderer", "A ray caster prepared for one volume (a numpy array it views).")
         .def(nb::init<VolumeArray, std::array<double, 3>, const std::string&, int, const std::string&,
                       const std::string&>(),
@@ -690,7 +645,6 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("device", &PyRenderer::device)
         .def_prop_ro("value_range", &PyRenderer::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("data_address", &PyRenderer::data_address);
-#endif
 
     m.def(
         "tree_arrays", [](const kdskip::Tree& t) { return tree_dict(t); }, "tree"_a,

@@ -19,28 +19,30 @@
 #include "kdskip/builder.hpp"
 #include "occupancy/cell_bit_grid.hpp"
 #include "occupancy/cell_bits.hpp"
+#include "occupancy/cell_occupancy.hpp"
 
 namespace kdskip::detail {
 
-class FastBuilder final : public Builder {
+class FastBuilder final : public Builder, public CellOccupancy {
 public:
     explicit FastBuilder(int threads);
     std::string_view name() const override { return "fast"; }
     std::size_t aux_bytes() const override;
     std::optional<ClassifiedBlocks> classified_blocks() const override;
+    CellOccupancy* cell_occupancy() override { return this; }
 
     // The occupancy of the last build, one bit per cell (valid until the
     // next build or prepare; in cell mode: the cells of the renderer).
-    CellBitsView cell_bits() const { return grid_.view(); }
+    CellBitsView cell_bits() const override { return grid_.view(); }
 
     // Only the occupancy of build(tf, ...) -- the bits of cell_bits() --
     // without the tree (what the renderer's hybrid marching reads). Requires
     // prepare(). Returns the occupied cells.
-    std::int64_t classify(const TransferFunction& tf);
+    std::int64_t classify(const TransferFunction& tf) override;
     // The tree build(tf, params) returns, split from the bits of the last
     // classify(tf) (which must have been for this tf) without classifying
     // again; leaves the bits as they are.
-    Tree tree_from_bits(const TransferFunction& tf, const TreeParams& params);
+    Tree tree_from_bits(const TransferFunction& tf, const TreeParams& params) override;
 
 private:
     void do_prepare() override;

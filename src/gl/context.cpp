@@ -246,6 +246,23 @@ void HeadlessContext::make_current() const {
         throw Error("eglMakeCurrent failed (" + hex(unsigned(eglGetError())) + ")");
 }
 
+CurrentScope::CurrentScope(const HeadlessContext& context)
+    : display_(eglGetCurrentDisplay()),
+      draw_(eglGetCurrentSurface(EGL_DRAW)),
+      read_(eglGetCurrentSurface(EGL_READ)),
+      context_(eglGetCurrentContext()) {
+    context.make_current();
+}
+
+CurrentScope::~CurrentScope() {
+    // (No display current before: release the context from this thread, so
+    // that another thread may make it current.)
+    if (context_ != EGL_NO_CONTEXT)
+        eglMakeCurrent(EGLDisplay(display_), EGLSurface(draw_), EGLSurface(read_), EGLContext(context_));
+    else if (EGLDisplay d = eglGetCurrentDisplay(); d != EGL_NO_DISPLAY)
+        eglMakeCurrent(d, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
+
 std::vector<DeviceInfo> list_devices() {
     require_libraries();
     std::vector<DeviceInfo> out;

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// kdskip::GlRenderer: the CPU Renderer builds the structures and tables
-// (src/render/access.hpp), this file uploads them and dispatches
+// kdskip::GlRenderer: the CPU builds the structures and tables
+// (src/render/skip_structures.hpp), this file uploads them and dispatches
 // src/gl/shader.hpp, one invocation per pixel.
 #include <epoxy/gl.h>
 
@@ -19,15 +19,15 @@
 #include "kdskip/threads.hpp"
 #include "gl/programs.hpp"
 #include "gl/shader.hpp"
-#include "render/access.hpp"
+#include "render/empty_space.hpp"
+#include "render/macrocells.hpp"
+#include "render/skip_structures.hpp"
 #include "render/view.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip {
 
 namespace {
-
-using detail::RendererAccess;
 
 std::string hex(unsigned v) {
     char buf[16];
@@ -200,7 +200,7 @@ void gl::detail::forget_programs(const void* context) {
 struct GlRenderer::State {
     const Volume* volume = nullptr;
     Skip skip = kDefaultSkip;
-    std::unique_ptr<Renderer> cpu;  // the structures, tables and overlay
+    std::unique_ptr<detail::SkipStructures> cpu;  // the structures, tables and overlay
     GLuint program = 0, texture = 0;  // program: the frame's variant (of `variants`)
     GLuint variants[kVariants] = {};
     bool owns_program = true;  // false: the context's cached programs
@@ -262,14 +262,14 @@ struct GlRenderer::State {
     }
 };
 
-GlRenderer::GlRenderer(const Volume& volume, Skip skip) : s_(std::make_unique<State>()) {
+GlRenderer::GlRenderer(const Volume& volume, Skip skip, int threads) : s_(std::make_unique<State>()) {
     require_context();
     Stopwatch clock;
     s_->volume = &volume;
     s_->skip = skip;
     s_->renderer = gl::current_renderer();
     s_->loop_lanes = llvmpipe_lanes(s_->renderer);
-    s_->cpu = std::make_unique<Renderer>(volume, skip, default_threads());
+    s_->cpu = std::make_unique<detail::SkipStructures>(volume, skip, threads, kDefaultBuilder);
     const Dims& d = volume.dims();
     GLint max_side = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_side);
@@ -326,21 +326,20 @@ void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreePar
     Stopwatch clock;
     State& s = *s_;
     s.cpu->set_transfer_function(tf, params);
-    const Renderer& cpu = *s.cpu;
-    s.gate = RendererAccess::gate_by_bits(cpu);
+    const detail::SkipStructures& cpu = *s.cpu;
+    s.gate = cpu.gate_by_bits();
     s.timer->begin();
-    detail::Classification scratch;
-    s.upload_table(RendererAccess::table(cpu, RenderOptions{}.step, scratch));
+    s.upload_table(*cpu.table(RenderOptions{}.step));
 
     // The per-cell bits (every line, an empty block's zero) and the block
     // distances.
-    detail::CellBitsView view;
     std::vector<std::uint32_t> bits, dist, coarse;
-    if (const detail::CellBitsView* b = RendererAccess::bits(cpu, view)) {
-        const auto& nb = b->blocks;
-        bits.assign(b->rows, b->rows + std::size_t(nb[0] * nb[1] * nb[2] * 16));
+    if (const detail::BlockDistance* distances = cpu.blocks()) {
+        const detail::CellBitsView b = cpu.bits();
+        const auto& nb = b.blocks;
+        bits.assign(b.rows, b.rows + std::size_t(nb[0] * nb[1] * nb[2] * 16));
         s.bit_blocks = {std::int32_t(nb[0]), std::int32_t(nb[1]), std::int32_t(nb[2])};
-        const detail::BlockDistance& bd = *RendererAccess::blocks(cpu);
+        const detail::BlockDistance& bd = *distances;
         s.dist_dims = bd.dims();
         const std::size_t blocks = std::size_t(bd.dims()[0]) * std::size_t(bd.dims()[1]) * std::size_t(bd.dims()[2]);
         dist.assign((blocks + 3) / 4, 0u);
@@ -359,23 +358,27 @@ void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreePar
         s.box_valid = lo[0] < hi[0] && lo[1] < hi[1] && lo[2] < hi[2];
         for (int a = 0; a < 3; ++a) {
             s.box_lo[std::size_t(a)] = std::max(lo[std::size_t(a)] - 1, 0);
-            s.box_hi[std::size_t(a)] = std::min<std::int32_t>(hi[std::size_t(a)] + 1, std::int32_t(b->grid[std::size_t(a)]));
+            s.box_hi[std::size_t(a)] = std::min<std::int32_t>(hi[std::size_t(a)] + 1, std::int32_t(b.grid[std::size_t(a)]));
         }
     }
     s.upload(kBits, bits, "the occupancy bits");
     s.upload(kDist, dist, "the block distances");
     s.upload(kCoarse, coarse, "the coarse block distances");
 
-    // The tree's nodes as the tree file stores them (40 bytes each).
-    const Tree& tree = cpu.tree();
-    std::vector<std::int32_t> nodes(tree.nodes.size() * 10);
+    // The tree's nodes as the tree file stores them (40 bytes each); only
+    // kdtree rays walk them (hybrid's tree waits for tree()).
+    std::vector<std::int32_t> nodes;
     static_assert(sizeof(Node) == 40);
-    if (!tree.nodes.empty()) std::memcpy(nodes.data(), tree.nodes.data(), tree.nodes.size() * sizeof(Node));
-    s.node_count = std::int32_t(tree.nodes.size());
+    if (s.skip == Skip::KdTree) {
+        const Tree& tree = cpu.tree();
+        nodes.resize(tree.nodes.size() * 10);
+        if (!tree.nodes.empty()) std::memcpy(nodes.data(), tree.nodes.data(), tree.nodes.size() * sizeof(Node));
+    }
+    s.node_count = std::int32_t(nodes.size() / 10);
     s.upload(kNodes, nodes, "the tree");
 
     std::vector<std::uint32_t> macro;
-    if (const detail::Macrocells* g = RendererAccess::grid(cpu)) {
+    if (const detail::Macrocells* g = cpu.grid()) {
         macro.assign(std::size_t((g->count() + 3) / 4), 0u);
         for (std::int64_t m = 0; m < g->count(); ++m)
             if (g->visible(m)) macro[std::size_t(m / 4)] |= 1u << (8 * (m % 4));
@@ -393,10 +396,7 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     if (!s.have_tf) throw Error("renderer: set_transfer_function() must come before render()");
     detail::check_samples_per_ray(s.volume->dims(), s.volume->spacing(), o.step);
     Stopwatch clock;
-    if (o.step != s.table_step) {
-        detail::Classification scratch;
-        s.upload_table(RendererAccess::table(*s.cpu, o.step, scratch));
-    }
+    if (o.step != s.table_step) s.upload_table(*s.cpu->table(o.step));
     const detail::View view(camera, *s.volume, o.width, o.height);
     const std::size_t pixels = std::size_t(o.width) * std::size_t(o.height);
     const bool count = stats != nullptr;
@@ -549,6 +549,13 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
 
 void GlRenderer::draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba) const {
     s_->cpu->draw_boxes(image, camera, rgba);
+}
+
+int GlRenderer::threads() const { return s_->cpu->threads(); }
+std::array<double, 2> GlRenderer::value_range() const { return s_->cpu->value_range(); }
+void GlRenderer::set_value_range(double lo, double hi) {
+    s_->cpu->set_value_range(lo, hi);
+    if (s_->have_tf) s_->upload_table(*s_->cpu->table(RenderOptions{}.step));
 }
 
 Skip GlRenderer::skip() const { return s_->skip; }

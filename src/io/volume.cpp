@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <string>
 
 #include "kdskip/threads.hpp"
@@ -84,8 +85,22 @@ void check_spacing(const std::array<double, 3>& spacing, std::string_view where)
         throw Error(ErrorCode::Argument, (where.empty() ? std::string() : std::string(where) + ": ") + *why);
 }
 
+// The value range of a volume's voxels, scanned at most once while they stay
+// as they are: the TF range, the renderers' tables and `kdskip info` all ask.
+struct Volume::RangeMemo {
+    std::mutex mutex;
+    bool known = false;
+    std::optional<std::array<double, 2>> range;
+};
+
+void Volume::forget_value_range() {
+    if (!range_) return;
+    const std::lock_guard lock(range_->mutex);
+    range_->known = false;
+}
+
 Volume::Volume(Dims dims, ScalarType type, std::vector<std::byte> voxels, std::array<double, 3> spacing)
-    : dims_(dims), type_(type), spacing_(spacing) {
+    : dims_(dims), type_(type), spacing_(spacing), range_(std::make_shared<RangeMemo>()) {
     check_dims(dims, "volume");
     if (voxels.size() != byte_size())
         throw Error("volume: " + std::to_string(voxels.size()) + " bytes given, expected " +
@@ -104,6 +119,7 @@ Volume Volume::adopt(Dims dims, ScalarType type, std::shared_ptr<std::byte> voxe
     v.spacing_ = spacing;
     v.storage_ = std::move(voxels);
     v.data_ = v.storage_.get();
+    v.range_ = std::make_shared<RangeMemo>();
     return v;
 }
 
@@ -117,6 +133,7 @@ Volume Volume::view(const void* data, Dims dims, ScalarType type, std::array<dou
     v.spacing_ = spacing;
     v.owner_ = std::move(owner);
     v.data_ = static_cast<const std::byte*>(data);
+    v.range_ = std::make_shared<RangeMemo>();
     return v;
 }
 
@@ -143,7 +160,9 @@ double Volume::value(std::int64_t x, std::int64_t y, std::int64_t z) const {
 
 namespace kdskip {
 
-std::optional<std::array<double, 2>> value_range(const Volume& volume) {
+namespace {
+
+std::optional<std::array<double, 2>> scan_value_range(const Volume& volume) {
     using Range = std::array<double, 2>;
     constexpr double kInf = std::numeric_limits<double>::infinity();
     constexpr std::int64_t kChunk = std::int64_t{1} << 18;  // voxels per task
@@ -167,6 +186,20 @@ std::optional<std::array<double, 2>> value_range(const Volume& volume) {
     });
     if (!(r[0] <= r[1])) return std::nullopt;
     return r;
+}
+
+}  // namespace
+
+std::optional<std::array<double, 2>> value_range(const Volume& volume) {
+    if (!volume.range_) return scan_value_range(volume);
+    Volume::RangeMemo& memo = *volume.range_;
+    // Held during the scan: a second caller waits for it instead of scanning too.
+    const std::lock_guard lock(memo.mutex);
+    if (!memo.known) {
+        memo.range = scan_value_range(volume);
+        memo.known = true;
+    }
+    return memo.range;
 }
 
 }  // namespace kdskip

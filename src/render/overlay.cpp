@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "kdskip/render.hpp"
+#include "render/skip_structures.hpp"
 #include "render/view.hpp"
 
 namespace kdskip {
@@ -53,8 +54,10 @@ void draw_line(Image& img, Projected a, Projected b, const std::array<std::uint8
 
 }  // namespace
 
-void Renderer::draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba) const {
-    const detail::View view(camera, *volume_, image.width, image.height);
+namespace detail {
+
+void SkipStructures::draw_boxes(Image& image, const Camera& camera, const std::array<std::uint8_t, 4>& rgba) const {
+    const View view(camera, *volume_, image.width, image.height);
     const auto& sp = volume_->spacing();
     for (const auto& b : box_list()) {
         // Corner i has coordinate hi on axis a if bit a of i is set.
@@ -79,5 +82,7 @@ void Renderer::draw_boxes(Image& image, const Camera& camera, std::array<std::ui
             }
     }
 }
+
+}  // namespace detail
 
 }  // namespace kdskip

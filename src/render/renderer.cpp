@@ -4,16 +4,14 @@
 #include <cmath>
 #include <limits>
 
-#include "builders/fast.hpp"
 #include "kdskip/error.hpp"
 #include "kdskip/render.hpp"
 #include "kdskip/traversal.hpp"
-#include "occupancy/classifier.hpp"
-#include "render/access.hpp"
 #include "render/empty_space.hpp"
 #include "render/footprint.hpp"
 #include "render/macrocells.hpp"
 #include "render/march.hpp"
+#include "render/skip_structures.hpp"
 #include "render/view.hpp"
 #include "util/format.hpp"
 #include "util/parallel.hpp"
@@ -167,111 +165,50 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
 
 }  // namespace detail
 
+struct Renderer::Impl {
+    detail::SkipStructures structures;
+    Impl(const Volume& volume, Skip skip, int threads, std::string_view builder)
+        : structures(volume, skip, threads, builder) {}
+};
+
+namespace {
+
+// render() and render_brick(): into image (bytes) or partial (floats).
+void render_into(const detail::SkipStructures& s, const Camera& camera, const RenderOptions& o, const Brick* brick,
+                 const float* alpha_in, Image* image, PartialImage* partial, RenderStats* stats);
+
+}  // namespace
+
 Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder)
-    : volume_(&volume), skip_(skip), threads_(threads) {
-    check_threads(threads);
-    for (auto n : volume.dims()) {
-        if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
-        if (n > kMaxRenderExtent)
-            throw Error("rendering supports at most " + std::to_string(kMaxRenderExtent) +
-                        " voxels per axis (sample positions are floats), got " + std::to_string(n));
-    }
-    if (volume.voxel_count() > (std::int64_t{1} << 30)) throw Error("rendering supports volumes of up to 2^30 voxels");
-    check_spacing(volume.spacing(), "render");
-    // KDSKIP_SIMD is read here, outside any parallel region: a bad value
-    // throws to the caller instead of out of a pool worker.
-    simd::init();
-    Stopwatch clock;
-    // int32 and float64 values are rounded to float for sampling, so the
-    // occupancy bits gate every sample (see march.hpp); they need the tree
-    // builder whatever the mode.
-    gate_by_bits_ = volume.type() == ScalarType::Int32 || volume.type() == ScalarType::Float64;
-    if (skip == Skip::KdTree || skip == Skip::Hybrid || gate_by_bits_) {
-        // Hybrid reads the fast builder's bits; int32 / float64 volumes in the
-        // other modes use it for them.
-        const bool needs_fast = skip == Skip::Hybrid || gate_by_bits_;
-        if (needs_fast && builder != "fast")
-            throw Error(std::string(skip == Skip::Hybrid ? "skip hybrid" : "rendering int32 or float64 volumes") +
-                        " needs the fast builder (its per-cell occupancy bits), not \"" + std::string(builder) + "\"");
-        builder_ = make_builder(builder, threads);
-        fast_ = dynamic_cast<detail::FastBuilder*>(builder_.get());
-        builder_->prepare(volume, kRenderMode);
-        if (needs_fast) blocks_ = std::make_unique<detail::BlockDistance>();
-    }
-    if (skip == Skip::Grid) grid_ = std::make_unique<detail::Macrocells>(volume, threads);
-    // The value range, for the TF table (NaN ignored).
-    dispatch_scalar(volume.type(), [&](auto tag) {
-        using T = decltype(tag);
-        using Range = detail::MinMax<T>;
-        const T* v = volume.as<T>();
-        constexpr std::int64_t kChunk = 1 << 16;
-        const std::int64_t count = volume.voxel_count();
-        const Range r = par::parallel_reduce(
-            0, (count + kChunk - 1) / kChunk, threads, Range{},
-            [&](std::int64_t chunk) {
-                Range m;
-                for (std::int64_t i = chunk * kChunk, end = std::min(count, i + kChunk); i < end; ++i) m.add(v[i]);
-                return m;
-            },
-            [](Range a, const Range& b) {
-                a.merge(b);
-                return a;
-            });
-        data_lo_ = double(r.lo);
-        data_hi_ = double(r.hi);
-    });
-    prepare_ms_ = clock.ms();
-}
+    : impl_(std::make_unique<Impl>(volume, skip, threads, builder)) {}
 
 Renderer::~Renderer() = default;
 
 void Renderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
-    Stopwatch clock;
-    tf_ = std::make_unique<TransferFunction>(tf);
-    table_ = std::make_unique<detail::Classification>(
-        detail::make_classification(tf, data_lo_, data_hi_, RenderOptions{}.step, threads_));
-    {
-        std::lock_guard lock(tree_mutex_);
-        tree_ = Tree{};
-        tree_params_ = params;
-        tree_pending_ = false;
-        if (skip_ == Skip::KdTree) {
-            tree_ = builder_->build(tf, params);
-        } else if (fast_) {  // hybrid, or only the bits (int32 / float64 volumes): the tree waits
-            check_params(params);
-            fast_->classify(tf);
-            tree_pending_ = skip_ == Skip::Hybrid;
-        }
-    }
-    if (blocks_) blocks_->build(fast_->cell_bits(), threads_);
-    if (grid_) visible_macrocells_ = grid_->set_transfer_function(tf, threads_);
-    build_ms_ = clock.ms();
+    impl_->structures.set_transfer_function(tf, params);
 }
 
-const Tree& Renderer::tree() const {
-    std::lock_guard lock(tree_mutex_);
-    if (tree_pending_) {
-        tree_ = fast_->tree_from_bits(*tf_, tree_params_);
-        tree_pending_ = false;
-    }
-    return tree_;
-}
-
-std::int64_t Renderer::boxes() const {
-    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid) return std::int64_t(tree().leaves.size());
-    if (skip_ == Skip::Grid) return visible_macrocells_;
-    return 0;
+Skip Renderer::skip() const { return impl_->structures.skip(); }
+int Renderer::threads() const { return impl_->structures.threads(); }
+double Renderer::prepare_ms() const { return impl_->structures.prepare_ms(); }
+double Renderer::build_ms() const { return impl_->structures.build_ms(); }
+const Tree& Renderer::tree() const { return impl_->structures.tree(); }
+std::int64_t Renderer::boxes() const { return impl_->structures.boxes(); }
+std::array<double, 2> Renderer::value_range() const { return impl_->structures.value_range(); }
+void Renderer::set_value_range(double lo, double hi) { impl_->structures.set_value_range(lo, hi); }
+void Renderer::draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba) const {
+    impl_->structures.draw_boxes(image, camera, rgba);
 }
 
 Image Renderer::render(const Camera& camera, const RenderOptions& o, RenderStats* stats) const {
     Image img;
-    render_into(camera, o, nullptr, nullptr, &img, nullptr, stats);
+    render_into(impl_->structures, camera, o, nullptr, nullptr, &img, nullptr, stats);
     return img;
 }
 
 PartialImage Renderer::render_brick(const Camera& camera, const RenderOptions& o, const Brick& brick,
                                     const float* alpha_in, RenderStats* stats) const {
-    const Dims& d = volume_->dims();
+    const Dims& d = impl_->structures.volume().dims();
     for (std::size_t a = 0; a < 3; ++a) {
         const std::int64_t n = brick.global_dims[a], lo = brick.own_lo[a], hi = brick.own_hi[a];
         // The ghost voxels the kernel reads (one below, two above the owned
@@ -282,7 +219,7 @@ PartialImage Renderer::render_brick(const Camera& camera, const RenderOptions& o
         if (!ok) throw Error("render_brick: the brick does not fit its volume or the renderer's voxels");
     }
     PartialImage partial;
-    render_into(camera, o, &brick, alpha_in, nullptr, &partial, stats);
+    render_into(impl_->structures, camera, o, &brick, alpha_in, nullptr, &partial, stats);
     return partial;
 }
 
@@ -304,14 +241,18 @@ Image to_image(const PartialImage& partial, bool transparent) {
     return img;
 }
 
-void Renderer::render_into(const Camera& camera, const RenderOptions& o, const Brick* brick, const float* alpha_in,
-                           Image* image, PartialImage* partial, RenderStats* stats) const {
+namespace {
+
+void render_into(const detail::SkipStructures& s, const Camera& camera, const RenderOptions& o, const Brick* brick,
+                 const float* alpha_in, Image* image, PartialImage* partial, RenderStats* stats) {
     check_render_input(camera, o);
-    if (!tf_) throw Error("renderer: set_transfer_function() must come before render()");
+    const TransferFunction& tf = s.transfer_function();  // (throws before the first TF)
     Stopwatch clock;
-    const Dims& d = volume_->dims();
+    const Volume& volume = s.volume();
+    const Dims& d = volume.dims();
     const Dims& gd = brick ? brick->global_dims : d;
-    const auto& sp = volume_->spacing();
+    const auto& sp = volume.spacing();
+    const int threads = s.threads();
     const detail::View view(camera, gd, sp, o.width, o.height);
     const std::size_t pixels = std::size_t(o.width) * std::size_t(o.height);
     if (image) {
@@ -325,16 +266,10 @@ void Renderer::render_into(const Camera& camera, const RenderOptions& o, const B
         partial->rgba.assign(pixels * 4, 0.0f);
     }
     detail::check_samples_per_ray(gd, sp, o.step);
-    // The table for another step than the cached one: built per frame.
-    detail::Classification other;
-    const detail::Classification* table = table_.get();
-    if (o.step != table_->step) {
-        other = detail::make_classification(*tf_, data_lo_, data_hi_, o.step, threads_);
-        table = &other;
-    }
+    const std::shared_ptr<const detail::Classification> table = s.table(o.step);
     detail::FrameContext c{};
-    c.type = volume_->type();
-    c.voxels = volume_->data();
+    c.type = volume.type();
+    c.voxels = volume.data();
     for (int a = 0; a < 3; ++a) {
         c.dims[a] = d[std::size_t(a)];
         c.spacing[a] = sp[std::size_t(a)];
@@ -347,25 +282,25 @@ void Renderer::render_into(const Camera& camera, const RenderOptions& o, const B
     c.brick = brick;
     c.partial = partial ? partial->rgba.data() : nullptr;
     c.alpha_in = alpha_in;
-    c.tf_table = table;
-    c.tf = tf_.get();
-    c.skip = skip_;
-    c.tree = &tree_;
-    c.grid = grid_.get();
-    if (blocks_) c.bits = fast_->cell_bits();
-    c.blocks = blocks_.get();
+    c.tf_table = table.get();
+    c.tf = &tf;
+    c.skip = s.skip();
+    c.tree = s.skip() == Skip::KdTree ? &s.tree() : nullptr;
+    c.grid = s.grid();
+    c.bits = s.bits();
+    c.blocks = s.blocks();
     // hybrid: the occupied blocks projected onto the image, per-pixel t
     // bounds (padded by a cell and far more than the positions' rounding).
     detail::RayBounds bounds;
     // (Not a brick's: its blocks are in the brick's cells, and the tiles'
     // shortcut writes 8-bit pixels.)
-    if (skip_ == Skip::Hybrid && blocks_ && !brick) {
+    if (s.skip() == Skip::Hybrid && s.blocks() && !brick) {
         const double pad = 1 + 1e-5 * double(std::max({d[0], d[1], d[2]}));
-        detail::compute_ray_bounds(view, c.spacing, pad, blocks_->footprint_boxes(), o.width, o.height, threads_,
+        detail::compute_ray_bounds(view, c.spacing, pad, s.blocks()->footprint_boxes(), o.width, o.height, threads,
                                    bounds, c.dims);
         c.bounds = &bounds;
     }
-    c.gate_by_bits = gate_by_bits_;
+    c.gate_by_bits = s.gate_by_bits();
     c.shading = o.shading;
     c.step = o.step;
     c.view = &view;
@@ -404,7 +339,7 @@ void Renderer::render_into(const Camera& camera, const RenderOptions& o, const B
     const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
     auto run = [&](const detail::FrameContext& ctx) {
         std::atomic<std::int64_t> rays{0}, samples{0}, steps{0}, occupied{0};
-        par::parallel_for(0, std::int64_t(tiles_x) * tiles_y, threads_, [&](std::int64_t tile) {
+        par::parallel_for(0, std::int64_t(tiles_x) * tiles_y, threads, [&](std::int64_t tile) {
             const int x0 = std::max(int(tile % tiles_x) * kTile, px0), y0 = std::max(int(tile / tiles_x) * kTile, py0);
             const int x1 = std::min({int(tile % tiles_x) * kTile + kTile, o.width, px1});
             const int y1 = std::min({int(tile / tiles_x) * kTile + kTile, o.height, py1});
@@ -437,19 +372,6 @@ void Renderer::render_into(const Camera& camera, const RenderOptions& o, const B
     }
 }
 
-std::vector<std::array<double, 6>> Renderer::box_list() const {
-    std::vector<std::array<double, 6>> out;
-    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid)
-        for (const Box& b : tree().leaves)
-            out.push_back({double(b.lo[0]), double(b.lo[1]), double(b.lo[2]), double(b.hi[0]), double(b.hi[1]),
-                           double(b.hi[2])});
-    if (skip_ == Skip::Grid)
-        for (std::int64_t m = 0; m < grid_->count(); ++m)
-            if (grid_->visible(m)) {
-                const auto b = grid_->bounds(m);
-                out.push_back({b[0][0], b[0][1], b[0][2], b[1][0], b[1][1], b[1][2]});
-            }
-    return out;
-}
+}  // namespace
 
 }  // namespace kdskip

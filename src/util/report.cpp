@@ -114,6 +114,25 @@ nlohmann::json render_stats_json(const RenderStats& stats) {
     return out;
 }
 
+nlohmann::json renderer_json(const VolumeRenderer& r) {
+    const RendererConfig& c = r.config();
+    nlohmann::json out = {{field::device, device_name(c.device)},
+                          {field::skip, skip_name(c.skip)},
+                          {field::threads, r.threads()},
+                          {field::builder, c.builder},
+                          {field::build_ms, r.build_ms()},
+                          {field::prepare_ms, r.prepare_ms()},
+                          {field::boxes, r.boxes()}};
+    if (c.device == Device::Gl) {
+        const GlDetails gl = r.gl_details();
+        out[field::gl_renderer] = gl.renderer;
+        out[field::gl_platform] = gl.platform;
+        out[field::volume_upload_ms] = gl.volume_upload_ms;
+        out[field::tf_upload_ms] = gl.tf_upload_ms;
+    }
+    return out;
+}
+
 double median(std::vector<double> v) {
     if (v.empty()) return 0;
     std::sort(v.begin(), v.end());

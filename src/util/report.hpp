@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "kdskip/builder.hpp"
+#include "kdskip/front.hpp"
 
 namespace kdskip {
 struct RenderStats;
@@ -166,6 +167,10 @@ nlohmann::json machine_json();
 // A frame: frame_ms, rays, samples, steps, samples_occupied, their ratio
 // (null unless counted) and M samples/s.
 nlohmann::json render_stats_json(const RenderStats& stats);
+// What a renderer ran as: device, skip, threads, builder, build_ms,
+// prepare_ms, boxes; on gl also gl_renderer, gl_platform and the GPU
+// upload times. The CLI's, kdskip-mpi's and Python's render reports.
+nlohmann::json renderer_json(const VolumeRenderer& renderer);
 
 double median(std::vector<double> v);
 // Median of each phase over repeated builds.

@@ -1,0 +1,97 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// Everything a ray caster reads besides the voxels, for one volume and the
+// current TF: the TF tables (per sample step), the cell-mode tree (kdtree;
+// hybrid on demand), the per-cell occupancy bits and block distances
+// (hybrid, and int32 / float64 volumes, whose samples the bits gate), the
+// macrocells (grid). kdskip::Renderer marches them on the CPU; GlRenderer
+// uploads the same ones, so both renderers skip exactly the same samples.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "kdskip/builder.hpp"
+#include "kdskip/render.hpp"
+#include "occupancy/cell_bits.hpp"
+#include "render/march.hpp"
+
+namespace kdskip::detail {
+
+class BlockDistance;
+class CellOccupancy;
+class Macrocells;
+
+class SkipStructures {
+public:
+    // Once per volume (which must outlive this): the builder's prepare
+    // (kdtree, hybrid, int32 / float64 volumes), or the macrocells' value
+    // ranges (grid), and the volume's value range. Checks the volume's
+    // dims, size and spacing for rendering.
+    SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder);
+    ~SkipStructures();
+    SkipStructures(const SkipStructures&) = delete;
+    SkipStructures& operator=(const SkipStructures&) = delete;
+
+    // Per TF: the default step's table and the structures of the mode.
+    void set_transfer_function(const TransferFunction& tf, const TreeParams& params);
+    bool has_transfer_function() const { return tf_ != nullptr; }
+    const TransferFunction& transfer_function() const;  // throws before set_transfer_function
+
+    // The TF table for a sample step: the default step's is made with the
+    // TF, another step's on first use; the last few stay until the next TF.
+    std::shared_ptr<const Classification> table(double step) const;
+
+    const Volume& volume() const { return *volume_; }
+    Skip skip() const { return skip_; }
+    int threads() const { return threads_; }
+    bool gate_by_bits() const { return gate_by_bits_; }
+    // The occupancy bits (when blocks() is not null).
+    CellBitsView bits() const;
+    const BlockDistance* blocks() const { return blocks_.get(); }
+    const Macrocells* grid() const { return grid_.get(); }
+    // The tree of the current TF (kdtree, hybrid; empty otherwise); hybrid
+    // splits it here, on first use after a TF change.
+    const Tree& tree() const;
+    std::int64_t boxes() const;
+    // The boxes the rays visit (tree leaves, or visible macrocells) in
+    // continuous voxel coordinates, lo then hi per axis.
+    std::vector<std::array<double, 6>> box_list() const;
+    // Their edges over an image rendered with `camera` (overlay.cpp).
+    void draw_boxes(Image& image, const Camera& camera, const std::array<std::uint8_t, 4>& rgba) const;
+
+    std::array<double, 2> value_range() const { return {data_lo_, data_hi_}; }
+    void set_value_range(double lo, double hi);
+    double prepare_ms() const { return prepare_ms_; }
+    double build_ms() const { return build_ms_; }
+
+private:
+    const Volume* volume_;
+    Skip skip_;
+    int threads_;
+    bool gate_by_bits_ = false;
+    std::unique_ptr<Builder> builder_;
+    CellOccupancy* occupancy_ = nullptr;  // builder_'s bits, where the mode reads them
+    std::unique_ptr<BlockDistance> blocks_;
+    std::unique_ptr<Macrocells> grid_;
+    std::unique_ptr<TransferFunction> tf_;
+    double data_lo_ = 0, data_hi_ = 0;
+    TreeParams tree_params_;
+    std::int64_t visible_macrocells_ = 0;
+    double prepare_ms_ = 0, build_ms_ = 0;
+    // Hybrid: the tree is split from the bits only when asked for.
+    mutable std::mutex tree_mutex_;
+    mutable Tree tree_;
+    mutable bool tree_pending_ = false;
+    mutable std::mutex tables_mutex_;
+    mutable std::vector<std::shared_ptr<const Classification>> tables_;  // most recent last
+};
+
+// Sample indices are exact in float up to 2^24: the check of both renderers.
+// (dims: the whole volume's, for a brick.)
+void check_samples_per_ray(const Dims& d, const std::array<double, 3>& spacing, double step);
+
+}  // namespace kdskip::detail

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-# Type stubs of the kdskip package (docstrings: see __init__.py).
+# Type stubs of the kdskip package: its public names, wherever python/kdskip/_*.py
+# define them (docstrings: see those modules).
 import os
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 

@@ -2,6 +2,8 @@
 """The package itself: stubs, docstrings, the GIL, the README example."""
 from __future__ import annotations
 
+import inspect
+import pickle
 import re
 import sys
 import threading
@@ -26,6 +28,19 @@ def test_stubs_and_docstrings():
     for f in (kdskip.build, kdskip.load, kdskip.transfer_function, kdskip.Builder, kdskip.Tree,
               kdskip.Tree.rebuild, kdskip.Builder.build, kdskip.TransferFunction):
         assert f.__doc__ and len(f.__doc__) > 20, f
+
+
+def test_public_names_are_kdskip_names():
+    """The package's code lives in private modules (python/kdskip/_*.py);
+    what they define is still shown, documented and pickled as kdskip.<name>."""
+    for name in kdskip.__all__:
+        obj = getattr(kdskip, name)
+        if (inspect.isclass(obj) or inspect.isfunction(obj)) and obj is not kdskip.TransferFunction:
+            assert (obj.__module__, obj.__qualname__) == ("kdskip", name)
+    assert repr(kdskip.Tree) == "<class 'kdskip.Tree'>"
+    image = np.zeros((2, 3, 4), np.uint8).view(kdskip.Image)
+    back = pickle.loads(pickle.dumps(image))
+    assert type(back) is kdskip.Image and np.array_equal(back, image)
 
 
 def test_constants():

@@ -72,14 +72,14 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
             raise TypeError(f"load: max_memory must be an int or a str, got {type(max_memory).__name__}") from None
     if max_memory is not None and not 0 < max_memory < 2**64:
         raise ValueError(f"load: max_memory must be a positive number of bytes, got {max_memory}")
-    if (dims is None) != (dtype is None):
-        raise ValueError("load: dims and dtype go together: give both or neither")
+    # That dims and dtype come together (both or neither) is _kdskip.load's check.
     type_name = None
     if dtype is not None:
         d = np.dtype(dtype)
         if d.newbyteorder("=") not in DTYPES:
             raise TypeError(f"load: unsupported dtype {d}")
         type_name = d.name
+    if dims is not None:
         dims = tuple(_int_arg("dims", v) for v in dims)
         if len(dims) != 3:
             raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")

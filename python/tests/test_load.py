@@ -66,8 +66,10 @@ def test_load_errors(tmp_path):
     noname.write_bytes(b"\0" * 64)
     with pytest.raises(ValueError, match="cannot tell the dims"):
         kdskip.load(noname)
-    with pytest.raises(ValueError, match="both or neither"):
-        kdskip.load(noname, dims=(4, 4, 4))
+    for half in (dict(dims=(4, 4, 4)), dict(dtype=np.uint8)):  # the library's rule
+        with pytest.raises(ValueError, match="^load: dims and dtype go together: give both or neither$") as e:
+            kdskip.load(noname, **half)
+        assert e.value.code == "argument"
     with pytest.raises(ValueError, match="dims"):
         kdskip.load(noname, dims=(4, 4), dtype=np.uint8)
     with pytest.raises(TypeError, match="unsupported dtype"):

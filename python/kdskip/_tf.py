@@ -4,7 +4,6 @@
 places it on a volume's values."""
 from __future__ import annotations
 
-import json
 import math
 import os
 import warnings
@@ -114,6 +113,8 @@ def _transfer_function(tf: Any, alpha_range: Optional[Sequence[float]], name: Op
     if isinstance(tf, (str, bytes, os.PathLike)):
         return TransferFunction.load_paraview(os.fspath(tf), name)
     if isinstance(tf, (dict, list)):
+        import json  # here: most imports of kdskip never need it (a few ms)
+
         try:
             text = json.dumps(tf)
         except (TypeError, ValueError) as e:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import inspect
 import pickle
 import re
+import subprocess
 import sys
 import threading
 import time
@@ -42,6 +43,16 @@ def test_public_names_are_kdskip_names():
     back = pickle.loads(pickle.dumps(image))
     assert type(back) is kdskip.Image and np.array_equal(back, image)
 
+
+
+def test_import_leaves_json_for_later():
+    """`import kdskip` stays light: json (a few ms) is imported only for a
+    preset given as a dict or list."""
+    code = ("import sys, numpy; before = set(sys.modules); import kdskip; "
+            "print(sorted(set(sys.modules) - before))")
+    added = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert "'json'" not in added, added
+    assert "kdskip._tree" in added  # it does list what kdskip imports
 
 def test_constants():
     assert {"ser", "ser-split", "par"} <= set(kdskip.BUILDERS) and kdskip.DEFAULT_BUILDER in kdskip.BUILDERS

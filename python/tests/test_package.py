@@ -2,7 +2,10 @@
 """The package itself: stubs, docstrings, the GIL, the README example."""
 from __future__ import annotations
 
+import inspect
+import pickle
 import re
+import subprocess
 import sys
 import threading
 import time
@@ -27,6 +30,29 @@ def test_stubs_and_docstrings():
               kdskip.Tree.rebuild, kdskip.Builder.build, kdskip.TransferFunction):
         assert f.__doc__ and len(f.__doc__) > 20, f
 
+
+def test_public_names_are_kdskip_names():
+    """The package's code lives in private modules (python/kdskip/_*.py);
+    what they define is still shown, documented and pickled as kdskip.<name>."""
+    for name in kdskip.__all__:
+        obj = getattr(kdskip, name)
+        if (inspect.isclass(obj) or inspect.isfunction(obj)) and obj is not kdskip.TransferFunction:
+            assert (obj.__module__, obj.__qualname__) == ("kdskip", name)
+    assert repr(kdskip.Tree) == "<class 'kdskip.Tree'>"
+    image = np.zeros((2, 3, 4), np.uint8).view(kdskip.Image)
+    back = pickle.loads(pickle.dumps(image))
+    assert type(back) is kdskip.Image and np.array_equal(back, image)
+
+
+
+def test_import_leaves_json_for_later():
+    """`import kdskip` stays light: json (a few ms) is imported only for a
+    preset given as a dict or list."""
+    code = ("import sys, numpy; before = set(sys.modules); import kdskip; "
+            "print(sorted(set(sys.modules) - before))")
+    added = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert "'json'" not in added, added
+    assert "kdskip._tree" in added  # it does list what kdskip imports
 
 def test_constants():
     assert {"ser", "ser-split", "par"} <= set(kdskip.BUILDERS) and kdskip.DEFAULT_BUILDER in kdskip.BUILDERS

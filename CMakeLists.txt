@@ -155,7 +155,8 @@ endforeach()
 
 # --- the CLI: public headers and the tools only (cmake/check_layers.cmake).
 # The option helpers and commands that kdskip-mpi shares are one object library.
-set(KDSKIP_CLI_SHARED ${PROJECT_SOURCE_DIR}/apps/commands.cpp ${PROJECT_SOURCE_DIR}/apps/render_command.cpp
+set(KDSKIP_CLI_SHARED ${PROJECT_SOURCE_DIR}/apps/commands.cpp ${PROJECT_SOURCE_DIR}/apps/input.cpp
+                      ${PROJECT_SOURCE_DIR}/apps/build_command.cpp ${PROJECT_SOURCE_DIR}/apps/render_command.cpp
                       ${PROJECT_SOURCE_DIR}/apps/gl_command.cpp)
 add_library(kdskip_cli_shared OBJECT ${KDSKIP_CLI_SHARED})
 target_link_libraries(kdskip_cli_shared PUBLIC kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -11,6 +11,7 @@
 #include "kdskip/builder.hpp"
 #include "kdskip/io.hpp"
 #include "kdskip/render.hpp"
+#include "input.hpp"  // the volume, TF and --tf-range options
 
 namespace CLI {
 class App;
@@ -23,52 +24,6 @@ namespace kdskip::cli {
 // kDefaultBuilder, TreeParams, kRenderTreeParams, kDefaultSkip, Camera,
 // kdskip::RenderOptions), which --help shows (apps/kdskip.cpp captures them).
 
-// --dims and --type: what a raw file whose name does not say them needs;
-// --array for .vti files; --max-memory. Every command that reads volumes
-// takes them (resample as --in-dims, --in-type and --in-array, its --dims
-// being the new dims).
-struct VolumeSource {
-    // (Every member initialised, so that a partial initialiser warns of nothing.)
-    std::string dims = {};  // "X,Y,Z" or "XxYxZ"
-    std::string type = {};  // "uint8", ...
-    std::string prefix = "--";  // of the option names in messages
-    std::optional<std::string> array = {};  // --array NAME: the point-data array of a .vti file
-    std::string max_memory = {};  // --max-memory SIZE ("4G"); empty: the memory available
-
-    LoadOptions options() const;
-    Volume load(const std::string& path) const;
-};
-void add_volume_source_options(CLI::App* cmd, VolumeSource& source);
-
-// Options every command that reads a volume and a TF shares.
-struct InputOptions {
-    std::string volume;
-    VolumeSource source;      // --dims X,Y,Z --type T for raw files without a telling name, --array NAME
-    std::string tf;           // --tf FILE (ParaView preset JSON)
-    std::optional<std::string> tf_name;
-    std::string tf_range = TfRange{kDefaultTfRange}.str();  // --tf-range data|preset|auto|LO:HI
-    std::string alpha_range;  // --alpha-range LO:HI
-
-    Volume load() const;
-    // The TF as the options give it, before --tf-range places it on a
-    // volume's values (for_volume).
-    TransferFunction transfer_function() const;
-    TfRange range() const;
-};
-// Declares the volume argument, --dims and --type, and with_tf the TF
-// options (--tf, --tf-name, --tf-range, --alpha-range) on a subcommand.
-void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf);
-// The help text of --tf-range (build, render and bench take it).
-std::string tf_range_help();
-
-// The TF `range` places on the volume's values (TransferFunction::mapped),
-// with a `kdskip: warning:` line on stderr when it makes nothing or every
-// voxel visible.
-TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume);
-// The same for a volume whose value range (NaN ignored; nullopt: all NaN) is
-// known without its voxels (kdskip-mpi); `warnings`: false to stay silent.
-TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
-                            const std::optional<std::array<double, 2>>& values, bool warnings = true);
 // `message` as one line: control characters (a newline, a tab, an escape
 // sequence in a path, preset name or option value) written as C escapes
 // (\n, \t, \x1b). Every error and warning line goes through it.
@@ -111,9 +66,9 @@ int run_devices(bool json);
 
 // Declares build's options (all but the input ones) on its subcommand.
 void add_build_options(CLI::App* cmd, BuildOptions& options);
-int run_build(const BuildOptions& options);
-int run_info(const InfoOptions& options);
-int run_demo(std::optional<int> threads);
+int run_build(const BuildOptions& options);           // apps/build_command.cpp
+int run_info(const InfoOptions& options);             // apps/info_command.cpp
+int run_demo(std::optional<int> threads);             // apps/demo_command.cpp
 
 // `kdskip bench` (apps/bench_command.cpp): every builder on every (volume,
 // TF) pair, or reports from the JSON of earlier runs (`merge`).
@@ -209,14 +164,6 @@ int run_view(const ViewOptions& options);
 // that exists ("OPTION PATH already exists; pass --force to overwrite it").
 void check_output(const std::string& path, bool force, const std::string& option);
 
-// --max-memory: LoadOptions::max_memory (unset when `text` is empty).
-std::optional<std::uint64_t> resolve_max_memory(const std::string& text);
-// The help text of --max-memory, shared by every command that reads volumes.
-inline constexpr const char* kMaxMemoryHelp =
-    "largest volume to load, e.g. 4G, 512M (default: the memory available now)";
-
-// All cores unless the user asked for a number (which must be >= 1).
-int resolve_threads(std::optional<int> requested);
 Mode resolve_mode(const std::string& name);
 // "ser, ser-split, par, fast": the builders, for help texts and messages.
 std::string builder_list();

@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: Apache-2.0
+// `kdskip info`: a volume's dims, type, value range and histogram, or a tree
+// file's header and counts; --devices lists EGL's (apps/gl_command.cpp).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+
+#include "commands.hpp"
+#include "util/report.hpp"
+
+namespace kdskip::cli {
+
+namespace {
+
+std::string hex64(std::uint64_t v) {
+    char buf[19];
+    std::snprintf(buf, sizeof buf, "0x%016llx", (unsigned long long)v);
+    return buf;
+}
+
+int print_tree_info(const std::string& path, bool json) {
+    const Tree tree = Tree::load(path);
+    const BuiltWith& w = tree.built_with;
+    const bool volume_known = w.volume_dims != Dims{0, 0, 0};
+    const std::size_t bytes = sizeof(TreeFileHeader) + tree.nodes.size() * sizeof(Node);
+    if (json) {
+        namespace field = report::field;
+        nlohmann::json out;
+        out[field::file] = path;
+        out[field::format_version] = kTreeFormatVersion;
+        out[field::bytes] = bytes;
+        out[field::mode] = mode_name(w.mode);
+        out[field::grid_dims] = tree.grid_dims;
+        out[field::params] = {{field::dl, w.params.dl}, {field::leaf_div, w.params.leaf_div}, {field::gain_div, w.params.gain_div}};
+        out[field::volume_dims] = volume_known ? nlohmann::json(w.volume_dims) : nlohmann::json(nullptr);
+        out[field::type] = w.volume_type ? nlohmann::json(scalar_name(*w.volume_type)) : nlohmann::json(nullptr);
+        out[field::tf_hash] = w.tf_hash ? nlohmann::json(hex64(w.tf_hash)) : nlohmann::json(nullptr);
+        out[field::depth] = tree.depth();
+        out[field::leaf_volume] = tree.leaf_volume();
+        report::add_tree_summary(out, report::TreeSummary::of(tree));  // node_count, leaf_count, occupied, empty_removed
+        std::cout << report::dump(out) << '\n';
+        return 0;
+    }
+    const auto& g = tree.grid_dims;
+    std::printf("%s: kdskip tree file, format version %u, %zu bytes\n", path.c_str(), kTreeFormatVersion, bytes);
+    std::printf("%s mode, grid %lld x %lld x %lld, built with dl %d, leaf-div %d, gain-div %d\n",
+                std::string(mode_name(w.mode)).c_str(), (long long)g[0], (long long)g[1], (long long)g[2],
+                w.params.dl, w.params.leaf_div, w.params.gain_div);
+    std::string type;
+    if (w.volume_type) type.append(" ").append(scalar_name(*w.volume_type));
+    if (volume_known)
+        std::printf("volume %lld x %lld x %lld%s\n", (long long)w.volume_dims[0], (long long)w.volume_dims[1],
+                    (long long)w.volume_dims[2], type.c_str());
+    else
+        std::printf("volume unknown%s\n", type.c_str());
+    std::printf("transfer function: %s%s\n", w.tf_hash ? "visible-set hash " : "unknown",
+                w.tf_hash ? hex64(w.tf_hash).c_str() : "");
+    std::printf("%zu nodes, %zu leaves, depth %d\n", tree.nodes.size(), tree.leaves.size(), tree.depth());
+    std::printf("%lld occupied cells, %lld cells in the leaves, %.2f %% of the grid removed as empty space\n",
+                (long long)tree.occupied, (long long)tree.leaf_volume(), 100.0 * report::empty_space_removed(tree));
+    return 0;
+}
+
+}  // namespace
+
+int run_info(const InfoOptions& o) {
+    const InputOptions& in = o.input;
+    if (o.devices) {
+        if (!in.volume.empty()) throw Error("info --devices takes no volume");
+        return run_devices(o.json);
+    }
+    if (in.volume.empty()) throw Error("info needs a volume or tree file (or --devices)");
+    if (is_tree_file(in.volume)) {
+        if (!in.source.dims.empty() || !in.source.type.empty())
+            throw Error("--dims and --type are for raw volumes, not tree files");
+        return print_tree_info(in.volume, o.json);
+    }
+    if (o.json) throw Error("info --json is for tree files; " + in.volume + " is not one");
+    const Volume v = in.load();
+    const auto& d = v.dims();
+    // The range and histogram are of the finite values; NaN and +-inf
+    // voxels are counted apart (an infinite end would make every bin edge
+    // NaN and put every count in one bin).
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    std::int64_t nans = 0, pos_inf = 0, neg_inf = 0;
+    dispatch_scalar(v.type(), [&](auto t) {
+        using T = decltype(t);
+        const T* p = v.as<T>();
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+            double x = double(p[i]);
+            if (!std::isfinite(x)) {
+                ++(std::isnan(x) ? nans : x > 0 ? pos_inf : neg_inf);
+                continue;
+            }
+            lo = std::min(lo, x);
+            hi = std::max(hi, x);
+        }
+    });
+    std::printf("%s\n", in.volume.c_str());
+    std::printf("dims %lld x %lld x %lld, %s, %lld voxels, %.2f MiB\n", (long long)d[0], (long long)d[1],
+                (long long)d[2], std::string(scalar_name(v.type())).c_str(), (long long)v.voxel_count(),
+                double(v.byte_size()) / (1024.0 * 1024.0));
+    std::printf("spacing %g %g %g\n", v.spacing()[0], v.spacing()[1], v.spacing()[2]);
+    std::string others;  // ", 3 NaN, 2 +inf voxels"
+    for (const auto& [count, name] : {std::pair{nans, "NaN"}, std::pair{pos_inf, "+inf"}, std::pair{neg_inf, "-inf"}})
+        if (count) others += ", " + std::to_string(count) + " " + name;
+    if (!others.empty()) others += " voxels";
+    if (lo > hi) {
+        std::printf("value range: none (no finite values: %s)\n", others.substr(2).c_str());
+        return 0;
+    }
+    std::printf("value range %g .. %g%s\n", lo, hi, others.empty() ? "" : (" (finite values)" + others).c_str());
+    constexpr int kBins = 16;
+    std::vector<std::int64_t> bins(kBins, 0);
+    // A float64 range wider than the largest double (hi - lo = inf) is
+    // binned in sixteenths, which cannot overflow.
+    const double width = (hi - lo) / kBins;
+    const bool wide = !std::isfinite(width);
+    const double scaled_width = hi / kBins - lo / kBins;
+    const auto edge = [&](int b) {
+        return wide ? lo * (1 - double(b) / kBins) + hi * (double(b) / kBins) : lo + b * width;
+    };
+    dispatch_scalar(v.type(), [&](auto t) {
+        using T = decltype(t);
+        const T* p = v.as<T>();
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+            double x = double(p[i]);
+            if (!std::isfinite(x)) continue;
+            int b = wide ? int((x / kBins - lo / kBins) / (scaled_width / kBins)) : width > 0 ? int((x - lo) / width) : 0;
+            bins[std::size_t(std::clamp(b, 0, kBins - 1))]++;
+        }
+    });
+    const std::int64_t peak = *std::max_element(bins.begin(), bins.end());
+    std::printf("histogram (%d bins, bar length ~ log of count):\n", kBins);
+    for (int b = 0; b < kBins; ++b) {
+        int bar = bins[b] ? int(std::lround(40.0 * std::log1p(double(bins[b])) / std::log1p(double(peak)))) : 0;
+        std::printf("  [%12.6g, %12.6g%c %12lld %s\n", edge(b), edge(b + 1), b + 1 == kBins ? ']' : ')',
+                    (long long)bins[b], std::string(std::size_t(bar), '#').c_str());
+    }
+    return 0;
+}
+
+}  // namespace kdskip::cli

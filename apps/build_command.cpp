@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // `kdskip build`: the k-d tree of a volume under a TF, timed; --repeat and
-// --alternate rebuild it, --save writes it.
+// --alternate rebuild it (Rebuilds, apps/input.hpp), --save writes it.
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -44,16 +44,15 @@ void add_build_options(CLI::App* b, BuildOptions& build) {
     one_of(b->add_option("--builder", build.builder, "k-d tree builder (all give the same tree)"), "builder",
            builder_names())
         ->capture_default_str();
-    b->add_option("--threads", build.threads, "threads (default: all cores)");
+    add_threads_option(b, build.threads);
     b->add_option("--dl", build.tree.dl, "candidate plane spacing")->capture_default_str();
     b->add_option("--leaf-div", build.tree.leaf_div, "leaf divisor Dleaf")->capture_default_str();
     b->add_option("--gain-div", build.tree.gain_div, "gain divisor Dgain")->capture_default_str();
     b->add_option("--repeat", build.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
     b->add_flag("--json", build.json, "print one JSON object");
-    b->add_option("--alternate", build.alternate,
-                  "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF change "
-                  "(a TF being dragged); the tree reported is the TF's")
-        ->type_name("LO:HI");
+    add_alternate_option(b, build.alternate,
+                         "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF "
+                         "change (a TF being dragged); the tree reported is the TF's");
 }
 
 int run_build(const BuildOptions& o) {
@@ -65,31 +64,21 @@ int run_build(const BuildOptions& o) {
     check_positive(o.repeat, "--repeat");
     auto builder = make_builder(o.builder, threads);
     const TreeParams params = o.tree;
-    // The TF first: its errors are cheaper to find than a volume's.
-    const TfRange tf_range = o.input.range();
-    const TransferFunction preset = o.input.transfer_function();
+    // The TF and --alternate first: their errors are cheaper to find than a volume's.
+    const TfInput tf_input = o.input.tf_input();
+    const Rebuilds rebuilds = Rebuilds::parse(o.repeat, o.alternate);
     const Volume volume = o.input.load();
-    const TransferFunction tf = for_volume(preset, tf_range, volume);
-
-    std::optional<TransferFunction> other;
-    if (!o.alternate.empty()) {
-        const auto r = report::parse_alpha_range(o.alternate, "--alternate");
-        other = TransferFunction::alpha_range(r[0], r[1]);
-    }
+    const TransferFunction tf = tf_input.on(volume);
 
     if (!o.save.empty()) check_output(o.save, o.force, "--save: ");
 
     builder->prepare(volume, mode);
     Tree tree;
     std::vector<PhaseTimes> runs;
-    // With --alternate the rebuilds go other, tf, other, tf, ...: each one
-    // under a TF that differs from the one before it.
-    for (int r = 0; r < o.repeat; ++r) {
-        const bool use_other = other && r % 2 == 0;
-        tree = builder->build(use_other ? *other : tf, params);
-        runs.push_back(builder->last_times());
-    }
-    if (other && o.repeat % 2 == 1) tree = builder->build(tf, params);  // the TF's tree, untimed
+    rebuilds.run(tf, [&](const TransferFunction& rebuild_tf, bool timed) {
+        tree = builder->build(rebuild_tf, params);
+        if (timed) runs.push_back(builder->last_times());
+    });
     const PhaseTimes t = report::median_times(runs);
     // The memory floor of the fast builder's classification, measured the
     // same way (median over --repeat).
@@ -132,7 +121,7 @@ int run_build(const BuildOptions& o) {
     report::add_tree(out, tree);
     out[field::timings_ms] = report::timings_json(t);
     report::add_memory(out, builder->aux_bytes());
-    if (other) out[field::alternate] = o.alternate;
+    if (rebuilds.other) out[field::alternate] = o.alternate;
     if (read_pass) {
         out[field::read_pass_ms] = *read_pass;
         out[field::cells_classified] = classified;

@@ -11,7 +11,7 @@
 #include "kdskip/builder.hpp"
 #include "kdskip/io.hpp"
 #include "kdskip/render.hpp"
-#include "input.hpp"  // the volume, TF and --tf-range options
+#include "input.hpp"  // the volume, TF, --tf-range, --threads and --alternate options
 
 namespace CLI {
 class App;
@@ -49,7 +49,7 @@ struct BuildOptions {
     int repeat = 1;
     bool json = false;
     bool read_pass = false;  // fast builder: also time a plain read of the voxels it classified
-    std::string alternate;   // --alternate LO:HI: every other rebuild under this alpha range
+    std::string alternate;   // --alternate LO:HI: every other rebuild under this alpha range (Rebuilds)
     std::string save;        // --save FILE: write the tree file (docs/tree-format.md)
     bool force = false;      // --force: let --save replace an existing file
 };

@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
-// The front ends' input (input.hpp): the volume, TF and --tf-range options
-// of `kdskip` and `kdskip-mpi`, declared, parsed and checked here alone.
+// The front ends' input (input.hpp): the volume, TF, --tf-range, --threads
+// and --alternate options of `kdskip` and `kdskip-mpi`, declared, parsed and
+// checked here alone.
 #include "input.hpp"
 
 #include <CLI/CLI.hpp>
+
+#include <algorithm>
 
 #include "commands.hpp"
 #include "kdskip/threads.hpp"
@@ -41,6 +44,12 @@ void add_volume_source_options(CLI::App* cmd, VolumeSource& source) {
     cmd->add_option("--max-memory", source.max_memory, kMaxMemoryHelp)->type_name("SIZE");
 }
 
+TransferFunction TfInput::on(const Volume& volume) const { return for_volume(preset, range, volume); }
+
+TransferFunction TfInput::on(const std::optional<std::array<double, 2>>& values, bool warnings) const {
+    return for_values(preset, range, values, warnings);
+}
+
 Volume InputOptions::load() const { return source.load(volume); }
 
 TransferFunction InputOptions::transfer_function() const {
@@ -56,6 +65,13 @@ TransferFunction InputOptions::transfer_function() const {
 }
 
 TfRange InputOptions::range() const { return TfRange::parse(tf_range, "--tf-range"); }
+
+TfInput InputOptions::tf_input() const {
+    TfInput in;
+    in.range = range();
+    in.preset = transfer_function();
+    return in;
+}
 
 std::string tf_range_help() {
     return "where the --tf preset's points lie: data (spread from their own first..last over the volume's min..max, "
@@ -96,8 +112,12 @@ TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
     return placed;
 }
 
-int resolve_threads(std::optional<int> requested) {
-    if (!requested) return default_threads();
+void add_threads_option(CLI::App* cmd, std::optional<int>& threads, const std::string& help) {
+    cmd->add_option("--threads", threads, help);
+}
+
+int resolve_threads(std::optional<int> requested, int sharing) {
+    if (!requested) return std::max(1, default_threads() / std::max(1, sharing));
     check_threads(*requested, "--threads");
     return *requested;
 }
@@ -108,6 +128,26 @@ std::optional<std::uint64_t> resolve_max_memory(const std::string& text) {
     if (!bytes || *bytes == 0)
         throw Error("--max-memory: \"" + text + "\" is not a size such as 4G, 512M or 100000 (bytes)");
     return bytes;
+}
+
+void add_alternate_option(CLI::App* cmd, std::string& alternate, const std::string& help) {
+    cmd->add_option("--alternate", alternate, help)->type_name("LO:HI");
+}
+
+Rebuilds Rebuilds::parse(int repeat, const std::string& alternate) {
+    Rebuilds r;
+    r.repeat = repeat;
+    if (!alternate.empty()) {
+        const auto range = report::parse_alpha_range(alternate, "--alternate");
+        r.other = TransferFunction::alpha_range(range[0], range[1]);
+    }
+    return r;
+}
+
+void Rebuilds::run(const TransferFunction& tf,
+                   const std::function<void(const TransferFunction&, bool timed)>& rebuild) const {
+    for (int i = 0; i < repeat; ++i) rebuild(other && i % 2 == 0 ? *other : tf, true);
+    if (other && repeat % 2 == 1) rebuild(tf, false);  // the TF's, untimed
 }
 
 }  // namespace kdskip::cli

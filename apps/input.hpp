@@ -2,11 +2,12 @@
 #pragma once
 // The front ends' input, in one place for `kdskip` (every command) and
 // `kdskip-mpi`: how the volume argument, the TF (--tf, --tf-name,
-// --alpha-range) and --tf-range are declared as CLI11 options, parsed and
-// checked; --threads and --max-memory resolved. Problems are thrown as kdskip::Error
+// --alpha-range), --tf-range, --threads and --alternate are declared as
+// CLI11 options, parsed and checked. Problems are thrown as kdskip::Error
 // with the messages the tests pin.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -36,6 +37,18 @@ struct VolumeSource {
 };
 void add_volume_source_options(CLI::App* cmd, VolumeSource& source);
 
+// The TF of the options, parsed and checked before any voxel is read (its
+// errors are cheaper to find than a volume's), not yet placed on values.
+struct TfInput {
+    TfRange range;            // --tf-range
+    TransferFunction preset;  // --tf (--tf-name) or --alpha-range
+
+    // `preset` placed by `range` on the volume's values (for_volume).
+    TransferFunction on(const Volume& volume) const;
+    // The same on values known without the voxels (for_values).
+    TransferFunction on(const std::optional<std::array<double, 2>>& values, bool warnings = true) const;
+};
+
 // Options every command that reads a volume and a TF shares.
 struct InputOptions {
     std::string volume;
@@ -50,6 +63,8 @@ struct InputOptions {
     // volume's values (for_volume).
     TransferFunction transfer_function() const;
     TfRange range() const;
+    // range() and transfer_function(), in that order (the order of their errors).
+    TfInput tf_input() const;
 };
 // Declares the volume argument, --dims and --type, and with_tf the TF
 // options (--tf, --tf-name, --tf-range, --alpha-range) on a subcommand.
@@ -66,13 +81,33 @@ TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, co
 TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
                             const std::optional<std::array<double, 2>>& values, bool warnings = true);
 
-// All cores unless the user asked for a number (which must be >= 1).
-int resolve_threads(std::optional<int> requested);
+// --threads N on `cmd` (unset: the default of resolve_threads).
+void add_threads_option(CLI::App* cmd, std::optional<int>& threads, const std::string& help = "threads (default: all cores)");
+// The number asked for (which must be 1 to kMaxThreads), or else the cores
+// this process may run on (kdskip::default_threads) shared by `sharing`
+// processes (kdskip-mpi: the ranks on one node), at least 1.
+int resolve_threads(std::optional<int> requested, int sharing = 1);
 
 // --max-memory: LoadOptions::max_memory (unset when `text` is empty).
 std::optional<std::uint64_t> resolve_max_memory(const std::string& text);
 // The help text of --max-memory, shared by every command that reads volumes.
 inline constexpr const char* kMaxMemoryHelp =
     "largest volume to load, e.g. 4G, 512M (default: the memory available now)";
+
+// --alternate LO:HI with --repeat N (kdskip build, kdskip-mpi build and
+// render): the rebuilds go other, tf, other, tf, ...: each one under a TF
+// that differs from the one before it (a TF being dragged).
+void add_alternate_option(CLI::App* cmd, std::string& alternate, const std::string& help);
+struct Rebuilds {
+    int repeat = 1;
+    std::optional<TransferFunction> other;  // --alternate's alpha range; none without it
+
+    // kdskip::Error naming --alternate for a bad range.
+    static Rebuilds parse(int repeat, const std::string& alternate);
+    // The one rebuild loop: `rebuild(tf, true)` for each of the `repeat`
+    // timed rebuilds, and with --alternate and an odd `repeat` once more,
+    // untimed, under `tf`, so that the last rebuild is always the TF's.
+    void run(const TransferFunction& tf, const std::function<void(const TransferFunction&, bool timed)>& rebuild) const;
+};
 
 }  // namespace kdskip::cli

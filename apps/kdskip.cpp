@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
 
     std::optional<int> demo_threads;
     auto* d = app.add_subcommand("demo", "all builders on a built-in procedural sparse volume");
-    d->add_option("--threads", demo_threads, "threads (default: all cores)");
+    kdskip::cli::add_threads_option(d, demo_threads);
 
     kdskip::cli::RenderOptions render;
     auto* r = app.add_subcommand("render", "ray-cast an image of a volume, with lossless empty-space skipping");
@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
     kdskip::cli::one_of(bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell"), "mode",
                         kdskip::cli::mode_names())
         ->capture_default_str();
-    bn->add_option("--threads", bench.threads, "threads (default: all cores)");
+    kdskip::cli::add_threads_option(bn, bench.threads);
     bn->add_flag("--scaling", bench.scaling, "also run every builder on 1 thread");
     bn->add_option("--repeat", bench.repeat, "prepare once, rebuild N times, report medians")->capture_default_str();
     bn->add_flag("--json", bench.json, "print {\"machine\", \"results\"} as JSON");
@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
     rs->add_option("out", resample.out, "file to write (never overwritten): .nrrd, or name_XxYxZ_type.raw (.raw.gz)")
         ->required();
     rs->add_option("--dims", resample.dims, "new dims")->type_name("X,Y,Z|XxYxZ")->required();
-    rs->add_option("--threads", resample.threads, "threads (default: all cores)");
+    kdskip::cli::add_threads_option(rs, resample.threads);
 
     kdskip::cli::ViewOptions view;
     auto* v = app.add_subcommand("view", "an interactive window: the volume, a transfer-function editor, the tree "

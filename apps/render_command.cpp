@@ -68,7 +68,7 @@ void add_render_options(CLI::App* r, RenderOptions& o) {
                       std::to_string(TreeParams{}.leaf_div) + ": skips more)")
         ->capture_default_str();
     r->add_option("--gain-div", o.tree.gain_div, "tree (cell mode): gain divisor Dgain")->capture_default_str();
-    r->add_option("--threads", o.threads, "threads (default: all cores)");
+    add_threads_option(r, o.threads);
     r->add_option("--repeat", o.repeat, "render N frames, report the median frame time")->capture_default_str();
     r->add_flag("--draw-boxes", o.draw_boxes, "draw the leaf boxes (kdtree) or visible macrocells (grid) over the image");
     r->add_flag("--transparent", o.transparent, "transparent background (default: black)");
@@ -165,10 +165,9 @@ int run_render(const RenderOptions& o) {
                     std::string(kDefaultBuilder) + " builder)");
     const int threads = resolve_threads(o.threads);
     check_png_out(o.out, o.force);  // before any work: a .png in a writable folder, never a device or link
-    const TfRange tf_range = o.input.range();
-    const TransferFunction preset = o.input.transfer_function();
+    const TfInput tf_input = o.input.tf_input();
     const Volume volume = o.input.load();
-    const TransferFunction tf = for_volume(preset, tf_range, volume);
+    const TransferFunction tf = tf_input.on(volume);
 
     const bool gpu = o.device == "gl";
     // --device gl: a headless context first (no GL, no render), then the

@@ -29,7 +29,7 @@ void add_view_options(CLI::App* v, ViewOptions& o) {
     one_of(v->add_option("--skip", o.skip, "initial empty-space skipping (a toggle in the window)"), "skip mode",
            skip_names())
         ->capture_default_str();
-    v->add_option("--threads", o.threads, "render and rebuild threads (default: all cores)");
+    add_threads_option(v, o.threads, "render and rebuild threads (default: all cores)");
     v->add_option("--screenshot", o.screenshot,
                   "save the window as PNG after the first full frame and exit (with --script: after the script)")
         ->type_name("FILE.png");

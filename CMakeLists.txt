@@ -160,7 +160,8 @@ endforeach()
 
 # --- the CLI: public headers and the tools only (cmake/check_layers.cmake).
 # The option helpers and commands that kdskip-mpi shares are one object library.
-set(KDSKIP_CLI_SHARED ${PROJECT_SOURCE_DIR}/apps/commands.cpp ${PROJECT_SOURCE_DIR}/apps/render_command.cpp
+set(KDSKIP_CLI_SHARED ${PROJECT_SOURCE_DIR}/apps/commands.cpp ${PROJECT_SOURCE_DIR}/apps/input.cpp
+                      ${PROJECT_SOURCE_DIR}/apps/build_command.cpp ${PROJECT_SOURCE_DIR}/apps/render_command.cpp
                       ${PROJECT_SOURCE_DIR}/apps/gl_command.cpp)
 add_library(kdskip_cli_shared OBJECT ${KDSKIP_CLI_SHARED})
 target_link_libraries(kdskip_cli_shared PUBLIC kdskip_core kdskip_render kdskip_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -179,7 +180,8 @@ if(NOT SKBUILD)  # (pip install . builds the Python module only)
   find_package(MPI COMPONENTS CXX QUIET)
 endif()
 if(MPI_CXX_FOUND AND NOT SKBUILD)
-  add_executable(kdskip_mpi ${PROJECT_SOURCE_DIR}/apps/mpi/kdskip_mpi.cpp $<TARGET_OBJECTS:kdskip_cli_shared>)
+  file(GLOB KDSKIP_MPI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/mpi/*.cpp)
+  add_executable(kdskip_mpi ${KDSKIP_MPI_SOURCES} $<TARGET_OBJECTS:kdskip_cli_shared>)
   set_target_properties(kdskip_mpi PROPERTIES OUTPUT_NAME kdskip-mpi)
   target_include_directories(kdskip_mpi PRIVATE ${PROJECT_SOURCE_DIR}/apps)
   target_link_libraries(kdskip_mpi PRIVATE kdskip_cli_shared MPI::MPI_CXX)

@@ -10,7 +10,7 @@
 #include "comm.hpp"
 #include "composite.hpp"
 #include "piece.hpp"
-#include "kdskip/render.hpp"
+#include "kdskip/front.hpp"
 #include "util/png.hpp"
 #include "util/report.hpp"
 #include "util/timer.hpp"
@@ -19,9 +19,16 @@ namespace kdskip::mpi {
 
 namespace {
 
-// The renderer of a rank's brick: the one place kdskip-mpi makes one.
-std::unique_ptr<Renderer> make_brick_renderer(const Volume& voxels, Skip skip, int threads, const std::string& builder) {
-    return std::make_unique<Renderer>(voxels, skip, threads, builder);
+// The renderer of a rank's brick (the front's, on the CPU: bricks render
+// their owned samples into premultiplied floats there).
+std::unique_ptr<VolumeRenderer> make_brick_renderer(const Volume& voxels, Skip skip, int threads,
+                                                    const std::string& builder, const TreeParams& tree) {
+    RendererConfig config;
+    config.skip = skip;
+    config.threads = threads;
+    config.builder = builder;
+    config.tree = tree;
+    return make_renderer(voxels, config);
 }
 
 // MPI_Exscan's operator on opacities (inout = in over inout, in in front).
@@ -138,8 +145,8 @@ int run_render(const cli::RenderOptions& o) {
         brick.own_hi[a] = bricks.boxes[std::size_t(g_rank)].hi[a];
     }
 
-    std::unique_ptr<Renderer> renderer;
-    agree([&] { renderer = make_brick_renderer(piece.voxels, skip, threads, o.builder); });
+    std::unique_ptr<VolumeRenderer> renderer;
+    agree([&] { renderer = make_brick_renderer(piece.voxels, skip, threads, o.builder, o.tree); });
     const std::array<double, 2> values = global_range(renderer->value_range());
     const TransferFunction tf = global_tf(setup.tf, values);
     renderer->set_value_range(values[0], values[1]);  // the TF tables span the whole volume's values
@@ -170,7 +177,7 @@ int run_render(const cli::RenderOptions& o) {
 
     auto one_frame = [&](const TransferFunction& frame_tf, bool timed) {
         agree([&] {
-            renderer->set_transfer_function(frame_tf, o.tree);
+            renderer->set_transfer_function(frame_tf);
         });
         if (timed) build_ms.push_back(renderer->build_ms());
         MPI_Barrier(MPI_COMM_WORLD);

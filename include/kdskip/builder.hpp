@@ -76,10 +76,4 @@ inline constexpr Mode kDefaultMode = Mode::Voxel;
 // rejects (kdskip/threads.hpp: 1 to kMaxThreads; default_threads() there).
 std::unique_ptr<Builder> make_builder(std::string_view name, int threads);
 
-// Throws kdskip::Error unless dl, leaf_div and gain_div are all >= 1.
-void check_params(const TreeParams& params);
-
-// Grid dims of a volume in a mode (cell mode: one less per axis, >= 0).
-std::array<std::int64_t, 3> grid_dims(const Dims& volume_dims, Mode mode);
-
 }  // namespace kdskip

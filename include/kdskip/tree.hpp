@@ -89,6 +89,12 @@ struct TreeParams {
     friend bool operator==(const TreeParams&, const TreeParams&) = default;
 };
 
+// Throws kdskip::Error unless dl, leaf_div and gain_div are all >= 1.
+void check_params(const TreeParams& params);
+
+// Grid dims of a volume in a mode (cell mode: one less per axis, >= 0).
+std::array<std::int64_t, 3> grid_dims(const Dims& volume_dims, Mode mode);
+
 // What a tree was built from, as far as it is known: the header of a tree
 // file records it. Builder::build and reference::build fill it in.
 struct BuiltWith {

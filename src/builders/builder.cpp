@@ -33,18 +33,6 @@ Tree Builder::build(const TransferFunction& tf, const TreeParams& params) {
     return tree;
 }
 
-void check_params(const TreeParams& p) {
-    if (p.dl < 1) throw Error("parameter dl must be at least 1");
-    if (p.leaf_div < 1) throw Error("parameter leaf-div must be at least 1");
-    if (p.gain_div < 1) throw Error("parameter gain-div must be at least 1");
-}
-
-std::array<std::int64_t, 3> grid_dims(const Dims& d, Mode mode) {
-    if (mode == Mode::Voxel) return {d[0], d[1], d[2]};
-    auto less = [](std::int64_t n) { return n > 0 ? n - 1 : 0; };
-    return {less(d[0]), less(d[1]), less(d[2])};
-}
-
 const std::vector<std::string>& builder_names() {
     static const std::vector<std::string> names = [] {
         std::vector<std::string> n;

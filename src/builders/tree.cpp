@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <string>
 
-#include "kdskip/builder.hpp"
 #include "kdskip/error.hpp"
 
 namespace kdskip {
@@ -24,6 +23,18 @@ std::optional<Mode> parse_mode(std::string_view name) {
     if (name == "voxel") return Mode::Voxel;
     if (name == "cell") return Mode::Cell;
     return std::nullopt;
+}
+
+void check_params(const TreeParams& p) {
+    if (p.dl < 1) throw Error("parameter dl must be at least 1");
+    if (p.leaf_div < 1) throw Error("parameter leaf-div must be at least 1");
+    if (p.gain_div < 1) throw Error("parameter gain-div must be at least 1");
+}
+
+std::array<std::int64_t, 3> grid_dims(const Dims& d, Mode mode) {
+    if (mode == Mode::Voxel) return {d[0], d[1], d[2]};
+    auto less = [](std::int64_t n) { return n > 0 ? n - 1 : 0; };
+    return {less(d[0]), less(d[1]), less(d[2])};
 }
 
 int split_axis(const Box& b) {

@@ -98,8 +98,8 @@ function(kdskip_add_layer target layer export_name)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src)
 endfunction()
 
-# kdskip::core: volumes, TFs, occupancy, the builders (and the helpers of
-# src/util they use: parallel, timer, simd, procedural volumes).
+# kdskip::core: volumes, procedural volumes, TFs, trees, occupancy, the
+# builders, and the helpers of src/util they use (parallel, timer, simd).
 kdskip_add_layer(kdskip_core core core)
 target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
@@ -126,8 +126,7 @@ kdskip_add_layer(kdskip_render render render)
 target_link_libraries(kdskip_render PUBLIC kdskip_core PRIVATE hwy::hwy)
 target_compile_definitions(kdskip_render PRIVATE ${KDSKIP_HWY_DEFINITIONS})
 
-# kdskip::tools: reports (JSON), charts and PNG, shared by the CLI, the tests
-# and the benchmarks; headers in src/util, not installed.
+# kdskip::gl: the OpenGL ray caster (include/kdskip/gl.hpp).
 kdskip_add_layer(kdskip_gl gl gl)
 target_link_libraries(kdskip_gl PUBLIC kdskip_render kdskip_core)
 if(KDSKIP_GL_ENABLED)
@@ -135,6 +134,8 @@ if(KDSKIP_GL_ENABLED)
   target_include_directories(kdskip_gl PRIVATE $<TARGET_PROPERTY:PkgConfig::EGL,INTERFACE_INCLUDE_DIRECTORIES>)
 endif()
 
+# kdskip::tools: reports (JSON), charts, PNG and the read pass, shared by the
+# CLI, the tests and the benchmarks; headers in src/tools, not installed.
 kdskip_add_layer(kdskip_tools tools tools)
 target_include_directories(kdskip_tools PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
 target_link_libraries(kdskip_tools PUBLIC kdskip_core kdskip_render kdskip_gl nlohmann_json::nlohmann_json PRIVATE PNG::PNG hwy::hwy)

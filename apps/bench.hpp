@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "kdskip/builder.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 namespace kdskip::cli::bench {
 

@@ -11,8 +11,8 @@
 
 #include "bench.hpp"
 #include "kdskip/error.hpp"
+#include "tools/chart.hpp"
 #include "util/atomic_file.hpp"
-#include "util/chart.hpp"
 
 namespace kdskip::cli::bench {
 

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "util/chart.hpp"
+#include "tools/chart.hpp"
 #include "util/interrupt.hpp"
 
 namespace kdskip::cli {

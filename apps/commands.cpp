@@ -11,12 +11,12 @@
 #include <limits>
 
 #include "kdskip/procedural.hpp"
+#include "tools/read_pass.hpp"
+#include "tools/report.hpp"
 #include "util/atomic_file.hpp"
 #include "util/interrupt.hpp"
-#include "util/read_pass.hpp"
 #include "util/simd.hpp"
 #include "util/text.hpp"
-#include "util/report.hpp"
 
 namespace kdskip::cli {
 

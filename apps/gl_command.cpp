@@ -6,7 +6,7 @@
 
 #include "commands.hpp"
 #include "kdskip/gl.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 namespace kdskip::cli {
 

@@ -15,10 +15,10 @@
 #include "commands.hpp"
 #include "kdskip/gl.hpp"
 #include "kdskip/render.hpp"
+#include "tools/png.hpp"
+#include "tools/report.hpp"
 #include "util/interrupt.hpp"
-#include "util/png.hpp"
 #include "util/simd.hpp"
-#include "util/report.hpp"
 
 namespace kdskip::cli {
 

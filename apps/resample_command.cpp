@@ -7,9 +7,9 @@
 
 #include "commands.hpp"
 #include "kdskip/procedural.hpp"
+#include "tools/report.hpp"
 #include "util/atomic_file.hpp"
 #include "util/interrupt.hpp"
-#include "util/report.hpp"
 #include "util/text.hpp"
 #include "util/timer.hpp"
 

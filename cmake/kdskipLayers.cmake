@@ -1,87 +1,78 @@
 # SPDX-License-Identifier: Apache-2.0
 # The layers of kdskip and which files belong to each: the one table that
 # both the build (which source goes into which library) and the include
-# check (cmake/check_layers.cmake) read.
+# check (cmake/check_layers.cmake) read. Each top folder of src/ is one
+# layer, or one part of core with its place in core's order:
 #
-#   kdskip::core    src/util (but the tools), src/io, src/tf, src/tree,
+#   kdskip::core    src/util, src/io, src/procedural, src/tf, src/tree,
 #                   src/occupancy, src/builders; the public headers but
-#                   render.hpp
+#                   render.hpp and gl.hpp
 #   kdskip::render  src/render; include/kdskip/render.hpp
 #   kdskip::gl      src/gl; include/kdskip/gl.hpp: the OpenGL ray caster
 #                   (without epoxy/EGL, only src/gl/unavailable.cpp)
-#   kdskip::tools   src/util/{report,chart,png}, src/tools: what the CLI,
-#                   tests and benchmarks share (not installed)
-#   apps/           the CLI: public headers, src/util and its own files
+#   kdskip::tools   src/tools: reports (JSON), charts, PNG and the read pass
+#                   that the CLI, tests and benchmarks share (not installed)
+#   apps/           the CLI: public headers, src/util, src/tools and its own files
 #
 # A library may use only the ones above it in this list (core < render <
 # gl < tools); a new top folder of src/ must be added here, or configuring stops.
 
-# Folders of src/ per layer. Within core, a folder may include the headers
-# of the folders before it on its line in KDSKIP_CORE_ORDER, and its own.
-set(KDSKIP_CORE_DIRS util io tf tree occupancy builders)
+# Folders of src/ per layer; core's in its order (a folder may include only
+# folders before it, as KDSKIP_CORE_ALLOWED_<folder> below says).
+set(KDSKIP_CORE_DIRS util io procedural tf tree occupancy builders)
 set(KDSKIP_RENDER_DIRS render)
 set(KDSKIP_GL_DIRS gl)
 set(KDSKIP_TOOLS_DIRS tools)
-# Files of src/util that are tools, not core (by stem: .hpp and .cpp).
-set(KDSKIP_TOOLS_UTIL_STEMS report chart png read_pass)
-# Public headers that belong to one folder's layer; any other header of
-# include/kdskip (error, volume, tree, procedural, ...) is "base": core's
-# vocabulary, which every file may include.
-set(KDSKIP_PUBLIC_HEADER_io io.hpp)
+
+# The public headers of include/kdskip by the folder that holds their code
+# (or, for a header-only one, the folder whose vocabulary it is): including
+# one counts as including that folder.
+set(KDSKIP_PUBLIC_HEADER_util threads.hpp)
+set(KDSKIP_PUBLIC_HEADER_io volume.hpp io.hpp)
+set(KDSKIP_PUBLIC_HEADER_procedural procedural.hpp)
 set(KDSKIP_PUBLIC_HEADER_tf transfer_function.hpp)
+set(KDSKIP_PUBLIC_HEADER_tree tree.hpp traversal.hpp)
 set(KDSKIP_PUBLIC_HEADER_builders builder.hpp reference.hpp)
 set(KDSKIP_PUBLIC_HEADER_render render.hpp)
 set(KDSKIP_PUBLIC_HEADER_gl gl.hpp)
+# "Base": header-only vocabulary with no code in src/, which every file may
+# include (and which includes only base headers).
+set(KDSKIP_PUBLIC_HEADERS_BASE error.hpp diagnostics.hpp version.hpp)
 
 # What each folder of core may include besides itself and base (its public
 # headers above and its private headers alike).
 set(KDSKIP_CORE_ALLOWED_util "")
 set(KDSKIP_CORE_ALLOWED_io util)
+set(KDSKIP_CORE_ALLOWED_procedural util io)
 set(KDSKIP_CORE_ALLOWED_tf util)
-set(KDSKIP_CORE_ALLOWED_tree util io tf)
-set(KDSKIP_CORE_ALLOWED_occupancy util tf)
+set(KDSKIP_CORE_ALLOWED_tree util io)
+set(KDSKIP_CORE_ALLOWED_occupancy util io tf tree)
 set(KDSKIP_CORE_ALLOWED_builders util io tf tree occupancy)
+
+# kdskip_layer_dirs(<core|render|gl|tools> <var>): the folders of src/ of a layer.
+function(kdskip_layer_dirs layer out)
+  if(NOT layer MATCHES "^(core|render|gl|tools)$")
+    message(FATAL_ERROR "kdskip_layer_dirs: unknown layer ${layer}")
+  endif()
+  string(TOUPPER ${layer} upper)
+  set(${out} ${KDSKIP_${upper}_DIRS} PARENT_SCOPE)
+endfunction()
 
 # kdskip_layer_sources(<core|render|gl|tools> <var>): the .cpp files of a layer.
 function(kdskip_layer_sources layer out)
-  set(src ${PROJECT_SOURCE_DIR}/src)
+  kdskip_layer_dirs(${layer} dirs)
   set(files "")
-  if(layer STREQUAL "core")
-    foreach(dir IN LISTS KDSKIP_CORE_DIRS)
-      file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
-      list(APPEND files ${found})
-    endforeach()
-    foreach(stem IN LISTS KDSKIP_TOOLS_UTIL_STEMS)
-      list(REMOVE_ITEM files ${src}/util/${stem}.cpp)
-    endforeach()
-  elseif(layer STREQUAL "render")
-    foreach(dir IN LISTS KDSKIP_RENDER_DIRS)
-      file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
-      list(APPEND files ${found})
-    endforeach()
-  elseif(layer STREQUAL "gl")
-    foreach(dir IN LISTS KDSKIP_GL_DIRS)
-      file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
+  foreach(dir IN LISTS dirs)
+    file(GLOB_RECURSE found CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${dir}/*.cpp)
+    if(layer STREQUAL "gl")
       if(KDSKIP_GL_ENABLED)
         list(FILTER found EXCLUDE REGEX "/unavailable\\.cpp$")
       else()
         list(FILTER found INCLUDE REGEX "/unavailable\\.cpp$")
       endif()
-      list(APPEND files ${found})
-    endforeach()
-  elseif(layer STREQUAL "tools")
-    foreach(stem IN LISTS KDSKIP_TOOLS_UTIL_STEMS)
-      if(EXISTS ${src}/util/${stem}.cpp)
-        list(APPEND files ${src}/util/${stem}.cpp)
-      endif()
-    endforeach()
-    foreach(dir IN LISTS KDSKIP_TOOLS_DIRS)
-      file(GLOB_RECURSE found CONFIGURE_DEPENDS ${src}/${dir}/*.cpp)
-      list(APPEND files ${found})
-    endforeach()
-  else()
-    message(FATAL_ERROR "kdskip_layer_sources: unknown layer ${layer}")
-  endif()
+    endif()
+    list(APPEND files ${found})
+  endforeach()
   set(${out} ${files} PARENT_SCOPE)
 endfunction()
 

@@ -9,7 +9,7 @@
 
 #include "kdskip/error.hpp"
 #include "kdskip/io.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 int kdskip_cli_main(int argc, char** argv);
 

@@ -11,7 +11,7 @@ endif()
 find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_kdskip NB_STATIC src/bindings.cpp)
-# Public headers and the tools' report serialisers (src/util/report.hpp),
+# Public headers and the tools' report serialisers (src/tools/report.hpp),
 # which give the dicts the CLI's field names (cmake/check_layers.cmake).
 target_link_libraries(_kdskip PRIVATE kdskip::core kdskip::render kdskip_gl kdskip_tools)
 install(TARGETS _kdskip LIBRARY DESTINATION kdskip)

@@ -11,8 +11,8 @@
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
 #include "test_util.hpp"
-#include "util/chart.hpp"
-#include "util/png.hpp"
+#include "tools/chart.hpp"
+#include "tools/png.hpp"
 
 namespace kdskip {
 namespace {

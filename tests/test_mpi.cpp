@@ -23,7 +23,7 @@
 #include "kdskip/procedural.hpp"
 #include "mpi/bricks.hpp"
 #include "test_util.hpp"
-#include "util/png.hpp"
+#include "tools/png.hpp"
 
 namespace kdskip {
 namespace {

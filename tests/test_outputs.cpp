@@ -31,8 +31,8 @@
 #include "kdskip/reference.hpp"
 #include "kdskip/tree.hpp"
 #include "test_util.hpp"
+#include "tools/png.hpp"
 #include "util/atomic_file.hpp"
-#include "util/png.hpp"
 
 namespace kdskip {
 namespace {

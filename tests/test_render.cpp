@@ -16,7 +16,7 @@
 #include "kdskip/render.hpp"
 #include "render_cases.hpp"
 #include "test_util.hpp"
-#include "util/png.hpp"
+#include "tools/png.hpp"
 
 namespace kdskip {
 namespace {

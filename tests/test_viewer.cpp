@@ -26,7 +26,7 @@
 #include "kdskip/render.hpp"
 #include "real_data.hpp"
 #include "test_util.hpp"
-#include "util/png.hpp"
+#include "tools/png.hpp"
 #include "view/curve.hpp"
 
 namespace fs = std::filesystem;

@@ -33,8 +33,8 @@
 #include "kdskip/io.hpp"
 #include "kdskip/render.hpp"
 #include "kdskip/version.hpp"
-#include "util/png.hpp"
-#include "util/report.hpp"
+#include "tools/png.hpp"
+#include "tools/report.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::mpi {

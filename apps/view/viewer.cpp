@@ -23,8 +23,8 @@
 
 #include "kdskip/error.hpp"
 #include "kdskip/gl.hpp"
+#include "tools/png.hpp"
 #include "util/atomic_file.hpp"
-#include "util/png.hpp"
 #include "view/backend.hpp"
 #include "view/script.hpp"
 #include "view/tf_editor.hpp"

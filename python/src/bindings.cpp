@@ -33,7 +33,7 @@
 #include "kdskip/tree.hpp"
 #include "kdskip/version.hpp"
 #include "kdskip/volume.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 #ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
 #include "kdskip/gl.hpp"
 #include "kdskip/render.hpp"
@@ -146,7 +146,7 @@ std::optional<ScalarType> scalar_type_of(nb::dlpack::dtype d) {
 
 namespace field = kdskip::report::field;
 
-// A JSON value of the report serialisers (src/util/report.hpp) as Python
+// A JSON value of the report serialisers (src/tools/report.hpp) as Python
 // data, so that the dicts Python gets have the CLI's field names and values.
 nb::object to_python(const nlohmann::json& j) {
     switch (j.type()) {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "util/png.hpp"
+#include "tools/png.hpp"
 
 namespace kdskip::chart {
 

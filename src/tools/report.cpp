@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 #include <sys/utsname.h>
 #include <unistd.h>

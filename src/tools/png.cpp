@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "util/png.hpp"
+#include "tools/png.hpp"
 
 #include <png.h>
 

@@ -2,7 +2,7 @@
 // The read pass (read_pass.hpp), compiled once per SIMD target by
 // hwy/foreach_target.h and dispatched once per pass, as the classification is.
 #undef HWY_TARGET_INCLUDE
-#define HWY_TARGET_INCLUDE "util/read_pass.cpp"
+#define HWY_TARGET_INCLUDE "tools/read_pass.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 
 #include <hwy/highway.h>
@@ -10,8 +10,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "tools/read_pass.hpp"
 #include "util/parallel.hpp"
-#include "util/read_pass.hpp"
 #include "util/simd_ops-inl.h"
 
 HWY_BEFORE_NAMESPACE();

@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "util/chart.hpp"
+#include "tools/chart.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "kdskip/error.hpp"
-#include "util/png.hpp"
+#include "tools/png.hpp"
 
 // A C header of static functions (Debian: libstb-dev); it takes char*, not
 // const char*, hence the copies below.

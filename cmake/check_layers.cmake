@@ -2,8 +2,11 @@
 # Fails if a file includes a header of a layer above its own (the layers of
 # cmake/kdskipLayers.cmake: each top folder of src/ is one), so that upward
 # dependencies cannot creep in through headers that the linker never sees
-# (inline code, templates), and if a public header, the bindings or the
-# example include a private one.
+# (inline code, templates), if a public header, the bindings or the example
+# include a private one, and if a public header's out-of-line code lives in a
+# folder above the one the table gives it: then a file allowed to include the
+# header would call code above its layer (a call the linker does not catch
+# inside kdskip::core, which is one library).
 #   cmake -DKDSKIP_SOURCE_DIR=<repo> -P cmake/check_layers.cmake
 # tests/ and bench/ are white-box and may include anything.
 cmake_minimum_required(VERSION 3.20)
@@ -138,13 +141,55 @@ function(may_include from from_public to to_public out)
   set(${out} "${ok}" PARENT_SCOPE)
 endfunction()
 
+# --- where the code of each public header lives. A header "names" the
+# classes it defines and the functions it declares at namespace scope (the
+# style of include/kdskip: namespace contents at column 0); a .cpp of src/
+# holds code of the header if it defines, at column 0, a member of one of
+# those classes (`Tree::load(`) or one of those functions
+# (`Box box_intersection(`).
+set(not_names if for while switch return sizeof decltype alignof static_assert operator)
+# The names that the lines of `file` starting at column 0 give: of those not
+# matching `skip`, the group `group` of `pattern`, unless it is a keyword.
+function(column0_names file skip pattern group out)
+  file(STRINGS ${file} lines REGEX "^[A-Za-z_~]")
+  set(names "")
+  foreach(line IN LISTS lines)
+    if(NOT line MATCHES "${skip}" AND line MATCHES "${pattern}")
+      if(NOT CMAKE_MATCH_${group} IN_LIST not_names)
+        list(APPEND names ${CMAKE_MATCH_${group}})
+      endif()
+    endif()
+  endforeach()
+  list(REMOVE_DUPLICATES names)
+  set(${out} "${names}" PARENT_SCOPE)
+endfunction()
+
+# A header's names: the classes it defines (not those it only declares) and
+# the functions it declares out of line.
+function(names_of_header file out)
+  column0_names(${file} "^$" "^(struct|class) +([A-Za-z_][A-Za-z0-9_]*)[^;]*$" 2 classes)
+  column0_names(${file} "^(template|inline|static_assert|using|namespace|typedef|friend|enum|struct|class|extern)"
+                "^[^(;={]*[^A-Za-z0-9_:]([A-Za-z_][A-Za-z0-9_]*)\\(" 1 functions)
+  set(${out} ${classes} ${functions} PARENT_SCOPE)
+endfunction()
+
+# What a .cpp defines at column 0: for `Tree::load(` "Tree", for
+# `Box box_intersection(` "box_intersection".
+function(definitions_of_source file out)
+  column0_names(${file} ";[ \t]*$|^(namespace|using|static_assert|template|typedef|extern|struct|class|enum|union|HWY_|#)"
+                "^([^(;={]*[^A-Za-z0-9_:~])?([A-Za-z_][A-Za-z0-9_]*)((::[~A-Za-z_][A-Za-z0-9_]*)*)\\(" 2 defined)
+  set(${out} ${defined} PARENT_SCOPE)
+endfunction()
+
 file(GLOB public_headers RELATIVE ${KDSKIP_SOURCE_DIR}/include/kdskip
      ${KDSKIP_SOURCE_DIR}/include/kdskip/*.hpp ${KDSKIP_SOURCE_DIR}/include/kdskip/*.hpp.in)
+list(TRANSFORM public_headers REPLACE "\\.in$" "")
 foreach(name IN LISTS public_headers)
-  string(REGEX REPLACE "\\.in$" "" name ${name})
   home_of_public(${name} home)
   if(home STREQUAL "")
     violation("include/kdskip/${name}: in no layer (add it to a KDSKIP_PUBLIC_HEADER_<folder> of cmake/kdskipLayers.cmake)")
+  elseif(EXISTS ${KDSKIP_SOURCE_DIR}/include/kdskip/${name})
+    names_of_header(${KDSKIP_SOURCE_DIR}/include/kdskip/${name} names_${name})
   endif()
 endforeach()
 
@@ -155,6 +200,7 @@ file(GLOB_RECURSE files RELATIVE ${KDSKIP_SOURCE_DIR}
      ${KDSKIP_SOURCE_DIR}/python/src/*.hpp ${KDSKIP_SOURCE_DIR}/python/src/*.cpp
      ${KDSKIP_SOURCE_DIR}/examples/*.hpp ${KDSKIP_SOURCE_DIR}/examples/*.cpp)
 set(checked 0)
+set(implemented 0)
 foreach(rel IN LISTS files)
   layer_of_file(${rel} from from_public)
   if("${from}" STREQUAL "")
@@ -162,6 +208,10 @@ foreach(rel IN LISTS files)
     continue()
   endif()
   math(EXPR checked "${checked} + 1")
+  set(defined "")
+  if(rel MATCHES "^src/.*\\.cpp$")
+    definitions_of_source(${KDSKIP_SOURCE_DIR}/${rel} defined)
+  endif()
   file(STRINGS ${KDSKIP_SOURCE_DIR}/${rel} lines REGEX "^[ \t]*#[ \t]*include[ \t]*[\"<]")
   foreach(line IN LISTS lines)
     if(NOT line MATCHES "#[ \t]*include[ \t]*[\"<]([^\">]+)[\">]")
@@ -190,8 +240,31 @@ foreach(rel IN LISTS files)
       continue()
     endif()
   endforeach()
+  # The code of a public header, found here (whether the file includes the
+  # header itself or through another): this folder must be one that the
+  # header's own layer may include (for base: none, base is header-only).
+  foreach(name IN LISTS public_headers)
+    if(NOT defined OR NOT names_${name})
+      continue()
+    endif()
+    list(JOIN names_${name} "|" names)
+    set(hits ${defined})
+    list(FILTER hits INCLUDE REGEX "^(${names})$")
+    if(hits)
+      math(EXPR implemented "${implemented} + 1")
+      layer_of_include(kdskip/${name} to to_public)
+      if(KDSKIP_LAYERS_VERBOSE)
+        message(STATUS "${rel} holds code of kdskip/${name} (${to}): ${hits}")
+      endif()
+      may_include(${to} FALSE ${from} FALSE below)
+      if(NOT below)
+        list(JOIN hits ", " hits)
+        violation("${rel} (${from}) holds code of kdskip/${name} (${hits}), whose layer is ${to}: a header's code must live in its own folder or below")
+      endif()
+    endif()
+  endforeach()
 endforeach()
 if(violations GREATER 0)
   message(FATAL_ERROR "kdskip: ${violations} violation(s) of the layers of cmake/kdskipLayers.cmake")
 endif()
-message(STATUS "kdskip: the includes of ${checked} files respect the layers")
+message(STATUS "kdskip: the includes of ${checked} files respect the layers, and so do the ${implemented} places where public headers have their code")

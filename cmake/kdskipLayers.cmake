@@ -26,7 +26,8 @@ set(KDSKIP_TOOLS_DIRS tools)
 
 # The public headers of include/kdskip by the folder that holds their code
 # (or, for a header-only one, the folder whose vocabulary it is): including
-# one counts as including that folder.
+# one counts as including that folder. A header's out-of-line code must live
+# in that folder or one it may include (check_layers.cmake checks it).
 set(KDSKIP_PUBLIC_HEADER_util threads.hpp)
 set(KDSKIP_PUBLIC_HEADER_io volume.hpp io.hpp)
 set(KDSKIP_PUBLIC_HEADER_procedural procedural.hpp)

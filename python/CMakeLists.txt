@@ -15,8 +15,6 @@ nanobind_add_module(_kdskip NB_STATIC src/bindings.cpp)
 # which give the dicts the CLI's field names (cmake/check_layers.cmake).
 target_link_libraries(_kdskip PRIVATE kdskip::core kdskip::render kdskip_gl kdskip_tools)
 install(TARGETS _kdskip LIBRARY DESTINATION kdskip)
-# kdskip.render binds the renderer (include/kdskip/render.hpp, kdskip::render).
-target_compile_definitions(_kdskip PRIVATE KDSKIP_HAVE_RENDER=1)
 # The `kdskip` command, the same C++ CLI as `make build`'s, installed into the
 # wheel's scripts folder: pip puts it beside python in the environment's bin/
 # (no Python launcher in between, so it starts and exits as the C++ binary).

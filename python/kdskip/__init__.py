@@ -74,7 +74,6 @@ __all__ = [
     "DEFAULT_BUILDER",
     "DEFAULT_SKIP",
     "DTYPES",
-    "HAVE_RENDER",
     "Image",
     "NODE_DTYPE",
     "NODE_RECORD_DTYPE",
@@ -103,7 +102,7 @@ DEFAULT_BUILDER: str = _kdskip.default_builder
 #: "fov", "ortho", "step", "shading", "transparent"}}``.
 DEFAULTS: Dict[str, Any] = _kdskip.defaults
 _BUILD = DEFAULTS["build"]
-_RENDER = DEFAULTS.get("render", {})
+_RENDER = DEFAULTS["render"]
 #: The voxel dtypes the library reads (native byte order; others are converted).
 DTYPES: Tuple[np.dtype, ...] = tuple(
     np.dtype(t) for t in ("uint8", "int8", "uint16", "int16", "int32", "float32", "float64")
@@ -717,10 +716,8 @@ class Image(np.ndarray):
             f.write(data)
 
 
-# --- rendering (when the library has the renderer) --------------------------
+# --- rendering --------------------------------------------------------------
 
-#: Whether this build of kdskip includes the ray caster (kdskip.render).
-HAVE_RENDER: bool = hasattr(_kdskip, "Renderer")
 #: The default skip mode and the tree parameters for rendering (the CLI's).
 DEFAULT_SKIP: Optional[str] = _RENDER.get("skip")  # DEFAULTS["render"]["skip"]
 RENDER_TREE_PARAMS: Dict[str, int] = {k: _RENDER[k] for k in ("dl", "leaf_div", "gain_div") if k in _RENDER}
@@ -754,8 +751,6 @@ class Renderer:
 
     def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = _RENDER.get("skip"),
                  builder: Optional[str] = None, threads: Optional[int] = None, device: str = "cpu"):
-        if not HAVE_RENDER:
-            raise RuntimeError("this build of kdskip has no renderer")
         array = _volume_array(volume)
         sp = tuple(float(v) for v in spacing)
         if len(sp) != 3:

@@ -6,7 +6,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BUILDERS", "DEFAULTS", "DEFAULT_BUILDER", "DEFAULT_SKIP", "DTYPES", "HAVE_RENDER", "Image", "NODE_DTYPE",
+__all__ = ["BUILDERS", "DEFAULTS", "DEFAULT_BUILDER", "DEFAULT_SKIP", "DTYPES", "Image", "NODE_DTYPE",
            "NODE_RECORD_DTYPE", "RENDER_TREE_PARAMS", "Builder", "Renderer", "TransferFunction",
            "TransferFunctionWarning", "Tree", "UnsupportedError", "build", "load", "load_tree", "render",
            "transfer_function"]
@@ -17,7 +17,6 @@ DEFAULTS: Dict[str, Any]
 DTYPES: Tuple[np.dtype[Any], ...]
 NODE_DTYPE: np.dtype[np.void]
 NODE_RECORD_DTYPE: np.dtype[np.void]
-HAVE_RENDER: bool
 DEFAULT_SKIP: str
 RENDER_TREE_PARAMS: Dict[str, int]
 

@@ -34,10 +34,8 @@
 #include "kdskip/version.hpp"
 #include "kdskip/volume.hpp"
 #include "tools/report.hpp"
-#ifdef KDSKIP_HAVE_RENDER  // python/CMakeLists.txt: set when src/render/ exists
 #include "kdskip/gl.hpp"
 #include "kdskip/render.hpp"
-#endif
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -290,7 +288,6 @@ private:
     ValueRange value_range_;
 };
 
-#ifdef KDSKIP_HAVE_RENDER
 // A renderer over a volume that views a numpy array (as PyBuilder does).
 class PyRenderer {
 public:
@@ -425,7 +422,6 @@ private:
     bool has_tf_ = false;
     ValueRange value_range_;
 };
-#endif
 
 // load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
 nb::tuple load(nb::handle path_object, std::optional<std::array<std::int64_t, 3>> dims,
@@ -475,7 +471,6 @@ nb::dict defaults() {
     d["max_threads"] = kdskip::kMaxThreads;
     d["tf_range"] = kdskip::TfRange{kdskip::kDefaultTfRange}.str();
     d["build"] = build;
-#ifdef KDSKIP_HAVE_RENDER
     const kdskip::Camera camera;
     const kdskip::RenderOptions options;
     nb::dict render;
@@ -490,7 +485,6 @@ nb::dict defaults() {
     render["shading"] = options.shading;
     render["transparent"] = options.transparent;
     d["render"] = render;
-#endif
     return d;
 }
 
@@ -673,7 +667,6 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("value_range", &PyBuilder::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("array", &PyBuilder::array);
 
-#ifdef KDSKIP_HAVE_RENDER
     nb::class_<PyRenderer>(m, "Renderer", "A ray caster prepared for one volume (a numpy array it views).")
         .def(nb::init<VolumeArray, std::array<double, 3>, const std::string&, int, const std::string&,
                       const std::string&>(),
@@ -690,7 +683,6 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("device", &PyRenderer::device)
         .def_prop_ro("value_range", &PyRenderer::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("data_address", &PyRenderer::data_address);
-#endif
 
     m.def(
         "tree_arrays", [](const kdskip::Tree& t) { return tree_dict(t); }, "tree"_a,

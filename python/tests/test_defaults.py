@@ -43,13 +43,12 @@ def test_signatures_take_the_native_defaults():
         assert default_of(kdskip.Builder.build, name) == build[name]
     assert default_of(kdskip.Builder.__init__, "mode") == build["mode"]
     assert kdskip.DEFAULTS["builder"] == kdskip.DEFAULT_BUILDER
-    if kdskip.HAVE_RENDER:
-        render = kdskip.DEFAULTS["render"]
-        for name in ("size", "camera", "skip", "fov", "step", "ortho", "shading", "transparent",
-                     "dl", "leaf_div", "gain_div"):
-            assert default_of(kdskip.render, name) == render[name], name
-        for name in ("dl", "leaf_div", "gain_div"):
-            assert default_of(kdskip.Renderer.set_transfer_function, name) == render[name]
+    render = kdskip.DEFAULTS["render"]
+    for name in ("size", "camera", "skip", "fov", "step", "ortho", "shading", "transparent",
+                 "dl", "leaf_div", "gain_div"):
+        assert default_of(kdskip.render, name) == render[name], name
+    for name in ("dl", "leaf_div", "gain_div"):
+        assert default_of(kdskip.Renderer.set_transfer_function, name) == render[name]
 
 
 def test_cli_help_shows_the_same_defaults():
@@ -59,16 +58,15 @@ def test_cli_help_shows_the_same_defaults():
     assert shown_default(text, "--builder") == kdskip.DEFAULT_BUILDER
     for name in ("dl", "leaf_div", "gain_div"):
         assert int(shown_default(text, "--" + name.replace("_", "-"))) == build[name]
-    if kdskip.HAVE_RENDER:
-        render = kdskip.DEFAULTS["render"]
-        text = cli_help("render")
-        assert shown_default(text, "--skip") == render["skip"]
-        assert shown_default(text, "--size") == "{}x{}".format(*render["size"])
-        assert [float(v) for v in shown_default(text, "--camera").split(",")] == list(render["camera"])
-        assert float(shown_default(text, "--fov")) == render["fov"]
-        assert float(shown_default(text, "--step")) == render["step"]
-        for name in ("dl", "leaf_div", "gain_div"):
-            assert int(shown_default(text, "--" + name.replace("_", "-"))) == render[name]
+    render = kdskip.DEFAULTS["render"]
+    text = cli_help("render")
+    assert shown_default(text, "--skip") == render["skip"]
+    assert shown_default(text, "--size") == "{}x{}".format(*render["size"])
+    assert [float(v) for v in shown_default(text, "--camera").split(",")] == list(render["camera"])
+    assert float(shown_default(text, "--fov")) == render["fov"]
+    assert float(shown_default(text, "--step")) == render["step"]
+    for name in ("dl", "leaf_div", "gain_div"):
+        assert int(shown_default(text, "--" + name.replace("_", "-"))) == render[name]
 
 
 def test_version_is_the_native_librarys():
@@ -88,7 +86,6 @@ def test_same_tree_without_options(tmp_path, cli):
     assert tree.mode == want["mode"] and tree.builder.name == want["builder"]
 
 
-@pytest.mark.skipif(not kdskip.HAVE_RENDER, reason="this kdskip was built without the renderer")
 def test_same_render_tree_and_image_without_options(tmp_path):
     if not CLI.is_file():
         pytest.skip(f"the C++ CLI {CLI} is not built")

@@ -78,9 +78,8 @@ def test_too_many_threads(threads):
         kdskip.build(VOL, alpha_range=(1, 2), threads=threads)
     with pytest.raises(ValueError, match=f"threads must be at most {most}"):
         kdskip.Builder(VOL, threads=threads)
-    if kdskip.HAVE_RENDER:
-        with pytest.raises(ValueError, match=f"threads must be at most {most}"):
-            kdskip.Renderer(VOL, threads=threads)
+    with pytest.raises(ValueError, match=f"threads must be at most {most}"):
+        kdskip.Renderer(VOL, threads=threads)
 
 
 def test_most_threads_builds_the_one_thread_tree():

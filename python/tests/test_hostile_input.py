@@ -101,7 +101,6 @@ def test_wrong_path_type_is_a_type_error():
         kdskip.load(42)
 
 
-@pytest.mark.skipif(not kdskip.HAVE_RENDER, reason="no renderer in this build")
 def test_render_spacing_that_overflows_is_refused():
     with pytest.raises(ValueError, match="outside the supported range"):
         kdskip.render(VOL, alpha_range=(1, 255), spacing=(1e307,) * 3, size=(8, 8))

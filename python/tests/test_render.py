@@ -12,8 +12,6 @@ from conftest import CLI, blobs, write_raw
 
 import kdskip
 
-pytestmark = pytest.mark.skipif(not kdskip.HAVE_RENDER, reason="this kdskip was built without the renderer")
-
 
 def read_png(path) -> np.ndarray:
     """A minimal decoder for the 8-bit RGBA, non-interlaced PNGs the CLI writes."""

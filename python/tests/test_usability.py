@@ -73,10 +73,9 @@ def test_tf_range_follows_paraview():
     assert builder.value_range == (lo, hi)
     assert builder.build(tf=bone) == expected
     assert expected.rebuild(tf=bone, tf_range="data") == expected
-    if kdskip.HAVE_RENDER:
-        a = kdskip.render(vol, tf=bone, size=(24, 16))
-        b = kdskip.render(vol, tf=on_data, tf_range="preset", size=(24, 16))
-        assert np.array_equal(a, b)
+    a = kdskip.render(vol, tf=bone, size=(24, 16))
+    b = kdskip.render(vol, tf=on_data, tf_range="preset", size=(24, 16))
+    assert np.array_equal(a, b)
 
 
 def test_tf_range_errors():
@@ -112,7 +111,6 @@ def test_warns_when_nothing_or_everything_is_visible():
         kdskip.build(vol, alpha_range=(40, 255))
 
 
-@pytest.mark.skipif(not kdskip.HAVE_RENDER, reason="this kdskip was built without the renderer")
 def test_rendered_images_are_numpy_and_show_in_jupyter(tmp_path):
     vol = blobs()
     image = kdskip.render(vol, alpha_range=(40, 255), size=(20, 12))

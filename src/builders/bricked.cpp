@@ -113,8 +113,8 @@ Box BrickedBuilder::tight_serial(const Box& r) const {
 
 // Bricks per parallel task: a brick's local tight box takes well under a
 // microsecond, a parallel call microseconds (far more on a loaded machine),
-// so queries over a few bricks run serially. (With one parallel call per query, a
-// 65536x1x1 volume's half a million queries took 18-40 s.)
+// so queries over a few bricks run serially: thin volumes make hundreds of
+// thousands of such queries (docs/reliability.md, thin volumes).
 constexpr std::int64_t kBricksPerTask = 64;
 
 Box BrickedBuilder::tight_parallel(const Box& r) const {

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
-// The fast builder's measured tuning constants, in one place. Each was set
-// from rebuild timings (docs/fast-builder.md, bench/fast_targets.sh) on the
-// 2-core development machine; they change speed only, never the tree.
+// The fast builder's measured tuning constants, in one place. Each comes
+// from rebuild timings (docs/fast-builder.md, bench/fast_targets.sh; the
+// machines are named there); they change speed only, never the tree.
 #include <cstdint>
 
 namespace kdskip::detail::fast_tuning {

@@ -176,10 +176,10 @@ private:
 
 // How the kernel gathers 32-bit words: lane by lane on targets of up to 8
 // lanes (AVX2 and narrower; scalar loads the compiler turns into
-// vmovd/vpinsrd), the hardware gather with 16 lanes (AVX-512). AMD's cores
-// before Zen 3 run vpgatherdd microcoded and slowly; the lane loads made
-// frames 1.1x to 1.5x faster on Zen 1 and no slower on Zen 3
-// (docs/design/render-speed.md, fourth round).
+// vmovd/vpinsrd), the hardware gather with 16 lanes (AVX-512). On 256-bit
+// targets the loads are never slower than vpgatherdd, and much faster where
+// the gather is microcoded (AMD before Zen 3); the CPUs with AVX-512 gather
+// fast. The timings are in docs/design/render-speed.md.
 constexpr bool kLaneLoads = HWY_MAX_BYTES <= 32;
 
 // 32-bit words at byte offsets o from base (unaligned), as kLaneLoads says.

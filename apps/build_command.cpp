@@ -9,8 +9,8 @@
 
 #include "commands.hpp"
 #include "util/interrupt.hpp"
-#include "util/read_pass.hpp"
-#include "util/report.hpp"
+#include "tools/read_pass.hpp"
+#include "tools/report.hpp"
 #include "util/simd.hpp"
 
 namespace kdskip::cli {

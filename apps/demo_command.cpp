@@ -5,7 +5,7 @@
 
 #include "commands.hpp"
 #include "kdskip/procedural.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 namespace kdskip::cli {
 

@@ -8,7 +8,7 @@
 #include <limits>
 
 #include "commands.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 namespace kdskip::cli {
 

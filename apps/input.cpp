@@ -10,7 +10,7 @@
 
 #include "commands.hpp"
 #include "kdskip/threads.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 namespace kdskip::cli {
 

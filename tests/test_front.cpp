@@ -12,7 +12,7 @@
 #include "kdskip/procedural.hpp"
 #include "render/skip_structures.hpp"
 #include "test_util.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 
 namespace kdskip {
 namespace {

@@ -9,7 +9,7 @@
 #include "comm.hpp"
 #include "piece.hpp"
 #include "kdskip/builder.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::mpi {

@@ -10,7 +10,7 @@
 #include <iostream>
 
 #include "comm.hpp"
-#include "util/report.hpp"
+#include "tools/report.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::mpi {

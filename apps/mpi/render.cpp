@@ -11,8 +11,8 @@
 #include "composite.hpp"
 #include "piece.hpp"
 #include "kdskip/front.hpp"
-#include "util/png.hpp"
-#include "util/report.hpp"
+#include "tools/png.hpp"
+#include "tools/report.hpp"
 #include "util/timer.hpp"
 
 namespace kdskip::mpi {

@@ -61,12 +61,12 @@ from __future__ import annotations
 #   _tf      transfer_function(), TransferFunctionWarning, tf_range
 #   _tree    Tree, Builder, build(), load_tree(), NODE_DTYPE, NODE_RECORD_DTYPE
 #   _image   Image (PNG for Jupyter and files)
-#   _render  Renderer, render(), HAVE_RENDER, DEFAULT_SKIP, RENDER_TREE_PARAMS
+#   _render  Renderer, render(), DEFAULT_SKIP, RENDER_TREE_PARAMS
 from . import _kdskip
 from ._args import BUILDERS, DEFAULT_BUILDER, DEFAULTS
 from ._image import Image
 from ._kdskip import TransferFunction, UnsupportedError
-from ._render import DEFAULT_SKIP, HAVE_RENDER, RENDER_TREE_PARAMS, Renderer, render
+from ._render import DEFAULT_SKIP, RENDER_TREE_PARAMS, Renderer, render
 from ._tf import TransferFunctionWarning, transfer_function
 from ._tree import NODE_DTYPE, NODE_RECORD_DTYPE, Builder, Tree, build, load_tree
 from ._volume import DTYPES, load
@@ -77,7 +77,6 @@ __all__ = [
     "DEFAULT_BUILDER",
     "DEFAULT_SKIP",
     "DTYPES",
-    "HAVE_RENDER",
     "Image",
     "NODE_DTYPE",
     "NODE_RECORD_DTYPE",

@@ -19,7 +19,7 @@ DEFAULT_BUILDER: str = _kdskip.default_builder
 #: "fov", "ortho", "step", "shading", "transparent"}}``.
 DEFAULTS: Dict[str, Any] = _kdskip.defaults
 _BUILD = DEFAULTS["build"]
-_RENDER = DEFAULTS.get("render", {})
+_RENDER = DEFAULTS["render"]
 
 _INT32_MAX = 2**31 - 1
 

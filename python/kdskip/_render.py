@@ -12,8 +12,6 @@ from ._kdskip import TransferFunction
 from ._tf import _placed, transfer_function
 from ._volume import _volume_array
 
-#: Whether this build of kdskip includes the ray caster (kdskip.render).
-HAVE_RENDER: bool = hasattr(_kdskip, "Renderer")
 #: The default skip mode and the tree parameters for rendering (the CLI's).
 DEFAULT_SKIP: Optional[str] = _RENDER.get("skip")  # DEFAULTS["render"]["skip"]
 RENDER_TREE_PARAMS: Dict[str, int] = {k: _RENDER[k] for k in ("dl", "leaf_div", "gain_div") if k in _RENDER}
@@ -47,8 +45,6 @@ class Renderer:
 
     def __init__(self, volume: Any, spacing: Sequence[float] = (1.0, 1.0, 1.0), skip: str = _RENDER.get("skip"),
                  builder: Optional[str] = None, threads: Optional[int] = None, device: str = "cpu"):
-        if not HAVE_RENDER:
-            raise RuntimeError("this build of kdskip has no renderer")
         array = _volume_array(volume)
         sp = tuple(float(v) for v in spacing)
         if len(sp) != 3:

@@ -33,8 +33,8 @@
 #include "kdskip/tree.hpp"
 #include "kdskip/version.hpp"
 #include "kdskip/volume.hpp"
-#include "util/report.hpp"
 #include "kdskip/front.hpp"
+#include "tools/report.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -143,7 +143,7 @@ std::optional<ScalarType> scalar_type_of(nb::dlpack::dtype d) {
 
 namespace field = kdskip::report::field;
 
-// A JSON value of the report serialisers (src/util/report.hpp) as Python
+// A JSON value of the report serialisers (src/tools/report.hpp) as Python
 // data, so that the dicts Python gets have the CLI's field names and values.
 nb::object to_python(const nlohmann::json& j) {
     switch (j.type()) {

@@ -52,14 +52,14 @@ TEST(Front, ReportsWhatRan) {
     RendererConfig config;
     config.skip = Skip::KdTree;
     config.threads = 1;
-    config.builder = "svt";
+    config.builder = "ser";
     const auto r = make_renderer(v, config);
     r->set_transfer_function(TransferFunction::alpha_range(100, 255));
     const nlohmann::json j = report::renderer_json(*r);
     EXPECT_EQ(j["device"], "cpu");
     EXPECT_EQ(j["skip"], "kdtree");
     EXPECT_EQ(j["threads"], 1);
-    EXPECT_EQ(j["builder"], "svt");
+    EXPECT_EQ(j["builder"], "ser");
     EXPECT_EQ(j["boxes"], r->boxes());
     EXPECT_FALSE(j.contains("gl_renderer"));
 }
@@ -76,7 +76,7 @@ TEST(Front, RefusesBadConfigsByName) {
     };
     RendererConfig gl_builder;
     gl_builder.device = Device::Gl;
-    gl_builder.builder = "svt";
+    gl_builder.builder = "ser";
     refused(gl_builder, "device cpu");  // before any GL context is asked for
     RendererConfig unknown;
     unknown.builder = "nope";
@@ -88,7 +88,7 @@ TEST(Front, RefusesBadConfigsByName) {
     params.tree.dl = 0;
     refused(params, "dl");
     RendererConfig hybrid_svt;
-    hybrid_svt.builder = "svt";
+    hybrid_svt.builder = "ser";
     refused(hybrid_svt, "needs the fast builder");
     EXPECT_EQ(parse_device("gl", "--device"), Device::Gl);
     EXPECT_EQ(parse_skip_mode("grid", "--skip"), Skip::Grid);

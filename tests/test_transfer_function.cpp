@@ -345,6 +345,9 @@ TEST(TfRange, ValueRangeIgnoresNaN) {
     ASSERT_TRUE(r);
     EXPECT_EQ((*r)[0], 1 - 7.5);
     EXPECT_EQ((*r)[1], double(v.voxel_count() - 1) - 7.5);
+    // (Writes after value_range() go through a new mutable_as(), which
+    // makes the volume forget the range it scanned.)
+    p = v.mutable_as<float>();
     for (std::int64_t i = 0; i < v.voxel_count(); ++i) p[i] = std::nanf("");
     EXPECT_FALSE(value_range(v));
     // Large enough for several parallel chunks.

@@ -8,17 +8,36 @@ JOBS       ?= $(shell nproc)
 KDSKIP_DATA_DIR ?= $(abspath ../shared/data)
 export KDSKIP_DATA_DIR
 
-.PHONY: deps build demo test test-release test-asan test-baseline test-python test-fuzz fuzz clean bench
+# Build speed (issue 26): Ninja where installed (scripts/install-deps.sh
+# installs it), for a new build dir only (one keeps its generator); ccache for
+# the release and Python builds, which compile the same library and CLI
+# sources with the same flags, so that the Python build of `make test` reuses
+# the release build's objects even on a fresh machine. The cache is .ccache/
+# in the clone unless CCACHE_DIR says otherwise; CCACHE_BASEDIR makes the
+# paths of both build dirs relative, so that their commands match.
+CCACHE_DIR     ?= $(CURDIR)/.ccache
+CCACHE_BASEDIR ?= $(CURDIR)
+export CCACHE_DIR CCACHE_BASEDIR
+# $(call kdskip_gen,DIR): "-G Ninja" if ninja is installed and DIR is not configured yet.
+kdskip_gen = $$(command -v ninja >/dev/null && [ ! -f $(1)/CMakeCache.txt ] && echo -G Ninja)
+KDSKIP_CCACHE = $$(command -v ccache >/dev/null && echo -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+
+.PHONY: deps configure build demo test test-release test-asan test-baseline test-python test-fuzz fuzz clean bench
 
 deps:
 	@scripts/install-deps.sh
 
-build: deps
-	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DKDSKIP_DATA_DIR=$(KDSKIP_DATA_DIR) >/dev/null
+configure: deps
+	@cmake $(call kdskip_gen,$(BUILD)) -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DKDSKIP_DATA_DIR=$(KDSKIP_DATA_DIR) \
+		$(KDSKIP_CCACHE) >/dev/null
+
+build: configure
 	@cmake --build $(BUILD) -j$(JOBS)
 
-# The main job on a built-in input: every builder on a procedural sparse volume.
-demo: build
+# The main job on a built-in input: every builder on a procedural sparse
+# volume. Builds the CLI alone (and the libraries it links), not the tests.
+demo: configure
+	@cmake --build $(BUILD) -j$(JOBS) --target kdskip_cli
 	$(BUILD)/kdskip demo
 
 # Every test in the release build (including the example built against the
@@ -32,9 +51,10 @@ test-release: build
 	ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure
 	@cmake/missing_data.sh $(BUILD)
 
+# (Without MPI: the sanitizer build's tests never run kdskip-mpi, tests/CMakeLists.txt.)
 test-asan: deps
-	@cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKDSKIP_SANITIZE=ON -DKDSKIP_BENCH=OFF \
-		-DKDSKIP_DATA_DIR=$(KDSKIP_DATA_DIR) >/dev/null
+	@cmake $(call kdskip_gen,$(ASAN_BUILD)) -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKDSKIP_SANITIZE=ON \
+		-DKDSKIP_BENCH=OFF -DCMAKE_DISABLE_FIND_PACKAGE_MPI=ON -DKDSKIP_DATA_DIR=$(KDSKIP_DATA_DIR) >/dev/null
 	@cmake --build $(ASAN_BUILD) -j$(JOBS)
 	KDSKIP_TEST_QUICK=1 ctest --test-dir $(ASAN_BUILD) -j$(JOBS) --output-on-failure
 	@cmake/missing_data.sh $(ASAN_BUILD)
@@ -53,7 +73,7 @@ PY_VENV  ?= .venv-py
 PY_BUILD ?= build-python
 test-python: build
 	@python/setup-venv.sh $(PYTHON) $(PY_VENV)
-	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation . \
+	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) CMAKE_CXX_COMPILER_LAUNCHER=$$(command -v ccache) $(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation . \
 		-C build-dir=$(abspath $(PY_BUILD))
 	KDSKIP_CLI=$(abspath $(BUILD))/kdskip $(PY_VENV)/bin/python -m pytest -q python/tests
 
@@ -85,7 +105,7 @@ bench-load: build
 FUZZ_BUILD   ?= build-fuzz
 FUZZ_SECONDS ?= 180
 fuzz: deps
-	@cmake -S . -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DKDSKIP_FUZZ=ON \
+	@cmake $(call kdskip_gen,$(FUZZ_BUILD)) -S . -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DKDSKIP_FUZZ=ON \
 		-DKDSKIP_TESTS=OFF -DKDSKIP_BENCH=OFF -DKDSKIP_INSTALL=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 	@cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_all
 	FUZZ_SECONDS=$(FUZZ_SECONDS) fuzz/run.sh $(FUZZ_BUILD)
@@ -94,4 +114,4 @@ test-fuzz:
 	@$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=20
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(PY_BUILD) $(FUZZ_BUILD) $(CURDIR)/.ccache

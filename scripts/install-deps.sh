@@ -3,7 +3,7 @@
 # Installs the Debian packages kdskip builds with, if any is missing; or, given
 # package names, those (bench/render_study.sh installs VTK's this way).
 set -euo pipefail
-packages=(cmake make g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev
+packages=(cmake make ninja-build ccache g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev
           libtiff-dev libexpat1-dev
           libepoxy-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri  # --device gl; Mesa's llvmpipe for its tests
           libglfw3-dev libimgui-dev xvfb xauth libglx-mesa0  # kdskip view and its tests (under Xvfb)

@@ -171,6 +171,10 @@ list(REMOVE_ITEM KDSKIP_CLI_SOURCES ${KDSKIP_CLI_SHARED})
 add_executable(kdskip_cli ${KDSKIP_CLI_SOURCES} $<TARGET_OBJECTS:kdskip_cli_shared>)
 set_target_properties(kdskip_cli PROPERTIES OUTPUT_NAME kdskip)
 target_link_libraries(kdskip_cli PRIVATE kdskip_cli_shared)
+# The commands' files compiled together (a unity build): each one parses
+# CLI11 and nlohmann-json, most of its compile time, so that `make demo`
+# compiles those headers a few times instead of once per command.
+set_target_properties(kdskip_cli_shared kdskip_cli PROPERTIES UNITY_BUILD ON)
 include(cmake/kdskipViewer.cmake)  # `kdskip view`, where GLFW and Dear ImGui are found
 kdskip_add_viewer(kdskip_cli)
 

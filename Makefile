@@ -8,7 +8,7 @@ JOBS       ?= $(shell nproc)
 KDSKIP_DATA_DIR ?= $(abspath ../shared/data)
 export KDSKIP_DATA_DIR
 
-# Build speed (issue 26): Ninja where installed (scripts/install-deps.sh
+# Build speed: Ninja where installed (scripts/install-deps.sh
 # installs it), for a new build dir only (one keeps its generator); ccache for
 # the release and Python builds, which compile the same library and CLI
 # sources with the same flags, so that the Python build of `make test` reuses
@@ -71,9 +71,14 @@ test-baseline: build
 PYTHON   ?= python3
 PY_VENV  ?= .venv-py
 PY_BUILD ?= build-python
+# CXX: the release build's compiler by the same name (pip's would be g++, the
+# release build's c++: ccache tells them apart), so that ccache serves the
+# Python build the release build's objects.
 test-python: build
 	@python/setup-venv.sh $(PYTHON) $(PY_VENV)
-	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) CMAKE_CXX_COMPILER_LAUNCHER=$$(command -v ccache) $(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation . \
+	@CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) CMAKE_CXX_COMPILER_LAUNCHER=$$(command -v ccache) \
+		CXX=$$(sed -n 's/^CMAKE_CXX_COMPILER:FILEPATH=//p' $(BUILD)/CMakeCache.txt) \
+		$(PY_VENV)/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation . \
 		-C build-dir=$(abspath $(PY_BUILD))
 	KDSKIP_CLI=$(abspath $(BUILD))/kdskip $(PY_VENV)/bin/python -m pytest -q python/tests
 

@@ -7,6 +7,9 @@
 //   r.set_transfer_function(tf);                               // after every TF edit
 //   kdskip::Image img = r.render(camera, options, &stats);      // every frame
 //
+// (kdskip::make_renderer, front.hpp, makes this renderer or the GL one from a
+// config that names the device.)
+//
 // Model: emission-absorption, front to back, trilinear interpolation of the
 // scalar, then classification through the TF (post-classification), opacity
 // corrected for the step size, early ray termination at opacity 0.99,

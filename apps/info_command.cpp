@@ -78,8 +78,30 @@ int run_info(const InfoOptions& o) {
         return print_tree_info(in.volume, o.json);
     }
     if (o.json) throw Error("info --json is for tree files; " + in.volume + " is not one");
-    const Volume v = in.load();
+    const LoadOptions options = in.source.options();
+    const VolumeFileInfo file = inspect_volume(in.volume, options);
+    // (Printed once the volume is read: an error leaves stdout empty.)
+    std::string header = in.volume + "\n" + file.format;
+    if (!file.axes.empty()) header += ", axes " + file.axes_text() + " (slowest first)";
+    header += "\n";
+    for (const std::string& line : file.details) header += "  " + line + "\n";
+    if (file.axes.empty()) {  // several volumes (series, datasets): details lists them
+        std::fputs(header.c_str(), stdout);
+        return 0;
+    }
+    std::string pick;  // what must be picked before the values can be shown
+    if (file.size(AxisKind::Channel) > 1 && !options.channel) pick = "--channel C";
+    if (file.size(AxisKind::Time) > 1 && !options.time) pick += (pick.empty() ? "" : " and ") + std::string("--time T");
+    if (!pick.empty()) {
+        std::fputs(header.c_str(), stdout);
+        const auto& s = file.spacing;
+        std::printf("%s, spacing %g %g %g\n", std::string(scalar_name(file.type)).c_str(), s[0], s[1], s[2]);
+        std::printf("pick one with %s to see its values\n", pick.c_str());
+        return 0;
+    }
+    const Volume v = load_volume(in.volume, options);
     const auto& d = v.dims();
+    std::fputs(header.c_str(), stdout);
     // The range and histogram are of the finite values; NaN and +-inf
     // voxels are counted apart (an infinite end would make every bin edge
     // NaN and put every count in one bin).
@@ -98,7 +120,6 @@ int run_info(const InfoOptions& o) {
             hi = std::max(hi, x);
         }
     });
-    std::printf("%s\n", in.volume.c_str());
     std::printf("dims %lld x %lld x %lld, %s, %lld voxels, %.2f MiB\n", (long long)d[0], (long long)d[1],
                 (long long)d[2], std::string(scalar_name(v.type())).c_str(), (long long)v.voxel_count(),
                 double(v.byte_size()) / (1024.0 * 1024.0));

@@ -28,6 +28,11 @@ LoadOptions VolumeSource::options() const {
                         "\" (uint8, int8, uint16, int16, int32, float32 or float64)");
     }
     opt.array = array;
+    opt.channel = channel;
+    opt.time = time;
+    if (!spacing.empty()) opt.spacing = report::parse_spacing(spacing, prefix + "spacing");
+    opt.series = series;
+    opt.level = level;
     return opt;
 }
 
@@ -41,6 +46,19 @@ void add_volume_source_options(CLI::App* cmd, VolumeSource& source) {
            "scalar type", {"uint8", "int8", "uint16", "int16", "int32", "float32", "float64"});
     cmd->add_option(p + "array", source.array, "the point-data array of a .vti file (default: the first)")
         ->type_name("NAME");
+    cmd->add_option(p + "channel", source.channel, "the channel to read of a file with several (kdskip info shows a file's axes)")
+        ->type_name("C")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option(p + "time", source.time, "the time step to read of a file with several")
+        ->type_name("T")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option(p + "spacing", source.spacing, "voxel spacing, replacing the file's (raw files: 1,1,1)")
+        ->type_name("X,Y,Z");
+    cmd->add_option(p + "series", source.series, "the series of a DICOM folder with several: its UID or its number in kdskip info's list")
+        ->type_name("UID|N");
+    cmd->add_option(p + "level", source.level, "the level of an OME-Zarr pyramid, 0 the finest (default: the finest that fits --max-memory)")
+        ->type_name("N")
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--max-memory", source.max_memory, kMaxMemoryHelp)->type_name("SIZE");
 }
 

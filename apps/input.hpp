@@ -21,7 +21,8 @@ class App;
 namespace kdskip::cli {
 
 // --dims and --type: what a raw file whose name does not say them needs;
-// --array for .vti files; --max-memory. Every command that reads volumes
+// --array for .vti files; --channel, --time, --spacing, --series, --level;
+// --max-memory. Every command that reads volumes
 // takes them (resample as --in-dims, --in-type and --in-array, its --dims
 // being the new dims).
 struct VolumeSource {
@@ -31,6 +32,11 @@ struct VolumeSource {
     std::string prefix = "--";  // of the option names in messages
     std::optional<std::string> array = {};  // --array NAME: the point-data array of a .vti file
     std::string max_memory = {};  // --max-memory SIZE ("4G"); empty: the memory available
+    std::optional<std::int64_t> channel = {};  // --channel C, --time T: of a file with several
+    std::optional<std::int64_t> time = {};
+    std::string spacing = {};  // --spacing X,Y,Z: replaces the file's
+    std::optional<std::string> series = {};  // --series UID|N: of a DICOM folder with several
+    std::optional<int> level = {};  // --level N: of an OME-Zarr pyramid
 
     LoadOptions options() const;
     Volume load(const std::string& path) const;

@@ -217,7 +217,7 @@ TEST_F(Tiff, BadStacksAreRefusedClearly) {
     }
 
     fs::create_directories(dir_ / "empty");
-    expect_load_error(dir_ / "empty", "without .tif or .tiff files");
+    expect_load_error(dir_ / "empty", "without TIFF slices");
     expect_load_error(dir_ / "nothing*.tif", "no files match");
     std::ofstream(dir_ / "text.tif") << "hello";
     expect_load_error(dir_ / "text.tif", "not a readable TIFF file");

@@ -356,7 +356,7 @@ TEST(Io, RawBadInputs) {
     EXPECT_IO_ERROR(kdskip::load_volume(tmp / "volume.raw", {std::nullopt, ScalarType::UInt8}), anon, "cannot tell");
     const fs::path other = tmp / "volume.dat";
     write_file(other, std::string(64, 'a'));
-    EXPECT_IO_ERROR(kdskip::load_volume(other), other, "does not end in .raw");
+    EXPECT_IO_ERROR(kdskip::load_volume(other), other, "unsupported volume format '.dat'; kdskip reads raw");
 
     const fs::path zero = tmp / "zero_0x4x4_uint8.raw";
     write_file(zero, "");

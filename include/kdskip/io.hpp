@@ -12,15 +12,24 @@
 //    pixel, 8/16-bit integers, 32-bit signed integers, 32/64-bit floats;
 //  - VTK XML image data (.vti): one piece, a 1-component point-data array in
 //    ascii, binary or appended (raw or base64) form, zlib or uncompressed,
-//    either byte order.
+//    either byte order;
+//  - DICOM series (a folder or one multi-frame file), MetaImage (.mha,
+//    .mhd), HDF5 datasets (FILE.h5:/path), Zarr arrays and OME-Zarr images.
+// A file with several channels or time steps is refused unless one of each
+// is picked (LoadOptions::channel, ::time): nothing is folded into z.
+// inspect_volume tells the axes, type and spacing of a file without reading
+// its voxels.
 // docs/formats.md says what each one reads and how spacing is found.
 // Every failure is a kdskip::Error naming the file and the problem.
 // Uncompressed data is memory-mapped (copy-on-write) rather than copied, and
 // gzip data is inflated straight into place: a volume costs its size once.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "kdskip/volume.hpp"
 
@@ -38,7 +47,57 @@ struct LoadOptions {
     // OutOfMemory error before anything is allocated. Unset: the memory
     // available now (available_memory()). Never more than the machine has.
     std::optional<std::uint64_t> max_memory = std::nullopt;
+    // The channel and the time step to read of a file that has several
+    // (kdskip --channel C, --time T); a file with several and none picked
+    // is refused with its axes named. 0 is also accepted for a file that has
+    // no such axis (it has one channel, one time step).
+    std::optional<std::int64_t> channel = std::nullopt;
+    std::optional<std::int64_t> time = std::nullopt;
+    // Replaces the file's voxel spacing (x, y, z), for raw files and files
+    // whose spacing is wrong (--spacing X,Y,Z).
+    std::optional<std::array<double, 3>> spacing = std::nullopt;
+    // DICOM: the series of a folder that holds several, by its Series
+    // Instance UID or its number in `kdskip info DIR`'s list (--series).
+    std::optional<std::string> series = std::nullopt;
+    // OME-Zarr: the level of the multiscale pyramid, 0 the finest (--level);
+    // unset: the finest level that fits max_memory.
+    std::optional<int> level = std::nullopt;
 };
+
+// An axis of a volume file as the file stores it.
+enum class AxisKind : std::uint8_t { X, Y, Z, Channel, Time };
+struct FileAxis {
+    AxisKind kind;
+    std::int64_t size;
+};
+// "x", "y", "z", "c", "t".
+std::string_view axis_name(AxisKind kind);
+
+// What a volume file holds, read from its header alone.
+struct VolumeFileInfo {
+    std::string format;           // "NIfTI-1", "TIFF (ImageJ hyperstack)", "DICOM series", ...
+    // Slowest first (numpy's order): z, c, y, x for an ImageJ ZCYX stack.
+    // Empty when the file holds several volumes and none is picked (the
+    // series of a DICOM folder, the datasets of an HDF5 file): `details`
+    // lists them.
+    std::vector<FileAxis> axes;
+    ScalarType type = ScalarType::UInt8;
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};  // x, y, z, as the file says (before LoadOptions::spacing)
+    // More to tell, one line each: the series of a DICOM folder, the
+    // datasets of an HDF5 file, the levels of an OME-Zarr pyramid.
+    std::vector<std::string> details = {};
+
+    std::int64_t size(AxisKind kind) const;  // 1 if the file has no such axis
+    Dims dims() const { return {size(AxisKind::X), size(AxisKind::Y), size(AxisKind::Z)}; }
+    // "z 103, c 2, y 94, x 322"
+    std::string axes_text() const;
+};
+
+// The file's format, axes, type and spacing as load_volume would find them
+// (the same errors for a bad header), without reading the voxels: also for
+// files that hold several channels, time steps, series or datasets, which
+// load_volume refuses until one is picked.
+VolumeFileInfo inspect_volume(const std::filesystem::path& path, const LoadOptions& options = {});
 
 // Bytes of memory available to a new allocation now (MemAvailable of
 // /proc/meminfo, else the free physical pages), and the machine's total

@@ -69,7 +69,7 @@ from ._kdskip import TransferFunction, UnsupportedError
 from ._render import DEFAULT_SKIP, RENDER_TREE_PARAMS, Renderer, render
 from ._tf import TransferFunctionWarning, transfer_function
 from ._tree import NODE_DTYPE, NODE_RECORD_DTYPE, Builder, Tree, build, load_tree
-from ._volume import DTYPES, load
+from ._volume import DTYPES, inspect, load
 
 __all__ = [
     "BUILDERS",
@@ -88,6 +88,7 @@ __all__ = [
     "Tree",
     "UnsupportedError",
     "build",
+    "inspect",
     "load",
     "load_tree",
     "render",
@@ -98,7 +99,7 @@ __version__: str = _kdskip.__version__
 
 # What is defined in Python is shown, pickled and documented as kdskip.<name>,
 # where users find it, not under the private module that holds it.
-for _public in (Builder, Image, Renderer, TransferFunctionWarning, Tree, build, load, load_tree, render,
+for _public in (Builder, Image, Renderer, TransferFunctionWarning, Tree, build, inspect, load, load_tree, render,
                 transfer_function):
     _public.__module__ = __name__
 del _public

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import operator
 import os
-from typing import Any, Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -34,16 +34,79 @@ def _volume_array(volume: Any) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+def _load_options(fn: str, dims: Optional[Sequence[int]], dtype: Any, array: Optional[str],
+                  max_memory: "int | str | None", channel: Optional[int], time: Optional[int],
+                  spacing: Optional[Sequence[float]], series: "str | int | None",
+                  level: Optional[int]) -> Any:
+    """The keywords of load() and inspect(), checked, as the library's options."""
+    o = _kdskip.LoadOptions()
+    if isinstance(max_memory, str):
+        text = max_memory
+        max_memory = _kdskip.parse_memory_size(text)
+        if max_memory is None:
+            raise ValueError(f"{fn}: max_memory {text!r} is not a size such as '4G', '512M' or 100000 (bytes)")
+    elif max_memory is not None:
+        try:
+            max_memory = operator.index(max_memory)
+        except TypeError:
+            raise TypeError(f"{fn}: max_memory must be an int or a str, got {type(max_memory).__name__}") from None
+    if max_memory is not None and not 0 < max_memory < 2**64:
+        raise ValueError(f"{fn}: max_memory must be a positive number of bytes, got {max_memory}")
+    o.max_memory = max_memory
+    # That dims and dtype come together (both or neither) is the library's check.
+    if dtype is not None:
+        d = np.dtype(dtype)
+        if d.newbyteorder("=") not in DTYPES:
+            raise TypeError(f"{fn}: unsupported dtype {d}")
+        o.dtype = d.name
+    if dims is not None:
+        dims = tuple(_int_arg("dims", v) for v in dims)
+        if len(dims) != 3:
+            raise ValueError(f"{fn}: dims must be (nx, ny, nz), got {dims}")
+        o.dims = dims
+    if array is not None and not isinstance(array, str):
+        raise TypeError(f"{fn}: array must be a str (a .vti point-data array name), got {type(array).__name__}")
+    o.array = array
+    for name, value in (("channel", channel), ("time", time), ("level", level)):
+        if value is not None:
+            value = _int_arg(name, value)
+            if value < 0:
+                raise ValueError(f"{fn}: {name} must be >= 0, got {value}")
+            setattr(o, name, value)
+    if spacing is not None:
+        spacing = tuple(float(v) for v in spacing)
+        if len(spacing) != 3:
+            raise ValueError(f"{fn}: spacing must be (sx, sy, sz), got {spacing}")
+        o.spacing = spacing
+    if series is not None:
+        if isinstance(series, bool) or not isinstance(series, (str, int)):
+            raise TypeError(f"{fn}: series must be a Series Instance UID (str) or a number (int), "
+                            f"got {type(series).__name__}")
+        o.series = str(series)
+    return o
+
+
 def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
          dtype: Any = None, array: Optional[str] = None,
-         max_memory: "int | str | None" = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
+         max_memory: "int | str | None" = None, *, channel: Optional[int] = None,
+         time: Optional[int] = None, spacing: Optional[Sequence[float]] = None,
+         series: "str | int | None" = None,
+         level: Optional[int] = None) -> Tuple[np.ndarray, Tuple[float, float, float]]:
     """Read a volume file: ``name_XxYxZ_type.raw`` (or ``.raw.gz``), NRRD
-    (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), a TIFF stack
-    (a multi-page ``.tif`` / ``.tiff``, or a folder or glob pattern of
-    single-slice files, in natural order), VTK XML image data (``.vti``:
-    the point-data array named `array`, default the first), or any raw file
-    with `dims` ``(nx, ny, nz)`` and `dtype` (both or neither).
-    docs/formats.md says what each format may hold.
+    (``.nrrd``, ``.nhdr``), NIfTI-1 (``.nii``, ``.nii.gz``), MetaImage
+    (``.mha``, ``.mhd``), a TIFF or OME-TIFF stack (a multi-page ``.tif`` /
+    ``.tiff``, or a folder or glob pattern of single-slice files, in natural
+    order), VTK XML image data (``.vti``: the point-data array named
+    `array`, default the first), an HDF5 dataset (``"file.h5:/path"``), a
+    Zarr array or OME-Zarr image (a store folder), a DICOM series (a folder
+    or a ``.dcm`` file), or any raw file with `dims` ``(nx, ny, nz)`` and
+    `dtype` (both or neither). docs/formats.md says what each format may hold.
+
+    A file with several channels or time steps is refused unless `channel`
+    and `time` pick one of each (:func:`inspect` tells a file's axes);
+    `series` picks the series of a DICOM folder (UID or number), `level` the
+    level of an OME-Zarr pyramid (0 the finest; default the finest that fits
+    `max_memory`); `spacing` ``(sx, sy, sz)`` replaces the file's.
 
     `max_memory` (bytes, or a size such as ``"4G"``, ``"512M"``; the CLI's
     ``--max-memory``) is the largest volume the file may ask for; default:
@@ -57,32 +120,26 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
 
     Raises:
         FileNotFoundError, IsADirectoryError, OSError: the file cannot be read.
-        ValueError: a malformed file or bad dims, or a bad `max_memory`.
+        ValueError: a malformed file or bad dims, or a bad `max_memory`; a
+            file with several channels or time steps and none picked.
+        kdskip.UnsupportedError: a format or a part of one kdskip does not read.
         MemoryError: the volume is larger than `max_memory`.
     """
-    if isinstance(max_memory, str):
-        text = max_memory
-        max_memory = _kdskip.parse_memory_size(text)
-        if max_memory is None:
-            raise ValueError(f"load: max_memory {text!r} is not a size such as '4G', '512M' or 100000 (bytes)")
-    elif max_memory is not None:
-        try:
-            max_memory = operator.index(max_memory)
-        except TypeError:
-            raise TypeError(f"load: max_memory must be an int or a str, got {type(max_memory).__name__}") from None
-    if max_memory is not None and not 0 < max_memory < 2**64:
-        raise ValueError(f"load: max_memory must be a positive number of bytes, got {max_memory}")
-    # That dims and dtype come together (both or neither) is _kdskip.load's check.
-    type_name = None
-    if dtype is not None:
-        d = np.dtype(dtype)
-        if d.newbyteorder("=") not in DTYPES:
-            raise TypeError(f"load: unsupported dtype {d}")
-        type_name = d.name
-    if dims is not None:
-        dims = tuple(_int_arg("dims", v) for v in dims)
-        if len(dims) != 3:
-            raise ValueError(f"load: dims must be (nx, ny, nz), got {dims}")
-    if array is not None and not isinstance(array, str):
-        raise TypeError(f"load: array must be a str (a .vti point-data array name), got {type(array).__name__}")
-    return _kdskip.load(os.fspath(path), dims, type_name, array, max_memory)
+    options = _load_options("load", dims, dtype, array, max_memory, channel, time, spacing, series, level)
+    return _kdskip.load(os.fspath(path), options)
+
+
+def inspect(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
+            dtype: Any = None, array: Optional[str] = None, *, channel: Optional[int] = None,
+            time: Optional[int] = None, series: "str | int | None" = None,
+            level: Optional[int] = None) -> Dict[str, Any]:
+    """What a volume file holds, read from its header, the voxels unread
+    (``kdskip info``'s first lines): a dict with ``format`` (``"NIfTI-1"``,
+    ``"DICOM series"``, ...), ``axes`` (``[("z", 103), ("c", 2), ...]``,
+    slowest first, as the file stores them; empty when the file holds
+    several volumes and none is picked), ``dtype``, ``spacing`` ``(sx, sy,
+    sz)`` and ``details`` (lines: the series of a DICOM folder, the datasets
+    of an HDF5 file, the levels of an OME-Zarr pyramid). The keywords are
+    :func:`load`'s."""
+    options = _load_options("inspect", dims, dtype, array, None, channel, time, None, series, level)
+    return _kdskip.inspect(os.fspath(path), options)

@@ -385,21 +385,62 @@ private:
     ValueRange value_range_;
 };
 
-// load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
-nb::tuple load(nb::handle path_object, std::optional<std::array<std::int64_t, 3>> dims,
-               std::optional<std::string> type, std::optional<std::string> array_name,
-               std::optional<std::uint64_t> max_memory) {
-    const FsPath path(path_object);
-    kdskip::LoadOptions opt;
-    opt.array = std::move(array_name);
-    opt.max_memory = max_memory;
-    if (dims.has_value() != type.has_value())
-        throw kdskip::Error("load: dims and dtype go together: give both or neither");
-    if (type) {
-        opt.type = kdskip::parse_scalar_type(*type);
-        if (!opt.type) throw kdskip::Error("load: unknown scalar type \"" + *type + "\"");
-        opt.dims = *dims;
+// kdskip.load's and kdskip.inspect's keywords (checked in _volume.py first).
+struct PyLoadOptions {
+    std::optional<std::array<std::int64_t, 3>> dims;
+    std::optional<std::string> type, array;
+    std::optional<std::uint64_t> max_memory;
+    std::optional<std::int64_t> channel, time;
+    std::optional<std::array<double, 3>> spacing;
+    std::optional<std::string> series;
+    std::optional<int> level;
+
+    kdskip::LoadOptions options() const {
+        kdskip::LoadOptions opt;
+        opt.array = array;
+        opt.max_memory = max_memory;
+        if (dims.has_value() != type.has_value())
+            throw kdskip::Error("load: dims and dtype go together: give both or neither");
+        if (type) {
+            opt.type = kdskip::parse_scalar_type(*type);
+            if (!opt.type) throw kdskip::Error("load: unknown scalar type \"" + *type + "\"");
+            opt.dims = *dims;
+        }
+        opt.channel = channel;
+        opt.time = time;
+        if (spacing) kdskip::check_spacing(*spacing, "load: spacing");
+        opt.spacing = spacing;
+        opt.series = series;
+        opt.level = level;
+        return opt;
     }
+};
+
+// inspect_volume as a dict: format, axes [(name, size)] slowest first, dtype,
+// spacing (x, y, z), details [str].
+nb::dict inspect(nb::handle path_object, const PyLoadOptions& o) {
+    const FsPath path(path_object);
+    const kdskip::LoadOptions opt = o.options();
+    kdskip::VolumeFileInfo info;
+    {
+        nb::gil_scoped_release release;
+        info = kdskip::inspect_volume(*path, opt);
+    }
+    nb::list axes;
+    for (const kdskip::FileAxis& a : info.axes) axes.append(nb::make_tuple(std::string(kdskip::axis_name(a.kind)), a.size));
+    nb::dict d;
+    d["format"] = info.format;
+    d["axes"] = axes;
+    d["dtype"] = std::string(kdskip::scalar_name(info.type));
+    d["spacing"] = nb::make_tuple(info.spacing[0], info.spacing[1], info.spacing[2]);
+    d["details"] = info.details;
+    return d;
+}
+
+// load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
+nb::tuple load(nb::handle path_object, const PyLoadOptions& o) {
+    const FsPath path(path_object);
+    const kdskip::LoadOptions opt = o.options();
     auto* volume = new kdskip::Volume();
     nb::capsule owner(volume, [](void* p) noexcept { delete static_cast<kdskip::Volume*>(p); });
     {
@@ -649,9 +690,21 @@ NB_MODULE(_kdskip, m) {
     m.def(
         "tree_arrays", [](const kdskip::Tree& t) { return tree_dict(t); }, "tree"_a,
         "The arrays and counts of a tree from elsewhere (a file), as Builder.build gives them.");
-    m.def("load", &load, "path"_a, "dims"_a = nb::none(), "dtype"_a = nb::none(), "array"_a = nb::none(),
-          "max_memory"_a = nb::none(),
+    nb::class_<PyLoadOptions>(m, "LoadOptions")
+        .def(nb::init<>())
+        .def_rw("dims", &PyLoadOptions::dims)
+        .def_rw("dtype", &PyLoadOptions::type)
+        .def_rw("array", &PyLoadOptions::array)
+        .def_rw("max_memory", &PyLoadOptions::max_memory)
+        .def_rw("channel", &PyLoadOptions::channel)
+        .def_rw("time", &PyLoadOptions::time)
+        .def_rw("spacing", &PyLoadOptions::spacing)
+        .def_rw("series", &PyLoadOptions::series)
+        .def_rw("level", &PyLoadOptions::level);
+    m.def("load", &load, "path"_a, "options"_a,
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
+    m.def("inspect", &inspect, "path"_a, "options"_a,
+          "A volume file's format, axes, dtype, spacing and details, its voxels unread.");
     m.def("parse_memory_size", &kdskip::parse_memory_size, "text"_a,
           "Bytes of a size such as \"4G\" or \"512M\" (binary units), or None.");
     m.def("builder_names", &kdskip::builder_names, "Names of the builders.");

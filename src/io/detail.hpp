@@ -136,6 +136,23 @@ void write_little_endian(const fs::path& path, const std::byte* data, std::size_
 // write_little_endian of the volume after `header` (an empty volume refused).
 void save_little_endian(const Volume& volume, const fs::path& path, bool overwrite, std::string_view header);
 
+// The channel and time step a reader is to read (indexes along its file's
+// channel and time axes; 0 where the file has none).
+struct Plane {
+    std::int64_t channel = 0;
+    std::int64_t time = 0;
+};
+// Every reader calls this once it has read its header and before it reads
+// (or allocates) any voxel, with what the file holds. It checks
+// options.channel and options.time against the axes and returns the plane
+// to read, or throws the one-line refusal that names the axes and the
+// option that picks one (a file with several channels or time steps and
+// none picked; an index outside the axis). Under inspect_volume it ends the
+// reader there instead (it throws what inspect_volume catches).
+Plane pick_plane(const std::string& where, const VolumeFileInfo& info, const LoadOptions& options);
+// What a file of one scalar volume holds: axes z, y, x of `dims`.
+VolumeFileInfo space_info(std::string format, const Dims& dims, ScalarType type, const std::array<double, 3>& spacing);
+
 // The format readers; of `options` they use max_memory only (and load_vti
 // the array name).
 Volume load_nrrd(const fs::path& path, const LoadOptions& options = {});

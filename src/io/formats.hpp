@@ -21,8 +21,9 @@ bool has_tiff_magic(const fs::path& path);
 
 // The slice files of a TIFF stack given as a folder (every .tif / .tiff in
 // it) or a glob pattern ("slices/z*.tif"), in natural order (z2 before
-// z10); std::nullopt when `path` is neither (an existing file, or a name
-// without wildcards). Throws when the folder or the pattern holds no TIFF file.
+// z10); std::nullopt when `path` is neither (an existing file, a name
+// without wildcards, a folder without TIFF files). Throws when the pattern
+// matches no file.
 std::optional<std::vector<fs::path>> tiff_slice_files(const fs::path& path);
 
 // One TIFF file (all its pages, in order) or a stack of them (the pages of
@@ -34,6 +35,25 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, c
 // A VTK XML image data file (.vti): the point-data array named
 // options.array, or the first one; options.max_memory bounds it.
 Volume load_vti(const fs::path& path, const LoadOptions& options);
+
+// A DICOM series: `path` a folder of its files (the series options.series
+// names if the folder holds several; their list otherwise) or one file
+// (multi-frame, or a single slice). A folder without DICOM files is refused
+// as one without TIFF slices, DICOM files or a Zarr store.
+Volume load_dicom(const fs::path& path, const std::string& where, const LoadOptions& options);
+
+// MetaImage: .mha (header and data in one file) or .mhd (+ its ElementDataFile).
+Volume load_metaimage(const fs::path& path, const LoadOptions& options);
+
+// The dataset at `dataset` ("/group/data") of an HDF5 file; empty: the
+// file's only 3-D-or-more dataset, or a refusal listing them.
+Volume load_hdf5(const fs::path& file, const std::string& dataset, const LoadOptions& options);
+
+// Whether a folder is a Zarr store (v2: .zarray, .zgroup; v3: zarr.json).
+bool is_zarr_store(const fs::path& folder);
+// A Zarr array, or of an OME-Zarr image the level options.level (default:
+// the finest that fits options.max_memory).
+Volume load_zarr(const fs::path& folder, const LoadOptions& options);
 
 // An attached NRRD file: header, then the raw little-endian voxels.
 void save_nrrd(const Volume& volume, const fs::path& path, bool overwrite);

@@ -18,6 +18,7 @@
 namespace kdskip {
 
 using namespace io_detail;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -93,15 +94,10 @@ Volume load_raw(const std::filesystem::path& path, const std::string& where, con
     // first two voxels happen to be 1f 8b.
     const bool gzip = ends_with_nocase(path.filename().string(), ".gz") ||
                       (file_size != size && has_gzip_magic(path));
+    pick_plane(where, space_info("raw volume", *dims, *type, {1.0, 1.0, 1.0}), options);
     return read_volume(path, where, Payload{.gzip = gzip}, VoxelLayout{*dims, *type}, options);
 }
 
-bool has_nrrd_magic(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    char magic[4] = {};
-    in.read(magic, 4);
-    return in.gcount() == 4 && std::string_view(magic, 4) == "NRRD";
-}
 
 }  // namespace
 
@@ -110,33 +106,92 @@ std::optional<RawName> parse_raw_name(const std::string& filename) {
     return parse_raw_name_why(filename, why);
 }
 
-Volume load_volume(const std::filesystem::path& path, const LoadOptions& options) {
+namespace {
+
+// What kdskip reads, for the message that refuses anything else.
+constexpr const char* kFormatsRead =
+    "raw (name_XxYxZ_type.raw, .raw.gz; any other name with --dims X,Y,Z --type T), NRRD (.nrrd, .nhdr), NIfTI-1 (.nii, "
+    ".nii.gz), MetaImage (.mha, .mhd), TIFF and OME-TIFF (.tif, .tiff, a folder or pattern of slices), VTK image "
+    "data (.vti), HDF5 (FILE.h5:/dataset), Zarr and OME-Zarr (a store folder), DICOM (a folder of a series, .dcm)";
+
+bool has_magic(const fs::path& path, std::uint64_t at, std::string_view magic) {
+    std::ifstream in(path, std::ios::binary);
+    std::string got(magic.size(), '\0');
+    in.seekg(std::streamoff(at));
+    in.read(got.data(), std::streamsize(got.size()));
+    return in && got == magic;
+}
+
+// "FILE.h5:/group/data": the file and the dataset path, when FILE exists and
+// the whole name does not.
+std::optional<std::pair<fs::path, std::string>> split_dataset(const fs::path& path) {
+    std::error_code ec;
+    const std::string s = path.string();
+    if (fs::exists(path, ec)) return std::nullopt;
+    for (std::size_t colon = s.find(':'); colon != std::string::npos; colon = s.find(':', colon + 1))
+        if (colon > 0 && fs::is_regular_file(s.substr(0, colon), ec)) return std::pair{fs::path(s.substr(0, colon)), s.substr(colon + 1)};
+    return std::nullopt;
+}
+
+// The lower-case extension of a name, ".nii.gz" and ".raw.gz" whole.
+std::string extension_of(const std::string& lower_name) {
+    for (const char* two : {".nii.gz", ".raw.gz"})
+        if (lower_name.ends_with(two)) return two;
+    const std::size_t dot = lower_name.rfind('.');
+    return dot == std::string::npos || dot == 0 ? std::string() : lower_name.substr(dot);
+}
+
+Volume load_folder(const fs::path& path, const std::string& where, const LoadOptions& options) {
+    if (is_zarr_store(path)) return load_zarr(path, options);
+    if (const auto slices = tiff_slice_files(path)) return load_tiff(*slices, where, options);
+    return load_dicom(path, where, options);
+}
+
+Volume load_by_format(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.empty() ? std::string("(empty path)") : path.string();
     const std::string name = ascii_lower(path.filename().string());
-    const bool vti = name.ends_with(".vti");
-    if (options.array && !vti) fail(where, "an array name (--array) is only for .vti files", ErrorCode::Argument);
-    // A folder or a glob pattern is a stack of TIFF slices.
+    const std::string ext = extension_of(name);
+    if (options.array && ext != ".vti") fail(where, "an array name (--array) is only for .vti files", ErrorCode::Argument);
+    if (const auto split = split_dataset(path)) return load_hdf5(split->first, split->second, options);
+    std::error_code ec;
+    if (!path.empty() && fs::is_directory(path, ec)) return load_folder(path, where, options);
+    // A glob pattern is a stack of TIFF slices.
     if (!path.empty())
         if (const auto slices = tiff_slice_files(path)) return load_tiff(*slices, where, options);
     const std::uintmax_t file_size = checked_file_size(path, where);
-    if (vti) return load_vti(path, options);
-    if (name.ends_with(".tif") || name.ends_with(".tiff")) return load_tiff({path}, where, options);
-    if (name.ends_with(".nrrd") || name.ends_with(".nhdr")) return load_nrrd(path, options);
-    if (name.ends_with(".nii") || name.ends_with(".nii.gz")) return load_nifti(path, options);
-    const bool raw_named = name.ends_with(".raw") || name.ends_with(".raw.gz");
-    if (!raw_named && !(options.dims && options.type)) {
-        if (has_nrrd_magic(path)) return load_nrrd(path, options);
-        if (has_tiff_magic(path)) return load_tiff({path}, where, options);
-    }
-    return load_raw(path, where, options, file_size);
+    if (ext == ".vti") return load_vti(path, options);
+    if (ext == ".tif" || ext == ".tiff") return load_tiff({path}, where, options);
+    if (ext == ".nrrd" || ext == ".nhdr") return load_nrrd(path, options);
+    if (ext == ".nii" || ext == ".nii.gz") return load_nifti(path, options);
+    if (ext == ".mha" || ext == ".mhd") return load_metaimage(path, options);
+    if (ext == ".h5" || ext == ".hdf5" || ext == ".he5" || ext == ".hdf") return load_hdf5(path, {}, options);
+    if (ext == ".dcm" || ext == ".dicom") return load_dicom(path, where, options);
+    if (ext == ".raw" || ext == ".raw.gz" || (options.dims && options.type)) return load_raw(path, where, options, file_size);
+    // Names that say nothing: the first bytes.
+    if (has_magic(path, 0, "NRRD")) return load_nrrd(path, options);
+    if (has_tiff_magic(path)) return load_tiff({path}, where, options);
+    if (has_magic(path, 0, "\x89HDF\r\n\x1a\n")) return load_hdf5(path, {}, options);
+    if (has_magic(path, 128, "DICM")) return load_dicom(path, where, options);
+    if (ext.empty() || ext == ".gz") return load_raw(path, where, options, file_size);
+    fail(where, "unsupported volume format " + quote(ext) + "; kdskip reads " + kFormatsRead, ErrorCode::Unsupported);
+}
+
+}  // namespace
+
+Volume load_volume(const std::filesystem::path& path, const LoadOptions& options) {
+    if (options.spacing) check_spacing(*options.spacing, "--spacing");
+    Volume volume = load_by_format(path, options);
+    if (options.spacing) volume.set_spacing(*options.spacing);
+    return volume;
 }
 
 std::optional<VoxelFile> locate_voxels(const std::filesystem::path& path, const LoadOptions& options) {
-    const std::string name = ascii_lower(path.filename().string());
+    const std::string ext = extension_of(ascii_lower(path.filename().string()));
     std::error_code ec;
-    if (name.ends_with(".vti") || name.ends_with(".tif") || name.ends_with(".tiff") ||
-        std::filesystem::is_directory(path, ec) || path.string().find_first_of("*?[") != std::string::npos)
-        return std::nullopt;  // (their readers do not go through read_volume)
+    for (const char* whole : {".vti", ".tif", ".tiff", ".h5", ".hdf5", ".he5", ".hdf", ".dcm", ".dicom"})
+        if (ext == whole) return std::nullopt;  // (their readers do not go through read_volume)
+    if (fs::is_directory(path, ec) || path.string().find_first_of("*?[") != std::string::npos || split_dataset(path))
+        return std::nullopt;
     VoxelProbe probe;
     struct Scope {  // the probe is this thread's until locate_voxels returns or throws
         explicit Scope(VoxelProbe* p) { voxel_probe() = p; }
@@ -144,6 +199,7 @@ std::optional<VoxelFile> locate_voxels(const std::filesystem::path& path, const 
     } scope(&probe);
     load_volume(path, options);
     if (!probe.found || probe.compressed || probe.scaled) return std::nullopt;
+    if (options.spacing) probe.file.spacing = *options.spacing;
     return probe.file;
 }
 

@@ -177,6 +177,7 @@ Volume load_nifti(const fs::path& path, const LoadOptions& options) {
                      options, where, describe(dims, *type) + " and its values scaled to float");
     }
 
+    pick_plane(where, space_info("NIfTI-1", dims, *type, spacing), options);
     // Only the first volume of a 4-D image is read; later ones may follow.
     Volume stored = read_volume(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
                                 VoxelLayout{dims, *type, h.little, spacing}, options);

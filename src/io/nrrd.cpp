@@ -283,6 +283,7 @@ Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
     } else {
         payload.skip = static_cast<std::uint64_t>(byte_skip);  // counted in the decompressed data
     }
+    pick_plane(where, space_info("NRRD", dims, type, spacing), options);
     return read_volume(data_path, data_where, payload, VoxelLayout{dims, type, little, spacing}, options);
 }
 

@@ -307,9 +307,7 @@ std::optional<std::vector<fs::path>> tiff_slice_files(const fs::path& path) {
                 files.push_back(entry.path());
         }
         if (ec) fail(where, "cannot list the folder: " + ec.message(), ErrorCode::Io);
-        if (files.empty())
-            fail(where, "is a directory without .tif or .tiff files, not a volume (a folder is read as a stack of TIFF slices)",
-                 ErrorCode::Io);
+        if (files.empty()) return std::nullopt;  // (not a TIFF stack: another format's folder, or none)
     } else if (!fs::exists(path, ec) && has_wildcards(where)) {
         glob_t g{};
         const int rc = glob(where.c_str(), 0, nullptr, &g);
@@ -358,6 +356,7 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, c
     const Dims dims{format->width, format->height, pages};
     const std::size_t size = voxel_bytes(dims, format->type, where);
     const std::string what = describe(dims, format->type);
+    pick_plane(where, space_info("TIFF", dims, format->type, spacing), options);
     check_memory(checked_sum(size, tile_bytes, where, "the volume and its tile buffer"), options, where,
                  tile_bytes ? what + " with a " + format_bytes(tile_bytes) + " tile buffer" : what);
     // Lazily committed memory, decoded into in place: pages that never

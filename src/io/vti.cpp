@@ -468,6 +468,7 @@ Volume load_vti(const fs::path& path, const LoadOptions& options) {
     const ScalarType type = vtk_type(array_where, a.type);
     const std::size_t size = voxel_bytes(dims, type, where);
     const std::string what = describe(dims, type);
+    pick_plane(where, space_info("VTK image data", dims, type, spacing), options);
 
     std::vector<std::byte> data;
     if (a.format == "ascii") {

@@ -190,6 +190,20 @@ Dims parse_dims(const std::string& text, const std::string& option) {
     return d;
 }
 
+std::array<double, 3> parse_spacing(const std::string& text, const std::string& option) {
+    std::array<double, 3> s{};
+    std::size_t start = 0;
+    for (int a = 0; a < 3; ++a) {
+        const std::size_t end = text.find(',', start);
+        if ((a < 2) != (end != std::string::npos))
+            throw Error(option + ": expected X,Y,Z (e.g. 0.5,0.5,2.0), got \"" + text + "\"");
+        s[std::size_t(a)] = parse_number(text.substr(start, a < 2 ? end - start : std::string::npos), option);
+        start = end + 1;
+    }
+    check_spacing(s, option);
+    return s;
+}
+
 double empty_space_removed(const Tree& tree) {
     const double cells = double(tree.grid_dims[0]) * double(tree.grid_dims[1]) * double(tree.grid_dims[2]);
     return cells > 0 ? 1.0 - double(tree.leaf_volume()) / cells : 1.0;

@@ -180,6 +180,9 @@ PhaseTimes median_times(const std::vector<PhaseTimes>& runs);
 std::array<double, 2> parse_alpha_range(const std::string& text, const std::string& option = "--alpha-range");
 // "X,Y,Z" or "XxYxZ" -> dims; throws kdskip::Error naming `option`.
 Dims parse_dims(const std::string& text, const std::string& option = "--dims");
+// "X,Y,Z" -> a voxel spacing, each in [kMinSpacing, kMaxSpacing]; throws
+// kdskip::Error naming `option`.
+std::array<double, 3> parse_spacing(const std::string& text, const std::string& option = "--spacing");
 
 // Share of the grid's cells outside every leaf, in [0, 1].
 double empty_space_removed(const Tree& tree);

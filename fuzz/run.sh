@@ -13,8 +13,14 @@ build=${1:?usage: fuzz/run.sh BUILD_DIR [TARGET...]}
 shift
 seconds=${FUZZ_SECONDS:-180}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tiff fuzz_vti fuzz_tf_json fuzz_tree_file fuzz_cli)
-[ $# -gt 0 ] || targets+=(fuzz_view_script)  # the viewer's script parser (fuzz/CMakeLists.txt, its own block)
+# Default: every target the build made (fuzz/CMakeLists.txt lists them once).
+if [ ${#targets[@]} -eq 0 ]; then
+  for t in "$build"/fuzz/fuzz_*; do
+    name=$(basename "$t")
+    [ -x "$t" ] && [ -f "$t" ] && [ "$name" != fuzz_make_seeds ] && targets+=("$name")
+  done
+  [ ${#targets[@]} -gt 0 ] || { echo "fuzz/run.sh: no fuzz targets in $build/fuzz (make fuzz builds them)" >&2; exit 2; }
+fi
 corpus="$build/fuzz-corpus"
 crashes="$build/fuzz-crashes"
 logs="$build/fuzz-logs"

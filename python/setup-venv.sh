@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 # Creates the virtual environment the Python tests run in (`make test-python`)
 # if it is missing, as on a fresh CI machine, with numpy and pytest in it, the
-# test helpers (tifffile writes the TIFF stacks of python/tests/test_formats.py;
-# nibabel checks NIfTI scaling in test_hostile_input.py) and pyproject.toml's
+# test helpers (the programs whose files the format tests read: tifffile,
+# nibabel, SimpleITK, pydicom, h5py, zarr, ome-zarr) and pyproject.toml's
 # build requirements (scikit-build-core, nanobind), so that
 # `pip install --no-build-isolation .` builds without downloading them again.
 # Usage: python/setup-venv.sh PYTHON VENV
@@ -40,7 +40,7 @@ section = open(sys.argv[1]).read().split("[build-system]", 1)[1]
 print(" ".join(re.findall("\"([^\"]+)\"", re.search(r"requires\s*=\s*\[([^\]]*)\]", section).group(1))))
 ' "$(dirname "$0")/../pyproject.toml")
 # Only when something is missing: a complete environment works offline.
-if ! "$venv/bin/python" -c 'import numpy, pytest, tifffile, nibabel, scikit_build_core, nanobind' 2>/dev/null; then
+if ! "$venv/bin/python" -c 'import numpy, pytest, tifffile, nibabel, SimpleITK, pydicom, h5py, zarr, ome_zarr, scikit_build_core, nanobind' 2>/dev/null; then
   # shellcheck disable=SC2086  # one word per requirement
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest tifffile nibabel $build_requires
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest tifffile nibabel SimpleITK pydicom h5py zarr ome-zarr $build_requires
 fi

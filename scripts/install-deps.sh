@@ -5,6 +5,7 @@
 set -euo pipefail
 packages=(cmake make ninja-build ccache g++ zlib1g-dev libpng-dev nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev libstb-dev libhwy-dev
           libtiff-dev libexpat1-dev
+          libgdcm-dev libhdf5-dev libblosc-dev libzstd-dev  # DICOM, HDF5, Zarr's codecs
           libepoxy-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri  # --device gl; Mesa's llvmpipe for its tests
           libglfw3-dev libimgui-dev xvfb xauth libglx-mesa0  # kdskip view and its tests (under Xvfb)
           libopenmpi-dev openmpi-bin  # kdskip-mpi (apps/mpi/, docs/distributed.md)

@@ -39,10 +39,10 @@ namespace kdskip {
 // fills in the other from the name). NRRD and NIfTI headers say for themselves
 // and ignore them.
 struct LoadOptions {
-    std::optional<Dims> dims;        // for raw files whose name does not say
-    std::optional<ScalarType> type;  // (both or neither)
+    std::optional<Dims> dims = std::nullopt;        // for raw files whose name does not say
+    std::optional<ScalarType> type = std::nullopt;  // (both or neither)
     // For .vti files only: the point-data array to read (default: the first).
-    std::optional<std::string> array = {};  // (an initializer: {dims, type} stays complete)
+    std::optional<std::string> array = {};  // (every member initialised: designated initialisers warn of nothing)
     // Largest volume, in bytes, a file may ask for; a larger one is an
     // OutOfMemory error before anything is allocated. Unset: the memory
     // available now (available_memory()). Never more than the machine has.

@@ -104,3 +104,44 @@ def test_load_large_file_is_a_private_copy(tmp_path):
     array[:] = 7
     del array
     assert path.read_bytes() == before
+
+
+def test_inspect_tells_the_axes_without_reading(tmp_path):
+    vol = blobs(shape=(7, 6, 5), dtype=np.uint16)
+    path = write_raw(tmp_path, vol)
+    info = kdskip.inspect(path)
+    assert info == {"format": "raw volume", "axes": [("z", 7), ("y", 6), ("x", 5)], "dtype": "uint16",
+                    "spacing": (1.0, 1.0, 1.0), "details": []}
+    short = tmp_path / "short_4x4x4_uint8.raw"  # inspect reads the header (here: the name) only; load reads all
+    short.write_bytes(b"\0" * 10)
+    assert kdskip.inspect(short)["axes"] == [("z", 4), ("y", 4), ("x", 4)]
+    with pytest.raises(ValueError, match="truncated"):
+        kdskip.load(short)
+
+
+def test_spacing_channel_and_time_keywords(tmp_path):
+    vol = blobs(shape=(7, 6, 5), dtype=np.uint8)
+    path = write_raw(tmp_path, vol)
+    array, spacing = kdskip.load(path, spacing=(0.5, 0.25, 4))
+    assert spacing == (0.5, 0.25, 4.0) and np.array_equal(array, vol)
+    assert np.array_equal(kdskip.load(path, channel=0, time=0)[0], vol)
+    with pytest.raises(ValueError, match=r"--channel 1: the file has one channel only \(axes z 7, y 6, x 5"):
+        kdskip.load(path, channel=1)
+    with pytest.raises(ValueError, match="time must be >= 0"):
+        kdskip.load(path, time=-1)
+    with pytest.raises(ValueError, match="spacing must be"):
+        kdskip.load(path, spacing=(1, 2))
+    with pytest.raises(ValueError, match="spacing 0 on axis y"):
+        kdskip.load(path, spacing=(1, 0, 2))
+    with pytest.raises(TypeError, match="series must be"):
+        kdskip.load(path, series=1.5)
+
+
+def test_unknown_formats_are_refused_by_name(tmp_path):
+    legacy = tmp_path / "head.vtk"
+    legacy.write_text("# vtk DataFile Version 3.0\n")
+    with pytest.raises(kdskip.UnsupportedError, match=r"unsupported volume format '.vtk'; kdskip reads raw"):
+        kdskip.load(legacy)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(OSError, match="directory without TIFF slices, DICOM files or a Zarr store"):
+        kdskip.load(tmp_path / "empty")

@@ -431,7 +431,7 @@ TEST_F(Vti, BadFilesAreRefusedClearly) {
         {raw.substr(0, raw.size() / 2), "truncated"},                             // cut inside the XML
         {raw.substr(0, appended_at(raw) + 40), "truncated"},                         // cut inside the appended bytes
         {zraw.substr(0, zraw.size() - 60), "truncated"},                          // cut inside a zlib block
-        {vti({vector3}, dims, {}), "has 3 components"},                           // not a scalar array
+        {vti({vector3}, dims, {}), "3 channels: pick one with --channel C"},      // components, none picked
         {vti({u32}, dims, {}), "unsupported VTK data type 'UInt32'"},             // no kdskip type for it
         {replace(raw, "<DataArray", "<Skip"), "no PointData arrays"},             // no array at all
         {replace(b64, "binary\">\n        g", "binary\">\n        *"), "bad base64 data"},  // not base64
@@ -456,10 +456,258 @@ TEST_F(Vti, BadFilesAreRefusedClearly) {
         SCOPED_TRACE(word);
         const fs::path p = put("bad" + std::to_string(i) + ".vti", bytes);
         expect_load_error(p, word);
+        if (word.find("--channel") != std::string::npos) continue;  // (info shows the channels)
         const auto r = run_cli("info " + p.string());
         EXPECT_EQ(r.status, 2) << r.err;
         EXPECT_EQ(r.err.rfind("kdskip: error: ", 0), 0u) << r.err;
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    }
+}
+
+// --- channels and time steps: read exactly the one picked ---------------------
+
+// uint16 values 0, 1, 2, ...: every element of a file tells where it lay.
+std::vector<std::uint16_t> counting(std::size_t n) {
+    std::vector<std::uint16_t> v(n);
+    for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<std::uint16_t>(i * 7 + 3);
+    return v;
+}
+
+std::string le_bytes(const std::vector<std::uint16_t>& v) {
+    std::string s;
+    for (std::uint16_t x : v) s += static_cast<char>(x & 0xff), s += static_cast<char>(x >> 8);
+    return s;
+}
+
+// The volume must be dims, its voxel (x, y, z) element first + x*sx + y*sy + z*sz of `all`.
+void expect_plane(const Volume& got, const Dims& dims, const std::vector<std::uint16_t>& all, std::uint64_t first,
+                  std::uint64_t sx, std::uint64_t sy, std::uint64_t sz) {
+    ASSERT_EQ(got.dims(), dims);
+    ASSERT_EQ(got.type(), ScalarType::UInt16);
+    const std::uint16_t* p = got.as<std::uint16_t>();
+    std::int64_t wrong = 0;
+    for (std::int64_t z = 0; z < dims[2]; ++z)
+        for (std::int64_t y = 0; y < dims[1]; ++y)
+            for (std::int64_t x = 0; x < dims[0]; ++x)
+                wrong += *p++ != all[first + std::uint64_t(x) * sx + std::uint64_t(y) * sy + std::uint64_t(z) * sz];
+    EXPECT_EQ(wrong, 0) << "voxels not of the picked plane";
+}
+
+LoadOptions pick(std::int64_t channel, std::int64_t time) {
+    LoadOptions o;
+    o.channel = channel;
+    o.time = time;
+    return o;
+}
+
+class Axes : public testing::TempDirTest {};
+
+TEST_F(Axes, NrrdKindsMakeChannelAndTimeAxesAnywhere) {
+    // sizes fastest first; the kinds; the strides of x, y, z and of c and t.
+    struct Case {
+        const char* sizes;
+        const char* kinds;
+        std::array<std::uint64_t, 5> stride;  // x, y, z, c, t (0: none)
+        std::int64_t channels, times;
+        const char* axes;
+    };
+    const Case cases[] = {
+        {"3 5 4 2 2", "vector domain domain domain time", {3, 15, 60, 1, 120}, 3, 2, "t 2, z 2, y 4, x 5, c 3"},
+        {"5 4 2 3", "domain domain domain time", {1, 5, 20, 0, 40}, 1, 3, "t 3, z 2, y 4, x 5"},
+        {"5 4 2 3", "space space space RGB-color", {1, 5, 20, 40, 0}, 3, 1, "c 3, z 2, y 4, x 5"},
+        {"5 4 3 2", "domain domain time domain", {1, 5, 60, 0, 20}, 1, 3, "z 2, t 3, y 4, x 5"},
+        {"1 5 4 2 2", "stub domain domain domain list", {1, 5, 20, 40, 0}, 2, 1, "c 2, z 2, y 4, x 5"},
+    };
+    for (const Case& c : cases)
+        for (const char* encoding : {"raw", "gzip"}) {
+            SCOPED_TRACE(std::string(c.kinds) + " " + encoding);
+            std::size_t n = 1;
+            for (std::string_view w = c.sizes; !w.empty();) {
+                const std::size_t sp = w.find(' ');
+                n *= std::stoul(std::string(w.substr(0, sp)));
+                w = sp == std::string_view::npos ? std::string_view() : w.substr(sp + 1);
+            }
+            const auto all = counting(n);
+            const std::string body = std::string(encoding) == "gzip" ? testing::gzip(le_bytes(all)) : le_bytes(all);
+            const fs::path p = write(std::string("k") + std::to_string(&c - cases) + encoding + ".nrrd",
+                                     "NRRD0004\ntype: uint16\ndimension: " + std::to_string(std::count(c.sizes, c.sizes + std::strlen(c.sizes), ' ') + 1) +
+                                         "\nsizes: " + c.sizes + "\nkinds: " + c.kinds + "\nendian: little\nencoding: " +
+                                         encoding + "\n\n" + body);
+            const VolumeFileInfo info = inspect_volume(p);
+            EXPECT_EQ(info.axes_text(), c.axes);
+            const Dims dims = info.dims();
+            if (c.channels > 1 || c.times > 1) expect_load_error(p, c.channels > 1 ? "--channel C" : "--time T");
+            for (std::int64_t ch = 0; ch < c.channels; ++ch)
+                for (std::int64_t t = 0; t < c.times; ++t)
+                    expect_plane(load_volume(p, pick(ch, t)), dims, all, ch * c.stride[3] + t * c.stride[4], c.stride[0],
+                                 c.stride[1], c.stride[2]);
+            // Parts of a plain file: only where the plane is one block.
+            const auto located = locate_voxels(p, pick(c.channels - 1, c.times - 1));
+            const bool block = c.stride[0] == 1 && c.stride[1] == 5 && c.stride[2] == 20;
+            EXPECT_EQ(located.has_value(), block && std::string(encoding) == "raw");
+            if (located)
+                expect_plane(read_voxel_box(*located, {0, 0, 0}, dims), dims, all,
+                             (c.channels - 1) * c.stride[3] + (c.times - 1) * c.stride[4], 1, 5, 20);
+        }
+    const std::string data = le_bytes(counting(5 * 4 * 2 * 3));
+    const auto header = [&](const std::string& sizes, const std::string& extra) {
+        return "NRRD0004\ntype: uint16\ndimension: " + std::to_string(std::count(sizes.begin(), sizes.end(), ' ') + 1) +
+               "\nsizes: " + sizes + "\nendian: little\nencoding: raw\n" + extra + "\n" + data;
+    };
+    expect_load_error(write("nokinds.nrrd", header("5 4 2 3", "")), "4-D NRRD without kinds: say which axis is channel or time");
+    expect_load_error(write("twoc.nrrd", header("5 4 2 3 2", "kinds: vector domain domain domain list\n")), "are both channel axes");
+    expect_load_error(write("unknown.nrrd", header("5 4 2 3", "kinds: domain domain domain banana\n")), "unknown NRRD kind 'banana'");
+    expect_load_error(write("count.nrrd", header("5 4 2 3", "kinds: domain domain domain\n")), "do not give 4 values");
+    expect_load_error(write("flat.nrrd", header("5 4 6", "kinds: domain domain vector\n")), "2 space axes");
+    expect_load_error(write("short.nrrd", header("5 4 2 4", "kinds: domain domain domain time\n")), "truncated", pick(0, 0));
+    // The spacing of the space axes, whichever the other axes are.
+    const fs::path spaced = write("spaced.nrrd", header("3 5 4 2", "kinds: 3-vector domain domain domain\n"
+                                                       "space directions: none (0.5,0,0) (0,0.25,0) (0,0,4)\n"));
+    EXPECT_EQ(inspect_volume(spaced).spacing, (std::array<double, 3>{0.5, 0.25, 4}));
+}
+
+// A little-endian NIfTI-1 file of uint16 voxels: dim[0..] `dim`, pixdim 0.5, 0.75, 2; xyzt_units mm.
+std::string nifti_uint16(const std::vector<std::int16_t>& dim, const std::string& data) {
+    std::string h(352, '\0');
+    const auto put = [&](std::size_t off, auto v) { std::memcpy(h.data() + off, &v, sizeof v); };
+    put(0, std::int32_t{348});
+    put(40, static_cast<std::int16_t>(dim.size()));
+    for (std::size_t i = 0; i < dim.size(); ++i) put(42 + 2 * i, dim[i]);
+    put(70, std::int16_t{512});
+    put(72, std::int16_t{16});
+    put(76, 1.0f), put(80, 0.5f), put(84, 0.75f), put(88, 2.0f);
+    put(108, 352.0f);
+    h[123] = 2;  // mm
+    std::memcpy(h.data() + 344, "n+1\0", 4);
+    return h + data;
+}
+
+TEST_F(Axes, NiftiTimeStepsAndComponentsReadAlone) {
+    const std::size_t volume = 5 * 4 * 3;
+    const auto all = counting(volume * 3 * 2);
+    for (const char* name : {"five.nii", "five.nii.gz"}) {
+        SCOPED_TRACE(name);
+        const std::string file = nifti_uint16({5, 4, 3, 3, 2}, le_bytes(all));
+        const fs::path p = write(name, std::string(name).ends_with(".gz") ? testing::gzip(file) : file);
+        const VolumeFileInfo info = inspect_volume(p);
+        EXPECT_EQ(info.format, "NIfTI-1");
+        EXPECT_EQ(info.axes_text(), "c 2, t 3, z 3, y 4, x 5");
+        EXPECT_EQ(info.spacing, (std::array<double, 3>{0.5, 0.75, 2}));
+        EXPECT_EQ(info.details, std::vector<std::string>{"spacing in mm"});
+        expect_load_error(p, "2 channels: pick one with --channel C (Python: channel=), C from 0 to 1; and 3 time steps");
+        for (std::int64_t c = 0; c < 2; ++c)
+            for (std::int64_t t = 0; t < 3; ++t) {
+                const Volume v = load_volume(p, pick(c, t));
+                expect_plane(v, {5, 4, 3}, all, (std::uint64_t(c) * 3 + std::uint64_t(t)) * volume, 1, 5, 20);
+                EXPECT_EQ(v.spacing(), (std::array<double, 3>{0.5, 0.75, 2}));
+            }
+        expect_load_error(p, "--time 3 is not one of its 3 time steps", pick(0, 3));
+        // The file must hold every volume, not only the one picked.
+        const std::string cut = file.substr(0, file.size() - 2);
+        const fs::path q = write(std::string("cut_") + name, std::string(name).ends_with(".gz") ? testing::gzip(cut) : cut);
+        expect_load_error(q, "truncated", pick(0, 0));
+    }
+    // A time step of a plain file is found in place (kdskip-mpi reads its bricks).
+    const fs::path p = write("four.nii", nifti_uint16({5, 4, 3, 3}, le_bytes(counting(volume * 3))));
+    const auto located = locate_voxels(p, pick(0, 2));
+    ASSERT_TRUE(located);
+    EXPECT_EQ(located->offset, 352 + 2 * volume * 2);
+    expect_load_error(write("six.nii", nifti_uint16({5, 4, 3, 1, 1, 2}, le_bytes(all))), "dim[6] is 2");
+    const auto r = run_cli("build " + p.string() + " --alpha-range 1:2");
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("NIfTI-1 with 3 time steps: pick one with --time T"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+TEST_F(Axes, TiffImageJHyperstackAndOmeXmlPickPages) {
+    // 12 pages of 6 x 5: ImageJ's order t, z, c (c fastest).
+    const Volume pages = ramp(ScalarType::UInt16, {6, 5, 12});
+    const auto page = [&](std::int64_t i) { return pages.as<std::uint16_t>() + i * 30; };
+    const auto expect_pages = [&](const Volume& got, const std::vector<std::int64_t>& which) {
+        ASSERT_EQ(got.dims(), (Dims{6, 5, std::int64_t(which.size())}));
+        for (std::size_t z = 0; z < which.size(); ++z)
+            EXPECT_EQ(std::memcmp(got.as<std::uint16_t>() + z * 30, page(which[z]), 60), 0) << "slice " << z;
+    };
+    write_tiff(dir_ / "hyper.tif", pages, 0, 12, {},
+               "ImageJ=1.53t\nimages=12\nchannels=2\nslices=3\nframes=2\nhyperstack=true\nunit=micron\nspacing=1.5\n", 4.0f);
+    const VolumeFileInfo info = inspect_volume(dir_ / "hyper.tif");
+    EXPECT_EQ(info.format, "TIFF (ImageJ hyperstack)");
+    EXPECT_EQ(info.axes_text(), "t 2, z 3, c 2, y 5, x 6");
+    EXPECT_EQ(info.spacing, (std::array<double, 3>{0.25, 0.5, 1.5}));
+    EXPECT_EQ(info.details, std::vector<std::string>{"spacing in \u00b5m"});
+    expect_load_error(dir_ / "hyper.tif", "2 channels: pick one with --channel C");
+    for (std::int64_t t = 0; t < 2; ++t)
+        for (std::int64_t c = 0; c < 2; ++c)
+            expect_pages(load_volume(dir_ / "hyper.tif", pick(c, t)), {(t * 3 + 0) * 2 + c, (t * 3 + 1) * 2 + c, (t * 3 + 2) * 2 + c});
+    write_tiff(dir_ / "lying.tif", pages, 0, 12, {}, "ImageJ=1.53t\nimages=24\nchannels=2\nslices=12\n");
+    expect_load_error(dir_ / "lying.tif", "ImageJ says 24 images, the file has 12 pages");
+    write_tiff(dir_ / "sum.tif", pages, 0, 12, {}, "ImageJ=1.53t\nimages=12\nchannels=2\nslices=5\n");
+    expect_load_error(dir_ / "sum.tif", "which is not its images=12");
+
+    // OME-XML: DimensionOrder XYZTC (c slowest), the planes of c 1 stored first (TiffData).
+    const auto ome = [](const std::string& pixels, const std::string& tiff_data) {
+        return "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\" "
+               "UUID=\"urn:uuid:42\"><Image ID=\"Image:0\" Name=\"cells\"><Pixels ID=\"Pixels:0\" Type=\"uint16\" SizeX=\"6\" "
+               "SizeY=\"5\" " + pixels + ">" + tiff_data + "</Pixels></Image></OME>";
+    };
+    const std::string pixels = "DimensionOrder=\"XYZTC\" SizeZ=\"3\" SizeT=\"2\" SizeC=\"2\" PhysicalSizeX=\"0.5\" "
+                               "PhysicalSizeY=\"0.5\" PhysicalSizeZ=\"2\" PhysicalSizeZUnit=\"mm\"";
+    const std::string mapped = ome(pixels, "<TiffData IFD=\"6\" PlaneCount=\"6\"/><TiffData FirstC=\"1\" IFD=\"0\" "
+                                           "PlaneCount=\"6\"><UUID FileName=\"ome.tif\">urn:uuid:42</UUID></TiffData>");
+    write_tiff(dir_ / "ome.tif", pages, 0, 12, {}, mapped.c_str());
+    const VolumeFileInfo o = inspect_volume(dir_ / "ome.tif");
+    EXPECT_EQ(o.format, "OME-TIFF");
+    EXPECT_EQ(o.axes_text(), "c 2, t 2, z 3, y 5, x 6");
+    EXPECT_EQ(o.spacing, (std::array<double, 3>{0.5, 0.5, 2000}));  // mm and µm: in µm
+    for (std::int64_t t = 0; t < 2; ++t) {
+        expect_pages(load_volume(dir_ / "ome.tif", pick(0, t)), {6 + t * 3, 7 + t * 3, 8 + t * 3});
+        expect_pages(load_volume(dir_ / "ome.tif", pick(1, t)), {t * 3, 1 + t * 3, 2 + t * 3});
+    }
+    const std::pair<std::string, std::string> bad[] = {
+        {ome(pixels, "<TiffData IFD=\"0\" PlaneCount=\"6\"/>"), "map no IFD to the plane of z 0, c 1, t 0"},
+        {ome(pixels, "<TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:7</UUID></TiffData>"), "several files"},
+        {ome("DimensionOrder=\"XYZTC\" SizeZ=\"12\" SizeT=\"1\" SizeC=\"1\" PhysicalSizeX=\"1\" PhysicalSizeXUnit=\"reference frame\"", ""),
+         "PhysicalSizeXUnit 'reference frame' is not a length"},
+        {ome("DimensionOrder=\"XYZTC\" SizeZ=\"6\" SizeT=\"1\" SizeC=\"1\"", ""), "OME-XML says 6 planes"},
+        {ome("DimensionOrder=\"ZYXCT\" SizeZ=\"12\" SizeT=\"1\" SizeC=\"1\"", ""), "DimensionOrder 'ZYXCT'"},
+        {"<?xml version=\"1.0\"?><OME><Image><Pixels", "malformed OME-XML"},
+        {"<?xml version=\"1.0\"?><OME><BinaryOnly MetadataFile=\"a.companion.ome\"/></OME>", "BinaryOnly"},
+    };
+    for (std::size_t i = 0; i < std::size(bad); ++i) {
+        SCOPED_TRACE(bad[i].second);
+        const fs::path p = dir_ / ("bad_ome" + std::to_string(i) + ".tif");
+        write_tiff(p, pages, 0, 12, {}, bad[i].first.c_str());
+        expect_load_error(p, bad[i].second);
+    }
+    // Two images: listed by inspect, refused by load.
+    const std::string two = "<?xml version=\"1.0\"?><OME><Image Name=\"a\"><Pixels DimensionOrder=\"XYZCT\" Type=\"uint16\" "
+                            "SizeX=\"6\" SizeY=\"5\" SizeZ=\"6\" SizeC=\"1\" SizeT=\"1\"/></Image><Image Name=\"b\"><Pixels "
+                            "DimensionOrder=\"XYZCT\" Type=\"uint16\" SizeX=\"6\" SizeY=\"5\" SizeZ=\"6\" SizeC=\"1\" SizeT=\"1\"/></Image></OME>";
+    write_tiff(dir_ / "two.tif", pages, 0, 12, {}, two.c_str());
+    const VolumeFileInfo t = inspect_volume(dir_ / "two.tif");
+    EXPECT_TRUE(t.axes.empty());
+    ASSERT_EQ(t.details.size(), 2u);
+    EXPECT_EQ(t.details[1], "image 1: 'b', 6 x 5 x 6, 1 channels, 1 time steps");
+    expect_load_error(dir_ / "two.tif", "OME-TIFF with 2 images (series)");
+}
+
+TEST_F(Vti, ComponentsAreChannels) {
+    const Dims dims{5, 4, 3};
+    const Volume all = ramp(ScalarType::UInt16, {2 * 5, 4, 3});  // components interleaved
+    std::vector<std::uint16_t> values(all.as<std::uint16_t>(), all.as<std::uint16_t>() + all.voxel_count());
+    VtiArray a = array_of(all, "velocity");
+    a.components = 2;
+    for (const VtiStyle& st : {VtiStyle{.format = "ascii"}, VtiStyle{.format = "binary", .zlib = true},
+                               VtiStyle{.format = "appended", .encoding = "raw"}}) {
+        SCOPED_TRACE(st.format);
+        const fs::path p = put("c_" + st.format + ".vti", vti({a}, dims, st));
+        EXPECT_EQ(inspect_volume(p).axes_text(), "z 3, y 4, x 5, c 2");
+        expect_load_error(p, "VTK image data with 2 channels: pick one with --channel C");
+        for (std::int64_t c = 0; c < 2; ++c) {
+            const Volume v = load_volume(p, pick(c, 0));
+            expect_plane(v, dims, values, std::uint64_t(c), 2, 10, 40);
+            EXPECT_EQ(v.spacing(), (std::array<double, 3>{0.5, 1, 2}));
+        }
     }
 }
 

@@ -616,8 +616,8 @@ TEST(Io, NrrdBadInputs) {
     expect_bad(nrrd_header("short", "-4 3 2", "\n") + data, "extent -4");
     expect_bad("NRRD0004\ntype: short\ndimension: 2\nsizes: 4 6\nendian: little\nencoding: raw\n\n" + data,
                "dimension 2 is not supported");
-    expect_bad("NRRD0004\ntype: short\ndimension: 4\nsizes: 2 4 3 1\nendian: little\nencoding: raw\n\n" + data,
-               "first size of 1");
+    expect_bad("NRRD0004\ntype: short\ndimension: 4\nsizes: 2 4 3 2\nendian: little\nencoding: raw\n\n" + data,
+               "4-D NRRD without kinds: say which axis is channel or time");
     expect_bad("NRRD0004\ntype: short\ndimension: three\nsizes: 4 3 2\nendian: little\nencoding: raw\n\n" + data,
                "is not a number");
     expect_bad(nrrd_header("short", "4 3 2", "\n", "ascii") + data, "unsupported NRRD encoding 'ascii'");
@@ -704,15 +704,21 @@ TEST(Io, NiftiGzipped) {
     }
 }
 
-TEST(Io, NiftiFourDimensionalTakesFirstVolume) {
+// A 4-D file is refused until --time picks a volume; then that one is read
+// (tests/test_formats.cpp: every time step and component of 4-D and 5-D files).
+TEST(Io, NiftiFourDimensionalNeedsATimeStep) {
     TempDir tmp;
     const Volume first = sample(ScalarType::Int16, {4, 3, 2});
     const std::string rest(2 * first.byte_size(), '\x7f');
     const NiftiHeader hdr({4, 3, 2, 3}, 4, 16, false);
-    write_file(tmp / "v.nii", hdr.file(file_bytes(first) + rest));
-    expect_same(kdskip::load_volume(tmp / "v.nii"), first);
-    write_file(tmp / "v.nii.gz", gzip(hdr.file(file_bytes(first) + rest)));
-    expect_same(kdskip::load_volume(tmp / "v.nii.gz"), first);
+    for (const char* name : {"v.nii", "v.nii.gz"}) {
+        const std::string bytes = hdr.file(file_bytes(first) + rest);
+        write_file(tmp / name, std::string(name).ends_with(".gz") ? gzip(bytes) : bytes);
+        EXPECT_IO_ERROR(kdskip::load_volume(tmp / name), tmp / name, "NIfTI-1 with 3 time steps: pick one with --time T");
+        kdskip::LoadOptions o;
+        o.time = 0;
+        expect_same(kdskip::load_volume(tmp / name, o), first);
+    }
 }
 
 TEST(Io, NiftiOffsetsAndSpacingDefaults) {
@@ -761,7 +767,9 @@ TEST(Io, NiftiBadInputs) {
         std::memcpy(h.bytes.data() + 344, "abcd", 4);
         expect_bad(h.file(data), "bad NIfTI magic");
     }
-    expect_bad(NiftiHeader({4, 3, 2, 1, 2}, 4, 16, false).file(data), "dim[0] is 5");
+    expect_bad(NiftiHeader({4, 3, 2, 1, 1, 1, 1, 1}, 4, 16, false).file(data), "dim[0] is 8");
+    expect_bad(NiftiHeader({4, 3, 2, 1, 1, 2}, 4, 16, false).file(data), "dim[6] is 2");
+    expect_bad(NiftiHeader({4, 3, 2, 1, 0}, 4, 16, false).file(data), "dim[5] is 0");
     expect_bad(NiftiHeader({4, 3}, 4, 16, false).file(data), "dim[0] is 2");
     expect_bad(NiftiHeader({4, 3, 2, 0}, 4, 16, false).file(data), "dim[4] is 0");
     expect_bad(NiftiHeader({4, 0, 2}, 4, 16, false).file(data), "extent 0 on axis y");
@@ -878,6 +886,8 @@ TEST(Io, NiftiScalingIsApplied) {
 TEST(Io, NiftiGzipWithoutTrailerIsRefused) {
     TempDir tmp;
     const Volume v = sample(ScalarType::Int16, {4, 3, 2});
+    kdskip::LoadOptions first;
+    first.time = 0;  // (of a 4-D file, the first volume)
     for (int volumes : {1, 3}) {
         SCOPED_TRACE(volumes);
         const NiftiHeader hdr({4, 3, 2, std::int16_t(volumes)}, 4, 16, false);
@@ -886,15 +896,15 @@ TEST(Io, NiftiGzipWithoutTrailerIsRefused) {
         const std::string packed = gzip(hdr.file(data));
         const fs::path p = tmp / "cut.nii.gz";
         write_file(p, packed.substr(0, packed.size() - 8));  // the whole trailer
-        EXPECT_IO_ERROR(kdskip::load_volume(p), p, "truncated gzip data");
+        EXPECT_IO_ERROR(kdskip::load_volume(p, first), p, "truncated gzip data");
         write_file(p, packed.substr(0, packed.size() - 1));
-        EXPECT_IO_ERROR(kdskip::load_volume(p), p, "truncated gzip data");
+        EXPECT_IO_ERROR(kdskip::load_volume(p, first), p, "truncated gzip data");
         std::string bad_crc = packed;
         bad_crc[bad_crc.size() - 8] ^= 1;
         write_file(p, bad_crc);
-        EXPECT_IO_ERROR(kdskip::load_volume(p), p, "broken gzip data");
+        EXPECT_IO_ERROR(kdskip::load_volume(p, first), p, "broken gzip data");
         write_file(p, packed);
-        expect_same(kdskip::load_volume(p), v);
+        expect_same(kdskip::load_volume(p, first), v);
     }
 }
 

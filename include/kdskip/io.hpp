@@ -4,13 +4,16 @@
 //  - raw files named name_XxYxZ_type.raw (Open SciVis naming), optionally
 //    gzipped (.raw.gz); any other name with explicit dims and type;
 //  - NRRD: attached (.nrrd) and detached (.nhdr) headers, raw and gzip
-//    encodings, either endianness, spacings;
-//  - NIfTI-1: .nii and .nii.gz, either byte order, the stored type, the first
-//    volume of a 4-D file, pixdim spacings;
+//    encodings, either endianness, spacings; channel and time axes by kinds;
+//  - NIfTI-1: .nii and .nii.gz, either byte order, the stored type, one
+//    volume (time step, component) of a 4-D or 5-D file, pixdim spacings;
 //  - TIFF stacks (libtiff): one multi-page .tif / .tiff, or a folder or glob
 //    pattern of single-slice files (natural order), one greyscale sample per
 //    pixel, 8/16-bit integers, 32-bit signed integers, 32/64-bit floats;
-//  - VTK XML image data (.vti): one piece, a 1-component point-data array in
+//    ImageJ hyperstacks and OME-TIFF with their channels, time steps and
+//    physical sizes;
+//  - VTK XML image data (.vti): one piece, a point-data array (components
+//    are channels) in
 //    ascii, binary or appended (raw or base64) form, zlib or uncompressed,
 //    either byte order;
 //  - DICOM series (a folder or one multi-frame file), MetaImage (.mha,

@@ -2,6 +2,7 @@
 // The axes of volume files (io.hpp's FileAxis, VolumeFileInfo), the one
 // check every reader makes of --channel and --time (pick_plane), and
 // inspect_volume, which stops a reader right at that check.
+#include <cstring>
 #include <string>
 
 #include "io/detail.hpp"
@@ -86,6 +87,30 @@ Plane pick_plane(const std::string& where, const VolumeFileInfo& info, const Loa
     plane.channel = pick(where, info, AxisKind::Channel, "channel", "--channel", options.channel);
     plane.time = pick(where, info, AxisKind::Time, "time step", "--time", options.time);
     return plane;
+}
+
+Volume gather_volume(const std::byte* data, const VoxelLayout& layout, std::uint64_t first,
+                     const std::array<std::uint64_t, 3>& step, const std::string& where) {
+    const std::size_t width = scalar_size(layout.type);
+    const std::size_t size = voxel_bytes(layout.dims, layout.type, where);
+    std::shared_ptr<std::byte> voxels = allocate_voxels(size, where);
+    std::byte* out = voxels.get();
+    const auto copy = [&](auto element) {  // (a fixed width: one move per voxel)
+        constexpr std::size_t w = sizeof(element);
+        for (std::int64_t z = 0; z < layout.dims[2]; ++z)
+            for (std::int64_t y = 0; y < layout.dims[1]; ++y) {
+                const std::byte* row = data + (first + std::uint64_t(z) * step[2] + std::uint64_t(y) * step[1]) * w;
+                for (std::int64_t x = 0; x < layout.dims[0]; ++x, out += w)
+                    std::memcpy(out, row + std::uint64_t(x) * step[0] * w, w);
+            }
+    };
+    switch (width) {
+        case 1: copy(std::uint8_t{}); break;
+        case 2: copy(std::uint16_t{}); break;
+        case 4: copy(std::uint32_t{}); break;
+        default: copy(std::uint64_t{}); break;
+    }
+    return Volume::adopt(layout.dims, layout.type, std::move(voxels), layout.spacing);
 }
 
 VolumeFileInfo space_info(std::string format, const Dims& dims, ScalarType type, const std::array<double, 3>& spacing) {

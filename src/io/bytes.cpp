@@ -72,17 +72,24 @@ std::string expected_text(std::uint64_t before, std::size_t size, const std::str
            std::to_string(size) + " for " + what + ")";
 }
 
+// What a payload must hold: its block, or all the volumes of `whole`.
+std::string whole_text(const Payload& p, std::size_t size, const std::string& what) {
+    if (p.whole <= p.skip + size) return expected_text(p.skip, size, what);
+    return std::to_string(p.whole) + " (" + what + " at byte " + std::to_string(p.skip) + " of them)";
+}
+
 // The truncated / longer-than-expected checks of a plain block: offsets come
 // from headers, so compare without forming sums that could wrap.
 void check_plain_extent(std::uintmax_t file_size, const std::string& where, const Payload& p, std::size_t size,
                         const std::string& what) {
     const bool short_file = p.offset > file_size || p.skip > file_size - p.offset ||
-                            size > file_size - p.offset - p.skip;
-    if (short_file || (p.exact && file_size - p.offset - p.skip != size))
+                            size > file_size - p.offset - p.skip || p.whole > file_size - p.offset;
+    const std::uint64_t expected = std::max<std::uint64_t>(p.whole, p.skip + size);  // (both within the file if not short)
+    if (short_file || (p.exact && file_size - p.offset != expected))
         fail(where, std::string(short_file ? "truncated" : "longer than expected") + ": file has " +
                         std::to_string(file_size - std::min<std::uintmax_t>(p.offset, file_size)) +
                         " bytes" + (p.offset ? " after offset " + std::to_string(p.offset) : "") + ", expected " +
-                        expected_text(p.skip, size, what));
+                        whole_text(p, size, what));
 }
 
 // One read straight into `out` (size bytes), after check_plain_extent.
@@ -109,6 +116,9 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
     std::array<unsigned char, 1 << 14> sink;  // skipped bytes, and the probe for extra data
     std::uint64_t skipped = 0;
     std::size_t produced = 0;
+    // Bytes after the block that must be there too (later volumes), and those seen.
+    const std::uint64_t rest = p.whole > p.skip + size ? p.whole - p.skip - size : 0;
+    std::uint64_t after = 0;
     bool stream_end = false;
     bool eof = false;
 
@@ -144,6 +154,8 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
             // the stream really holds.
             dst = reinterpret_cast<unsigned char*>(out) + produced;
             room = size - produced;
+        } else if (after < rest) {
+            room = static_cast<std::size_t>(std::min<std::uint64_t>(sink.size(), rest - after));
         } else if (p.exact) {
             room = 1;  // everything expected is here: is there more?
         } else {
@@ -163,8 +175,10 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
             skipped += got;
         } else if (produced < size) {
             produced += got;
+        } else if (after < rest) {
+            after += got;
         } else if (got > 0 && p.exact) {
-            fail(where, "gzip data longer than expected: more than " + expected_text(p.skip, size, what));
+            fail(where, "gzip data longer than expected: more than " + whole_text(p, size, what));
         }
         if (ret == Z_STREAM_END) {
             stream_end = true;
@@ -175,9 +189,9 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
             fail(where, std::string("broken gzip data: ") + (z.zs.msg ? z.zs.msg : "inflate error " + std::to_string(ret)));
         }
     }
-    if (skipped < p.skip || produced < size)
-        fail(where, "truncated gzip data: it holds " + std::to_string(skipped + produced) + " bytes, expected " +
-                        expected_text(p.skip, size, what));
+    if (skipped < p.skip || produced < size || after < rest)
+        fail(where, "truncated gzip data: it holds " + std::to_string(skipped + produced + after) + " bytes, expected " +
+                        whole_text(p, size, what));
     if ((p.exact || p.check_end) && !stream_end)
         fail(where, "truncated gzip data: the stream ends before its trailer");
 }
@@ -224,7 +238,7 @@ Volume read_volume(const fs::path& path, const std::string& where, const Payload
     }
     std::shared_ptr<std::byte> voxels;
     if (payload.gzip)  // the skipped bytes and the voxels from what follows the offset
-        check_stored(checked_sum(payload.skip, size, where, "the data's size"),
+        check_stored(std::max(payload.whole, checked_sum(payload.skip, size, where, "the data's size")),
                      file_size > payload.offset ? file_size - payload.offset : 0, kDeflateExpansion, where, what);
     if (!payload.gzip) {
         check_plain_extent(file_size, where, payload, size, what);

@@ -53,6 +53,11 @@ struct Payload {
     // stream (no trailer, a bad CRC) is refused even when data may follow
     // the block (!exact); false only to peek at a header.
     bool check_end = true;
+    // Bytes of the (decompressed) data that must be present from `offset`
+    // when more than skip + the block: a file of several volumes read for
+    // one of them (a picked time step) must still hold all of them. With
+    // `exact`, the data are exactly this long.
+    std::uint64_t whole = 0;
 };
 
 // Reads the `size` bytes of `payload` from `path` (a header: small blocks).
@@ -150,6 +155,11 @@ struct Plane {
 // none picked; an index outside the axis). Under inspect_volume it ends the
 // reader there instead (it throws what inspect_volume catches).
 Plane pick_plane(const std::string& where, const VolumeFileInfo& info, const LoadOptions& options);
+// The volume of `layout` out of elements in host order at `data`: voxel
+// (x, y, z) is element first + x * step[0] + y * step[1] + z * step[2] (one
+// channel of interleaved data, one time step stored between space axes).
+Volume gather_volume(const std::byte* data, const VoxelLayout& layout, std::uint64_t first,
+                     const std::array<std::uint64_t, 3>& step, const std::string& where);
 // What a file of one scalar volume holds: axes z, y, x of `dims`.
 VolumeFileInfo space_info(std::string format, const Dims& dims, ScalarType type, const std::array<double, 3>& spacing);
 

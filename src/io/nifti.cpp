@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // NIfTI-1 reader (https://nifti.nimh.nih.gov/nifti-1): single-file .nii and
-// .nii.gz, either byte order, 3-D or the first volume of 4-D images, with
-// scl_slope/scl_inter applied.
+// .nii.gz, either byte order, with scl_slope/scl_inter applied; of a 4-D or
+// 5-D image (dim[4] time steps, dim[5] components) the one volume picked
+// with --time / --channel, read alone.
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -139,11 +140,24 @@ Volume load_nifti(const fs::path& path, const LoadOptions& options) {
         fail(where, "bad NIfTI magic " + quote(magic) + " (expected \"n+1\")");
 
     const int ndim = h.i16(40);
-    if (ndim < 3 || ndim > 4)
-        fail(where, "NIfTI dim[0] is " + std::to_string(ndim) + ": only 3-D and 4-D images are supported", ErrorCode::Unsupported);
+    if (ndim < 3 || ndim > 7)
+        fail(where, "NIfTI dim[0] is " + std::to_string(ndim) + ": only 3-D to 5-D images are supported", ErrorCode::Unsupported);
     const Dims dims{h.i16(42), h.i16(44), h.i16(46)};
-    if (ndim == 4 && h.i16(48) < 1)
-        fail(where, "bad NIfTI header: dim[4] is " + std::to_string(h.i16(48)) + " for a 4-D image");
+    // dim[4] is time, dim[5] the components of a vector (or other intent)
+    // per voxel; x varies fastest, then y, z, t, c. dim[6] and dim[7] have
+    // no meaning kdskip can pick from.
+    std::int64_t extra[4] = {1, 1, 1, 1};  // dim[4..7]
+    for (int i = 4; i <= ndim; ++i) {
+        extra[i - 4] = h.i16(40 + 2 * i);
+        if (extra[i - 4] < 1)
+            fail(where, "bad NIfTI header: dim[" + std::to_string(i) + "] is " + std::to_string(extra[i - 4]) +
+                            " for a " + std::to_string(ndim) + "-D image");
+        if (i >= 6 && extra[i - 4] > 1)
+            fail(where, "NIfTI dim[" + std::to_string(i) + "] is " + std::to_string(extra[i - 4]) +
+                            ": only the dims x, y, z, t (dim[4]) and components (dim[5]) are supported",
+                 ErrorCode::Unsupported);
+    }
+    const std::int64_t times = extra[0], components = extra[1];
 
     const int code = h.i16(70);
     const auto type = nifti_type(code);
@@ -165,6 +179,16 @@ Volume load_nifti(const fs::path& path, const LoadOptions& options) {
         const double v = std::abs(h.f32(80 + 4 * a));  // pixdim[1..3]
         spacing[a] = std::isfinite(v) && v > 0 ? v : 1.0;  // (a float: always within kMinSpacing..kMaxSpacing)
     }
+    // One unit for all three axes (xyzt_units, bits 0-2): told, not converted.
+    VolumeFileInfo info = space_info("NIfTI-1", dims, *type, spacing);
+    switch (std::to_integer<int>(bytes[123]) & 7) {
+        case 1: info.details.push_back("spacing in m"); break;
+        case 2: info.details.push_back("spacing in mm"); break;
+        case 3: info.details.push_back("spacing in \u00b5m"); break;
+        default: break;  // unknown: the file does not say
+    }
+    if (times > 1) info.axes.insert(info.axes.begin(), FileAxis{AxisKind::Time, times});
+    if (components > 1) info.axes.insert(info.axes.begin(), FileAxis{AxisKind::Channel, components});
 
     const float slope = h.f32(112), inter = h.f32(116);  // scl_slope, scl_inter
     // As NIfTI-1 and nibabel: a slope of 0 (or NaN, inf) means unscaled.
@@ -177,10 +201,17 @@ Volume load_nifti(const fs::path& path, const LoadOptions& options) {
                      options, where, describe(dims, *type) + " and its values scaled to float");
     }
 
-    pick_plane(where, space_info("NIfTI-1", dims, *type, spacing), options);
-    // Only the first volume of a 4-D image is read; later ones may follow.
-    Volume stored = read_volume(path, where, Payload{.skip = static_cast<std::uint64_t>(vox_offset), .gzip = gzip, .exact = false},
-                                VoxelLayout{dims, *type, h.little, spacing}, options);
+    const Plane plane = pick_plane(where, info, options);
+    // The picked volume alone, after the ones before it; the file must hold
+    // all of them (and may hold more: extensions of old writers).
+    const std::uint64_t volume = voxel_bytes(dims, *type, where);
+    const auto volumes = static_cast<std::uint64_t>(times * components);
+    const std::uint64_t before = static_cast<std::uint64_t>(plane.channel * times + plane.time) * volume;
+    const Payload payload{.skip = static_cast<std::uint64_t>(vox_offset) + before, .gzip = gzip, .exact = false,
+                          .whole = checked_sum(static_cast<std::uint64_t>(vox_offset),
+                                               checked_product(volumes, volume, where, "the NIfTI data's size"), where,
+                                               "the NIfTI data's size")};
+    Volume stored = read_volume(path, where, payload, VoxelLayout{dims, *type, h.little, spacing}, options);
     if (!scaled) return stored;
     if (VoxelProbe* probe = voxel_probe()) {  // locate_voxels: the values are not the file's
         probe->scaled = true;

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // NRRD reader (http://teem.sourceforge.net/nrrd/format.html): attached
 // (.nrrd) and detached (.nhdr + data file) headers, raw and gzip encodings,
-// either endianness, spacings or space directions, byte and line skips.
+// either endianness, spacings or space directions, byte and line skips;
+// files of more than 3 axes whose "kinds" say which are channel and time
+// (the picked channel and time step read; nothing folded into z).
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -168,6 +170,80 @@ std::vector<double> per_axis(const std::string& where, const std::string& field,
     return out;
 }
 
+// What the "kinds" of an axis make it: a space axis (domain, space, or
+// unknown), a channel axis (vector, list, RGB-color, ...: the NRRD spec's
+// kinds of non-spatial samples) or time.
+AxisKind kind_role(const std::string& where, std::string_view kind) {
+    const std::string k = ascii_lower(std::string(kind));
+    if (k == "domain" || k == "space" || k == "???" || k == "none") return AxisKind::Z;
+    if (k == "time") return AxisKind::Time;
+    static const char* const kChannels[] = {
+        "list", "point", "vector", "covariant-vector", "normal", "stub", "scalar", "complex", "2-vector", "3-color",
+        "rgb-color", "hsv-color", "xyz-color", "4-color", "rgba-color", "3-vector", "3-gradient", "3-normal",
+        "4-vector", "quaternion", "2d-symmetric-matrix", "2d-masked-symmetric-matrix", "2d-matrix", "2d-masked-matrix",
+        "3d-symmetric-matrix", "3d-masked-symmetric-matrix", "3d-matrix", "3d-masked-matrix"};
+    for (const char* c : kChannels)
+        if (k == c) return AxisKind::Channel;
+    fail(where, "unknown NRRD kind " + quote(kind));
+}
+
+// The role of each NRRD axis (first fastest): three space axes x, y, z in
+// axis order, at most one channel and one time axis of size > 1; axes of
+// size 1 are dropped (a one-component "vector", a single time step).
+struct NrrdAxes {
+    std::array<std::size_t, 3> space{};
+    std::optional<std::size_t> channel, time;
+};
+
+NrrdAxes nrrd_axes(const std::string& where, const std::vector<std::int64_t>& sizes, const std::string* kinds_field) {
+    const std::size_t n = sizes.size();
+    std::vector<AxisKind> role(n, AxisKind::Z);
+    std::vector<bool> declared_space(n, false);
+    if (kinds_field) {
+        const auto kinds = words(*kinds_field);
+        if (kinds.size() != n)
+            fail(where, "NRRD kinds " + quote(*kinds_field) + " do not give " + std::to_string(n) + " values");
+        for (std::size_t i = 0; i < n; ++i) {
+            role[i] = kind_role(where, kinds[i]);
+            const std::string k = ascii_lower(std::string(kinds[i]));
+            declared_space[i] = k == "domain" || k == "space";
+        }
+    }
+    NrrdAxes out;
+    std::vector<std::size_t> space;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (role[i] == AxisKind::Z) {
+            space.push_back(i);
+            continue;
+        }
+        if (sizes[i] == 1) continue;
+        std::optional<std::size_t>& slot = role[i] == AxisKind::Channel ? out.channel : out.time;
+        if (slot)
+            fail(where, std::string("NRRD axes ") + std::to_string(*slot) + " and " + std::to_string(i) + " are both " +
+                            (role[i] == AxisKind::Channel ? "channel" : "time") + " axes (kinds " + quote(*kinds_field) +
+                            "); kdskip picks one channel and one time step, along one axis each",
+                 ErrorCode::Unsupported);
+        slot = i;
+    }
+    // More than three space axes: drop those of size 1, the undeclared ones first.
+    for (bool undeclared_only : {true, false})
+        for (std::size_t j = 0; j < space.size() && space.size() > 3;)
+            if (sizes[space[j]] == 1 && (!undeclared_only || !declared_space[space[j]])) space.erase(space.begin() + std::ptrdiff_t(j));
+            else ++j;
+    if (space.size() > 3) {
+        if (!kinds_field)
+            fail(where, std::to_string(n) + "-D NRRD without kinds: say which axis is channel or time (a 'kinds' field: "
+                        "domain for x, y and z; time; list, vector, RGB-color, ... for channels)", ErrorCode::Unsupported);
+        fail(where, "NRRD has " + std::to_string(space.size()) + " axes of size > 1 that its kinds " + quote(*kinds_field) +
+                        " do not make channel or time; kdskip reads 3 space axes", ErrorCode::Unsupported);
+    }
+    if (space.size() < 3)
+        fail(where, "NRRD has " + std::to_string(space.size()) + " space axes (kinds " + quote(*kinds_field) +
+                        "); kdskip reads 3-D volumes", ErrorCode::Unsupported);
+    std::copy(space.begin(), space.end(), out.space.begin());
+    return out;
+}
+
 }  // namespace
 
 Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
@@ -193,17 +269,25 @@ Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
         if (!v) fail(where, "NRRD sizes " + quote(required("sizes")) + " are not whole numbers");
         sizes.push_back(*v);
     }
-    if (*dimension != 3 && *dimension != 4)
-        fail(where, "NRRD dimension " + std::to_string(*dimension) + " is not supported (need 3)", ErrorCode::Unsupported);
+    if (*dimension < 3 || *dimension > 16)  // (16: the format's limit)
+        fail(where, "NRRD dimension " + std::to_string(*dimension) + " is not supported (need 3, or more with kinds)",
+             ErrorCode::Unsupported);
     if (sizes.size() != static_cast<std::size_t>(*dimension))
         fail(where, "NRRD sizes " + quote(required("sizes")) + " do not give " + std::to_string(*dimension) + " values");
-    // A 4-D file whose first axis has size 1 (a one-component "vector") is a
-    // plain 3-D volume; drop that axis everywhere.
-    const std::size_t first = *dimension == 4 ? 1 : 0;
-    if (first && sizes[0] != 1)
-        fail(where, "NRRD dimension 4 is supported only with a first size of 1, not " + std::to_string(sizes[0]), ErrorCode::Unsupported);
-    const Dims dims{sizes[first], sizes[first + 1], sizes[first + 2]};
+    const NrrdAxes axes = nrrd_axes(where, sizes, field("kinds"));
+    const Dims dims{sizes[axes.space[0]], sizes[axes.space[1]], sizes[axes.space[2]]};
     const std::size_t size = voxel_bytes(dims, type, where);
+    // Every axis's stride in elements (the first fastest), and all the elements.
+    std::vector<std::uint64_t> stride(sizes.size());
+    std::uint64_t elements = 1;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+        if (sizes[i] < 1 || sizes[i] > kMaxAxisExtent)
+            fail(where, "NRRD sizes " + quote(required("sizes")) + ": extent " + std::to_string(sizes[i]) + " on axis " +
+                            std::to_string(i));
+        stride[i] = elements;
+        elements = checked_product(elements, static_cast<std::uint64_t>(sizes[i]), where, "the NRRD sizes");
+    }
+    const std::uint64_t data_bytes = checked_product(elements, scalar_size(type), where, "the NRRD data's size");
 
     const std::string& encoding = required("encoding");
     const bool gzip = encoding == "gzip" || encoding == "gz";
@@ -227,7 +311,7 @@ Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
             fail(where, "NRRD " + std::string(key) + " " + quote(*value) + " do not give " +
                             std::to_string(*dimension) + " values");
         for (int a = 0; a < 3; ++a) {
-            const double v = std::abs(s[first + a]);
+            const double v = std::abs(s[axes.space[a]]);
             spacing[a] = std::isnan(v) || v == 0 ? 1.0 : v;  // nan, "none", 0: no spacing; inf is refused below
         }
         if (const auto why = spacing_problem(spacing))
@@ -279,12 +363,43 @@ Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
         }
     }
     if (byte_skip == -1) {  // the data are the last bytes of the file
-        if (file_size >= size && file_size - size > payload.offset) payload.offset = file_size - size;
+        if (file_size >= data_bytes && file_size - data_bytes > payload.offset) payload.offset = file_size - data_bytes;
     } else {
         payload.skip = static_cast<std::uint64_t>(byte_skip);  // counted in the decompressed data
     }
-    pick_plane(where, space_info("NRRD", dims, type, spacing), options);
-    return read_volume(data_path, data_where, payload, VoxelLayout{dims, type, little, spacing}, options);
+    payload.whole = checked_sum(payload.skip, data_bytes, where, "the NRRD data's size");
+
+    // The file's axes, slowest first: NRRD's last axis is the slowest.
+    VolumeFileInfo info{.format = "NRRD", .axes = {}, .type = type, .spacing = spacing};
+    for (std::size_t i = sizes.size(); i-- > 0;) {
+        if (i == axes.space[2]) info.axes.push_back({AxisKind::Z, dims[2]});
+        else if (i == axes.space[1]) info.axes.push_back({AxisKind::Y, dims[1]});
+        else if (i == axes.space[0]) info.axes.push_back({AxisKind::X, dims[0]});
+        else if (i == axes.channel) info.axes.push_back({AxisKind::Channel, sizes[i]});
+        else if (i == axes.time) info.axes.push_back({AxisKind::Time, sizes[i]});
+    }
+    const Plane plane = pick_plane(where, info, options);
+    const std::size_t width = scalar_size(type);
+    std::uint64_t first = 0;  // the picked volume's first element
+    if (axes.channel) first += static_cast<std::uint64_t>(plane.channel) * stride[*axes.channel];
+    if (axes.time) first += static_cast<std::uint64_t>(plane.time) * stride[*axes.time];
+    const std::array<std::uint64_t, 3> steps{stride[axes.space[0]], stride[axes.space[1]], stride[axes.space[2]]};
+    const VoxelLayout layout{dims, type, little, spacing};
+    if (steps == std::array<std::uint64_t, 3>{1, std::uint64_t(dims[0]), std::uint64_t(dims[0] * dims[1])}) {
+        // The volume's voxels are one block (channel and time slower than z): read it alone.
+        payload.skip += first * width;
+        return read_volume(data_path, data_where, payload, layout, options);
+    }
+    // Interleaved (a channel axis faster than x, say): all the data, then
+    // the picked voxels out of them; never in parts (locate_voxels).
+    if (voxel_probe()) return Volume();
+    const Dims whole{static_cast<std::int64_t>(steps[1]), static_cast<std::int64_t>(steps[2] / steps[1]),
+                     static_cast<std::int64_t>(elements / steps[2])};
+    check_memory(checked_sum(data_bytes, size, where, "the data and the volume"), options, where,
+                 "all " + std::to_string(elements) + " " + std::string(scalar_name(type)) + " values of the file and " +
+                     describe(dims, type) + " out of them");
+    const Volume all = read_volume(data_path, data_where, payload, VoxelLayout{whole, type, little, spacing}, options);
+    return gather_volume(all.data(), layout, first, steps, where);
 }
 
 }  // namespace kdskip::io_detail

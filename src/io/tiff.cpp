@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // TIFF stacks through libtiff: one multi-page file, or a folder or glob of
-// single-slice files. Every page is a z slice (row 0 of a page is y = 0);
-// libtiff decodes every compression it was built with and returns samples in
-// the host's byte order.
+// single-slice files. Every page is a plane (row 0 of a page is y = 0): of a
+// plain stack a z slice; of an ImageJ hyperstack or an OME-TIFF the z slice
+// of one channel and time step, as its ImageDescription says
+// (tiff_description.cpp), and only the picked ones are decoded. libtiff
+// decodes every compression it was built with and returns samples in the
+// host's byte order.
 #include <glob.h>
 #include <tiffio.h>
 
@@ -16,6 +19,7 @@
 
 #include "io/detail.hpp"
 #include "io/formats.hpp"
+#include "io/tiff_description.hpp"
 #include "util/text.hpp"
 
 namespace kdskip::io_detail {
@@ -256,8 +260,8 @@ void read_page(TIFF* tif, const PageFormat& f, std::byte* dst, std::byte* tile, 
 }
 
 // Voxel spacing from the first page: x and y are 1 / XResolution and
-// 1 / YResolution (pixels per unit); z is ImageJ's "spacing=" in the image
-// description, else the x spacing (cubic voxels). Without resolution tags
+// 1 / YResolution (pixels per unit); z the x spacing (cubic voxels) unless
+// the description says (ImageJ's "spacing="). Without resolution tags
 // 1, 1, 1.
 std::array<double, 3> page_spacing(TIFF* tif) {
     std::array<double, 3> s{1.0, 1.0, 1.0};
@@ -269,19 +273,13 @@ std::array<double, 3> page_spacing(TIFF* tif) {
     if (has_x || has_y) s[2] = has_x ? s[0] : s[1];
     if (!has_x && has_y) s[0] = s[1];
     if (has_x && !has_y) s[1] = s[0];
-    char* description = nullptr;
-    if (TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) && description &&
-        std::strncmp(description, "ImageJ=", 7) == 0) {
-        for (const char* line = description; line && *line; line = std::strchr(line, '\n')) {
-            if (*line == '\n') ++line;
-            if (std::strncmp(line, "spacing=", 8) == 0) {
-                char* end = nullptr;
-                const double z = std::strtod(line + 8, &end);
-                if (end != line + 8 && std::isfinite(z) && z > 0) s[2] = z;
-            }
-        }
-    }
     return s;
+}
+
+std::string page_description(TIFF* tif) {
+    char* description = nullptr;
+    if (TIFFGetField(tif, TIFFTAG_IMAGEDESCRIPTION, &description) && description) return description;
+    return {};
 }
 
 }  // namespace
@@ -329,7 +327,8 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, c
     // allocated.
     std::optional<PageFormat> format;
     std::array<double, 3> spacing{1.0, 1.0, 1.0};
-    std::int64_t pages = 0;
+    std::string description;  // the first page's
+    std::int64_t pages = 0, first_file_pages = 0;
     std::uint64_t tile_bytes = 0;  // the largest tile buffer a page needs
     for (const fs::path& file : files) {
         const std::uint64_t file_size = checked_file_size(file, file.string());
@@ -343,7 +342,7 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, c
             if (!format) {
                 format = f;
                 spacing = page_spacing(tif.get());
-                if (const auto why = spacing_problem(spacing)) fail(page_where, "TIFF resolution or ImageJ " + *why);
+                description = page_description(tif.get());
             } else if (!(f == *format)) {
                 fail(page_where, "is " + describe_page(f) + ", but the stack's first page is " + describe_page(*format) +
                                      " (every slice must have the same size and type)");
@@ -352,11 +351,64 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, c
             if (++pages > kMaxAxisExtent) fail(where, "too many TIFF pages");
         } while (TIFFReadDirectory(tif.get()));
         if (!m.first_error.empty()) fail(file.string(), "broken TIFF directory chain: " + m.first_error);
+        if (first_file_pages == 0) first_file_pages = pages;
     }
-    const Dims dims{format->width, format->height, pages};
+
+    // What the pages are: the description of the first one says.
+    TiffDescription layout = parse_tiff_description(description, first_file_pages, files[0].filename().string(),
+                                                    files[0].string());
+    if (several) {  // slices, one or more pages per file, in order
+        for (const FileAxis& a : layout.page_axes)
+            if (a.kind != AxisKind::Z && a.size > 1)
+                fail(files[0].string(), "is a " + layout.format + " of several channels or time steps; of a stack of "
+                                        "several files kdskip reads z slices only: load the file alone", ErrorCode::Unsupported);
+        if (!layout.images.empty())
+            fail(files[0].string(), "is an OME-TIFF of several images; load the file alone", ErrorCode::Unsupported);
+        layout.page_axes = {{AxisKind::Z, pages}};
+        layout.page_of_plane.clear();
+        layout.format = "TIFF stack of " + std::to_string(files.size()) + " files";
+    }
+    if (layout.type && *layout.type != format->type)
+        fail(where, "OME-XML says Type " + std::string(scalar_name(*layout.type)) + ", the pages hold " +
+                        std::string(scalar_name(format->type)));
+    if (layout.width && (layout.width != format->width || layout.height != format->height))
+        fail(where, "OME-XML says SizeX " + std::to_string(layout.width) + ", SizeY " + std::to_string(layout.height) +
+                        ", the pages are " + describe_page(*format));
+    if (layout.spacing) spacing = *layout.spacing;
+    if (layout.z_spacing) spacing[2] = *layout.z_spacing;
+    if (const auto why = spacing_problem(spacing))
+        fail(where, std::string(layout.spacing ? "OME-XML physical sizes: " : "TIFF resolution or ImageJ ") + *why);
+
+    VolumeFileInfo info{.format = layout.format, .axes = {}, .type = format->type, .spacing = spacing,
+                        .details = layout.details};
+    if (!layout.images.empty()) {  // several series: listed, none read
+        info.details.insert(info.details.end(), layout.images.begin(), layout.images.end());
+        pick_plane(where, info, options);
+        fail(where, "OME-TIFF with " + std::to_string(layout.images.size()) +
+                        " images (series); kdskip reads files of one image (`kdskip info` lists them)", ErrorCode::Unsupported);
+    }
+    info.axes = layout.page_axes;
+    info.axes.push_back({AxisKind::Y, format->height});
+    info.axes.push_back({AxisKind::X, format->width});
+    const Plane plane = pick_plane(where, info, options);
+    const Dims dims{format->width, format->height, info.size(AxisKind::Z)};
+
+    // The page of each z slice of the picked channel and time step: its
+    // plane numbered along the page axes (the last fastest), then mapped.
+    std::vector<std::int64_t> z_of_page(static_cast<std::size_t>(pages), -1);
+    for (std::int64_t z = 0; z < dims[2]; ++z) {
+        std::int64_t index = 0;
+        for (const FileAxis& a : layout.page_axes)
+            index = index * a.size + (a.kind == AxisKind::Z ? z : a.kind == AxisKind::Channel ? plane.channel : plane.time);
+        const std::int64_t page = layout.page_of_plane.empty() ? index : layout.page_of_plane[static_cast<std::size_t>(index)];
+        if (page < 0 || page >= pages) fail(where, "internal error: plane " + std::to_string(index) + " has no page", ErrorCode::Internal);
+        std::int64_t& slot = z_of_page[static_cast<std::size_t>(page)];
+        if (slot >= 0) fail(where, "OME-XML TiffData map two planes to IFD " + std::to_string(page));
+        slot = z;
+    }
+
     const std::size_t size = voxel_bytes(dims, format->type, where);
     const std::string what = describe(dims, format->type);
-    pick_plane(where, space_info("TIFF", dims, format->type, spacing), options);
     check_memory(checked_sum(size, tile_bytes, where, "the volume and its tile buffer"), options, where,
                  tile_bytes ? what + " with a " + format_bytes(tile_bytes) + " tile buffer" : what);
     // Lazily committed memory, decoded into in place: pages that never
@@ -364,19 +416,24 @@ Volume load_tiff(const std::vector<fs::path>& files, const std::string& where, c
     std::shared_ptr<std::byte> data = allocate_voxels(size, where);
     const std::shared_ptr<std::byte> tile = tile_bytes ? allocate_voxels(tile_bytes, where) : nullptr;
     const std::size_t slice = static_cast<std::size_t>(format->width * format->height) * scalar_size(format->type);
-    std::size_t z = 0;
+    std::int64_t seen = 0, read = 0;
     for (const fs::path& file : files) {
         Messages m;
         TiffHandle tif = open_tiff(file, m, options);
         int page = 0;
         do {
-            if (z == static_cast<std::size_t>(pages)) fail(file.string(), "the file changed while it was read", ErrorCode::Io);
-            read_page(tif.get(), *format, data.get() + z * slice, tile.get(), tile_bytes, page_name(file, page, several), m);
-            ++z;
+            if (seen == pages) fail(file.string(), "the file changed while it was read", ErrorCode::Io);
+            if (const std::int64_t z = z_of_page[static_cast<std::size_t>(seen)]; z >= 0) {
+                read_page(tif.get(), *format, data.get() + static_cast<std::size_t>(z) * slice, tile.get(), tile_bytes,
+                          page_name(file, page, several), m);
+                ++read;
+            }
+            ++seen;
             ++page;
-        } while (TIFFReadDirectory(tif.get()));
+        } while (read < dims[2] && TIFFReadDirectory(tif.get()));
+        if (read == dims[2]) break;  // (the later pages are other channels and times)
     }
-    if (z != static_cast<std::size_t>(pages)) fail(where, "the files changed while they were read", ErrorCode::Io);
+    if (read != dims[2]) fail(where, "the files changed while they were read", ErrorCode::Io);
     return Volume::adopt(dims, format->type, std::move(data), spacing);
 }
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // VTK XML image data (.vti) as vtkXMLImageDataWriter and ParaView write it:
-// one piece, a point-data array in ascii, binary (base64) or appended (raw or
+// one piece, a point-data array (of one component, or the one picked with
+// --channel of several) in ascii, binary (base64) or appended (raw or
 // base64) form, uncompressed or zlib-compressed (vtkZLibDataCompressor's block
 // header), header_type UInt32 or UInt64, either byte order. The XML is parsed
 // by expat up to the AppendedData element; the appended bytes after its '_'
@@ -352,22 +353,29 @@ std::vector<std::byte> read_binary(Bytes& in, const std::string& where, std::siz
     return out;
 }
 
+// Parses the `count` values of the array into `out`, keeping those of
+// component `keep` of `components` (interleaved: the first value's
+// components, then the next value's).
 template <class T>
-void parse_ascii_values(const std::string& where, const std::string& text, std::vector<std::byte>& out, std::size_t count) {
+void parse_ascii_values(const std::string& where, const std::string& text, std::vector<std::byte>& out, std::size_t count,
+                        std::size_t components, std::size_t keep) {
     T* dst = reinterpret_cast<T*>(out.data());
     std::size_t n = 0;
     for_each_word(text, [&](std::string_view w) {
         if (n == count) fail(where, "the ascii array holds more than the " + std::to_string(count) + " values of the extent");
+        T value;
         if constexpr (std::is_floating_point_v<T>) {
             const auto v = parse_number<T>(w);
             if (!v) fail(where, "bad ascii value " + quote(w));
-            dst[n++] = *v;
+            value = *v;
         } else {
             const auto v = parse_number<std::int64_t>(w);
             if (!v || *v < std::numeric_limits<T>::min() || *v > std::numeric_limits<T>::max())
                 fail(where, "bad ascii value " + quote(w) + " for this integer type");
-            dst[n++] = static_cast<T>(*v);
+            value = static_cast<T>(*v);
         }
+        if (n % components == keep) dst[n / components] = value;
+        ++n;
     });
     if (n != count)
         fail(where, "truncated: the ascii array holds " + std::to_string(n) + " values, expected " + std::to_string(count));
@@ -461,30 +469,39 @@ Volume load_vti(const fs::path& path, const LoadOptions& options) {
     }
     const ArrayInfo& a = *d.chosen;
     const std::string array_where = where + ": array " + quote(a.name);
-    if (a.components != "1")
-        fail(array_where, "has " + a.components + " components; kdskip reads scalar (1-component) arrays" +
-                              (d.point_arrays.size() > 1 ? " (choose another with --array)" : ""),
-             ErrorCode::Unsupported);
+    const auto components = parse_number<std::int64_t>(a.components);
+    if (!components || *components < 1 || *components > kMaxAxisExtent)
+        fail(array_where, "bad NumberOfComponents " + quote(a.components));
     const ScalarType type = vtk_type(array_where, a.type);
     const std::size_t size = voxel_bytes(dims, type, where);
     const std::string what = describe(dims, type);
-    pick_plane(where, space_info("VTK image data", dims, type, spacing), options);
+    // The components of a point are interleaved: axes z, y, x, c.
+    VolumeFileInfo info = space_info("VTK image data", dims, type, spacing);
+    if (*components > 1) info.axes.push_back({AxisKind::Channel, *components});
+    info.details.push_back("array " + quote(a.name) + (d.point_arrays.size() > 1 ? " (others: --array NAME)" : ""));
+    const Plane plane = pick_plane(where, info, options);
+    const auto channels = static_cast<std::size_t>(*components);
+    const std::size_t all = static_cast<std::size_t>(checked_product(size, channels, where, "the array's size"));
+    const std::string all_what = channels == 1 ? what : what + " x " + a.components + " components";
 
     std::vector<std::byte> data;
     if (a.format == "ascii") {
-        const auto count = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
+        const std::size_t count = all / scalar_size(type);  // values, every component
         if (a.text.size() + 1 < 2 * count)  // each value at least a character and a separator
             fail(array_where, "truncated: the ascii array is too short for the " + std::to_string(count) + " values of the extent");
         check_memory(size, options, where, what);
         data.resize(size);
         dispatch_scalar(type, [&](auto t) {
-            parse_ascii_values<decltype(t)>(array_where, a.text, data, count);
+            parse_ascii_values<decltype(t)>(array_where, a.text, data, count, channels, static_cast<std::size_t>(plane.channel));
         });
         return Volume(dims, type, std::move(data), spacing);  // already host order
     }
+    // Binary data: the whole array, then its picked component.
+    if (channels > 1) check_memory(checked_sum(all, size, where, "the array and its component"), options, where,
+                                   all_what + " and one component of it");
     if (a.format == "binary") {
         Base64Bytes in(a.text, array_where);
-        data = read_binary(in, array_where, size, compressed, width, little, what, options);
+        data = read_binary(in, array_where, all, compressed, width, little, all_what, options);
     } else if (a.format == "appended") {
         if (!d.appended) fail(array_where, "is appended, but the file has no AppendedData (truncated file?)");
         const auto offset = a.offset ? parse_number<std::uint64_t>(*a.offset) : std::nullopt;
@@ -493,7 +510,7 @@ Volume load_vti(const fs::path& path, const LoadOptions& options) {
         if (d.appended_encoding == "raw") {
             if (*offset > file_size - begin) fail(array_where, "offset " + *a.offset + " lies past the end of the file (truncated?)");
             FileBytes in(path, begin + *offset, file_size, array_where);
-            data = read_binary(in, array_where, size, compressed, width, little, what, options);
+            data = read_binary(in, array_where, all, compressed, width, little, all_what, options);
         } else if (d.appended_encoding == "base64") {
             check_memory(static_cast<std::size_t>(file_size - begin), options, where, "the appended base64 data");
             std::string text(static_cast<std::size_t>(file_size - begin), '\0');
@@ -502,7 +519,7 @@ Volume load_vti(const fs::path& path, const LoadOptions& options) {
             f.read(text.data(), static_cast<std::streamsize>(text.size()));
             if (*offset > text.size()) fail(array_where, "offset " + *a.offset + " lies past the end of the file (truncated?)");
             Base64Bytes in(std::string_view(text).substr(static_cast<std::size_t>(*offset)), array_where);
-            data = read_binary(in, array_where, size, compressed, width, little, what, options);
+            data = read_binary(in, array_where, all, compressed, width, little, all_what, options);
         } else {
             fail(where, "unsupported AppendedData encoding " + quote(d.appended_encoding) + " (raw or base64)", ErrorCode::Unsupported);
         }
@@ -510,7 +527,10 @@ Volume load_vti(const fs::path& path, const LoadOptions& options) {
         fail(array_where, "unsupported format " + quote(a.format) + " (ascii, binary or appended)", ErrorCode::Unsupported);
     }
     to_host_order(data, scalar_size(type), little);
-    return Volume(dims, type, std::move(data), spacing);
+    if (channels == 1) return Volume(dims, type, std::move(data), spacing);
+    const std::uint64_t c = channels;
+    return gather_volume(data.data(), VoxelLayout{dims, type, true, spacing}, static_cast<std::uint64_t>(plane.channel),
+                         {c, c * std::uint64_t(dims[0]), c * std::uint64_t(dims[0] * dims[1])}, where);
 }
 
 }  // namespace kdskip::io_detail

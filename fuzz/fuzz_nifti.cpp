@@ -3,6 +3,6 @@
 #include "fuzz_util.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-    kdskip::fuzz::load_and_touch(kdskip::fuzz::scratch().write("input.nii", data, size));
+    kdskip::fuzz::load_last_plane_and_touch(kdskip::fuzz::scratch().write("input.nii", data, size));
     return 0;
 }

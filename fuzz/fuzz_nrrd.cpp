@@ -15,6 +15,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         return true;
     }();
     (void)companion;
-    kdskip::fuzz::load_and_touch(dir.write("input.nrrd", data, size));
+    kdskip::fuzz::load_last_plane_and_touch(dir.write("input.nrrd", data, size));
     return 0;
 }

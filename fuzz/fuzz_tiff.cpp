@@ -4,6 +4,6 @@
 #include "fuzz_util.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-    kdskip::fuzz::load_and_touch(kdskip::fuzz::scratch().write("input.tif", data, size));
+    kdskip::fuzz::load_last_plane_and_touch(kdskip::fuzz::scratch().write("input.tif", data, size));
     return 0;
 }

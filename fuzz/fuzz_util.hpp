@@ -77,4 +77,20 @@ inline void load_and_touch(const std::filesystem::path& path, LoadOptions option
     }
 }
 
+// load_and_touch of the last channel and time step of a file that has
+// several (inspect_volume tells), so that the reading of one picked plane
+// out of many is fuzzed too, not only the refusal to fold them.
+inline void load_last_plane_and_touch(const std::filesystem::path& path) {
+    LoadOptions options;
+    options.max_memory = kMaxMemory;
+    try {
+        const VolumeFileInfo info = inspect_volume(path, options);
+        options.channel = info.size(AxisKind::Channel) - 1;
+        options.time = info.size(AxisKind::Time) - 1;
+    } catch (const Error& e) {
+        if (e.code() == ErrorCode::Internal) std::abort();
+    }
+    load_and_touch(path, options);
+}
+
 }  // namespace kdskip::fuzz

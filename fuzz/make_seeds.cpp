@@ -54,21 +54,23 @@ std::string gzip(const std::string& in) {
 
 // A little-endian NIfTI-1 header (348 bytes, at the fixed offsets of
 // nifti1.h), padded to vox_offset 352, then the voxels.
-std::string nifti(const Volume& v, std::int16_t datatype) {
+std::string nifti(const Volume& v, std::int16_t datatype, std::int16_t times = 1) {
     std::string s(352, '\0');
     const auto put = [&](std::size_t off, auto value) {
         std::memcpy(s.data() + off, &value, sizeof value);  // the host is little-endian (x86-64)
     };
     put(0, std::int32_t{348});
-    put(40, std::int16_t{3});
+    put(40, std::int16_t{times > 1 ? 4 : 3});
     for (int a = 0; a < 3; ++a) put(42 + 2 * a, static_cast<std::int16_t>(v.dims()[a]));
+    put(48, times);  // dim[4]: the volume repeated as time steps
     put(70, datatype);
     put(72, static_cast<std::int16_t>(8 * scalar_size(v.type())));
     for (int a = 0; a < 4; ++a) put(76 + 4 * a, 1.0f);
     put(108, 352.0f);
     put(112, 1.0f);
     std::memcpy(s.data() + 344, "n+1\0", 4);
-    return s + bytes_of(v);
+    for (std::int16_t t = 0; t < times; ++t) s += bytes_of(v);
+    return s;
 }
 
 std::string nrrd(const Volume& v, const std::string& type, const std::string& encoding, const std::string& extra) {
@@ -81,7 +83,8 @@ std::string nrrd(const Volume& v, const std::string& type, const std::string& en
 
 // A TIFF of the volume's slices (one page each) as libtiff writes it, read
 // back as bytes: strips of 3 rows, or 16x16 tiles, in `compression`.
-std::string tiff_file(const Volume& v, std::uint16_t compression, bool tiled) {
+std::string tiff_file(const Volume& v, std::uint16_t compression, bool tiled,
+                      const char* description = "ImageJ=1.11a\nspacing=2.5\n") {
     const fs::path path = out_dir / "seed.tif";
     TIFF* tif = TIFFOpen(path.c_str(), "w");
     if (!tif) return {};
@@ -94,7 +97,7 @@ std::string tiff_file(const Volume& v, std::uint16_t compression, bool tiled) {
         TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
         TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
         TIFFSetField(tif, TIFFTAG_COMPRESSION, compression);
-        if (z == 0) TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, "ImageJ=1.11a\nspacing=2.5\n");
+        if (z == 0) TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description);
         const auto* slice = reinterpret_cast<const unsigned char*>(v.data()) + std::size_t(z * d[0] * d[1]) * sample;
         std::vector<unsigned char> buf;
         if (tiled) {
@@ -139,11 +142,13 @@ std::string zlib_block(const std::string& in) {
 }
 
 // A .vti of a 4x4x4 UInt8 array in `format`, the appended bytes `appended`.
-std::string vti(const std::string& format, const std::string& inline_text, const std::string& appended, bool zlib) {
+std::string vti(const std::string& format, const std::string& inline_text, const std::string& appended, bool zlib,
+                int components = 1) {
     std::string xml = "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" "
                       "header_type=\"UInt64\"" + std::string(zlib ? " compressor=\"vtkZLibDataCompressor\"" : "") +
                       ">\n<ImageData WholeExtent=\"0 3 0 3 0 3\" Origin=\"0 0 0\" Spacing=\"0.5 1 2\">\n"
-                      "<Piece Extent=\"0 3 0 3 0 3\">\n<PointData Scalars=\"v\">\n<DataArray type=\"UInt8\" Name=\"v\" format=\"" + format + "\"";
+                      "<Piece Extent=\"0 3 0 3 0 3\">\n<PointData Scalars=\"v\">\n<DataArray type=\"UInt8\" Name=\"v\" NumberOfComponents=\"" +
+                      std::to_string(components) + "\" format=\"" + format + "\"";
     if (format == "appended")
         return xml + " offset=\"0\"/>\n</PointData>\n</Piece>\n</ImageData>\n<AppendedData encoding=\"raw\">\n_" +
                appended + "\n</AppendedData>\n</VTKFile>\n";
@@ -171,10 +176,17 @@ int main(int argc, char** argv) {
     seed("fuzz_nrrd", "float_skip", nrrd(floats, "float", "raw", "byte skip: -1\n"));
     seed("fuzz_nrrd", "detached", "NRRD0005\ntype: uint8\ndimension: 4\nsizes: 1 8 8 8\nencoding: raw\n"
                                   "line skip: 0\nbyte skip: 0\ndata file: data.raw\n");
+    // Channels interleaved (fastest), and time steps after z.
+    seed("fuzz_nrrd", "vector_time", "NRRD0004\ntype: uint8\ndimension: 5\nsizes: 2 4 4 4 2\nencoding: raw\n"
+                                     "kinds: vector domain domain domain time\n"
+                                     "space directions: none (1,0,0) (0,1,0) (0,0,2) none\n\n" + std::string(256, '\x05'));
+    seed("fuzz_nrrd", "time", "NRRD0004\ntype: uint8\ndimension: 4\nsizes: 4 4 4 3\nencoding: gzip\n"
+                              "kinds: domain domain domain time\n\n" + gzip(std::string(192, '\x07')));
 
     seed("fuzz_nifti", "uint8", nifti(blobs8, 2));
     seed("fuzz_nifti", "uint16", nifti(noise16, 512));
     seed("fuzz_nifti", "float32", nifti(floats, 16));
+    seed("fuzz_nifti", "time_steps", nifti(floats, 16, 3));
 
     seed("fuzz_gzip", "raw_uint8", std::string(1, '\0') + gzip(bytes_of(blobs8)));
     seed("fuzz_gzip", "raw_uint16", std::string(1, '\1') + gzip(bytes_of(noise16)));
@@ -186,6 +198,20 @@ int main(int argc, char** argv) {
         seed("fuzz_tiff", std::string("tiles_") + name, tiff_file(blobs8, std::uint16_t(compression), true));
     }
     seed("fuzz_tiff", "uint16_deflate", tiff_file(noise16, COMPRESSION_ADOBE_DEFLATE, false));
+    // 8 pages: an ImageJ hyperstack of 2 time steps, 2 slices, 2 channels;
+    // an OME-TIFF of 4 slices and 2 channels (DimensionOrder XYCZT).
+    seed("fuzz_tiff", "imagej_hyperstack", tiff_file(blobs8, COMPRESSION_NONE, false,
+                                                     "ImageJ=1.53t\nimages=8\nchannels=2\nslices=2\nframes=2\n"
+                                                     "hyperstack=true\nunit=micron\nspacing=2.5\n"));
+    seed("fuzz_tiff", "ome", tiff_file(blobs8, COMPRESSION_LZW, false,
+                                       "<?xml version=\"1.0\" encoding=\"UTF-8\"?><OME xmlns=\"http://www.openmicroscopy.org/"
+                                       "Schemas/OME/2016-06\" UUID=\"urn:uuid:1\"><Image ID=\"Image:0\" Name=\"a\"><Pixels "
+                                       "ID=\"Pixels:0\" DimensionOrder=\"XYCZT\" Type=\"uint8\" SizeX=\"8\" SizeY=\"8\" "
+                                       "SizeC=\"2\" SizeZ=\"4\" SizeT=\"1\" PhysicalSizeX=\"0.25\" PhysicalSizeY=\"0.25\" "
+                                       "PhysicalSizeZ=\"1.5\" PhysicalSizeZUnit=\"nm\"><Channel ID=\"Channel:0:0\" "
+                                       "SamplesPerPixel=\"1\"/><TiffData IFD=\"0\" PlaneCount=\"4\"/><TiffData IFD=\"4\" "
+                                       "FirstZ=\"2\" PlaneCount=\"4\"><UUID FileName=\"input.tif\">urn:uuid:1</UUID>"
+                                       "</TiffData></Pixels></Image></OME>"));
 
     std::string values;
     for (int i = 0; i < 64; ++i) values += std::string(1, static_cast<char>(i * 7));
@@ -193,6 +219,8 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 64; ++i) ascii += std::to_string((i * 7) % 256) + " ";
     seed("fuzz_vti", "ascii", vti("ascii", ascii, "", false));
     seed("fuzz_vti", "appended_raw", vti("appended", "", le64(64) + values, false));
+    seed("fuzz_vti", "two_components", vti("appended", "", le64(128) + values + values, false, 2));
+    seed("fuzz_vti", "ascii_two_components", vti("ascii", ascii + ascii, "", false, 2));
     // VTK's small-array zlib header: one block of its 32 KiB default, the last (only) one partial.
     const std::string packed = zlib_block(values);
     seed("fuzz_vti", "appended_zlib", vti("appended", "", le64(1) + le64(32768) + le64(64) + le64(packed.size()) + packed, true));

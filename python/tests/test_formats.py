@@ -60,10 +60,16 @@ def test_tiff_folder_and_glob_in_natural_order(tmp_path):
 def test_tiff_imagej_spacing(tmp_path):
     vol = ramp((4, 10, 9), "float32")
     path = tmp_path / "imagej.tif"
-    tifffile.imwrite(path, vol, imagej=True, resolution=(1 / 0.25, 1 / 0.5), metadata={"spacing": 1.5, "unit": "um"})
+    tifffile.imwrite(path, vol, imagej=True, resolution=(1 / 0.25, 1 / 0.5),
+                     metadata={"axes": "ZYX", "spacing": 1.5, "unit": "um"})
     array, spacing = kdskip.load(path)
     assert np.array_equal(array, vol)
-    assert spacing == pytest.approx((0.25, 0.5, 1.5))
+    assert spacing == (0.25, 0.5, 1.5)
+    # Without axes tifffile makes a 3-D array ImageJ's channels (it reads it back as CYX): so does kdskip.
+    tifffile.imwrite(path, vol, imagej=True, metadata={"spacing": 1.5})
+    assert tifffile.TiffFile(path).series[0].axes == "CYX"
+    assert kdskip.inspect(path)["axes"] == [("z", 1), ("c", 4), ("y", 10), ("x", 9)]
+    assert np.array_equal(kdskip.load(path, channel=3)[0], vol[3:4])
 
 
 def test_tiff_bad_stacks(tmp_path):
@@ -192,5 +198,7 @@ def test_vti_written_by_vtk(tmp_path):
         assert array.dtype == vol.dtype, f.name
         assert np.array_equal(array, vol), f.name
         assert spacing == (0.5, 1.0, 2.0), f.name
-        with pytest.raises(kdskip.UnsupportedError, match="has 3 components"):
+        with pytest.raises(ValueError, match="3 channels: pick one with --channel"):
             kdskip.load(f, array="velocity")
+        velocity, _ = kdskip.load(f, array="velocity", channel=2)
+        assert velocity.dtype == np.float32 and velocity.shape == vol.shape and not velocity.any(), f.name

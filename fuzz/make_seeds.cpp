@@ -60,7 +60,7 @@ std::string nifti(const Volume& v, std::int16_t datatype, std::int16_t times = 1
         std::memcpy(s.data() + off, &value, sizeof value);  // the host is little-endian (x86-64)
     };
     put(0, std::int32_t{348});
-    put(40, std::int16_t{times > 1 ? 4 : 3});
+    put(40, static_cast<std::int16_t>(times > 1 ? 4 : 3));
     for (int a = 0; a < 3; ++a) put(42 + 2 * a, static_cast<std::int16_t>(v.dims()[a]));
     put(48, times);  // dim[4]: the volume repeated as time steps
     put(70, datatype);

@@ -94,7 +94,8 @@ void read_plain(std::ifstream& in, const std::string& where, const Payload& p, s
 
 struct Inflater {
     z_stream zs{};
-    bool ok = inflateInit2(&zs, 16 + MAX_WBITS) == Z_OK;  // 16: gzip wrapper
+    bool ok;
+    explicit Inflater(bool zlib) : ok(inflateInit2(&zs, zlib ? MAX_WBITS : 16 + MAX_WBITS) == Z_OK) {}  // 16: gzip wrapper
     ~Inflater() { inflateEnd(&zs); }
 };
 
@@ -102,8 +103,9 @@ struct Inflater {
 // declared size: more data is an error (or, for a non-exact payload, left).
 void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, std::size_t size, std::byte* out,
                const std::string& what) {
-    Inflater z;
+    Inflater z(p.zlib);
     if (!z.ok) fail(where, "cannot initialise zlib", ErrorCode::OutOfMemory);
+    const std::string codec = p.zlib ? "zlib" : "gzip";
     in.seekg(static_cast<std::streamoff>(p.offset));
     std::vector<unsigned char> input(std::size_t{1} << 16);
     std::array<unsigned char, 1 << 14> sink;  // skipped bytes, and the probe for extra data
@@ -125,10 +127,10 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
     for (;;) {
         if (stream_end) {
             // Concatenated gzip members form one valid .gz file; anything else
-            // after the stream is junk.
+            // after the stream (after a zlib stream, anything) is junk.
             if (!refill()) break;
-            if (z.zs.next_in[0] != 0x1f) {
-                if (p.exact) fail(where, "broken gzip data: junk after the end of the gzip stream");
+            if (p.zlib || z.zs.next_in[0] != 0x1f) {
+                if (p.exact) fail(where, "broken " + codec + " data: junk after the end of the " + codec + " stream");
                 break;
             }
             inflateReset(&z.zs);
@@ -164,22 +166,22 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
         } else if (produced < size) {
             produced += got;
         } else if (got > 0 && p.exact) {
-            fail(where, "gzip data longer than expected: more than " + expected_text(p.skip, size, what));
+            fail(where, codec + " data longer than expected: more than " + expected_text(p.skip, size, what));
         }
         if (ret == Z_STREAM_END) {
             stream_end = true;
         } else if (ret == Z_BUF_ERROR) {  // no progress possible: input used up
             if (eof && z.zs.avail_in == 0) break;
-            if (z.zs.avail_in > 0 && got == 0) fail(where, "broken gzip data: inflate made no progress");
+            if (z.zs.avail_in > 0 && got == 0) fail(where, "broken " + codec + " data: inflate made no progress");
         } else if (ret != Z_OK) {
-            fail(where, std::string("broken gzip data: ") + (z.zs.msg ? z.zs.msg : "inflate error " + std::to_string(ret)));
+            fail(where, "broken " + codec + " data: " + (z.zs.msg ? z.zs.msg : "inflate error " + std::to_string(ret)));
         }
     }
     if (skipped < p.skip || produced < size)
-        fail(where, "truncated gzip data: it holds " + std::to_string(skipped + produced) + " bytes, expected " +
+        fail(where, "truncated " + codec + " data: it holds " + std::to_string(skipped + produced) + " bytes, expected " +
                         expected_text(p.skip, size, what));
     if ((p.exact || p.check_end) && !stream_end)
-        fail(where, "truncated gzip data: the stream ends before its trailer");
+        fail(where, "truncated " + codec + " data: the stream ends before its trailer");
 }
 
 }  // namespace
@@ -193,13 +195,18 @@ bool has_gzip_magic(const fs::path& path) {
 
 std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,
                                     std::size_t size, const std::string& what) {
+    std::vector<std::byte> out(size);
+    read_payload_into(path, where, payload, size, out.data(), what);
+    return out;
+}
+
+void read_payload_into(const fs::path& path, const std::string& where, const Payload& payload, std::size_t size,
+                       std::byte* out, const std::string& what) {
     const std::uintmax_t file_size = checked_file_size(path, where);
     if (!payload.gzip) check_plain_extent(file_size, where, payload, size, what);
     std::ifstream in = open_for_reading(path, where);
-    std::vector<std::byte> out(size);
-    if (payload.gzip) read_gzip(in, where, payload, size, out.data(), what);
-    else read_plain(in, where, payload, size, out.data());
-    return out;
+    if (payload.gzip) read_gzip(in, where, payload, size, out, what);
+    else read_plain(in, where, payload, size, out);
 }
 
 VoxelProbe*& voxel_probe() {

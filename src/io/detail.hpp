@@ -48,6 +48,9 @@ struct Payload {
     std::uint64_t offset = 0;
     std::uint64_t skip = 0;
     bool gzip = false;
+    // With gzip: the data are a zlib stream (RFC 1950: MetaImage's
+    // CompressedData), not a gzip one.
+    bool zlib = false;
     bool exact = true;  // data after the block is an error ("longer than expected")
     // gzip: inflate past the block to the end of the stream, so that a cut
     // stream (no trailer, a bad CRC) is refused even when data may follow
@@ -59,6 +62,10 @@ struct Payload {
 // `what` names them for messages ("the NIfTI-1 header").
 std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,
                                     std::size_t size, const std::string& what);
+// The same into `out` (`size` bytes), for a reader that places several
+// blocks in one buffer (a MetaImage volume of one file per slice).
+void read_payload_into(const fs::path& path, const std::string& where, const Payload& payload, std::size_t size,
+                       std::byte* out, const std::string& what);
 
 // What the voxels of `payload` are.
 struct VoxelLayout {

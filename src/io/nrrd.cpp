@@ -3,12 +3,12 @@
 // (.nrrd) and detached (.nhdr + data file) headers, raw and gzip encodings,
 // either endianness, spacings or space directions, byte and line skips.
 #include <cctype>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <map>
 
 #include "io/detail.hpp"
+#include "io/header_text.hpp"
 #include "util/text.hpp"
 
 namespace kdskip::io_detail {
@@ -16,24 +16,6 @@ namespace kdskip::io_detail {
 namespace {
 
 constexpr std::uint64_t kMaxHeaderBytes = std::uint64_t{1} << 20;
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
-    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
-    return s;
-}
-
-// Whitespace-separated words; runs of spaces count as one ("short  int").
-std::vector<std::string_view> words(std::string_view s) {
-    std::vector<std::string_view> out;
-    for (s = trim(s); !s.empty(); s = trim(s)) {
-        std::size_t n = 0;
-        while (n < s.size() && !std::isspace(static_cast<unsigned char>(s[n]))) ++n;
-        out.push_back(s.substr(0, n));
-        s.remove_prefix(n);
-    }
-    return out;
-}
 
 // The words of `s` lower-cased and joined by single spaces: "Short  Int" is
 // "short int".
@@ -44,16 +26,6 @@ std::string normalized(std::string_view s) {
         out.append(w);
     }
     return ascii_lower(out);
-}
-
-template <class T>
-std::optional<T> number(std::string_view s) {
-    s = trim(s);
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);  // from_chars refuses a '+'
-    T v{};
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (s.empty() || ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
-    return v;
 }
 
 // All the spellings the NRRD format allows, and the ones we cannot store.

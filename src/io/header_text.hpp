@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+// Private helpers of the readers of text headers (NRRD, MetaImage): trimmed
+// values, whitespace-separated words, and numbers that are the whole word.
+#include <cctype>
+#include <charconv>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+namespace kdskip::io_detail {
+
+inline std::string_view trim(std::string_view s) {
+    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+    return s;
+}
+
+// Whitespace-separated words; runs of spaces count as one ("short  int").
+inline std::vector<std::string_view> words(std::string_view s) {
+    std::vector<std::string_view> out;
+    for (s = trim(s); !s.empty(); s = trim(s)) {
+        std::size_t n = 0;
+        while (n < s.size() && !std::isspace(static_cast<unsigned char>(s[n]))) ++n;
+        out.push_back(s.substr(0, n));
+        s.remove_prefix(n);
+    }
+    return out;
+}
+
+// `s` (trimmed, an optional '+') as a T, or nullopt unless all of it is one.
+template <class T>
+std::optional<T> number(std::string_view s) {
+    s = trim(s);
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);  // from_chars refuses a '+'
+    T v{};
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (s.empty() || ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+    return v;
+}
+
+}  // namespace kdskip::io_detail

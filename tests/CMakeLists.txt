@@ -22,10 +22,10 @@ std::vector<std::string> real_volumes_at_build() { return {@KDSKIP_REAL_VOLUME_L
 ]])
 add_executable(kdskip_tests ${KDSKIP_TEST_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/real_volumes_at_build.cpp)
 # Compiled eight files at a time (a unity build): most of a test file's
-# compile time is GoogleTest's and the library's headers. Three files whose
+# compile time is GoogleTest's and the library's headers. The files whose
 # helpers share a name with another's stay on their own.
 set_target_properties(kdskip_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
-set_source_files_properties(test_errors.cpp test_spec.cpp test_outputs.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+set_source_files_properties(test_errors.cpp test_spec.cpp test_outputs.cpp test_metaimage.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # (GCC warns of a fixture in an anonymous namespace whose file a unity source
 # includes; each file's tests stay its own all the same.)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -119,8 +119,9 @@ std::optional<std::uint64_t> parse_memory_size(std::string_view text);
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options = {});
 
 // Where the voxels of a volume file lie, for programs that read parts of it
-// (kdskip-mpi reads one brick per process): raw files and NRRD / NIfTI-1
-// files with uncompressed data, x fastest from `offset` of `data_file`.
+// (kdskip-mpi reads one brick per process): raw files and NRRD / NIfTI-1 /
+// MetaImage files with uncompressed data in one file (one channel), x
+// fastest from `offset` of `data_file`.
 struct VoxelFile {
     std::filesystem::path data_file;
     std::uint64_t offset = 0;

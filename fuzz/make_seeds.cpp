@@ -3,6 +3,7 @@
 // from real data): fuzz_make_seeds OUT_DIR makes OUT_DIR/<target>/ with small
 // valid inputs of every kind each target reads, from the library's own
 // procedural volumes, writers and builders.
+#include <hdf5.h>
 #include <tiffio.h>
 #include <zlib.h>
 
@@ -150,6 +151,80 @@ std::string vti(const std::string& format, const std::string& inline_text, const
     return xml + ">\n" + inline_text + "\n</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n";
 }
 
+// A MetaImage file: header, then the data (or ElementDataFile naming others).
+std::string metaimage(const std::string& dims, const std::string& type, const std::string& extra, const std::string& data,
+                      const std::string& payload) {
+    const auto n = std::count(dims.begin(), dims.end(), ' ') + 1;
+    return "ObjectType = Image\nNDims = " + std::to_string(n) + "\nBinaryData = True\nBinaryDataByteOrderMSB = False\n" +
+           (n == 3 ? "TransformMatrix = 1 0 0 0 1 0 0 0 1\nElementSpacing = 1 1.5 2\n" : "ElementSpacing = 1 1.5 2 1\n") +
+           "DimSize = " + dims + "\nElementType = " + type + "\n" + extra + "ElementDataFile = " + data + "\n" + payload;
+}
+
+std::string zlib_of(const std::string& in) {
+    uLongf n = compressBound(static_cast<uLong>(in.size()));
+    std::string out(n, '\0');
+    compress(reinterpret_cast<Bytef*>(out.data()), &n, reinterpret_cast<const Bytef*>(in.data()), static_cast<uLong>(in.size()));
+    out.resize(n);
+    return out;
+}
+
+// A small HDF5 file written with the C API (as h5py writes them): the
+// dataset /v of `v` (z, y, x), chunked and compressed if `chunk`, with
+// h5py's dimension labels (DIMENSION_LABELS, variable-length strings) and
+// element_size_um when given; plus a group holding a second dataset if
+// `group`.
+std::string hdf5_file(const Volume& v, hid_t type, bool chunk, const std::vector<const char*>& labels, bool group) {
+    const fs::path path = out_dir / "seed.h5";
+    const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const auto& d = v.dims();
+    std::vector<hsize_t> shape{hsize_t(d[2]), hsize_t(d[1]), hsize_t(d[0])};
+    if (labels.size() == 4) shape.insert(shape.begin(), 1);  // a time axis of one step
+    const hid_t space = H5Screate_simple(int(shape.size()), shape.data(), nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    if (chunk) {
+        std::vector<hsize_t> c(shape);
+        c.back() = std::max<hsize_t>(1, c.back() / 2);
+        H5Pset_chunk(dcpl, int(c.size()), c.data());
+        H5Pset_shuffle(dcpl);
+        H5Pset_deflate(dcpl, 6);
+    }
+    const hid_t dset = H5Dcreate2(file, "v", type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    if (!labels.empty()) {
+        const hid_t str = H5Tcopy(H5T_C_S1);
+        H5Tset_size(str, H5T_VARIABLE);
+        const hsize_t n = labels.size();
+        const hid_t lspace = H5Screate_simple(1, &n, nullptr);
+        const hid_t attr = H5Acreate2(dset, "DIMENSION_LABELS", str, lspace, H5P_DEFAULT, H5P_DEFAULT);
+        H5Awrite(attr, str, labels.data());
+        H5Aclose(attr);
+        H5Sclose(lspace);
+        H5Tclose(str);
+    }
+    const double size_um[3] = {2.0, 1.5, 1.0};  // z, y, x
+    const hsize_t three = 3;
+    const hid_t aspace = H5Screate_simple(1, &three, nullptr);
+    const hid_t attr = H5Acreate2(dset, "element_size_um", H5T_IEEE_F64LE, aspace, H5P_DEFAULT, H5P_DEFAULT);
+    H5Awrite(attr, H5T_NATIVE_DOUBLE, size_um);
+    H5Aclose(attr);
+    H5Sclose(aspace);
+    if (group) {
+        const hid_t g = H5Gcreate2(file, "group", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+        const hid_t other = H5Dcreate2(g, "data", type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+        H5Dwrite(other, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+        H5Dclose(other);
+        H5Gclose(g);
+    }
+    H5Dclose(dset);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    H5Fclose(file);
+    std::ifstream in(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    fs::remove(path);
+    return bytes;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -175,6 +250,17 @@ int main(int argc, char** argv) {
     seed("fuzz_nifti", "uint8", nifti(blobs8, 2));
     seed("fuzz_nifti", "uint16", nifti(noise16, 512));
     seed("fuzz_nifti", "float32", nifti(floats, 16));
+
+    seed("fuzz_metaimage", "local_uchar", metaimage("8 8 8", "MET_UCHAR", "", "LOCAL", bytes_of(blobs8)));
+    seed("fuzz_metaimage", "zlib_ushort", metaimage("16 8 4", "MET_USHORT", "CompressedData = True\n", "LOCAL", zlib_of(bytes_of(noise16))));
+    seed("fuzz_metaimage", "time_channels", metaimage("4 3 2 2", "MET_UCHAR", "ElementNumberOfChannels = 2\n", "LOCAL", std::string(96, '\7')));
+    seed("fuzz_metaimage", "detached", metaimage("8 8 8", "MET_UCHAR", "HeaderSize = 0\n", "data.raw", ""));
+    seed("fuzz_metaimage", "list", metaimage("8 8 4", "MET_UCHAR", "", "LIST 2D", "s0.raw\ns1.raw\ns2.raw\ns3.raw\n"));
+    seed("fuzz_metaimage", "pattern", metaimage("8 8 4", "MET_UCHAR", "", "s%d.raw 0 3 1", ""));
+
+    seed("fuzz_hdf5", "contiguous_uint8", hdf5_file(blobs8, H5T_NATIVE_UCHAR, false, {}, false));
+    seed("fuzz_hdf5", "gzip_uint16_groups", hdf5_file(noise16, H5T_NATIVE_USHORT, true, {}, true));
+    seed("fuzz_hdf5", "labelled_4d_float", hdf5_file(floats, H5T_NATIVE_FLOAT, true, {"t", "z", "y", "x"}, false));
 
     seed("fuzz_gzip", "raw_uint8", std::string(1, '\0') + gzip(bytes_of(blobs8)));
     seed("fuzz_gzip", "raw_uint16", std::string(1, '\1') + gzip(bytes_of(noise16)));

@@ -181,7 +181,9 @@ std::vector<Listed> list_datasets(hid_t file, bool& truncated) {
             return 1;  // stop
         }
         const Id type(H5Dget_type(object.get()));
-        s->found.push_back({"/" + std::string(name), extent(object.get()), type.ok() ? type_name(type.get()) : "unknown type"});
+        std::string path = "/";  // (appended: GCC 12's -Wrestrict misreads "/" + std::string)
+        path += name;
+        s->found.push_back({std::move(path), extent(object.get()), type.ok() ? type_name(type.get()) : "unknown type"});
         return 0;
     }, &state);
     H5Eclear2(H5E_DEFAULT);  // (a broken link on the way: what was listed stands)

@@ -169,3 +169,20 @@ def test_cli_info_lists_datasets(tmp_path):
     assert out.returncode == 0 and "HDF5, axes z 2, y 3, x 4" in out.stdout, out.stderr
     out = run_cli("build", path, "--alpha-range", "1:2")
     assert out.returncode == 2 and "holds 2 datasets: name one as" in out.stderr, out.stderr
+
+
+def test_loads_from_several_threads(tmp_path):
+    """libhdf5 (serial) is not thread-safe: kdskip serialises its calls, and
+    kdskip.load releases the GIL, so that these loads run at once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    vols = [ramp((6, 7, 8), "uint16") + i for i in range(4)]
+    paths = []
+    for i, v in enumerate(vols):
+        paths.append(tmp_path / f"v{i}.h5")
+        with h5py.File(paths[-1], "w") as f:
+            f.create_dataset("v", data=v, chunks=(2, 7, 8), compression="gzip")
+            f.create_dataset("w", data=v[:2])  # a second dataset: the listing runs too
+    with ThreadPoolExecutor(8) as pool:
+        got = list(pool.map(lambda i: kdskip.load(f"{paths[i % 4]}:/v")[0], range(64)))
+    assert all(np.array_equal(g, vols[i % 4]) for i, g in enumerate(got))

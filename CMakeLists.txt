@@ -47,6 +47,15 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(hwy REQUIRED)  # Google Highway: SIMD with runtime dispatch (src/util/simd.hpp)
 find_package(TIFF REQUIRED)   # TIFF stacks (src/io/tiff.cpp)
 find_package(EXPAT REQUIRED)  # the XML of .vti files (src/io/vti.cpp)
+# DICOM series (src/io/dicom.cpp). GDCM's config would look for VTK unless
+# told not to; its exports also name GDCM's command-line tools, which
+# Debian ships in another package, and it says so in a dozen STATUS lines:
+# silenced, since only its libraries are used.
+set(GDCM_SKIP_USE_VTK ON)
+set(kdskip_log_level "${CMAKE_MESSAGE_LOG_LEVEL}")
+set(CMAKE_MESSAGE_LOG_LEVEL NOTICE)
+find_package(GDCM REQUIRED)
+set(CMAKE_MESSAGE_LOG_LEVEL "${kdskip_log_level}")
 # The GL path (src/gl): epoxy loads EGL and GL at run time; EGL's headers.
 set(KDSKIP_GL_ENABLED OFF)
 if(NOT KDSKIP_GL STREQUAL "OFF")
@@ -104,7 +113,7 @@ kdskip_add_layer(kdskip_core core core)
 target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(kdskip_core PUBLIC Threads::Threads PRIVATE hwy::hwy ZLIB::ZLIB TIFF::TIFF EXPAT::EXPAT)
+target_link_libraries(kdskip_core PUBLIC Threads::Threads PRIVATE hwy::hwy ZLIB::ZLIB TIFF::TIFF EXPAT::EXPAT gdcmMSFF)
 # The SIMD targets the kernels are compiled for (Highway's foreach_target):
 # scalar baseline, SSE4, AVX2, AVX-512. Not SSSE3: it would add a fifth copy
 # of every kernel (compile time) for CPUs older than 2008. Every target that

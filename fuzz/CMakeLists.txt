@@ -2,7 +2,7 @@
 # libFuzzer targets (KDSKIP_FUZZ=ON, clang only; `make fuzz`). The whole
 # build is instrumented for coverage and AddressSanitizer + UBSan by the top
 # CMakeLists; here the targets link libFuzzer's main.
-set(KDSKIP_FUZZ_TARGETS fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tiff fuzz_vti fuzz_tf_json fuzz_tree_file fuzz_cli)
+set(KDSKIP_FUZZ_TARGETS fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tiff fuzz_vti fuzz_dicom fuzz_tf_json fuzz_tree_file fuzz_cli)
 foreach(target IN LISTS KDSKIP_FUZZ_TARGETS)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE kdskip_core)
@@ -24,6 +24,6 @@ target_link_libraries(fuzz_view_script PRIVATE kdskip_core nlohmann_json::nlohma
 target_link_options(fuzz_view_script PRIVATE -fsanitize=fuzzer)
 
 add_executable(fuzz_make_seeds make_seeds.cpp)
-target_link_libraries(fuzz_make_seeds PRIVATE kdskip_core ZLIB::ZLIB TIFF::TIFF)
+target_link_libraries(fuzz_make_seeds PRIVATE kdskip_core ZLIB::ZLIB TIFF::TIFF gdcmMSFF)
 
 add_custom_target(fuzz_all DEPENDS ${KDSKIP_FUZZ_TARGETS} fuzz_make_seeds)

@@ -3,6 +3,10 @@
 // from real data): fuzz_make_seeds OUT_DIR makes OUT_DIR/<target>/ with small
 // valid inputs of every kind each target reads, from the library's own
 // procedural volumes, writers and builders.
+#include <gdcmImageChangeTransferSyntax.h>
+#include <gdcmImageReader.h>
+#include <gdcmImageWriter.h>
+#include <gdcmTrace.h>
 #include <tiffio.h>
 #include <zlib.h>
 
@@ -152,6 +156,77 @@ std::string vti(const std::string& format, const std::string& inline_text, const
 
 }  // namespace
 
+// A DICOM file written by hand: preamble, "DICM", the file meta group and
+// a CT image's data set in Explicit VR Little Endian (or, `implicit`, the
+// data set in Implicit VR): `frames` frames of the volume's 16-bit slices.
+std::string dicom_element(std::uint16_t group, std::uint16_t element, const char* vr, std::string value, bool implicit) {
+    if (value.size() % 2) value += (std::strcmp(vr, "UI") == 0 || std::strcmp(vr, "OB") == 0) ? '\0' : ' ';
+    const auto le16 = [](std::uint32_t v) { return std::string{char(v & 0xff), char(v >> 8 & 0xff)}; };
+    const auto le32 = [&](std::uint32_t v) { return le16(v & 0xffff) + le16(v >> 16); };
+    std::string out = le16(group) + le16(element);
+    const bool long_form = std::strcmp(vr, "OB") == 0 || std::strcmp(vr, "OW") == 0;
+    if (implicit) return out + le32(std::uint32_t(value.size())) + value;
+    out += vr;
+    out += long_form ? le16(0) + le32(std::uint32_t(value.size())) : le16(std::uint32_t(value.size()));
+    return out + value;
+}
+
+std::string dicom_us(std::uint16_t v) { return std::string{char(v & 0xff), char(v >> 8)}; }
+
+std::string dicom_file(const Volume& v, bool implicit, bool multiframe) {
+    const auto& d = v.dims();
+    const std::string syntax = implicit ? "1.2.840.10008.1.2" : "1.2.840.10008.1.2.1";
+    std::string meta_body = dicom_element(0x0002, 0x0001, "OB", std::string("\0\1", 2), false) +
+                            dicom_element(0x0002, 0x0002, "UI", "1.2.840.10008.5.1.4.1.1.2", false) +
+                            dicom_element(0x0002, 0x0003, "UI", "1.2.3.4.5.6.7", false) +
+                            dicom_element(0x0002, 0x0010, "UI", syntax, false);
+    const std::uint32_t n = std::uint32_t(meta_body.size());
+    const std::string meta = dicom_element(0x0002, 0x0000, "UL", std::string{char(n & 0xff), char(n >> 8 & 0xff), char(n >> 16 & 0xff), char(n >> 24)}, false) + meta_body;
+    const auto e = [&](std::uint16_t g, std::uint16_t el, const char* vr, const std::string& value) {
+        return dicom_element(g, el, vr, value, implicit);
+    };
+    std::string ds = e(0x0008, 0x0016, "UI", "1.2.840.10008.5.1.4.1.1.2") + e(0x0008, 0x0018, "UI", "1.2.3.4.5.6.7") +
+                     e(0x0008, 0x0060, "CS", "CT") + e(0x0008, 0x103e, "LO", "seed") +
+                     e(0x0018, 0x0050, "DS", "2.5") + e(0x0020, 0x000e, "UI", "1.2.3.4.5.6") +
+                     e(0x0020, 0x0032, "DS", "-10\\20.5\\3") + e(0x0020, 0x0037, "DS", "1\\0\\0\\0\\1\\0") +
+                     e(0x0028, 0x0002, "US", dicom_us(1)) + e(0x0028, 0x0004, "CS", "MONOCHROME2");
+    if (multiframe) ds += e(0x0028, 0x0008, "IS", std::to_string(d[2]));
+    ds += e(0x0028, 0x0010, "US", dicom_us(std::uint16_t(d[1]))) + e(0x0028, 0x0011, "US", dicom_us(std::uint16_t(d[0]))) +
+          e(0x0028, 0x0030, "DS", "0.5\\0.75") + e(0x0028, 0x0100, "US", dicom_us(16)) +
+          e(0x0028, 0x0101, "US", dicom_us(12)) + e(0x0028, 0x0102, "US", dicom_us(11)) +
+          e(0x0028, 0x0103, "US", dicom_us(0)) + e(0x0028, 0x1052, "DS", "-1024") + e(0x0028, 0x1053, "DS", "1");
+    const std::size_t frame_bytes = std::size_t(d[0] * d[1]) * 2;
+    std::string pixels = bytes_of(v).substr(0, multiframe ? frame_bytes * std::size_t(d[2]) : frame_bytes);
+    for (std::size_t i = 1; i < pixels.size(); i += 2) pixels[i] = char(pixels[i] & 0x0f);  // 12 bits stored
+    ds += e(0x7fe0, 0x0010, "OW", pixels);
+    return std::string(128, '\0') + "DICM" + meta + ds;
+}
+
+// `file` as GDCM rewrites it in RLE Lossless, one of the compressed
+// syntaxes GDCM decodes.
+std::string dicom_rle(const std::string& file) {
+    gdcm::Trace::WarningOff();
+    const fs::path in = out_dir / "dicom_in.tmp", out = out_dir / "dicom_out.tmp";
+    std::ofstream(in, std::ios::binary | std::ios::trunc).write(file.data(), std::streamsize(file.size()));
+    gdcm::ImageReader reader;
+    reader.SetFileName(in.c_str());
+    if (!reader.Read()) return {};
+    gdcm::ImageChangeTransferSyntax change;
+    change.SetTransferSyntax(gdcm::TransferSyntax::RLELossless);
+    change.SetInput(reader.GetImage());
+    if (!change.Change()) return {};
+    gdcm::ImageWriter writer;
+    writer.SetFile(reader.GetFile());
+    writer.SetImage(change.GetOutput());
+    writer.SetFileName(out.c_str());
+    if (!writer.Write()) return {};
+    std::ifstream f(out, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    fs::remove(in);
+    fs::remove(out);
+    return bytes;
+}
+
 int main(int argc, char** argv) {
     if (argc != 2) {
         std::fprintf(stderr, "usage: fuzz_make_seeds OUT_DIR\n");
@@ -186,6 +261,14 @@ int main(int argc, char** argv) {
         seed("fuzz_tiff", std::string("tiles_") + name, tiff_file(blobs8, std::uint16_t(compression), true));
     }
     seed("fuzz_tiff", "uint16_deflate", tiff_file(noise16, COMPRESSION_ADOBE_DEFLATE, false));
+
+    seed("fuzz_dicom", "slice_explicit", dicom_file(noise16, false, false));
+    seed("fuzz_dicom", "slice_implicit", dicom_file(noise16, true, false));
+    seed("fuzz_dicom", "multiframe", dicom_file(noise16, false, true));
+    if (const std::string rle = dicom_rle(dicom_file(noise16, false, true)); !rle.empty())
+        seed("fuzz_dicom", "multiframe_rle", rle);
+    else
+        std::fprintf(stderr, "fuzz_make_seeds: GDCM could not write the RLE seed\n");
 
     std::string values;
     for (int i = 0; i < 64; ++i) values += std::string(1, static_cast<char>(i * 7));

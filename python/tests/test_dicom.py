@@ -18,8 +18,8 @@ from conftest import CLI
 pydicom = pytest.importorskip("pydicom")
 from pydicom.dataset import Dataset, FileMetaDataset  # noqa: E402
 from pydicom.sequence import Sequence  # noqa: E402
-from pydicom.uid import (CTImageStorage, ExplicitVRLittleEndian, ImplicitVRLittleEndian,  # noqa: E402
-                         RLELossless, generate_uid)
+from pydicom.uid import (CTImageStorage, DeflatedExplicitVRLittleEndian, ExplicitVRLittleEndian,  # noqa: E402
+                         ImplicitVRLittleEndian, RLELossless, generate_uid)
 
 ENHANCED_CT = "1.2.840.10008.5.1.4.1.1.2.1"
 STUDY = generate_uid()
@@ -60,7 +60,7 @@ def image_dataset(pixels: np.ndarray, sop_class=CTImageStorage, syntax=ExplicitV
 
 def ct_slice(path: Path, pixels: np.ndarray, position, *, series_uid: str, orientation=(1, 0, 0, 0, 1, 0),
              spacing=(0.5, 0.75), slope=1, intercept=-1024, syntax=ExplicitVRLittleEndian, bits_stored=None,
-             description="kdskip test", instance=1):
+             description="kdskip test", instance=1, temporal=None, photometric="MONOCHROME2"):
     """One CT Image Storage slice; `spacing` is (x, y), written in DICOM's
     (row, column) order as (y, x)."""
     ds = image_dataset(pixels, syntax=syntax, series_uid=series_uid, bits_stored=bits_stored,
@@ -73,6 +73,9 @@ def ct_slice(path: Path, pixels: np.ndarray, position, *, series_uid: str, orien
     ds.RescaleSlope = ds_text(slope)
     ds.RescaleIntercept = ds_text(intercept)
     ds.RescaleType = "HU"
+    ds.PhotometricInterpretation = photometric
+    if temporal is not None:
+        ds.TemporalPositionIdentifier = temporal
     pydicom.dcmwrite(path, ds, enforce_file_format=True)
 
 
@@ -122,7 +125,8 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("syntax", [ExplicitVRLittleEndian, ImplicitVRLittleEndian], ids=["explicit", "implicit"])
+@pytest.mark.parametrize("syntax", [ExplicitVRLittleEndian, ImplicitVRLittleEndian, DeflatedExplicitVRLittleEndian],
+                         ids=["explicit", "implicit", "deflated"])
 @pytest.mark.parametrize("dtype,bits,intercept,out", CASES, ids=lambda c: str(c))
 def test_pydicom_series(tmp_path, syntax, dtype, bits, intercept, out):
     stored = stored_volume((7, 5, 6), dtype, bits)
@@ -135,7 +139,7 @@ def test_pydicom_series(tmp_path, syntax, dtype, bits, intercept, out):
     assert spacing == (0.5, 0.75, 1.25)
     info = kdskip.inspect(folder)
     assert info["format"] == "DICOM series" and info["dtype"] == np.dtype(out)
-    assert [a for a in info["axes"]] == [("z", 7), ("y", 5), ("x", 6)] or info["axes"] == {"z": 7, "y": 5, "x": 6}
+    assert info["axes"] == [("z", 7), ("y", 5), ("x", 6)]
 
 
 def test_rescale_slope_is_applied_per_slice(tmp_path):
@@ -293,7 +297,7 @@ def test_two_series_in_a_folder(tmp_path):
     with pytest.raises(ValueError, match=r"2 DICOM series .*1\.2\.3\.4\.5.*1\.2\.3\.4\.6.*--series UID or --series N"):
         kdskip.load(folder)
     info = kdskip.inspect(folder)
-    assert info["axes"] in ([], {}, ())
+    assert info["axes"] == []
     assert info["details"] == ["0: 1.2.3.4.5, first, 4 x 5 x 3, CT", "1: 1.2.3.4.6, second, 6 x 2 x 4, CT"]
     for pick, (uid, expected, dz) in {0: (ua, a, 1.25), 1: (ub, b, 0.5)}.items():
         for series in (pick, uid):
@@ -388,3 +392,22 @@ def test_rgb_is_refused(tmp_path):
     ds.PixelData = bytes(4 * 4 * 3)
     pydicom.dcmwrite(folder / "rgb.dcm", ds, enforce_file_format=True)
     expect_refusal(folder, "RGB or other colour.*kdskip reads greyscale", kdskip.UnsupportedError)
+
+
+def test_time_steps_are_a_time_axis(tmp_path):
+    folder = tmp_path / "4d"
+    uid = generate_uid()
+    steps = [stored_volume((3, 4, 5), np.uint16, 12, seed=t) for t in range(2)]
+    for t in (1, 0):
+        write_series(folder, steps[t], series_uid=uid, bits_stored=12, temporal=t + 1, shuffle_seed=t)
+    info = kdskip.inspect(folder)
+    assert info["axes"] == [("t", 2), ("z", 3), ("y", 4), ("x", 5)]
+    expect_refusal(folder, "2 time steps: pick one with --time T")
+    for t in range(2):
+        array, spacing = kdskip.load(folder, time=t)
+        assert np.array_equal(array, steps[t].astype(np.int64) - 1024) and spacing == (0.5, 0.75, 1.25)
+
+
+def test_monochrome1_is_refused(tmp_path):
+    write_series(tmp_path / "m1", stored_volume((2, 3, 3), np.uint16, 12), bits_stored=12, photometric="MONOCHROME1")
+    expect_refusal(tmp_path / "m1", "MONOCHROME1", kdskip.UnsupportedError)

@@ -195,7 +195,7 @@ auto grouped(const gdcm::DataSet& ds, const Items& per_frame, const Items& share
 // The header of `path` (nothing of its pixel data is read), or nullopt if
 // GDCM does not read it as a DICOM image (no Rows and Columns: DICOMDIR,
 // structured reports, other files).
-std::optional<FileHeader> read_header(const fs::path& path) {
+std::optional<FileHeader> read_header(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
     gdcm::Reader reader;
     reader.SetFileName(path.c_str());
@@ -238,6 +238,14 @@ std::optional<FileHeader> read_header(const fs::path& path) {
             fail(where, "DICOM Number of Frames " + format_number(*frames) + " is not a count of frames");
         h.frames = unsigned(*frames);
     }
+    // A frame takes at least 8 bytes of the file (the item of its first
+    // fragment, compressed; its pixels, uncompressed): a small file cannot
+    // declare a frame table of gigabytes.
+    if (h.frames > (h.size - h.pixel_offset) / 8 && h.frames > 1)
+        fail(where, "DICOM Number of Frames " + std::to_string(h.frames) + " is more than the file's " +
+                        std::to_string(h.size) + " bytes hold");
+    check_memory(checked_product(h.frames, sizeof(Slice), where, "the frame table"), options, where,
+                 "the table of its " + std::to_string(h.frames) + " frames");
     const Items per_frame = items(&ds, kPerFrameGroups), shared = items(&ds, kSharedGroups);
     if (per_frame.size() != 0 && per_frame.size() != h.frames)
         fail(where, "DICOM file of " + std::to_string(h.frames) + " frames with " + std::to_string(per_frame.size()) +
@@ -306,7 +314,7 @@ struct Series {
 
 // Every DICOM image file of a folder (regular files not hidden), grouped
 // by series, the series sorted by UID: the numbers --series takes.
-std::vector<Series> scan_folder(const fs::path& folder, const std::string& where) {
+std::vector<Series> scan_folder(const fs::path& folder, const std::string& where, const LoadOptions& options) {
     std::error_code ec;
     std::vector<fs::path> names;
     for (const auto& entry : fs::directory_iterator(folder, ec)) {
@@ -318,7 +326,7 @@ std::vector<Series> scan_folder(const fs::path& folder, const std::string& where
     std::sort(names.begin(), names.end());
     std::map<std::string, Series> by_uid;
     for (const fs::path& name : names)
-        if (auto h = read_header(name)) {
+        if (auto h = read_header(name, options)) {
             Series& s = by_uid[h->series_uid];
             s.uid = h->series_uid;
             for (Slice& slice : h->slices) slice.file = s.files.size();
@@ -636,7 +644,7 @@ Volume read_series(const Series& series, const std::string& where, const LoadOpt
     std::shared_ptr<std::byte> data = allocate_voxels(size, where);
     const std::size_t plane_voxels = std::size_t(dims[0]) * std::size_t(dims[1]);
     const std::size_t out_plane = plane_voxels * scalar_size(type), in_plane = plane_voxels * scalar_size(stored);
-    const auto [lo, hi] = stored_range(first);
+    const std::int64_t lo = stored_range(first).first, hi = stored_range(first).second;
     std::vector<char> buffer;
     for (const std::size_t i : files_used) {
         const FileHeader& f = series.files[i];
@@ -695,13 +703,13 @@ Volume load_dicom(const fs::path& path, const std::string& where, const LoadOpti
     silence_gdcm();
     std::error_code ec;
     if (fs::is_directory(path, ec)) {
-        const std::vector<Series> all = scan_folder(path, where);
+        const std::vector<Series> all = scan_folder(path, where, options);
         if (all.empty())
             fail(where, "is a directory without TIFF slices, DICOM files or a Zarr store, not a volume", ErrorCode::Io);
         return read_series(pick_series(all, where, options), where, options, "DICOM series");
     }
     checked_file_size(path, where);
-    auto header = read_header(path);
+    auto header = read_header(path, options);
     if (!header) fail(where, "not a DICOM image file GDCM can read (no Rows and Columns)");
     if (header->frames == 1 && !header->series_uid.empty()) {
         // One slice of a series whose other slices lie beside it: the
@@ -713,7 +721,10 @@ Volume load_dicom(const fs::path& path, const std::string& where, const LoadOpti
             if (entry.path().filename().string().starts_with(".") || !entry.is_regular_file(entry_ec) ||
                 fs::equivalent(entry.path(), path, entry_ec))
                 continue;
-            if (const auto h = read_header(entry.path()); h && h->series_uid == header->series_uid) ++others;
+            try {
+                if (const auto h = read_header(entry.path(), options); h && h->series_uid == header->series_uid) ++others;
+            } catch (const Error&) {  // (a broken neighbour is not this file's problem)
+            }
         }
         if (others > 0)
             fail(where, "one slice of a DICOM series whose " + std::to_string(others) + " other slices lie beside it: give the folder (" +

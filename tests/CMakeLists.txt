@@ -34,7 +34,7 @@ endif()
 # White-box: the tests may include any header of src/.
 target_include_directories(kdskip_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(kdskip_tests PRIVATE kdskip_core kdskip_render kdskip_tools
-                      GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json ZLIB::ZLIB TIFF::TIFF)
+                      GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json ZLIB::ZLIB TIFF::TIFF gdcmMSFF)
 # Where the tests find the CLI, the real volumes (KDSKIP_DATA_DIR; the
 # environment variable of that name overrides it, tests/real_data.hpp) and
 # fixtures.

@@ -22,7 +22,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cctype>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -195,8 +197,44 @@ auto grouped(const gdcm::DataSet& ds, const Items& per_frame, const Items& share
 // The header of `path` (nothing of its pixel data is read), or nullopt if
 // GDCM does not read it as a DICOM image (no Rows and Columns: DICOMDIR,
 // structured reports, other files).
+// Whether `path` is a DICOM Part 10 file: "DICM" after the 128-byte
+// preamble. Refused if its file meta group (0002,xxxx, Explicit VR Little
+// Endian) does not fit in the file: GDCM, as Debian builds it, aborts the
+// process on an assertion when that group runs past the end. (Files
+// without the preamble, old ACR-NEMA ones, are not read: GDCM guesses at
+// them along paths of more such assertions.)
+bool is_part10(const fs::path& path, std::uint64_t size, const std::string& where) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[4] = {};
+    if (size < 132 || !in.seekg(128) || !in.read(magic, 4) || std::memcmp(magic, "DICM", 4) != 0) return false;
+    std::uint64_t at = 132;
+    for (;;) {
+        unsigned char h[12];
+        if (!in.seekg(std::streamoff(at)) || !in.read(reinterpret_cast<char*>(h), 8)) break;
+        if ((h[0] | h[1] << 8) != 0x0002) break;  // the data set starts
+        const bool upper = std::isupper(h[4]) && std::isupper(h[5]);
+        const std::string vr{char(h[4]), char(h[5])};
+        std::uint64_t length = h[6] | h[7] << 8, header = 8;
+        if (vr == "OB" || vr == "OW" || vr == "OF" || vr == "SQ" || vr == "UT" || vr == "UN") {
+            if (!in.read(reinterpret_cast<char*>(h + 8), 4)) break;
+            length = std::uint64_t(h[8]) | std::uint64_t(h[9]) << 8 | std::uint64_t(h[10]) << 16 | std::uint64_t(h[11]) << 24;
+            header = 12;
+        }
+        if (!upper || length == 0xffffffff || at + header + length > size) {
+            at = size + 1;
+            break;
+        }
+        at += header + length;
+    }
+    if (at + 8 > size)
+        fail(where, "malformed DICOM file: its file meta information (group 0002) is not Explicit VR Little Endian "
+                    "elements followed by a data set");
+    return true;
+}
+
 std::optional<FileHeader> read_header(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
+    if (!is_part10(path, checked_file_size(path, where), where)) return std::nullopt;
     gdcm::Reader reader;
     reader.SetFileName(path.c_str());
     bool ok = false;
@@ -710,7 +748,9 @@ Volume load_dicom(const fs::path& path, const std::string& where, const LoadOpti
     }
     checked_file_size(path, where);
     auto header = read_header(path, options);
-    if (!header) fail(where, "not a DICOM image file GDCM can read (no Rows and Columns)");
+    if (!header)
+        fail(where, "not a DICOM image file kdskip can read (a DICOM Part 10 file, DICM at byte 128, with Rows, Columns "
+                    "and Pixel Data)");
     if (header->frames == 1 && !header->series_uid.empty()) {
         // One slice of a series whose other slices lie beside it: the
         // series is the folder.

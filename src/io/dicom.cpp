@@ -11,8 +11,7 @@
 // by their Image Position (Patient) projected on it: x runs along a row, y
 // down the columns, z along the normal. The orientation itself is not kept
 // (kdskip volumes have none).
-#include <gdcmImage.h>
-#include <gdcmImageReader.h>
+#include <gdcmBitmap.h>
 #include <gdcmReader.h>
 #include <gdcmSequenceOfItems.h>
 #include <gdcmTrace.h>
@@ -197,38 +196,97 @@ auto grouped(const gdcm::DataSet& ds, const Items& per_frame, const Items& share
 // The header of `path` (nothing of its pixel data is read), or nullopt if
 // GDCM does not read it as a DICOM image (no Rows and Columns: DICOMDIR,
 // structured reports, other files).
+// Little-endian integers of a file read at positions, for the checks below.
+struct Bytes {
+    std::ifstream in;
+    std::uint64_t size;
+    bool read(std::uint64_t at, unsigned char* out, std::size_t n) {
+        return at + n <= size && in.seekg(std::streamoff(at)) && in.read(reinterpret_cast<char*>(out), std::streamsize(n));
+    }
+};
+std::uint32_t le16(const unsigned char* p) { return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8; }
+std::uint32_t le32(const unsigned char* p) { return le16(p) | le16(p + 2) << 16; }
+bool long_form(const std::string& vr) {  // VRs with a 4-byte length after 2 reserved bytes
+    for (const char* v : {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "UC", "UR", "UT", "UN", "SV", "UV"})
+        if (vr == v) return true;
+    return false;
+}
+
 // Whether `path` is a DICOM Part 10 file: "DICM" after the 128-byte
-// preamble. Refused if its file meta group (0002,xxxx, Explicit VR Little
-// Endian) does not fit in the file: GDCM, as Debian builds it, aborts the
-// process on an assertion when that group runs past the end. (Files
-// without the preamble, old ACR-NEMA ones, are not read: GDCM guesses at
-// them along paths of more such assertions.)
+// preamble. Files without it (old ACR-NEMA ones, and every file that is not
+// DICOM) are not handed to GDCM, which guesses at them along paths of
+// assertions that, as Debian builds it, abort the process. Of a Part 10
+// file the element lengths are checked against the file first, as far as
+// they can be told without parsing values: GDCM aborts when the file meta
+// group runs past the end, and allocates (and zero-fills) each element's
+// declared length before it reads it, up to 4 GiB from a corrupt length.
 bool is_part10(const fs::path& path, std::uint64_t size, const std::string& where) {
-    std::ifstream in(path, std::ios::binary);
-    char magic[4] = {};
-    if (size < 132 || !in.seekg(128) || !in.read(magic, 4) || std::memcmp(magic, "DICM", 4) != 0) return false;
+    Bytes f{std::ifstream(path, std::ios::binary), size};
+    unsigned char h[12];
+    if (!f.read(128, h, 4) || std::memcmp(h, "DICM", 4) != 0) return false;
+    const auto malformed = [&](const std::string& what, std::uint64_t at) {
+        fail(where, "malformed DICOM file: " + what + " at byte " + std::to_string(at));
+    };
+    // The file meta group: Explicit VR Little Endian, whatever follows.
     std::uint64_t at = 132;
-    for (;;) {
-        unsigned char h[12];
-        if (!in.seekg(std::streamoff(at)) || !in.read(reinterpret_cast<char*>(h), 8)) break;
-        if ((h[0] | h[1] << 8) != 0x0002) break;  // the data set starts
-        const bool upper = std::isupper(h[4]) && std::isupper(h[5]);
+    std::string syntax;
+    while (f.read(at, h, 8) && le16(h) == 0x0002) {
         const std::string vr{char(h[4]), char(h[5])};
-        std::uint64_t length = h[6] | h[7] << 8, header = 8;
-        if (vr == "OB" || vr == "OW" || vr == "OF" || vr == "SQ" || vr == "UT" || vr == "UN") {
-            if (!in.read(reinterpret_cast<char*>(h + 8), 4)) break;
-            length = std::uint64_t(h[8]) | std::uint64_t(h[9]) << 8 | std::uint64_t(h[10]) << 16 | std::uint64_t(h[11]) << 24;
+        std::uint64_t length = le16(h + 6), header = 8;
+        if (long_form(vr)) {
+            if (!f.read(at + 8, h + 8, 4)) break;
+            length = le32(h + 8);
             header = 12;
         }
-        if (!upper || length == 0xffffffff || at + header + length > size) {
-            at = size + 1;
-            break;
+        if (!std::isupper(h[4]) || !std::isupper(h[5]) || length == 0xffffffff || at + header + length > size)
+            malformed("a file meta element (group 0002) that runs past the end or is not Explicit VR", at);
+        if (le16(h + 2) == 0x0010) {  // Transfer Syntax UID
+            std::vector<unsigned char> uid(length);
+            if (length && !f.read(at + header, uid.data(), length)) break;
+            syntax.assign(uid.begin(), uid.end());
+            while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
         }
         at += header + length;
     }
-    if (at + 8 > size)
-        fail(where, "malformed DICOM file: its file meta information (group 0002) is not Explicit VR Little Endian "
-                    "elements followed by a data set");
+    if (at + 8 > size) malformed("file meta information without a data set after it", at);
+    // The data set, element by element, into sequences and items rather
+    // than over them (so nested lengths are checked too), the fragments of
+    // encapsulated pixel data over. Deflated and big-endian data sets, and
+    // what follows an undefined-length UN (implicit VR inside explicit),
+    // are left to GDCM.
+    if (syntax == "1.2.840.10008.1.2.1.99" || syntax == "1.2.840.10008.1.2.2") return true;
+    const bool implicit = syntax == "1.2.840.10008.1.2";
+    bool fragments = false;
+    while (at + 8 <= size) {  // (a few bytes of padding at the end are GDCM's to judge)
+        if (!f.read(at, h, 8)) malformed("an element cut short", at);
+        const std::uint32_t group = le16(h), element = le16(h + 2);
+        std::uint64_t length = le32(h + 4), header = 8;
+        const bool item = group == 0xfffe;
+        if (!item && fragments) malformed("pixel data fragments without their sequence delimiter", at);
+        bool sequence = item;
+        if (!item && !implicit) {
+            const std::string vr{char(h[4]), char(h[5])};
+            if (!std::isupper(h[4]) || !std::isupper(h[5])) malformed("an element without a VR", at);
+            length = le16(h + 6);
+            if (long_form(vr)) {
+                if (!f.read(at + 8, h + 8, 4)) malformed("an element cut short", at);
+                length = le32(h + 8);
+                header = 12;
+            }
+            sequence = vr == "SQ";
+            if (vr == "UN" && length == 0xffffffff) return true;
+        }
+        if (group == 0x7fe0 && element == 0x0010 && length == 0xffffffff) fragments = true;
+        if (item && element == 0xe0dd) fragments = false;
+        if (length == 0xffffffff) {  // (a sequence, an item or encapsulated pixel data: their contents follow)
+            at += header;
+            continue;
+        }
+        if (at + header + length > size)
+            malformed("an element of " + std::to_string(length) + " bytes that runs past the end", at);
+        // Into a sequence or item (not a fragment); over anything else.
+        at += header + (sequence && !(item && fragments) ? 0 : length);
+    }
     return true;
 }
 
@@ -687,7 +745,11 @@ Volume read_series(const Series& series, const std::string& where, const LoadOpt
     for (const std::size_t i : files_used) {
         const FileHeader& f = series.files[i];
         const std::string f_where = f.path.string();
-        gdcm::ImageReader reader;
+        // The file read whole by gdcm::Reader and its pixels described to a
+        // gdcm::Bitmap from the header read above: GDCM's ImageReader would
+        // also compute the geometry again, along assertions that abort on
+        // a malformed one.
+        gdcm::Reader reader;
         reader.SetFileName(f.path.c_str());
         bool ok = false;
         try {
@@ -695,18 +757,24 @@ Volume read_series(const Series& series, const std::string& where, const LoadOpt
         } catch (const std::exception&) {
             ok = false;
         }
-        if (!ok) fail(f_where, "GDCM cannot read this DICOM file whole (truncated or corrupt pixel data?)");
-        const gdcm::Image& image = reader.GetImage();
-        const gdcm::PixelFormat& pf = image.GetPixelFormat();
-        const unsigned frames = image.GetNumberOfDimensions() > 2 ? image.GetDimension(2) : 1;
-        if (image.GetDimension(0) != f.columns || image.GetDimension(1) != f.rows || frames != f.frames ||
-            pf.GetSamplesPerPixel() != 1 || pf.GetBitsAllocated() != f.bits_allocated ||
-            pf.GetPixelRepresentation() != f.pixel_representation)
-            fail(f_where, "GDCM decodes this DICOM file as other than its header says");
-        const std::size_t length = std::size_t(frames) * in_plane;
+        if (!ok) fail(f_where, "GDCM cannot read this DICOM file whole (truncated or corrupt?)");
+        const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
+        if (!ds.FindDataElement(kPixelData)) fail(f_where, "DICOM file without Pixel Data");
+        const gdcm::DataElement& pixel_data = ds.GetDataElement(kPixelData);
+        if (!pixel_data.GetByteValue() && !pixel_data.GetSequenceOfFragments())
+            fail(f_where, "DICOM file without Pixel Data");
+        gdcm::Bitmap image;
+        image.SetNumberOfDimensions(f.frames > 1 ? 3 : 2);
+        image.SetDimension(0, f.columns);
+        image.SetDimension(1, f.rows);
+        if (f.frames > 1) image.SetDimension(2, f.frames);
+        image.SetPixelFormat(gdcm::PixelFormat(1, std::uint16_t(f.bits_allocated), std::uint16_t(f.bits_stored),
+                                               std::uint16_t(f.bits_stored - 1), std::uint16_t(f.pixel_representation)));
+        image.SetPhotometricInterpretation(gdcm::PhotometricInterpretation::MONOCHROME2);
+        image.SetTransferSyntax(reader.GetFile().GetHeader().GetDataSetTransferSyntax());
+        image.SetDataElement(pixel_data);
+        const std::size_t length = std::size_t(f.frames) * in_plane;
         if (image.GetBufferLength() != length) fail(f_where, "DICOM pixel data of an unexpected length");
-        if (!image.GetDataElement().GetByteValue() && !image.GetDataElement().GetSequenceOfFragments())
-            fail(f_where, "DICOM file without pixel data");
         buffer.resize(length);
         if (!image.GetBuffer(buffer.data()))
             fail(f_where, "GDCM cannot decode the pixel data (" + f.syntax + "): truncated or corrupt");

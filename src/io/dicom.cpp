@@ -21,7 +21,6 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <cctype>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -204,6 +203,14 @@ struct Bytes {
         return at + n <= size && in.seekg(std::streamoff(at)) && in.read(reinterpret_cast<char*>(out), std::streamsize(n));
     }
 };
+// The value representations DICOM defines (GDCM asserts on others).
+bool known_vr(const unsigned char* p) {
+    static constexpr std::string_view kVRs =
+        "AE AS AT CS DA DS DT FL FD IS LO LT OB OD OF OL OV OW PN SH SL SQ SS ST SV TM UC UI UL UN UR US UT UV";
+    for (std::size_t i = 0; i + 2 <= kVRs.size(); i += 3)
+        if (kVRs[i] == char(p[0]) && kVRs[i + 1] == char(p[1])) return true;
+    return false;
+}
 std::uint32_t le16(const unsigned char* p) { return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8; }
 std::uint32_t le32(const unsigned char* p) { return le16(p) | le16(p + 2) << 16; }
 bool long_form(const std::string& vr) {  // VRs with a 4-byte length after 2 reserved bytes
@@ -238,7 +245,7 @@ bool is_part10(const fs::path& path, std::uint64_t size, const std::string& wher
             length = le32(h + 8);
             header = 12;
         }
-        if (!std::isupper(h[4]) || !std::isupper(h[5]) || length == 0xffffffff || at + header + length > size)
+        if (!known_vr(h + 4) || length == 0xffffffff || at + header + length > size)
             malformed("a file meta element (group 0002) that runs past the end or is not Explicit VR", at);
         if (le16(h + 2) == 0x0010) {  // Transfer Syntax UID
             std::vector<unsigned char> uid(length);
@@ -257,7 +264,7 @@ bool is_part10(const fs::path& path, std::uint64_t size, const std::string& wher
     if (syntax == "1.2.840.10008.1.2.1.99" || syntax == "1.2.840.10008.1.2.2") return true;
     const bool implicit = syntax == "1.2.840.10008.1.2";
     bool fragments = false;
-    while (at + 8 <= size) {  // (a few bytes of padding at the end are GDCM's to judge)
+    while (at < size) {  // (to the last byte: GDCM asserts on a few bytes left over)
         if (!f.read(at, h, 8)) malformed("an element cut short", at);
         const std::uint32_t group = le16(h), element = le16(h + 2);
         std::uint64_t length = le32(h + 4), header = 8;
@@ -266,7 +273,7 @@ bool is_part10(const fs::path& path, std::uint64_t size, const std::string& wher
         bool sequence = item;
         if (!item && !implicit) {
             const std::string vr{char(h[4]), char(h[5])};
-            if (!std::isupper(h[4]) || !std::isupper(h[5])) malformed("an element without a VR", at);
+            if (!known_vr(h + 4)) malformed("an element without a known VR", at);
             length = le16(h + 6);
             if (long_form(vr)) {
                 if (!f.read(at + 8, h + 8, 4)) malformed("an element cut short", at);

@@ -4,8 +4,11 @@
 // voxel with their spacing, in whatever order the files lie.
 #include <gdcmAttribute.h>
 #include <gdcmImageWriter.h>
+#include <gdcmTrace.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -21,6 +24,7 @@ protected:
     // One CT slice of int16 values, stored + 100 (Rescale Intercept -100),
     // at z = `z` mm, pixel spacing x 0.5, y 0.25.
     void write_slice(const fs::path& path, const std::vector<std::int16_t>& values, double z, const char* series) const {
+        gdcm::Trace::WarningOff();  // (the writer's notes on what it fills in)
         gdcm::ImageWriter w;
         gdcm::Image& im = w.GetImage();
         // (3-D of one slice: a 2-D image's origin keeps no z.)
@@ -75,6 +79,32 @@ TEST_F(Dicom, SeriesWrittenByGdcm) {
     EXPECT_EQ(info.format, "DICOM series");
     ASSERT_EQ(info.details.size(), 1u);
     EXPECT_NE(info.details[0].find("series 1.2.3.99, modality CT, 4 files"), std::string::npos) << info.details[0];
+}
+
+// What fuzz_dicom found GDCM (as Debian builds it, with its assertions on)
+// aborting on: refused by kdskip before GDCM reads them, one line each.
+TEST_F(Dicom, FilesGdcmWouldAbortOnAreRefused) {
+    const std::vector<std::int16_t> values(kX * kY, 7);
+    write_slice(dir_ / "good.dcm", values, 0.0, "1.2.3.98");
+    std::ifstream in(dir_ / "good.dcm", std::ios::binary);
+    const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_EQ(good.substr(128, 4), "DICM");
+    ASSERT_NO_THROW(load_volume(dir_ / "good.dcm"));
+    const auto refused = [&](const std::string& name, const std::string& bytes, const std::string& word) {
+        const std::string path = write(name, bytes);
+        try {
+            load_volume(path);
+            ADD_FAILURE() << name << " loaded";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find(word), std::string::npos) << name << ": " << e.what();
+        }
+    };
+    refused("tail.dcm", good + std::string(4, '\1'), "an element cut short");  // bytes after the last element
+    std::string bad_vr = good;  // the meta group's first element (0002,0000) UL, as "SI"
+    bad_vr[136] = 'S';
+    bad_vr[137] = 'I';
+    refused("vr.dcm", bad_vr, "file meta");
+    refused("meta.dcm", good.substr(0, 150), "file meta");  // cut inside the meta group
 }
 
 TEST_F(Dicom, FoldersAndFilesWithoutImagesAreRefusedClearly) {

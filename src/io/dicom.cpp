@@ -263,15 +263,52 @@ bool is_part10(const fs::path& path, std::uint64_t size, const std::string& wher
     // are left to GDCM.
     if (syntax == "1.2.840.10008.1.2.1.99" || syntax == "1.2.840.10008.1.2.2") return true;
     const bool implicit = syntax == "1.2.840.10008.1.2";
-    bool fragments = false;
+    // What the walk is inside: sequences, their items, encapsulated pixel
+    // data (whose items are fragments, stepped over), each ending at a
+    // delimiter (kOpen) or at a byte.
+    constexpr std::uint64_t kOpen = ~std::uint64_t{0};
+    enum class Kind { Sequence, Item, Fragments };
+    struct Open {
+        Kind kind;
+        std::uint64_t end;
+    };
+    std::vector<Open> open;
+    const auto close_ended = [&] {
+        while (!open.empty() && open.back().end != kOpen && at >= open.back().end) {
+            if (at > open.back().end) malformed("an element that runs past the end of its sequence or item", at);
+            open.pop_back();
+        }
+    };
     while (at < size) {  // (to the last byte: GDCM asserts on a few bytes left over)
+        close_ended();
         if (!f.read(at, h, 8)) malformed("an element cut short", at);
-        const std::uint32_t group = le16(h), element = le16(h + 2);
-        std::uint64_t length = le32(h + 4), header = 8;
-        const bool item = group == 0xfffe;
-        if (!item && fragments) malformed("pixel data fragments without their sequence delimiter", at);
-        bool sequence = item;
-        if (!item && !implicit) {
+        const std::uint32_t group = le16(h), element = le16(h + 2), length32 = le32(h + 4);
+        const Kind inside = open.empty() ? Kind::Item : open.back().kind;  // (the data set: as an item)
+        if (group == 0xfffe) {
+            if (element == 0xe000 && inside != Kind::Item) {  // an item, or a fragment
+                if (inside == Kind::Fragments || length32 != 0xffffffff) {
+                    if (at + 8 + length32 > size) malformed("an item that runs past the end", at);
+                    if (inside == Kind::Fragments) {
+                        at += 8 + length32;
+                        continue;
+                    }
+                }
+                open.push_back({Kind::Item, length32 == 0xffffffff ? kOpen : at + 8 + length32});
+            } else if (element == 0xe00d && inside == Kind::Item && !open.empty() && open.back().end == kOpen &&
+                       length32 == 0) {
+                open.pop_back();
+            } else if (element == 0xe0dd && inside != Kind::Item && open.back().end == kOpen && length32 == 0) {
+                open.pop_back();
+            } else {
+                malformed("a misplaced or unknown item tag", at);
+            }
+            at += 8;
+            continue;
+        }
+        if (inside != Kind::Item) malformed("an element outside an item", at);
+        std::uint64_t length = length32, header = 8;
+        bool sequence = implicit && length32 == 0xffffffff;  // (undefined lengths in implicit VR: sequences)
+        if (!implicit) {
             const std::string vr{char(h[4]), char(h[5])};
             if (!known_vr(h + 4)) malformed("an element without a known VR", at);
             length = le16(h + 6);
@@ -280,20 +317,26 @@ bool is_part10(const fs::path& path, std::uint64_t size, const std::string& wher
                 length = le32(h + 8);
                 header = 12;
             }
+            if (vr == "UN" && length == 0xffffffff) return true;  // (implicit VR inside: GDCM's to read)
             sequence = vr == "SQ";
-            if (vr == "UN" && length == 0xffffffff) return true;
         }
-        if (group == 0x7fe0 && element == 0x0010 && length == 0xffffffff) fragments = true;
-        if (item && element == 0xe0dd) fragments = false;
-        if (length == 0xffffffff) {  // (a sequence, an item or encapsulated pixel data: their contents follow)
+        if (group == 0x7fe0 && element == 0x0010 && length == 0xffffffff) {
+            open.push_back({Kind::Fragments, kOpen});
             at += header;
             continue;
         }
-        if (at + header + length > size)
+        if (length == 0xffffffff && !sequence) malformed("an element of undefined length that is not a sequence", at);
+        if (length != 0xffffffff && at + header + length > size)
             malformed("an element of " + std::to_string(length) + " bytes that runs past the end", at);
-        // Into a sequence or item (not a fragment); over anything else.
-        at += header + (sequence && !(item && fragments) ? 0 : length);
+        if (sequence) {
+            open.push_back({Kind::Sequence, length == 0xffffffff ? kOpen : at + header + length});
+            at += header;
+        } else {
+            at += header + length;
+        }
     }
+    close_ended();
+    if (!open.empty()) malformed("a sequence or item not closed by the end of the file", at);
     return true;
 }
 

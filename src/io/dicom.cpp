@@ -13,6 +13,7 @@
 // (kdskip volumes have none).
 #include <gdcmBitmap.h>
 #include <gdcmReader.h>
+#include <gdcmSequenceOfFragments.h>
 #include <gdcmSequenceOfItems.h>
 #include <gdcmTrace.h>
 #include <gdcmTransferSyntax.h>
@@ -703,6 +704,30 @@ std::vector<std::vector<const Slice*>> time_steps(const Series& series, const st
     return out;
 }
 
+// RLE Lossless: one fragment per frame, each a 64-byte header (the number
+// of segments, one per byte of a sample, and where each starts) and the
+// segments. GDCM's decoder trusts the header and reads outside the
+// fragment on a corrupt one (found by fuzz_dicom): checked here.
+void check_rle(const gdcm::DataElement& pixel_data, const FileHeader& f) {
+    const std::string where = f.path.string();
+    const gdcm::SequenceOfFragments* fragments = pixel_data.GetSequenceOfFragments();
+    if (!fragments || fragments->GetNumberOfFragments() != f.frames)
+        fail(where, "RLE pixel data of " + std::to_string(fragments ? fragments->GetNumberOfFragments() : 0) +
+                        " fragments for " + std::to_string(f.frames) + " frames");
+    for (unsigned i = 0; i < f.frames; ++i) {
+        const gdcm::ByteValue* bv = fragments->GetFragment(i).GetByteValue();
+        const std::uint64_t length = bv && bv->GetPointer() ? std::uint64_t(bv->GetLength()) : 0;
+        const auto* p = reinterpret_cast<const unsigned char*>(length ? bv->GetPointer() : nullptr);
+        bool ok = length >= 64 && le32(p) == f.bits_allocated / 8;
+        for (std::uint32_t k = 0, previous = 0; ok && k < le32(p); ++k) {
+            const std::uint32_t at = le32(p + 4 + 4 * k);
+            ok = (k == 0 ? at == 64 : at > previous) && at < length;
+            previous = at;
+        }
+        if (!ok) fail(where, "RLE fragment " + std::to_string(i) + " with a corrupt header");
+    }
+}
+
 // out = in * slope + intercept (in integers where `integral`); false if a
 // stored value lies outside [lo, hi], the range the output type was chosen
 // for.
@@ -813,6 +838,8 @@ Volume read_series(const Series& series, const std::string& where, const LoadOpt
         const gdcm::DataElement& pixel_data = ds.GetDataElement(kPixelData);
         if (!pixel_data.GetByteValue() && !pixel_data.GetSequenceOfFragments())
             fail(f_where, "DICOM file without Pixel Data");
+        if (reader.GetFile().GetHeader().GetDataSetTransferSyntax() == gdcm::TransferSyntax::RLELossless)
+            check_rle(pixel_data, f);
         gdcm::Bitmap image;
         image.SetNumberOfDimensions(f.frames > 1 ? 3 : 2);
         image.SetDimension(0, f.columns);

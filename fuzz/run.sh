@@ -41,9 +41,16 @@ for t in "${targets[@]}"; do
   log="$logs/$t.log"
   # -close_fd_mask=3: the code's own stdout/stderr (the CLI's messages) are
   # closed; libFuzzer and the sanitizers still report on a copy of stderr.
+  # The targets whose readers hand the bytes to a system library with known
+  # hangs and huge allocations on crafted files (libhdf5 1.10's global heap
+  # loop, GDCM's fallback parsers: docs/reliability.md, "Fuzzing") run in
+  # fork mode, where libFuzzer keeps such inputs (fuzz-crashes/) and goes on;
+  # a crash (a sanitizer report) still fails them.
+  mode=()
+  case $t in fuzz_hdf5|fuzz_dicom) mode=(-fork=1 -ignore_timeouts=1 -ignore_ooms=1 -ignore_crashes=0) ;; esac
   set +e
   "$build/fuzz/$t" "$corpus/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
-    -close_fd_mask=3 -print_final_stats=1 -artifact_prefix="$crashes/$t-" > "$log" 2>&1
+    -close_fd_mask=3 -print_final_stats=1 -artifact_prefix="$crashes/$t-" "${mode[@]}" > "$log" 2>&1
   rc=$?
   set -e
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
@@ -52,6 +59,7 @@ for t in "${targets[@]}"; do
   files=$(find "$corpus/$t" -type f | wc -l)
   if [ $rc -eq 0 ]; then
     result=ok
+    [ ${#mode[@]} -eq 0 ] || result="ok (fork mode; library hangs and huge allocations kept, not failed: see $log)"
   else
     failed=1
     artifact=$(grep -o "Test unit written to [^ ]*" "$log" | tail -1 | sed 's/Test unit written to //')

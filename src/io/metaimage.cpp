@@ -9,7 +9,6 @@
 // renders index space, so only an identity TransformMatrix is read.
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <fstream>
 #include <map>
 
@@ -175,19 +174,6 @@ DataFiles data_files(const std::string& where, const fs::path& header_path, cons
     return out;
 }
 
-// Channel `c` of `channels` interleaved ones (each `width` bytes), into a
-// volume of its own.
-Volume one_channel(const std::byte* interleaved, std::size_t bytes, std::size_t width, std::int64_t channels,
-                   std::int64_t c, const Dims& dims, ScalarType type, const std::array<double, 3>& spacing,
-                   const std::string& where) {
-    const std::size_t voxels = bytes / width / static_cast<std::size_t>(channels);
-    std::shared_ptr<std::byte> out = allocate_voxels(voxels * width, where);
-    const std::byte* src = interleaved + static_cast<std::size_t>(c) * width;
-    const std::size_t stride = width * static_cast<std::size_t>(channels);
-    for (std::size_t i = 0; i < voxels; ++i) std::memcpy(out.get() + i * width, src + i * stride, width);
-    return Volume::adopt(dims, type, std::move(out), spacing);
-}
-
 }  // namespace
 
 Volume load_metaimage(const fs::path& path, const LoadOptions& options) {
@@ -306,7 +292,9 @@ Volume load_metaimage(const fs::path& path, const LoadOptions& options) {
             probe->scaled = true;
             return interleaved;
         }
-        return one_channel(interleaved.data(), interleaved.byte_size(), width, channels, pick.channel, dims, type, spacing, where);
+        const std::uint64_t c = static_cast<std::uint64_t>(channels), row = c * static_cast<std::uint64_t>(dims[0]);
+        return gather_volume(interleaved.data(), VoxelLayout{dims, type, !msb, spacing}, static_cast<std::uint64_t>(pick.channel),
+                             {c, row, row * static_cast<std::uint64_t>(dims[1])}, where);
     };
 
     if (data.files.size() == 1 && data.file_dims == 0) {  // one file holds it all
@@ -317,7 +305,7 @@ Volume load_metaimage(const fs::path& path, const LoadOptions& options) {
                         .skip = plane * static_cast<std::uint64_t>(pick.time),
                         .gzip = compressed,
                         .zlib = compressed,
-                        .exact = times == 1};
+                        .whole = total};  // every time step there, whichever is read
         if (data.local && header_size > 0)
             fail(where, "MetaImage HeaderSize with ElementDataFile = LOCAL is not supported", ErrorCode::Unsupported);
         if (compressed) {
@@ -330,14 +318,8 @@ Volume load_metaimage(const fs::path& path, const LoadOptions& options) {
                                          std::to_string(file_size - std::min<std::uint64_t>(payload.offset, file_size)) +
                                          " after offset " + std::to_string(payload.offset));
             }
-        } else {
-            if (header_size == -1 && file_size >= total) payload.offset = file_size - total;  // the data end the file
-            // The whole image must be there, whichever time step is read.
-            if (payload.offset > file_size || file_size - payload.offset != total)
-                fail(data_where, std::string(payload.offset > file_size || file_size - payload.offset < total ? "truncated" : "longer than expected") +
-                                     ": file has " + std::to_string(file_size - std::min<std::uint64_t>(payload.offset, file_size)) +
-                                     " bytes after offset " + std::to_string(payload.offset) + ", expected " + std::to_string(total) +
-                                     " for " + what + (times > 1 ? " x " + std::to_string(times) + " time steps" : ""));
+        } else if (header_size == -1 && file_size >= total) {
+            payload.offset = file_size - total;  // the data end the file
         }
         return finish(read_volume(file, data_where, payload, layout, options));
     }

@@ -168,6 +168,15 @@ def test_hostile_files(tmp_path):
     lying.write_bytes(header((64, 64, 64), "MET_UCHAR", CompressedData="True") + zlib.compress(bytes(100)))
     with pytest.raises(ValueError, match="truncated: 64x64x64 uint8 needs 262144 bytes, but the file holds only"):
         kdskip.load(lying)
+    # A 4-D header promising a time step more than the data holds: refused
+    # whichever step is read, plain or compressed.
+    steps = ramp((3, 4, 5, 6), "uint8").tobytes()
+    lying.write_bytes(header((6, 5, 4, 4), "MET_UCHAR") + steps)
+    with pytest.raises(ValueError, match="truncated: file has 360 bytes"):
+        kdskip.load(lying, time=0)
+    lying.write_bytes(header((6, 5, 4, 4), "MET_UCHAR", CompressedData="True") + zlib.compress(steps))
+    with pytest.raises(ValueError, match="truncated zlib data: it holds 360 bytes, expected 480"):
+        kdskip.load(lying, time=0)
     # A huge declared size: refused by the memory limit before anything is read.
     huge = tmp_path / "huge.mha"
     huge.write_bytes(header((1024, 1024, 256), "MET_FLOAT", CompressedData="True") + zlib.compress(bytes(100)))

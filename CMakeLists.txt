@@ -61,6 +61,10 @@ set(kdskip_log_level "${CMAKE_MESSAGE_LOG_LEVEL}")
 set(CMAKE_MESSAGE_LOG_LEVEL NOTICE)
 find_package(GDCM REQUIRED)
 set(CMAKE_MESSAGE_LOG_LEVEL "${kdskip_log_level}")
+# Zarr's chunk codecs (src/io/zarr_codecs.cpp): libzstd's CMake config;
+# libblosc has only a pkg-config file (Debian: libzstd-dev, libblosc-dev).
+find_package(zstd CONFIG REQUIRED)
+pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
 # The GL path (src/gl): epoxy loads EGL and GL at run time; EGL's headers.
 set(KDSKIP_GL_ENABLED OFF)
 if(NOT KDSKIP_GL STREQUAL "OFF")
@@ -118,7 +122,8 @@ kdskip_add_layer(kdskip_core core core)
 target_compile_features(kdskip_core PUBLIC cxx_std_20)  # the public headers need it
 target_include_directories(kdskip_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(kdskip_core PUBLIC Threads::Threads PRIVATE hwy::hwy ZLIB::ZLIB TIFF::TIFF EXPAT::EXPAT PkgConfig::HDF5 gdcmMSFF)
+target_link_libraries(kdskip_core PUBLIC Threads::Threads PRIVATE hwy::hwy ZLIB::ZLIB TIFF::TIFF EXPAT::EXPAT PkgConfig::HDF5 gdcmMSFF
+                                             zstd::libzstd_shared PkgConfig::BLOSC)
 # The SIMD targets the kernels are compiled for (Highway's foreach_target):
 # scalar baseline, SSE4, AVX2, AVX-512. Not SSSE3: it would add a fifth copy
 # of every kernel (compile time) for CPUs older than 2008. Every target that

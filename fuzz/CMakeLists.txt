@@ -3,7 +3,7 @@
 # build is instrumented for coverage and AddressSanitizer + UBSan by the top
 # CMakeLists; here the targets link libFuzzer's main.
 set(KDSKIP_FUZZ_TARGETS fuzz_raw_name fuzz_nrrd fuzz_nifti fuzz_gzip fuzz_tiff fuzz_vti fuzz_metaimage fuzz_hdf5 fuzz_dicom fuzz_tf_json
-    fuzz_tree_file fuzz_cli)
+    fuzz_tree_file fuzz_cli fuzz_zarr)
 foreach(target IN LISTS KDSKIP_FUZZ_TARGETS)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE kdskip_core)
@@ -25,6 +25,7 @@ target_link_libraries(fuzz_view_script PRIVATE kdskip_core nlohmann_json::nlohma
 target_link_options(fuzz_view_script PRIVATE -fsanitize=fuzzer)
 
 add_executable(fuzz_make_seeds make_seeds.cpp)
-target_link_libraries(fuzz_make_seeds PRIVATE kdskip_core ZLIB::ZLIB TIFF::TIFF PkgConfig::HDF5 gdcmMSFF)
+target_link_libraries(fuzz_make_seeds PRIVATE kdskip_core ZLIB::ZLIB TIFF::TIFF PkgConfig::HDF5 gdcmMSFF zstd::libzstd_shared
+                      PkgConfig::BLOSC)
 
 add_custom_target(fuzz_all DEPENDS ${KDSKIP_FUZZ_TARGETS} fuzz_make_seeds)

@@ -3,6 +3,7 @@
 // from real data): fuzz_make_seeds OUT_DIR makes OUT_DIR/<target>/ with small
 // valid inputs of every kind each target reads, from the library's own
 // procedural volumes, writers and builders.
+#include <blosc.h>
 #include <gdcmImageChangeTransferSyntax.h>
 #include <gdcmImageReader.h>
 #include <gdcmImageWriter.h>
@@ -10,6 +11,7 @@
 #include <hdf5.h>
 #include <tiffio.h>
 #include <zlib.h>
+#include <zstd.h>
 
 #include <algorithm>
 #include <bit>
@@ -307,6 +309,23 @@ std::string dicom_rle(const std::string& file) {
     return bytes;
 }
 
+// A fuzz_zarr input: the version byte, the metadata's length, the metadata, the chunk.
+std::string zarr_input(bool v3, const std::string& meta, const std::string& chunk) {
+    return std::string(1, v3 ? '\1' : '\0') + static_cast<char>(meta.size() & 0xFF) + static_cast<char>(meta.size() >> 8) + meta + chunk;
+}
+
+std::string zarr_v2(const std::string& dtype, const std::string& compressor) {
+    return R"({"zarr_format": 2, "shape": [4, 4, 4], "chunks": [4, 4, 4], "dtype": ")" + dtype +
+           R"(", "compressor": )" + compressor + R"(, "fill_value": 0, "order": "C", "filters": null})";
+}
+
+std::string zarr_v3(const std::string& type, const std::string& codecs) {
+    return R"({"zarr_format": 3, "node_type": "array", "shape": [4, 4, 4], "data_type": ")" + type +
+           R"(", "chunk_grid": {"name": "regular", "configuration": {"chunk_shape": [4, 4, 4]}},)"
+           R"( "chunk_key_encoding": {"name": "default"}, "fill_value": "NaN", "codecs": [{"name": "bytes",)"
+           R"( "configuration": {"endian": "little"}})" + codecs + "]}";
+}
+
 int main(int argc, char** argv) {
     if (argc != 2) {
         std::fprintf(stderr, "usage: fuzz_make_seeds OUT_DIR\n");
@@ -397,6 +416,30 @@ int main(int argc, char** argv) {
     const std::string long0 = zlib_block(values + values), half1 = zlib_block(values.substr(32));
     seed("fuzz_vti", "appended_zlib_long_block",
          vti("appended", "", le64(2) + le64(32) + le64(0) + le64(long0.size()) + le64(half1.size()) + long0 + half1, true));
+
+    {
+        const std::string v8 = bytes_of(blobs8).substr(0, 64), v16 = bytes_of(noise16).substr(0, 128);
+        seed("fuzz_zarr", "v2_plain", zarr_input(false, zarr_v2("|u1", "null"), v8));
+        seed("fuzz_zarr", "v2_zlib", zarr_input(false, zarr_v2("<i2", R"({"id": "zlib", "level": 9})"), zlib_block(v16)));
+        seed("fuzz_zarr", "v2_gzip_be", zarr_input(false, zarr_v2(">u2", R"({"id": "gzip", "level": 9})"), gzip(v16)));
+        std::string z(ZSTD_compressBound(v16.size()), '\0');
+        z.resize(ZSTD_compress(z.data(), z.size(), v16.data(), v16.size(), 3));
+        seed("fuzz_zarr", "v2_zstd", zarr_input(false, zarr_v2("<u2", R"({"id": "zstd", "level": 3})"), z));
+        std::string b(v16.size() + BLOSC_MAX_OVERHEAD, '\0');
+        b.resize(std::size_t(blosc_compress_ctx(5, 1, 2, v16.size(), v16.data(), b.data(), b.size(), "lz4", 0, 1)));
+        seed("fuzz_zarr", "v2_blosc", zarr_input(false, zarr_v2("<i2", R"({"id": "blosc", "cname": "lz4", "shuffle": 1})"), b));
+        seed("fuzz_zarr", "v3_zstd", zarr_input(true, zarr_v3("uint16", R"(, {"name": "zstd", "configuration": {"level": 3}})"), z));
+        seed("fuzz_zarr", "v3_gzip", zarr_input(true, zarr_v3("int16", R"(, {"name": "gzip"})"), gzip(v16)));
+        seed("fuzz_zarr", "v3_missing", zarr_input(true, zarr_v3("float32", ""), ""));
+        const std::string f32 = v16 + v16;
+        std::uint32_t crc = 0xFFFFFFFFu;  // CRC-32C, bit by bit
+        for (const char c : f32) {
+            crc ^= static_cast<unsigned char>(c);
+            for (int k = 0; k < 8; ++k) crc = crc & 1 ? 0x82F63B78u ^ (crc >> 1) : crc >> 1;
+        }
+        crc ^= 0xFFFFFFFFu;
+        seed("fuzz_zarr", "v3_crc32c", zarr_input(true, zarr_v3("float32", R"(, {"name": "crc32c"})"), f32 + std::string(reinterpret_cast<const char*>(&crc), 4)));
+    }
 
     seed("fuzz_tf_json", "preset", R"([{"Name": "ramp", "Points": [0, 0, 0.5, 0, 100, 1, 0.5, 0],)"
                                    R"( "RGBPoints": [0, 0, 0, 1, 100, 1, 1, 1]}])");

@@ -411,15 +411,17 @@ Volume read_plane(const Array& a, const std::vector<AxisKind>& kinds, const Plan
         chunk_elems = checked_product(chunk_elems, std::uint64_t(a.chunks[d]), where, "the chunk shape");
         chunk_count = checked_product(chunk_count, std::uint64_t((hi[d] - 1) / a.chunks[d] - lo[d] / a.chunks[d] + 1), where, "the chunk count");
     }
+    // The plane first (what --max-memory is about), then one chunk: chunks
+    // are decoded one at a time, their stored bytes at most about twice
+    // their size (ChunkSource::range).
+    check_memory(out_bytes, options, where, describe(dims, a.type));
     const std::uint64_t chunk_bytes = checked_product(chunk_elems, width, where, "the chunk shape");
     check_memory(chunk_bytes, options, where, "one Zarr chunk (" + std::to_string(chunk_elems) + " voxels)");
     if (chunk_count > kMaxChunks)
         fail(where, "the plane needs " + std::to_string(chunk_count) + " Zarr chunks, more than kdskip reads (" +
                         std::to_string(kMaxChunks) + "): rechunk the array", ErrorCode::Unsupported);
     ChunkSource source(a, chunk_bytes);
-    const std::uint64_t buffers = checked_sum(checked_product(chunk_bytes, 4, where, "the chunk buffers"), source.index_bytes(), where, "the chunk buffers");
-    check_memory(checked_sum(out_bytes, buffers, where, "the volume"), options, where,
-                 describe(dims, a.type) + " with its chunk buffers");
+    check_memory(source.index_bytes(), options, where, "a shard index");
     std::shared_ptr<std::byte> out = allocate_voxels(out_bytes, where);
     std::vector<std::byte> chunk(chunk_bytes);
     std::vector<std::int64_t> grid(rank), pos(rank);
@@ -569,13 +571,14 @@ Volume load_ome(const fs::path& folder, const json& ms_list, const std::string& 
     std::vector<double> scale = scale_of(datasets[pick].value("coordinateTransformations", json()), rank, where);
     const std::vector<double> global = scale_of(ms.value("coordinateTransformations", json()), rank, where);
     std::array<double, 3> spacing{1.0, 1.0, 1.0};
-    std::string unit, converted;
+    // The unit of x is the one unit of all three.
+    const std::size_t x_axis = std::size_t(std::find(level.kinds.begin(), level.kinds.end(), AxisKind::X) - level.kinds.begin());
+    std::string unit = x_axis < units.size() ? units[x_axis] : "", converted;
     for (std::size_t d = 0; d < rank; ++d) {
         const AxisKind k = level.kinds[d];
         if (k == AxisKind::Channel || k == AxisKind::Time) continue;
         const std::string u = d < units.size() ? units[d] : "";
         if (!u.empty() && !meters_per(u)) fail(where, "OME-Zarr unit " + quote(u) + " is not a space unit of OME-NGFF", ErrorCode::Unsupported);
-        if (unit.empty()) unit = u;
         if (u.empty() != unit.empty())
             fail(where, "OME-Zarr axes with and without units (" + (u.empty() ? unit : u) + ")", ErrorCode::Unsupported);
         double s = scale[d] * global[d];
@@ -589,8 +592,8 @@ Volume load_ome(const fs::path& folder, const json& ms_list, const std::string& 
     VolumeFileInfo info = array_info(format, a, level.kinds, spacing);
     for (std::size_t i = 0; i < levels.size(); ++i) {
         VolumeFileInfo li = array_info("", levels[i].array, levels[i].kinds, {});
-        info.details.push_back("level " + std::to_string(i) + " (" + quote(levels[i].path) + "): " + li.axes_text() + ", " +
-                               format_bytes(levels[i].plane_bytes));
+        info.details.push_back("level " + std::to_string(i) + " (" + quote(levels[i].path) + "): " + li.axes_text() + " (" +
+                               format_bytes(levels[i].plane_bytes) + " to read)");
     }
     const std::int64_t x0 = levels[0].array.shape[std::find(levels[0].kinds.begin(), levels[0].kinds.end(), AxisKind::X) - levels[0].kinds.begin()];
     const double coarser = double(x0) / double(info.size(AxisKind::X));

@@ -24,7 +24,13 @@ namespace kdskip::io_detail {
 namespace {
 
 using json = nlohmann::json;
+using zarr::Array;
 using zarr::Codec;
+using zarr::read_json;
+using zarr::parse_array;
+using zarr::axis_kinds;
+using zarr::array_info;
+using zarr::read_plane;
 
 // Metadata files are small; anything larger is not one.
 constexpr std::uintmax_t kMaxMetadataBytes = std::uintmax_t{16} << 20;
@@ -47,7 +53,9 @@ std::vector<std::byte> read_bytes(const fs::path& path, std::uint64_t offset, st
     return out;
 }
 
-json read_json(const fs::path& path) {
+}  // namespace
+
+json zarr::read_json(const fs::path& path) {
     const std::string where = path.string();
     const std::uintmax_t size = checked_file_size(path, where);
     if (size > kMaxMetadataBytes) fail(where, "Zarr metadata larger than 16 MiB");
@@ -67,6 +75,8 @@ json read_json(const fs::path& path) {
     }
 }
 
+namespace {
+
 // The integers of a JSON array ("shape", "chunks"), each in [lo, kMaxAxisExtent].
 std::vector<std::int64_t> extents(const json& j, const char* key, std::int64_t lo, const std::string& where) {
     if (!j.is_array()) fail(where, std::string("Zarr \"") + key + "\" is not a list of whole numbers");
@@ -80,23 +90,6 @@ std::vector<std::int64_t> extents(const json& j, const char* key, std::int64_t l
     if (out.size() > 8) fail(where, "Zarr array of " + std::to_string(out.size()) + " dimensions", ErrorCode::Unsupported);
     return out;
 }
-
-// What one Zarr array is: enough to find, decode and place its chunks.
-struct Array {
-    fs::path folder;
-    int format = 2;
-    std::vector<std::int64_t> shape, chunks;  // chunks: the grid read (inner chunks when sharded)
-    ScalarType type = ScalarType::UInt8;
-    std::string dtype;  // as the file names it
-    bool little_endian = true;
-    std::vector<Codec> codecs;
-    std::array<std::byte, 8> fill{};  // one element in host order
-    bool v3_prefix = false;           // keys "c/0/0" rather than "0.0"
-    char separator = '.';
-    std::vector<std::string> names;  // dimension names; empty: none
-    std::vector<std::int64_t> shard;  // the shard shape (the chunk grid) of a sharded array
-    bool index_at_end = true, index_crc = false;
-};
 
 constexpr const char* kTypesRead = "uint8, int8, uint16, int16, int32, float32, float64";
 
@@ -165,10 +158,10 @@ void parse_fill(Array& a, const json& f, const std::string& where) {
     }
     dispatch_scalar(a.type, [&](auto zero) {
         using T = decltype(zero);
-        if constexpr (std::is_integral_v<T>) {
-            if (!(v == std::floor(v) && v >= double(std::numeric_limits<T>::lowest()) && v <= double(std::numeric_limits<T>::max())))
-                fail(where, "Zarr fill_value " + quote(f.dump()) + " is not a " + std::string(scalar_name(a.type)));
-        }
+        const bool fits = std::is_integral_v<T> ? v == std::floor(v) && v >= double(std::numeric_limits<T>::lowest()) &&
+                                                      v <= double(std::numeric_limits<T>::max())
+                                                : !std::isfinite(v) || std::fabs(v) <= double(std::numeric_limits<T>::max());
+        if (!fits) fail(where, "Zarr fill_value " + quote(f.dump()) + " is not a " + std::string(scalar_name(a.type)));
         const T value = static_cast<T>(v);
         std::memcpy(a.fill.data(), &value, sizeof(T));
     });
@@ -233,7 +226,9 @@ std::vector<std::string> string_names(const json& names, const std::string& wher
     return out;
 }
 
-Array parse_array(const fs::path& folder, const json* v3_meta) {
+}  // namespace
+
+zarr::Array zarr::parse_array(const fs::path& folder, const json* v3_meta) {
     Array a;
     a.folder = folder;
     if (v3_meta) {
@@ -282,6 +277,8 @@ Array parse_array(const fs::path& folder, const json* v3_meta) {
             if (attrs.is_object()) a.names = string_names(attrs.value("_ARRAY_DIMENSIONS", json()), (folder / ".zattrs").string());
         }
     }
+    for (std::int64_t n : a.shape)
+        if (n == 0) fail(folder.string(), "Zarr array of no voxels (an extent of 0)", ErrorCode::Unsupported);
     if (!a.names.empty() && a.names.size() != a.shape.size())
         fail(folder.string(), "Zarr dimension names " + std::to_string(a.names.size()) + " for " + std::to_string(a.shape.size()) + " dimensions");
     return a;
@@ -290,13 +287,15 @@ Array parse_array(const fs::path& folder, const json* v3_meta) {
 // The kind of each axis from its name (OME-NGFF, v3 dimension_names,
 // xarray); a 3-D array without names is z, y, x and a 2-D one y, x; more
 // dimensions without names are refused, never guessed.
-std::vector<AxisKind> axis_kinds(const std::vector<std::string>& names, std::size_t rank, const std::string& where) {
+std::vector<AxisKind> zarr::axis_kinds(const std::vector<std::string>& names, std::size_t rank, const std::string& where) {
     if (names.empty()) {
         if (rank == 3) return {AxisKind::Z, AxisKind::Y, AxisKind::X};
         if (rank == 2) return {AxisKind::Y, AxisKind::X};
         fail(where, std::to_string(rank) + "-D array without axis names (kdskip reads a 3-D one as z, y, x; name the "
                                            "axes of others: OME-NGFF axes, dimension_names, _ARRAY_DIMENSIONS)", ErrorCode::Unsupported);
     }
+    if (names.size() != rank)
+        fail(where, std::to_string(names.size()) + " axis names for a " + std::to_string(rank) + "-D array");
     std::vector<AxisKind> out;
     for (const std::string& n : names) {
         const std::string l = ascii_lower(n);
@@ -313,23 +312,32 @@ std::vector<AxisKind> axis_kinds(const std::vector<std::string>& names, std::siz
     return out;
 }
 
-VolumeFileInfo array_info(std::string format, const Array& a, const std::vector<AxisKind>& kinds, const std::array<double, 3>& spacing) {
+VolumeFileInfo zarr::array_info(std::string format, const Array& a, const std::vector<AxisKind>& kinds, const std::array<double, 3>& spacing) {
     VolumeFileInfo info{.format = std::move(format), .axes = {}, .type = a.type, .spacing = spacing};
     for (std::size_t d = 0; d < kinds.size(); ++d) info.axes.push_back({kinds[d], a.shape[d]});
     return info;
 }
 
+namespace {
+
 std::string chunk_key(const Array& a, const std::vector<std::int64_t>& grid) {
     std::string key = a.v3_prefix ? "c" : "";
-    for (std::size_t d = 0; d < grid.size(); ++d) key += (d || a.v3_prefix ? std::string(1, a.separator) : "") + std::to_string(grid[d]);
+    for (std::size_t d = 0; d < grid.size(); ++d) {
+        if (d || a.v3_prefix) key += a.separator;
+        key += std::to_string(grid[d]);
+    }
     return key.empty() ? "0" : key;
 }
 
 // Finds each chunk's stored bytes: a file of its own, or a range of its shard.
 class ChunkSource {
 public:
-    ChunkSource(const Array& a, std::uint64_t chunk_bytes) : a_(a), chunk_bytes_(chunk_bytes) {
-        for (std::size_t d = 0; d < a.shard.size(); ++d) ratio_.push_back(a.shard[d] / a.chunks[d]), per_shard_ *= ratio_.back();
+    ChunkSource(const Array& a, std::uint64_t chunk_bytes, const std::string& where) : a_(a), chunk_bytes_(chunk_bytes) {
+        for (std::size_t d = 0; d < a.shard.size(); ++d) {
+            ratio_.push_back(a.shard[d] / a.chunks[d]);
+            per_shard_ = checked_product(per_shard_, std::uint64_t(ratio_.back()), where, "the chunks of a shard");
+        }
+        checked_product(per_shard_, 16, where, "the shard index");
     }
     std::uint64_t index_bytes() const { return a_.shard.empty() ? 0 : per_shard_ * 16 + (a_.index_crc ? 4 : 0); }
 
@@ -388,9 +396,11 @@ private:
     std::vector<std::uint64_t> index_;
 };
 
+}  // namespace
+
 // Reads the plane `plane` picks of `a` (axes `kinds`): the chunks it
 // touches, one at a time, each decoded whole and its in-bounds part copied.
-Volume read_plane(const Array& a, const std::vector<AxisKind>& kinds, const Plane& plane, const std::array<double, 3>& spacing,
+Volume zarr::read_plane(const Array& a, const std::vector<AxisKind>& kinds, const Plane& plane, const std::array<double, 3>& spacing,
                   const LoadOptions& options, const std::string& where) {
     const std::size_t rank = a.shape.size(), width = scalar_size(a.type);
     Dims dims{1, 1, 1};
@@ -420,19 +430,22 @@ Volume read_plane(const Array& a, const std::vector<AxisKind>& kinds, const Plan
     if (chunk_count > kMaxChunks)
         fail(where, "the plane needs " + std::to_string(chunk_count) + " Zarr chunks, more than kdskip reads (" +
                         std::to_string(kMaxChunks) + "): rechunk the array", ErrorCode::Unsupported);
-    ChunkSource source(a, chunk_bytes);
+    ChunkSource source(a, chunk_bytes, where);
     check_memory(source.index_bytes(), options, where, "a shard index");
     std::shared_ptr<std::byte> out = allocate_voxels(out_bytes, where);
     std::vector<std::byte> chunk(chunk_bytes);
     std::vector<std::int64_t> grid(rank), pos(rank);
     for (std::size_t d = 0; d < rank; ++d) grid[d] = lo[d] / a.chunks[d];
     std::string chunk_where;
+    bool filled = false;  // the buffer holds the fill value (of the last missing chunk)
     for (bool more = true; more;) {
         if (auto stored = source.read(grid, chunk_where)) {
             zarr::decode(a.codecs, *stored, chunk.data(), chunk.size(), chunk_where);
             to_host_order(chunk.data(), chunk.size(), width, a.little_endian);
-        } else {
+            filled = false;
+        } else if (!filled) {
             for (std::size_t i = 0; i < chunk.size(); i += width) std::memcpy(chunk.data() + i, a.fill.data(), width);
+            filled = true;
         }
         // The in-bounds part of the chunk: [b, e) along each axis.
         std::vector<std::int64_t> b(rank), e(rank);
@@ -465,145 +478,7 @@ Volume read_plane(const Array& a, const std::vector<AxisKind>& kinds, const Plan
     return Volume::adopt(dims, a.type, std::move(out), spacing);
 }
 
-// Meters per OME-NGFF space unit.
-std::optional<double> meters_per(const std::string& unit) {
-    static const std::map<std::string, double> units = {
-        {"angstrom", 1e-10}, {"attometer", 1e-18}, {"centimeter", 1e-2}, {"decimeter", 1e-1}, {"exameter", 1e18},
-        {"femtometer", 1e-15}, {"foot", 0.3048}, {"gigameter", 1e9}, {"hectometer", 1e2}, {"inch", 0.0254},
-        {"kilometer", 1e3}, {"megameter", 1e6}, {"meter", 1}, {"micrometer", 1e-6}, {"mile", 1609.344},
-        {"millimeter", 1e-3}, {"nanometer", 1e-9}, {"parsec", 3.0856775814913673e16}, {"petameter", 1e15},
-        {"picometer", 1e-12}, {"terameter", 1e12}, {"yard", 0.9144}, {"yoctometer", 1e-24}, {"yottameter", 1e24},
-        {"zeptometer", 1e-21}, {"zettameter", 1e21}};
-    const auto it = units.find(unit);
-    return it == units.end() ? std::nullopt : std::optional(it->second);
-}
-
-// The product of the "scale" transformations of a list (a "translation" is
-// the origin, which kdskip does not keep); `rank` factors.
-std::vector<double> scale_of(const json& transforms, std::size_t rank, const std::string& where) {
-    std::vector<double> s(rank, 1.0);
-    if (transforms.is_null()) return s;
-    if (!transforms.is_array()) fail(where, "OME-Zarr coordinateTransformations is not a list");
-    for (const json& t : transforms) {
-        const std::string type = t.is_object() ? t.value("type", std::string()) : "";
-        if (type == "translation" || type == "identity") continue;
-        if (type != "scale") fail(where, "OME-Zarr coordinate transformation " + quote(t.dump()) + " is not read", ErrorCode::Unsupported);
-        const json v = t.value("scale", json());
-        if (!v.is_array() || v.size() != rank) fail(where, "OME-Zarr scale " + quote(v.dump()) + " is not " + std::to_string(rank) + " numbers");
-        for (std::size_t d = 0; d < rank; ++d) {
-            if (!v[d].is_number()) fail(where, "OME-Zarr scale " + quote(v.dump()) + " is not numbers");
-            s[d] *= v[d].get<double>();
-        }
-    }
-    return s;
-}
-
-struct Level {
-    std::string path;
-    Array array;
-    std::vector<AxisKind> kinds;
-    std::uint64_t plane_bytes = 0;
-};
-
-Volume load_ome(const fs::path& folder, const json& ms_list, const std::string& format, bool v3, const LoadOptions& options) {
-    const std::string where = folder.string();
-    if (!ms_list.is_array() || ms_list.empty() || !ms_list[0].is_object()) fail(where, "OME-Zarr multiscales is not a list of images");
-    const json& ms = ms_list[0];
-    // The axes: OME-NGFF 0.4+ objects {name, type, unit}, 0.3 names; 0.1
-    // and 0.2 images are 5-D t, c, z, y, x.
-    std::vector<std::string> names, units;
-    const json axes = ms.value("axes", json());
-    for (const json& ax : axes.is_array() ? axes : json::array()) {
-        const std::string name = ax.is_string() ? ax.get<std::string>() : ax.is_object() ? ax.value("name", std::string()) : "";
-        const std::string type = ax.is_object() ? ax.value("type", std::string()) : "";
-        names.push_back(type == "channel" ? "c" : type == "time" ? "t" : name);
-        units.push_back(ax.is_object() && ax.value("unit", json()).is_string() ? ax["unit"].get<std::string>() : "");
-    }
-    if (axes.is_null() && (ms.value("version", "") == "0.1" || ms.value("version", "") == "0.2")) names = {"t", "c", "z", "y", "x"};
-    const json datasets = ms.value("datasets", json());
-    if (!datasets.is_array() || datasets.empty()) fail(where, "OME-Zarr multiscales without datasets");
-    std::vector<Level> levels;
-    for (const json& ds : datasets) {
-        if (!ds.is_object() || !ds.value("path", json()).is_string()) fail(where, "OME-Zarr dataset without a path");
-        Level l;
-        l.path = ds["path"].get<std::string>();
-        if (l.path.empty() || l.path.find("..") != std::string::npos || l.path[0] == '/')
-            fail(where, "OME-Zarr dataset path " + quote(l.path) + " is not a folder of the image");
-        const fs::path at = folder / l.path;
-        if (v3) {
-            const json m = read_json(at / "zarr.json");
-            if (!m.is_object() || m.value("node_type", "") != "array") fail((at / "zarr.json").string(), "not a Zarr array");
-            l.array = parse_array(at, &m);
-        } else {
-            l.array = parse_array(at, nullptr);
-        }
-        l.kinds = axis_kinds(names.empty() ? l.array.names : names, l.array.shape.size(), at.string());
-        l.plane_bytes = scalar_size(l.array.type);
-        for (std::size_t d = 0; d < l.kinds.size(); ++d)
-            if (l.kinds[d] != AxisKind::Channel && l.kinds[d] != AxisKind::Time)
-                l.plane_bytes = checked_product(l.plane_bytes, std::uint64_t(l.array.shape[d]), at.string(), "the level's size");
-        levels.push_back(std::move(l));
-    }
-    // The level: --level, else the finest whose plane fits the memory limit.
-    const std::uint64_t limit = options.max_memory ? *options.max_memory : available_memory();
-    const std::string limit_text = options.max_memory ? "--max-memory " + format_bytes(limit) : format_bytes(limit) + " of memory available";
-    const std::string n = std::to_string(levels.size());
-    std::size_t pick = 0;
-    std::string why;
-    if (options.level) {
-        if (*options.level < 0 || std::size_t(*options.level) >= levels.size())
-            fail(where, "--level " + std::to_string(*options.level) + " is not one of its " + n + " levels (0 to " +
-                            std::to_string(levels.size() - 1) + ")", ErrorCode::Argument);
-        pick = std::size_t(*options.level);
-        why = "picked by --level";
-    } else {
-        while (pick < levels.size() && levels[pick].plane_bytes > limit) ++pick;
-        if (pick == levels.size())
-            fail(where, "no level of the " + n + "-level OME-Zarr pyramid fits " + limit_text + ": the coarsest, level " +
-                            std::to_string(levels.size() - 1) + ", needs " + format_bytes(levels.back().plane_bytes),
-                 ErrorCode::OutOfMemory);
-        why = "the finest that fits " + limit_text;
-    }
-    const Level& level = levels[pick];
-    const Array& a = level.array;
-    // Spacing: the level's scale times the image's, each axis in one unit.
-    const std::size_t rank = a.shape.size();
-    std::vector<double> scale = scale_of(datasets[pick].value("coordinateTransformations", json()), rank, where);
-    const std::vector<double> global = scale_of(ms.value("coordinateTransformations", json()), rank, where);
-    std::array<double, 3> spacing{1.0, 1.0, 1.0};
-    // The unit of x is the one unit of all three.
-    const std::size_t x_axis = std::size_t(std::find(level.kinds.begin(), level.kinds.end(), AxisKind::X) - level.kinds.begin());
-    std::string unit = x_axis < units.size() ? units[x_axis] : "", converted;
-    for (std::size_t d = 0; d < rank; ++d) {
-        const AxisKind k = level.kinds[d];
-        if (k == AxisKind::Channel || k == AxisKind::Time) continue;
-        const std::string u = d < units.size() ? units[d] : "";
-        if (!u.empty() && !meters_per(u)) fail(where, "OME-Zarr unit " + quote(u) + " is not a space unit of OME-NGFF", ErrorCode::Unsupported);
-        if (u.empty() != unit.empty())
-            fail(where, "OME-Zarr axes with and without units (" + (u.empty() ? unit : u) + ")", ErrorCode::Unsupported);
-        double s = scale[d] * global[d];
-        if (u != unit) {
-            s *= *meters_per(u) / *meters_per(unit);
-            converted += std::string(converted.empty() ? "" : ", ") + std::string(axis_name(k)) + " from " + u;
-        }
-        spacing[k == AxisKind::X ? 0 : k == AxisKind::Y ? 1 : 2] = s;
-    }
-    if (const auto problem = spacing_problem(spacing)) fail(where, "OME-Zarr scale: " + *problem);
-    VolumeFileInfo info = array_info(format, a, level.kinds, spacing);
-    for (std::size_t i = 0; i < levels.size(); ++i) {
-        VolumeFileInfo li = array_info("", levels[i].array, levels[i].kinds, {});
-        info.details.push_back("level " + std::to_string(i) + " (" + quote(levels[i].path) + "): " + li.axes_text() + " (" +
-                               format_bytes(levels[i].plane_bytes) + " to read)");
-    }
-    const std::int64_t x0 = levels[0].array.shape[std::find(levels[0].kinds.begin(), levels[0].kinds.end(), AxisKind::X) - levels[0].kinds.begin()];
-    const double coarser = double(x0) / double(info.size(AxisKind::X));
-    char ratio[32];
-    std::snprintf(ratio, sizeof ratio, "%gx coarser", std::round(coarser * 100) / 100);
-    info.details.push_back("level " + std::to_string(pick) + " of " + n + (pick ? " (" + std::string(ratio) + ")" : "") + ", " + why);
-    if (!unit.empty()) info.details.push_back("spacing in " + unit + (converted.empty() ? "" : " (" + converted + ")"));
-    const Plane plane = pick_plane(where, info, options);
-    return read_plane(a, level.kinds, plane, spacing, options, (folder / level.path).string());
-}
+namespace {
 
 // A group that is no OME-Zarr image: its arrays listed, and a refusal.
 [[noreturn]] void refuse_group(const fs::path& folder, const std::string& format, const LoadOptions& options) {
@@ -628,7 +503,7 @@ Volume load_ome(const fs::path& folder, const json& ms_list, const std::string& 
                 what += std::to_string(s);
             }
             what += " " + a.dtype;
-        } catch (const Error& e) {
+        } catch (const std::exception&) {
             what = "not readable";
         }
         info.details.push_back("array " + quote(name) + ": " + what);
@@ -658,7 +533,7 @@ Volume load_zarr(const fs::path& folder, const LoadOptions& options) {
                 const json attrs = m.value("attributes", json::object());
                 const json ome = attrs.is_object() ? attrs.value("ome", json::object()) : json::object();
                 if (ome.is_object() && ome.contains("multiscales"))
-                    return load_ome(folder, ome["multiscales"], "OME-Zarr " + ome.value("version", std::string("0.5")) + " (Zarr v3)", true, options);
+                    return zarr::load_ome(folder, ome["multiscales"], "OME-Zarr " + ome.value("version", std::string("0.5")) + " (Zarr v3)", true, options);
                 refuse_group(folder, "Zarr v3 group", options);
             }
             if (node != "array") fail(meta, "Zarr node_type " + quote(node) + " (neither array nor group)");
@@ -677,7 +552,7 @@ Volume load_zarr(const fs::path& folder, const LoadOptions& options) {
         if (attrs.is_object() && attrs.contains("multiscales")) {
             const json& ms = attrs["multiscales"];
             const std::string version = ms.is_array() && !ms.empty() && ms[0].is_object() ? ms[0].value("version", std::string("0.4")) : "0.4";
-            return load_ome(folder, ms, "OME-Zarr " + version + " (Zarr v2)", false, options);
+            return zarr::load_ome(folder, ms, "OME-Zarr " + version + " (Zarr v2)", false, options);
         }
         refuse_group(folder, "Zarr v2 group", options);
     } catch (const json::exception& e) {  // a value of the wrong JSON type met on the way

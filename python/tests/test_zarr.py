@@ -263,6 +263,13 @@ def test_ome_units_converted_to_the_unit_of_x(tmp_path):
                      axes_units={"z": "millimeter", "y": "nanometer", "x": "micrometer"})
     same(path, a, spacing=(0.5, 0.5, 2.0))
     assert "spacing in micrometer (z from millimeter, y from nanometer)" in kdskip.inspect(path)["details"]
+    # The image's own scale multiplies each level's; a translation is the origin, ignored.
+    meta = json.loads((path / ".zattrs").read_text())
+    meta["multiscales"][0]["coordinateTransformations"] = [{"type": "scale", "scale": [3.0, 1.0, 2.0]},
+                                                           {"type": "translation", "translation": [5.0, 6.0, 7.0]}]
+    (path / ".zattrs").write_text(json.dumps(meta))
+    same(path, a, spacing=(1.0, 0.5, 6.0))
+    same(path, zarr.open_array(str(path / "s1"))[:], spacing=(2.0, 1.0, 12.0), level=1)
 
 
 def test_ome_unknown_unit_is_refused(tmp_path):

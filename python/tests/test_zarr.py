@@ -194,14 +194,17 @@ def test_plain_group_lists_its_arrays(tmp_path):
 
 # --- OME-Zarr, written by ome-zarr ---------------------------------------------
 
-ome_writer = pytest.importorskip("ome_zarr.writer", reason="ome-zarr is not installed")
-from ome_zarr.format import FormatV04, FormatV05  # noqa: E402
-
-FORMATS = {"0.4": FormatV04, "0.5": FormatV05}
+try:  # (without ome-zarr, only these tests are skipped)
+    import ome_zarr.format as ome_format
+    import ome_zarr.writer as ome_writer
+except ImportError:
+    ome_writer = None
 
 
 def write_ome(path: Path, a: np.ndarray, axes: str, version="0.4", **kw):
-    fmt = FORMATS[version]()
+    if ome_writer is None:
+        pytest.skip("ome-zarr is not installed (python/setup-venv.sh installs it)")
+    fmt = {"0.4": ome_format.FormatV04, "0.5": ome_format.FormatV05}[version]()
     root = zarr.open_group(str(path), mode="w", zarr_format=fmt.zarr_format)
     ome_writer.write_image(a, root, axes=axes, fmt=fmt,
                            scale_factors=[{"z": 2, "y": 2, "x": 2}, {"z": 4, "y": 4, "x": 4}], **kw)

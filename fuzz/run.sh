@@ -34,20 +34,38 @@ report="$build/fuzz-report.md"
   echo "| target | seconds | executions | exec/s | corpus files | coverage (edges) | result |"
   echo "|---|---:|---:|---:|---:|---:|---|"
 } > "$report"
+# Of a fork-mode log: prints how many sanitizer reports (and timeouts, out
+# of memory) lie inside libhdf5 or GDCM; fails if any report's first frame of
+# substance (not libc, not a sanitizer's interceptor) is kdskip's own code or
+# has no stack to tell.
+library_findings() {
+  awk '
+    /==[0-9]+== ?ERROR: libFuzzer: (timeout|out-of-memory)/ { if (open && !judged) bad++; open = 0; lib++; next }
+    /==[0-9]+== ?ERROR: / || /runtime error:/ { if (open && !judged) bad++; open = 1; judged = 0; next }
+    open && !judged && /^ *#[0-9]+ / {
+      if ($0 ~ /lib(hdf5|gdcm)[A-Za-z_]*\.so/) { lib++; judged = 1 }
+      else if ($0 ~ /\/(src|apps|fuzz|include)\/[^ ]*\.(cpp|hpp|h):[0-9]+/) { bad++; judged = 1 }
+    }
+    END { if (open && !judged) bad++; print lib + 0; exit bad > 0 }
+  ' "$1"
+}
+
 failed=0
 for t in "${targets[@]}"; do
+  result=""
   mkdir -p "$corpus/$t"
   [ -d "$seeds/$t" ] && cp -n "$seeds/$t"/* "$corpus/$t/" 2>/dev/null || true
   log="$logs/$t.log"
   # -close_fd_mask=3: the code's own stdout/stderr (the CLI's messages) are
   # closed; libFuzzer and the sanitizers still report on a copy of stderr.
-  # The targets whose readers hand the bytes to a system library with known
-  # hangs and huge allocations on crafted files (libhdf5 1.10's global heap
-  # loop, GDCM's fallback parsers: docs/reliability.md, "Fuzzing") run in
-  # fork mode, where libFuzzer keeps such inputs (fuzz-crashes/) and goes on;
-  # a crash (a sanitizer report) still fails them.
+  # The targets whose readers hand the bytes to a system library that hangs,
+  # allocates gigabytes or crashes on some crafted files (libhdf5 1.10.8,
+  # GDCM 3.0.21: docs/reliability.md, "Fuzzing") run in fork mode, where
+  # libFuzzer keeps such inputs (fuzz-crashes/) and goes on; afterwards every
+  # sanitizer report is judged by its stack (library_findings below): one
+  # whose first frame of substance is in kdskip's code fails the target.
   mode=()
-  case $t in fuzz_hdf5|fuzz_dicom) mode=(-fork=1 -ignore_timeouts=1 -ignore_ooms=1 -ignore_crashes=0) ;; esac
+  case $t in fuzz_hdf5|fuzz_dicom) mode=(-fork=1 -ignore_timeouts=1 -ignore_ooms=1 -ignore_crashes=1) ;; esac
   set +e
   "$build/fuzz/$t" "$corpus/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
     -close_fd_mask=3 -print_final_stats=1 -artifact_prefix="$crashes/$t-" "${mode[@]}" > "$log" 2>&1
@@ -57,9 +75,15 @@ for t in "${targets[@]}"; do
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2)
   files=$(find "$corpus/$t" -type f | wc -l)
+  if [ ${#mode[@]} -gt 0 ] && [ $rc -eq 0 ]; then
+    if ! found=$(library_findings "$log"); then
+      rc=1
+    elif [ "$found" -gt 0 ]; then
+      result="ok; $found findings inside the system library kept in fuzz-crashes/ (see $log)"
+    fi
+  fi
   if [ $rc -eq 0 ]; then
-    result=ok
-    [ ${#mode[@]} -eq 0 ] || result="ok (fork mode; library hangs and huge allocations kept, not failed: see $log)"
+    result=${result:-ok}
   else
     failed=1
     artifact=$(grep -o "Test unit written to [^ ]*" "$log" | tail -1 | sed 's/Test unit written to //')

@@ -154,7 +154,8 @@ def load(path: _Path, dims: Optional[Sequence[int]] = None,
          level: Optional[int] = None) -> Tuple[npt.NDArray[Any], Tuple[float, float, float]]: ...
 
 def inspect(path: _Path, dims: Optional[Sequence[int]] = None,
-            dtype: Any = None, array: Optional[str] = None, *, channel: Optional[int] = None,
+            dtype: Any = None, array: Optional[str] = None,
+            max_memory: Union[int, str, None] = None, *, channel: Optional[int] = None,
             time: Optional[int] = None, series: Union[str, int, None] = None,
             level: Optional[int] = None) -> Dict[str, Any]: ...
 

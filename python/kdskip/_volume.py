@@ -130,7 +130,8 @@ def load(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
 
 
 def inspect(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None,
-            dtype: Any = None, array: Optional[str] = None, *, channel: Optional[int] = None,
+            dtype: Any = None, array: Optional[str] = None,
+            max_memory: "int | str | None" = None, *, channel: Optional[int] = None,
             time: Optional[int] = None, series: "str | int | None" = None,
             level: Optional[int] = None) -> Dict[str, Any]:
     """What a volume file holds, read from its header, the voxels unread
@@ -139,7 +140,7 @@ def inspect(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None
     slowest first, as the file stores them; empty when the file holds
     several volumes and none is picked), ``dtype``, ``spacing`` ``(sx, sy,
     sz)`` and ``details`` (lines: the series of a DICOM folder, the datasets
-    of an HDF5 file, the levels of an OME-Zarr pyramid). The keywords are
-    :func:`load`'s."""
-    options = _load_options("inspect", dims, dtype, array, None, channel, time, None, series, level)
+    of an HDF5 file, the levels of an OME-Zarr pyramid and the one `load`
+    would pick under `max_memory`). The keywords are :func:`load`'s."""
+    options = _load_options("inspect", dims, dtype, array, max_memory, channel, time, None, series, level)
     return _kdskip.inspect(os.fspath(path), options)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import locale
 import os
 import subprocess
 from pathlib import Path
@@ -19,7 +20,20 @@ DATA = Path(os.environ.get("KDSKIP_DATA_DIR") or REPO.parent / "shared" / "data"
 # In the reason of every test skipped for want of real data; the summary counts them.
 NO_DATA = "real-volume test without its data"
 
+# The voxel dtypes kdskip reads, by name (the format tests write each).
+DTYPES = ["uint8", "int8", "uint16", "int16", "int32", "float32", "float64"]
+
 TREE_KEYS = ("grid_dims", "occupied", "root", "nodes", "leaves", "node_count", "leaf_count", "empty_removed")
+
+
+@pytest.fixture(autouse=True)
+def _keep_the_locale():
+    """Restores the process's locale after each test: SimpleITK's DICOM series
+    writer (ITK's GDCM image IO) sets it to "C", after which Python would
+    read every later test's text files as ASCII."""
+    saved = locale.setlocale(locale.LC_ALL)
+    yield
+    locale.setlocale(locale.LC_ALL, saved)
 
 
 @pytest.fixture(scope="session")
@@ -98,3 +112,22 @@ def write_raw(directory: Path, volume: np.ndarray, stem: str = "vol") -> Path:
     path = directory / f"{stem}_{nx}x{ny}x{nz}_{volume.dtype.name}.raw"
     np.ascontiguousarray(volume).astype(volume.dtype.newbyteorder("<")).tofile(path)
     return path
+
+
+def ramp(shape, dtype):
+    """Values over the dtype's range, extremes included (byte order and sign show)."""
+    n = int(np.prod(shape))
+    d = np.dtype(dtype)
+    if d.kind == "f":
+        v = ((np.arange(n) - n // 2) * 0.375).astype(d)
+    else:
+        v = (np.arange(n, dtype=np.int64) * 977 - 30000).astype(d)  # wraps for narrow types
+        v[0], v[-1] = np.iinfo(d).min, np.iinfo(d).max
+    return v.reshape(shape)
+
+
+def run_cli(*args):
+    """Runs the C++ CLI with `args`: its CompletedProcess (text, status unchecked)."""
+    if not CLI.is_file():
+        pytest.skip(f"the C++ CLI {CLI} is not built")
+    return subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)

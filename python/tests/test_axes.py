@@ -8,14 +8,13 @@ hand (both are text headers)."""
 from __future__ import annotations
 
 import gzip
-import subprocess
 import struct
 
 import numpy as np
 import pytest
 
 import kdskip
-from conftest import CLI
+from conftest import CLI, run_cli
 
 tifffile = pytest.importorskip("tifffile", reason="tifffile is not installed (python/setup-venv.sh installs it)")
 
@@ -38,12 +37,6 @@ def expect_refused_unpicked(path, *options):
         kdskip.load(path)
     for option in options:
         assert option in str(e.value)
-
-
-def run_cli(*args):
-    if not CLI.is_file():
-        pytest.skip(f"the C++ CLI {CLI} is not built")
-    return subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)
 
 
 # --- ImageJ hyperstacks ------------------------------------------------------

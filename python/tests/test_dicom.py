@@ -5,7 +5,6 @@ written (values after Rescale Slope / Intercept), and the refusals."""
 from __future__ import annotations
 
 import random
-import subprocess
 import uuid
 from pathlib import Path
 
@@ -13,7 +12,7 @@ import numpy as np
 import pytest
 
 import kdskip
-from conftest import CLI
+from conftest import CLI, run_cli
 
 pydicom = pytest.importorskip("pydicom")
 from pydicom.dataset import Dataset, FileMetaDataset  # noqa: E402
@@ -305,12 +304,6 @@ def test_two_series_in_a_folder(tmp_path):
             assert np.array_equal(array, expected) and spacing == (0.5, 0.75, dz)
     with pytest.raises(ValueError, match="--series '2'|--series \"2\"|--series 2"):
         kdskip.load(folder, series=2)
-
-
-def run_cli(*args):
-    if not CLI.is_file():
-        pytest.skip(f"the C++ CLI {CLI} is not built")
-    return subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)
 
 
 def test_cli_on_series(tmp_path):

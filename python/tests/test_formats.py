@@ -16,23 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import DTYPES, ramp
+
 import kdskip
 
 tifffile = pytest.importorskip("tifffile", reason="tifffile is not installed (python/setup-venv.sh installs it)")
-
-DTYPES = ["uint8", "int8", "uint16", "int16", "int32", "float32", "float64"]
-
-
-def ramp(shape, dtype):
-    """Values over the dtype's range, extremes included (byte order and sign show)."""
-    n = int(np.prod(shape))
-    d = np.dtype(dtype)
-    if d.kind == "f":
-        v = ((np.arange(n) - n // 2) * 0.375).astype(d)
-    else:
-        v = (np.arange(n, dtype=np.int64) * 977 - 30000).astype(d)  # wraps for narrow types
-        v[0], v[-1] = np.iinfo(d).min, np.iinfo(d).max
-    return v.reshape(shape)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)

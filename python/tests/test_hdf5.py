@@ -7,34 +7,14 @@ types, lzf, unlabelled 4-D, hostile files); arrays and spacing compared
 exactly with what was written."""
 from __future__ import annotations
 
-import subprocess
 
 import numpy as np
 import pytest
-from conftest import CLI
+from conftest import CLI, DTYPES, ramp, run_cli
 
 import kdskip
 
 h5py = pytest.importorskip("h5py", reason="h5py is not installed (python/setup-venv.sh installs it)")
-
-DTYPES = ["uint8", "int8", "uint16", "int16", "int32", "float32", "float64"]
-
-
-def ramp(shape, dtype):
-    n = int(np.prod(shape))
-    d = np.dtype(dtype)
-    if d.kind == "f":
-        v = ((np.arange(n) - n // 2) * 0.375).astype(d)
-    else:
-        v = (np.arange(n, dtype=np.int64) * 977 - 30000).astype(d)
-        v[0], v[-1] = np.iinfo(d).min, np.iinfo(d).max
-    return v.reshape(shape)
-
-
-def run_cli(*args):
-    if not CLI.is_file():
-        pytest.skip(f"the C++ CLI {CLI} is not built")
-    return subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("dtype", DTYPES + [">u2", ">i4", ">f8"])

@@ -7,32 +7,18 @@ hostile ones); arrays and spacing compared exactly with what was written."""
 from __future__ import annotations
 
 import os
-import subprocess
 import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CLI
+from conftest import CLI, DTYPES, ramp, run_cli
 
 import kdskip
 
 sitk = pytest.importorskip("SimpleITK", reason="SimpleITK is not installed (python/setup-venv.sh installs it)")
 
-DTYPES = ["uint8", "int8", "uint16", "int16", "int32", "float32", "float64"]
 SPACING = (0.5, 1.25, 3.0)  # x, y, z
-
-
-def ramp(shape, dtype):
-    """Values over the dtype's range, extremes included (byte order and sign show)."""
-    n = int(np.prod(shape))
-    d = np.dtype(dtype)
-    if d.kind == "f":
-        v = ((np.arange(n) - n // 2) * 0.375).astype(d)
-    else:
-        v = (np.arange(n, dtype=np.int64) * 977 - 30000).astype(d)
-        v[0], v[-1] = np.iinfo(d).min, np.iinfo(d).max
-    return v.reshape(shape)
 
 
 def write(path: Path, vol: np.ndarray, compress=False, spacing=SPACING, **kw) -> Path:
@@ -40,12 +26,6 @@ def write(path: Path, vol: np.ndarray, compress=False, spacing=SPACING, **kw) ->
     img.SetSpacing(spacing + (1.0,) * (img.GetDimension() - 3))
     sitk.WriteImage(img, str(path), useCompression=compress)
     return path
-
-
-def run_cli(*args):
-    if not CLI.is_file():
-        pytest.skip(f"the C++ CLI {CLI} is not built")
-    return subprocess.run([str(CLI), *map(str, args)], capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)

@@ -12,13 +12,12 @@ import numpy as np
 import pytest
 
 import kdskip
-from conftest import CLI
+from conftest import CLI, DTYPES
 
 zarr = pytest.importorskip("zarr", reason="zarr is not installed (python/setup-venv.sh installs it)")
 numcodecs = pytest.importorskip("numcodecs")
 from zarr.codecs import BloscCodec, GzipCodec, ZstdCodec  # noqa: E402
 
-DTYPES = ["uint8", "int8", "uint16", "int16", "int32", "float32", "float64"]
 SHAPE = (9, 10, 11)  # z, y, x: not a multiple of the chunks
 CHUNKS = (4, 3, 5)
 

@@ -4,9 +4,14 @@
 // values, whitespace-separated words, and numbers that are the whole word.
 #include <cctype>
 #include <charconv>
+#include <cstdint>
+#include <istream>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
+
+#include "io/detail.hpp"
 
 namespace kdskip::io_detail {
 
@@ -37,6 +42,24 @@ std::optional<T> number(std::string_view s) {
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
     if (s.empty() || ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
     return v;
+}
+
+// Reads the next line of a text header into `line` (without its "\n" or
+// "\r\n"), counting every byte in `consumed`; false at the end of the file.
+// Bounded: past `limit` bytes it fails with `too_long`, so that a binary file
+// without newlines is never slurped as a "line".
+inline bool read_header_line(std::istream& in, std::string& line, std::uint64_t& consumed, std::uint64_t limit,
+                             const std::string& where, const char* too_long) {
+    line.clear();
+    for (int c; (c = in.get()) != std::char_traits<char>::eof();) {
+        if (++consumed > limit) fail(where, too_long);
+        if (c == '\n') {
+            if (!line.empty() && line.back() == '\r') line.pop_back();
+            return true;
+        }
+        line.push_back(static_cast<char>(c));
+    }
+    return !line.empty();
 }
 
 }  // namespace kdskip::io_detail

@@ -37,19 +37,9 @@ Header read_header(const fs::path& path, const std::string& where) {
     if (!in) fail(where, "cannot open", ErrorCode::Io);
     Header h;
     std::string line;
-    // One line, bounded: a binary file without newlines is not slurped.
-    const auto next_line = [&]() {
-        line.clear();
-        for (int c; (c = in.get()) != std::char_traits<char>::eof();) {
-            if (++h.data_offset > kMaxHeaderBytes)
-                fail(where, "MetaImage header longer than 1 MiB (no ElementDataFile line before the data?)");
-            if (c == '\n') {
-                if (!line.empty() && line.back() == '\r') line.pop_back();
-                return true;
-            }
-            line.push_back(static_cast<char>(c));
-        }
-        return !line.empty();
+    const auto next_line = [&] {
+        return read_header_line(in, line, h.data_offset, kMaxHeaderBytes, where,
+                                "MetaImage header longer than 1 MiB (no ElementDataFile line before the data?)");
     };
     for (int n = 1; next_line(); ++n) {
         if (trim(line).empty()) continue;

@@ -63,20 +63,9 @@ Header read_header(const fs::path& path, const std::string& where) {
     if (!in) fail(where, "cannot open", ErrorCode::Io);
     Header h;
     std::string line;
-    // Reads one line, bounded: a binary file without newlines must not be
-    // slurped as a "line".
-    const auto next_line = [&]() {
-        line.clear();
-        for (int c; (c = in.get()) != std::char_traits<char>::eof();) {
-            if (++h.data_offset > kMaxHeaderBytes)
-                fail(where, "NRRD header longer than 1 MiB (no blank line before the data?)");
-            if (c == '\n') {
-                if (!line.empty() && line.back() == '\r') line.pop_back();
-                return true;
-            }
-            line.push_back(static_cast<char>(c));
-        }
-        return !line.empty();
+    const auto next_line = [&] {
+        return read_header_line(in, line, h.data_offset, kMaxHeaderBytes, where,
+                                "NRRD header longer than 1 MiB (no blank line before the data?)");
     };
     if (!next_line()) fail(where, "empty file, expected a NRRD header");
     if (line.size() != 8 || line.rfind("NRRD000", 0) != 0 || !std::isdigit(static_cast<unsigned char>(line[7])))

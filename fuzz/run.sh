@@ -66,6 +66,8 @@ for t in "${targets[@]}"; do
   # whose first frame of substance is in kdskip's code fails the target.
   mode=()
   case $t in fuzz_hdf5|fuzz_dicom) mode=(-fork=1 -ignore_timeouts=1 -ignore_ooms=1 -ignore_crashes=1) ;; esac
+  stamp="$logs/$t.start"
+  touch "$stamp"
   set +e
   "$build/fuzz/$t" "$corpus/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
     -close_fd_mask=3 -print_final_stats=1 -artifact_prefix="$crashes/$t-" "${mode[@]}" > "$log" 2>&1
@@ -73,20 +75,24 @@ for t in "${targets[@]}"; do
   set -e
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
-  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2)
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2 || true)
   files=$(find "$corpus/$t" -type f | wc -l)
-  if [ ${#mode[@]} -gt 0 ] && [ $rc -eq 0 ]; then
-    if ! found=$(library_findings "$log"); then
-      rc=1
-    elif [ "$found" -gt 0 ]; then
-      result="ok; $found findings inside the system library kept in fuzz-crashes/ (see $log)"
-    fi
+  if [ ${#mode[@]} -gt 0 ]; then
+    # Fork mode's exit status counts the library's findings too, and its log
+    # holds no stacks: each input it kept is run again alone and judged.
+    rc=0
+    found=0
+    while IFS= read -r input; do
+      "$build/fuzz/$t" "$input" -timeout=10 -rss_limit_mb=2048 > "$input.log" 2>&1 || true
+      if n=$(library_findings "$input.log"); then found=$((found + n)); else rc=1; fi
+    done < <(find "$crashes" -maxdepth 1 -type f -name "$t-*" ! -name "*.log" -newer "$stamp")
+    [ "$found" -eq 0 ] || result="ok; $found findings inside the system library, kept in fuzz-crashes/"
   fi
   if [ $rc -eq 0 ]; then
     result=${result:-ok}
   else
     failed=1
-    artifact=$(grep -o "Test unit written to [^ ]*" "$log" | tail -1 | sed 's/Test unit written to //')
+    artifact=$(grep -o "Test unit written to [^ ]*" "$log" | tail -1 | sed 's/Test unit written to //' || true)
     result="CRASH (exit $rc): ${artifact:-see $log}"
   fi
   echo "| $t | $seconds | ${execs:-?} | ${rate:-?} | $files | ${cov:-?} | $result |" >> "$report"

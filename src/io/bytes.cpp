@@ -200,11 +200,12 @@ void read_gzip(std::ifstream& in, const std::string& where, const Payload& p, st
 
 }  // namespace
 
-bool has_gzip_magic(const fs::path& path) {
+bool has_magic(const fs::path& path, std::uint64_t at, std::string_view magic) {
     std::ifstream in(path, std::ios::binary);
-    unsigned char magic[2] = {0, 0};
-    in.read(reinterpret_cast<char*>(magic), 2);
-    return in.gcount() == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
+    std::string got(magic.size(), '\0');
+    in.seekg(std::streamoff(at));
+    in.read(got.data(), std::streamsize(got.size()));
+    return in && got == magic;
 }
 
 std::vector<std::byte> read_payload(const fs::path& path, const std::string& where, const Payload& payload,

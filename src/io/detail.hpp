@@ -39,8 +39,10 @@ std::size_t voxel_bytes(const Dims& dims, ScalarType type, const std::string& wh
 // FIFO that would block, ...).
 std::uintmax_t checked_file_size(const fs::path& path, const std::string& where);
 
+// Whether the file holds `magic` at byte `at` (false if it is shorter).
+bool has_magic(const fs::path& path, std::uint64_t at, std::string_view magic);
 // Whether the file starts with the gzip magic bytes 1f 8b.
-bool has_gzip_magic(const fs::path& path);
+inline bool has_gzip_magic(const fs::path& path) { return has_magic(path, 0, "\x1f\x8b"); }
 
 // Where a block of bytes lies in a file. The plain or gzip data starts at
 // `offset`; `skip` bytes of the (decompressed) data precede the block.

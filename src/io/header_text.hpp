@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cstdint>
 #include <istream>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -42,6 +43,15 @@ std::optional<T> number(std::string_view s) {
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
     if (s.empty() || ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
     return v;
+}
+
+// A header's "key: value" (NRRD) or "Key = Value" (MetaImage) fields.
+using HeaderFields = std::map<std::string, std::string, std::less<>>;
+
+// The value of `key`, or null when the header has no such field.
+inline const std::string* find_field(const HeaderFields& fields, std::string_view key) {
+    const auto it = fields.find(key);
+    return it == fields.end() ? nullptr : &it->second;
 }
 
 // Reads the next line of a text header into `line` (without its "\n" or

@@ -114,14 +114,6 @@ constexpr const char* kFormatsRead =
     ".nii.gz), MetaImage (.mha, .mhd), TIFF and OME-TIFF (.tif, .tiff, a folder or pattern of slices), VTK image "
     "data (.vti), HDF5 (FILE.h5:/dataset), Zarr and OME-Zarr (a store folder), DICOM (a folder of a series, .dcm)";
 
-bool has_magic(const fs::path& path, std::uint64_t at, std::string_view magic) {
-    std::ifstream in(path, std::ios::binary);
-    std::string got(magic.size(), '\0');
-    in.seekg(std::streamoff(at));
-    in.read(got.data(), std::streamsize(got.size()));
-    return in && got == magic;
-}
-
 // "FILE.h5:/group/data": the file and the dataset path, when FILE exists and
 // the whole name does not.
 std::optional<std::pair<fs::path, std::string>> split_dataset(const fs::path& path) {

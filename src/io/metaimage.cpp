@@ -26,7 +26,7 @@ namespace {
 constexpr std::uint64_t kMaxHeaderBytes = std::uint64_t{1} << 20;
 
 struct Header {
-    std::map<std::string, std::string, std::less<>> fields;  // by lower-case key
+    HeaderFields fields;  // by lower-case key
     std::string data_file;           // ElementDataFile's value (the header ends there)
     std::uint64_t data_offset = 0;   // bytes up to and including that line
     std::vector<std::string> list;   // the names after "ElementDataFile = LIST"
@@ -170,10 +170,7 @@ Volume load_metaimage(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
     checked_file_size(path, where);
     const Header h = read_header(path, where);
-    const auto field = [&](const char* key) -> const std::string* {
-        const auto it = h.fields.find(key);
-        return it == h.fields.end() ? nullptr : &it->second;
-    };
+    const auto field = [&](const char* key) { return find_field(h.fields, key); };
     const auto required = [&](const char* key, const char* name) -> const std::string& {
         if (const std::string* v = field(key)) return *v;
         fail(where, std::string("MetaImage header has no ") + name + " field");

@@ -53,7 +53,7 @@ ScalarType nrrd_type(const std::string& where, std::string_view value) {
 }
 
 struct Header {
-    std::map<std::string, std::string, std::less<>> fields;
+    HeaderFields fields;
     bool blank_line = false;       // the header ended with the blank line before attached data
     std::uint64_t data_offset = 0;  // bytes up to and including that blank line
 };
@@ -211,10 +211,7 @@ Volume load_nrrd(const fs::path& path, const LoadOptions& options) {
     const std::string where = path.string();
     checked_file_size(path, where);
     const Header h = read_header(path, where);
-    const auto field = [&](const char* key) -> const std::string* {
-        const auto it = h.fields.find(key);
-        return it == h.fields.end() ? nullptr : &it->second;
-    };
+    const auto field = [&](const char* key) { return find_field(h.fields, key); };
     const auto required = [&](const char* key) -> const std::string& {
         if (const std::string* v = field(key)) return *v;
         fail(where, std::string("NRRD header has no '") + key + "' field" +

@@ -75,7 +75,11 @@ static_assert(offsetof(Node, box) == 0 && offsetof(Node, axis) == 24 && offsetof
 static_assert(std::is_trivially_copyable_v<Box> && std::is_standard_layout_v<Box>);
 static_assert(std::is_trivially_copyable_v<Node> && std::is_standard_layout_v<Node>);
 
-enum class Mode : std::uint8_t { Voxel, Cell };
+// How cells are occupied (docs/kdtree-spec.md section 1): `voxel` (the
+// paper's), `cell` (trilinear sampling: a TF-visible value between a cell's
+// corners) and `label` (nearest-voxel sampling of label volumes: a
+// TF-visible corner; cell mode's grid).
+enum class Mode : std::uint8_t { Voxel, Cell, Label };
 std::string_view mode_name(Mode m);
 std::optional<Mode> parse_mode(std::string_view name);
 

@@ -17,11 +17,19 @@ Box box_intersection(const Box& a, const Box& b) {
     return r.empty() ? kEmptyBox : r;
 }
 
-std::string_view mode_name(Mode m) { return m == Mode::Voxel ? "voxel" : "cell"; }
+std::string_view mode_name(Mode m) {
+    switch (m) {
+        case Mode::Voxel: return "voxel";
+        case Mode::Cell: return "cell";
+        case Mode::Label: break;
+    }
+    return "label";
+}
 
 std::optional<Mode> parse_mode(std::string_view name) {
     if (name == "voxel") return Mode::Voxel;
     if (name == "cell") return Mode::Cell;
+    if (name == "label") return Mode::Label;
     return std::nullopt;
 }
 

@@ -87,7 +87,7 @@ TreeFileHeader read_header(std::span<const std::byte> prefix, std::uint64_t tota
     if (h.flags != 0) corrupt("unknown flags " + std::to_string(h.flags));
     for (std::uint8_t r : h.reserved)
         if (r != 0) corrupt("reserved bytes are not zero");
-    if (h.mode > 1) corrupt("mode " + std::to_string(h.mode) + " (0 voxel, 1 cell)");
+    if (h.mode > 2) corrupt("mode " + std::to_string(h.mode) + " (0 voxel, 1 cell, 2 label)");
     if (h.volume_type > std::uint8_t(ScalarType::Float64) && h.volume_type != kUnknownVolumeType)
         corrupt("volume type " + std::to_string(h.volume_type));
     if (h.node_count > (UINT64_MAX - kHeaderSize) / sizeof(Node) || h.node_count > std::uint64_t(INT32_MAX))
@@ -119,7 +119,7 @@ Tree finish(const TreeFileHeader& h, std::vector<Node>&& nodes, const std::strin
     t.occupied = h.occupied;
     t.nodes = std::move(nodes);
     t.derive_leaves();
-    t.built_with.mode = h.mode == 1 ? Mode::Cell : Mode::Voxel;
+    t.built_with.mode = Mode(h.mode);  // (the enum's values are the file's)
     t.built_with.params = {h.dl, h.leaf_div, h.gain_div};
     t.built_with.tf_hash = h.tf_hash;
     if (h.volume_type != kUnknownVolumeType) t.built_with.volume_type = ScalarType(h.volume_type);
@@ -141,7 +141,7 @@ std::vector<std::byte> encode(const Tree& t) {
     h.version = kTreeFormatVersion;
     h.header_size = kHeaderSize;
     h.node_size = sizeof(Node);
-    h.mode = built_with.mode == Mode::Cell ? 1 : 0;
+    h.mode = std::uint8_t(built_with.mode);
     h.volume_type = built_with.volume_type ? std::uint8_t(*built_with.volume_type) : kUnknownVolumeType;
     h.dl = built_with.params.dl;
     h.leaf_div = built_with.params.leaf_div;

@@ -3,8 +3,11 @@
 // The TFs and cameras of the image-equality tests, shared by the CPU
 // renderer's (test_render.cpp) and the GL renderer's (test_gl.cpp).
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +19,9 @@
 #include "test_util.hpp"
 
 namespace kdskip {
+
+// Every skip mode; none first, which the others are compared with.
+inline constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
 
 inline std::vector<TransferFunction> test_tfs(double lo, double hi) {
     const double w = hi - lo;
@@ -81,6 +87,7 @@ struct RenderCase {
     const RenderOptions& options;
     TreeParams params;
     std::string what;
+    Sampling sampling = Sampling::Trilinear;
 };
 using RenderCaseFn = std::function<void(const RenderCase&)>;
 
@@ -177,6 +184,82 @@ inline void screen_space_bound_cases(const RenderCaseFn& f) {
 
 // float32 with NaN, float64 and int32 (those two rounded to float for
 // sampling: their samples are gated by the occupancy bits in every mode).
+struct Shown {
+    std::array<double, 3> rgb;
+    double alpha;
+};
+
+// A TF over label ids: opacity `alpha` exactly at each shown id, 0 at every
+// other integer (spikes over (id - 0.5, id + 0.5)), the id's colour there.
+inline TransferFunction label_tf(const std::map<std::int64_t, Shown>& shown) {
+    std::vector<OpacityPoint> opacity;
+    std::vector<ColorPoint> colors;
+    for (const auto& [id, s] : shown) {
+        const double x = double(id);
+        opacity.insert(opacity.end(), {{x - 0.5, 0}, {x, s.alpha}, {x + 0.5, 0}});
+        colors.push_back({x, s.rgb[0], s.rgb[1], s.rgb[2]});
+    }
+    if (opacity.empty()) return TransferFunction{};
+    return TransferFunction::from_points(opacity, colors);
+}
+
+template <class T>
+inline Volume label_volume(Dims d, const std::function<int(std::int64_t, std::int64_t, std::int64_t)>& id) {
+    Volume v = Volume::zeros(d, scalar_type_of<T>());
+    T* p = v.mutable_as<T>();
+    for (std::int64_t z = 0; z < d[2]; ++z)
+        for (std::int64_t y = 0; y < d[1]; ++y)
+            for (std::int64_t x = 0; x < d[0]; ++x) p[(z * d[1] + y) * d[0] + x] = T(id(x, y, z));
+    return v;
+}
+
+// Random blobs of ids 1..labels over background 0.
+template <class T>
+inline Volume random_labels(std::mt19937& rng, Dims d, int labels) {
+    struct Blob {
+        double c[3], r;
+        int id;
+    };
+    std::vector<Blob> blobs;
+    std::uniform_real_distribution<double> u(0, 1);
+    for (int i = 0; i < 3 * labels; ++i)
+        blobs.push_back({{u(rng) * double(d[0]), u(rng) * double(d[1]), u(rng) * double(d[2])},
+                         1 + u(rng) * double(std::min({d[0], d[1], d[2]})) / 3, 1 + i % labels});
+    return label_volume<T>(d, [&](std::int64_t x, std::int64_t y, std::int64_t z) {
+        for (const Blob& b : blobs)
+            if (std::hypot(double(x) - b.c[0], double(y) - b.c[1], double(z) - b.c[2]) < b.r) return b.id;
+        return 0;
+    });
+}
+
+// Label volumes of every integer type, random label TFs and the test
+// cameras, shaded and not (nearest sampling).
+inline void label_cases(const RenderCaseFn& f) {
+    std::mt19937 rng(5);
+    std::vector<Volume> volumes;
+    volumes.push_back(random_labels<std::uint8_t>(rng, {23, 19, 17}, 9));
+    volumes.push_back(random_labels<std::int16_t>(rng, {20, 22, 18}, 30));
+    volumes.push_back(random_labels<std::int32_t>(rng, {17, 19, 23}, 12));
+    volumes[1].set_spacing({1.0, 1.5, 0.75});
+    std::uniform_real_distribution<double> u(0, 1);
+    for (const Volume& v : volumes) {
+        std::map<std::int64_t, Shown> shown;
+        for (int id = 1; id <= 30; ++id)
+            if (u(rng) < 0.4) shown[id] = {{u(rng), u(rng), u(rng)}, 0.05 + 0.9 * u(rng)};
+        const TransferFunction tf = label_tf(shown);
+        for (const bool shading : {false, true}) {
+            RenderOptions opt;
+            opt.width = 33;
+            opt.height = 27;
+            opt.shading = shading;
+            for (const auto& [name, cam] : test_cameras())
+                f({v, tf, cam, opt, {1, 1000, 1000},
+                   std::string("labels ") + std::string(scalar_name(v.type())) + ", " + describe(name, 0, opt),
+                   Sampling::Nearest});
+        }
+    }
+}
+
 inline void random_volume_cases(const RenderCaseFn& f) {
     for (const ScalarType type : {ScalarType::Float32, ScalarType::Float64, ScalarType::Int32}) {
         const bool ints = type == ScalarType::Int32;

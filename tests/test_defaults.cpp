@@ -75,13 +75,13 @@ TEST_F(Defaults, RenderWithoutOptionsUsesTheRenderTree) {
     EXPECT_EQ(j["skip"], skip_name(kDefaultSkip));
     const Volume volume = load_volume(path);
     const TransferFunction tf = TransferFunction::alpha_range(40, 255);
-    const Tree want = reference::build(volume, tf, kRenderMode, kRenderTreeParams);
+    const Tree want = reference::build(volume, tf, render_mode(Sampling::Trilinear), kRenderTreeParams);
     EXPECT_EQ(j["boxes"], want.leaves.size());
     Renderer lib(volume, kDefaultSkip, 1);
     lib.set_transfer_function(tf);
     EXPECT_EQ(lib.tree(), want);
     // The render tree is not the build tree here, or this test would not tell them apart.
-    EXPECT_NE(want.leaves.size(), reference::build(volume, tf, kRenderMode, {}).leaves.size());
+    EXPECT_NE(want.leaves.size(), reference::build(volume, tf, render_mode(Sampling::Trilinear), {}).leaves.size());
 }
 
 }  // namespace

@@ -30,8 +30,6 @@ namespace {
 
 using testing::run_cli;
 
-constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
-
 // One context for the whole binary, current on the main thread.
 gl::HeadlessContext& context() {
     static gl::HeadlessContext ctx;
@@ -72,14 +70,15 @@ std::int64_t off_pixels(const Image& a, const Image& b, int& worst) {
 // CPU (default skipping) against GL in every mode; the GL modes against GL
 // none byte for byte.
 void compare_case(const Volume& v, const TransferFunction& tf, const Camera& cam, const RenderOptions& opt,
-                  const TreeParams& params, const std::string& what, Totals& totals) {
-    Renderer cpu(v, kDefaultSkip, 2);
+                  const TreeParams& params, const std::string& what, Totals& totals,
+                  Sampling sampling = Sampling::Trilinear) {
+    Renderer cpu(v, kDefaultSkip, 2, kDefaultBuilder, sampling);
     cpu.set_transfer_function(tf, params);
     const Image reference = cpu.render(cam, opt);
     Image none;
     GlRenderStats none_stats;
     for (Skip s : kModes) {
-        GlRenderer r(v, s);
+        GlRenderer r(v, s, default_threads(), sampling);
         r.set_transfer_function(tf, params);
         GlRenderStats stats;
         const Image img = r.render(cam, opt, &stats);
@@ -117,7 +116,9 @@ void expect_close_overall(const Totals& t) {
 // The cases of test_render.cpp's image-equality tests, GL against the CPU.
 Totals compare_cases(void (*cases)(const RenderCaseFn&)) {
     Totals totals;
-    cases([&](const RenderCase& c) { compare_case(c.volume, c.tf, c.camera, c.options, c.params, c.what, totals); });
+    cases([&](const RenderCase& c) {
+        compare_case(c.volume, c.tf, c.camera, c.options, c.params, c.what, totals, c.sampling);
+    });
     return totals;
 }
 
@@ -130,6 +131,8 @@ TEST_F(Gl, MatchesTheCpuOnLargeSparseVolumes) { expect_close_overall(compare_cas
 TEST_F(Gl, MatchesTheCpuWithScreenSpaceBounds) { expect_close_overall(compare_cases(screen_space_bound_cases)); }
 
 TEST_F(Gl, MatchesTheCpuOnRandomVolumesWithNaN) { expect_close_overall(compare_cases(random_volume_cases)); }
+
+TEST_F(Gl, MatchesTheCpuOnLabelVolumes) { expect_close_overall(compare_cases(label_cases)); }
 
 TEST_F(Gl, MatchesTheCpuOnRealVolumes) {
     Totals totals;

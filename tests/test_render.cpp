@@ -23,8 +23,6 @@ namespace {
 
 using testing::run_cli;
 
-constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
-
 struct Frame {
     Image image;
     RenderStats stats;
@@ -32,10 +30,11 @@ struct Frame {
 
 // The same view through every skipping mode.
 std::vector<Frame> render_all(const Volume& v, const TransferFunction& tf, const Camera& cam,
-                              const RenderOptions& opt, const TreeParams& params = {}) {
+                              const RenderOptions& opt, const TreeParams& params = {},
+                              Sampling sampling = Sampling::Trilinear) {
     std::vector<Frame> out;
     for (Skip s : kModes) {
-        Renderer r(v, s, 2);
+        Renderer r(v, s, 2, kDefaultBuilder, sampling);
         r.set_transfer_function(tf, params);
         Frame f;
         RenderOptions counted = opt;
@@ -85,7 +84,7 @@ TEST(Render, IdenticalImagesOnProceduralVolumes) {
 
 // Each case through every mode: the same image.
 void expect_identical_case(const RenderCase& c) {
-    expect_identical(render_all(c.volume, c.tf, c.camera, c.options, c.params), c.what);
+    expect_identical(render_all(c.volume, c.tf, c.camera, c.options, c.params, c.sampling), c.what);
 }
 
 TEST(Render, IdenticalImagesWithFineTreesAndOddSteps) { fine_tree_cases(expect_identical_case); }
@@ -95,6 +94,8 @@ TEST(Render, IdenticalImagesOnLargeSparseVolumes) { large_sparse_cases(expect_id
 TEST(Render, IdenticalImagesWithScreenSpaceBounds) { screen_space_bound_cases(expect_identical_case); }
 
 TEST(Render, IdenticalImagesOnRandomFloatVolumesWithNaN) { random_volume_cases(expect_identical_case); }
+
+TEST(Render, IdenticalImagesOnLabelVolumes) { label_cases(expect_identical_case); }
 
 TEST(Render, IdenticalImagesOnRealVolumes) {
     const int tested = real_volume_cases(expect_identical_case);

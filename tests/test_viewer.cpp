@@ -140,7 +140,7 @@ kdskip::TransferFunction tf_of(const nlohmann::json& frame) {
 // were TF edits (action drag_point), each of which must have rebuilt.
 int expect_cpu_trees(const kdskip::Volume& volume, const std::vector<nlohmann::json>& frames) {
     auto builder = kdskip::make_builder("fast", 2);
-    builder->prepare(volume, kdskip::kRenderMode);
+    builder->prepare(volume, kdskip::render_mode(kdskip::Sampling::Trilinear));
     int edits = 0;
     for (const auto& f : frames) {
         if (f["action"] == "drag_point") {

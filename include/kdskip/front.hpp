@@ -55,6 +55,8 @@ struct RendererConfig {
     std::string builder{kDefaultBuilder};  // the tree builder (cpu; gl's structures are the fast builder's)
     TreeParams tree = kRenderTreeParams;   // the tree of every set_transfer_function
     GlContext gl_context = GlContext::Headless;
+    // Nearest for label volumes (render.hpp: Sampling), trilinear otherwise.
+    Sampling sampling = Sampling::Trilinear;
 };
 // Throws kdskip::Error unless the config can be made (threads in range, a
 // known builder, tree parameters >= 1, device gl with the fast builder).

@@ -119,7 +119,8 @@ public:
     // threads, as their rebuild at each TF) and the volume as a 3-D texture
     // (integer types as integer textures, float64 as float32). Throws when
     // the volume exceeds GL_MAX_3D_TEXTURE_SIZE or device memory.
-    explicit GlRenderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = default_threads());
+    explicit GlRenderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = default_threads(),
+                        Sampling sampling = Sampling::Trilinear);
     ~GlRenderer();
     GlRenderer(const GlRenderer&) = delete;
     GlRenderer& operator=(const GlRenderer&) = delete;

@@ -56,6 +56,17 @@ struct Camera {
 };
 
 enum class Skip : std::uint8_t { None, KdTree, Grid, Hybrid };
+
+// How a sample reads the volume. Trilinear interpolation suits scalars
+// (intensities, densities). A label volume (an integer id per voxel: a
+// segmentation, an atlas) needs the nearest voxel: between labels 1 and 3 an
+// interpolated 2 would show a label that is not there. Nearest sampling
+// looks up the TF at the exact id (kdskip::LabelTable::transfer_function
+// gives a label table's TF) and skips in Mode::Label; it needs an integer
+// volume whose ids span at most kMaxLabelSpan values.
+enum class Sampling : std::uint8_t { Trilinear, Nearest };
+std::string_view sampling_name(Sampling s);  // "trilinear", "nearest"
+inline constexpr std::int64_t kMaxLabelSpan = std::int64_t{1} << 24;
 std::string_view skip_name(Skip s);  // "none", "kdtree", "grid", "hybrid"
 std::optional<Skip> parse_skip(std::string_view name);
 
@@ -66,8 +77,9 @@ std::optional<Skip> parse_skip(std::string_view name);
 // tree with the spec's parameters but a finer leaf divisor
 // (docs/rendering.md measures it).
 inline constexpr Skip kDefaultSkip = Skip::Hybrid;
-// The mode of the renderer's trees, always: conservative for trilinear sampling.
-inline constexpr Mode kRenderMode = Mode::Cell;
+// The mode of the renderer's trees: conservative for trilinear sampling
+// (cell), exact for nearest sampling (label).
+constexpr Mode render_mode(Sampling s) { return s == Sampling::Nearest ? Mode::Label : Mode::Cell; }
 inline constexpr TreeParams kRenderTreeParams{.dl = 4, .leaf_div = 1000, .gain_div = 20};
 // The most voxels per axis a Renderer takes: sample positions are floats,
 // which hold every integer up to 2^23 with room for the fraction.
@@ -147,7 +159,7 @@ public:
     // have at least 2 voxels on every axis (and at most 2^30 voxels). Hybrid
     // needs the fast builder (its per-cell bits).
     Renderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = 1,
-             std::string_view builder = kDefaultBuilder);
+             std::string_view builder = kDefaultBuilder, Sampling sampling = Sampling::Trilinear);
     ~Renderer();
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
@@ -179,6 +191,7 @@ public:
     void draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba = {90, 220, 255, 150}) const;
 
     Skip skip() const;
+    Sampling sampling() const;
     int threads() const;
     double prepare_ms() const;
     double build_ms() const;  // of the last set_transfer_function

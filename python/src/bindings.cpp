@@ -478,7 +478,7 @@ nb::dict defaults() {
     const kdskip::RenderOptions options;
     nb::dict render;
     render["skip"] = std::string(kdskip::skip_name(kdskip::kDefaultSkip));
-    render["mode"] = std::string(kdskip::mode_name(kdskip::kRenderMode));  // of its trees, always
+    render["mode"] = std::string(kdskip::mode_name(kdskip::render_mode(kdskip::Sampling::Trilinear)));  // of its trees (label volumes: "label")
     tree(render, kdskip::kRenderTreeParams);
     render["size"] = nb::make_tuple(options.width, options.height);
     render["camera"] = nb::make_tuple(camera.azimuth, camera.elevation);

@@ -38,7 +38,7 @@ namespace {
 class CpuRenderer final : public VolumeRenderer {
 public:
     CpuRenderer(const Volume& volume, const RendererConfig& config)
-        : VolumeRenderer(config), r_(volume, config.skip, config.threads, config.builder) {}
+        : VolumeRenderer(config), r_(volume, config.skip, config.threads, config.builder, config.sampling) {}
 
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params) override {
         r_.set_transfer_function(tf, params);
@@ -80,7 +80,7 @@ class GpuRenderer final : public VolumeRenderer {
 public:
     GpuRenderer(const Volume& volume, const RendererConfig& config) : VolumeRenderer(config) {
         const Guard guard(*this);
-        r_ = std::make_unique<GlRenderer>(volume, config.skip, config.threads);
+        r_ = std::make_unique<GlRenderer>(volume, config.skip, config.threads, config.sampling);
         renderer_ = gl::current_renderer();
         if (headless()) platform_ = headless_context().platform();
     }

@@ -71,8 +71,9 @@ std::string one_line(std::string s) {
 // intervals (the visible-set test bisects them); kChunked, a frame of
 // several dispatches (llvmpipe's loop limit; see render()); kScaled, the
 // shading of an 8- or 16-bit volume with a spacing outside [1e-10, 1e10]
-// (its gradient kept as mantissas and exponents).
-enum Variant { kBisect = 1, kChunked = 2, kScaled = 4, kVariants = 8 };
+// (its gradient kept as mantissas and exponents); kNearest, nearest
+// sampling (label volumes).
+enum Variant { kBisect = 1, kChunked = 2, kScaled = 4, kNearest = 8, kVariants = 16 };
 
 GLuint compile_program(ScalarType type, int variant) {
     const bool is_float = type == ScalarType::Float32 || type == ScalarType::Float64;
@@ -85,7 +86,8 @@ GLuint compile_program(ScalarType type, int variant) {
                                "\n#define DOUBLE_GRADIENT " + (is_float || type == ScalarType::Int32 ? "1" : "0") +
                                "\n#define BISECT_VISIBLE " + (variant & kBisect ? "1" : "0") +
                                "\n#define CHUNKED " + (variant & kChunked ? "1" : "0") +
-                               "\n#define SCALED_GRADIENT " + (variant & kScaled ? "1" : "0") + "\n" +
+                               "\n#define SCALED_GRADIENT " + (variant & kScaled ? "1" : "0") +
+                               "\n#define NEAREST " + (variant & kNearest ? "1" : "0") + "\n" +
                                gl::detail::kRayCastShader;
     const GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
     const char* text = source.c_str();
@@ -217,6 +219,7 @@ struct GlRenderer::State {
     // The table of the last frame's step, when it is not the default one.
     mutable double table_step = -1;
     float table_base = 0, table_scale = 0;
+    std::int32_t table_first_id = 0;  // nearest sampling: the id of entry 0
     GLint table_visible = 0;
     int table_search = 1;  // loop iterations of the shader's visible-set test, at most
     GLsizeiptr state_bytes = 0;  // the size of buffers[kState] (the rays' state between dispatches)
@@ -239,6 +242,7 @@ struct GlRenderer::State {
         // Uniforms at each frame: the program may be shared with other renderers.
         table_base = c.base;
         table_scale = c.scale;
+        table_first_id = std::int32_t(c.first_id);
         table_visible = GLint(c.visible.size());
         table_step = c.step;
         // shader.hpp's visible(): a few intervals one by one; more, the
@@ -262,14 +266,15 @@ struct GlRenderer::State {
     }
 };
 
-GlRenderer::GlRenderer(const Volume& volume, Skip skip, int threads) : s_(std::make_unique<State>()) {
+GlRenderer::GlRenderer(const Volume& volume, Skip skip, int threads, Sampling sampling)
+    : s_(std::make_unique<State>()) {
     require_context();
     Stopwatch clock;
     s_->volume = &volume;
     s_->skip = skip;
     s_->renderer = gl::current_renderer();
     s_->loop_lanes = llvmpipe_lanes(s_->renderer);
-    s_->cpu = std::make_unique<detail::SkipStructures>(volume, skip, threads, kDefaultBuilder);
+    s_->cpu = std::make_unique<detail::SkipStructures>(volume, skip, threads, kDefaultBuilder, sampling);
     const Dims& d = volume.dims();
     GLint max_side = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_side);
@@ -435,8 +440,10 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     const bool small_ints = type != ScalarType::Float32 && type != ScalarType::Float64 && type != ScalarType::Int32;
     bool extreme_spacing = false;
     for (double x : s.volume->spacing()) extreme_spacing = extreme_spacing || !(x >= 1e-10 && x <= 1e10);
-    const int variant = (s.table_visible > 8 ? kBisect : 0) | (dispatches > 1 ? kChunked : 0) |
-                        (o.shading && small_ints && extreme_spacing ? kScaled : 0);
+    const bool nearest = s.cpu->sampling() == Sampling::Nearest;
+    const int variant = nearest ? kNearest | (dispatches > 1 ? kChunked : 0)
+                                : (s.table_visible > 8 ? kBisect : 0) | (dispatches > 1 ? kChunked : 0) |
+                                      (o.shading && small_ints && extreme_spacing ? kScaled : 0);
     if (!s.variants[variant]) s.variants[variant] = program_for(type, variant, s.owns_program);
     s.program = s.variants[variant];
 
@@ -486,6 +493,7 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glProgramUniform1i(p, s.loc("u_node_count"), s.node_count);
     glProgramUniform1f(p, s.loc("u_base"), s.table_base);
     glProgramUniform1f(p, s.loc("u_scale"), s.table_scale);
+    glProgramUniform1i(p, s.loc("u_first_id"), s.table_first_id);
     glProgramUniform1i(p, s.loc("u_nvis"), s.table_visible);
     glProgramUniform1i(p, s.loc("u_volume"), 0);
     check_gl("setting the ray caster's uniforms");

@@ -12,6 +12,9 @@
 //   CHUNKED         1 for a frame of several dispatches, each of the samples
 //                   [u_k_begin, u_k_end) of every ray (llvmpipe's loop limit)
 //   DOUBLE_GRADIENT 1 for float and int32 volumes (shading in double)
+//   NEAREST         1 for nearest sampling (label volumes): the nearest voxel's
+//                   id looked up exactly (u_tf[id - u_first_id]), no
+//                   visible-set test, shading from the opacity's gradient
 //
 // Rounding: `precise` keeps every multiply and add of the sample positions,
 // lerps and compositing apart (no fused multiply-add), as the CPU's SIMD
@@ -45,6 +48,7 @@ uniform ivec3 u_grad_e;
 uniform ivec3 u_dims;
 uniform double u_dt, u_eps, u_inf;
 uniform float u_base, u_scale;
+uniform int u_first_id;  // NEAREST: the id of u_tf[0]
 uniform int u_nvis;
 uniform int u_mode;  // 0 none, 1 kdtree, 2 grid, 3 hybrid
 uniform int u_shading, u_transparent, u_gate, u_count;
@@ -150,7 +154,29 @@ bool visible(float v) {
 #endif
 }
 
-#if DOUBLE_GRADIENT
+#if NEAREST
+// The opacity of the voxel nearest to p (clamped into the volume), whose
+// gradient shades label volumes, as the CPU's label_opacity and shade (in
+// double there; the positions here are floats).
+double label_opacity(dvec3 p) {
+    ivec3 v = clamp(ivec3(floor(p + 0.5)), ivec3(0), u_dims - 1);
+    return double(u_tf[int(texelFetch(u_volume, v, 0).r) - u_first_id].a);
+}
+vec3 shade(vec3 pos, vec3 rgb) {
+    dvec3 g;
+    for (int a = 0; a < 3; ++a) {
+        dvec3 p1 = dvec3(pos), p0 = dvec3(pos);
+        p1[a] += 1.0;
+        p0[a] -= 1.0;
+        g[a] = (label_opacity(p0) - label_opacity(p1)) / (2.0 * u_spacing[a]);
+    }
+    double len2 = g.x * g.x + g.y * g.y + g.z * g.z;
+    if (!(len2 > 0.0)) return rgb;
+    float ndotv = float(abs(dot(g, g_dir) / sqrt(len2)));
+    float spec = 0.3 * pow(ndotv, 32.0);
+    return rgb * (0.25 + 0.75 * ndotv) + spec;
+}
+#elif DOUBLE_GRADIENT
 double lerp1(double a, double b, double t) { return a + t * (b - a); }
 #if !DOUBLE_VOLUME
 double fetch_d(ivec3 c) { return double(texelFetch(u_volume, c, 0).r); }
@@ -321,6 +347,12 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
         }
         ++g_samples;
         precise vec3 f = p - vec3(cell);
+#if NEAREST
+        // The corner of the clamped cell on the sample's side of each axis
+        // (round half up), as the CPU's kNearest.
+        ivec3 nearest = cell + ivec3(greaterThanEqual(f, vec3(0.5)));
+        vec4 e = u_tf[int(texelFetch(u_volume, nearest, 0).r) - u_first_id];
+#else
         float c00 = fetch(cell), c01 = fetch(cell + ivec3(1, 0, 0));
         float c10 = fetch(cell + ivec3(0, 1, 0)), c11 = fetch(cell + ivec3(1, 1, 0));
         float c20 = fetch(cell + ivec3(0, 0, 1)), c21 = fetch(cell + ivec3(1, 0, 1));
@@ -346,6 +378,7 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
         precise float x = (v - u_base) * u_scale;
         int entry = int(clamp(x, 0.0, float(kTableLast)));
         vec4 e = u_tf[entry];
+#endif
         if (!(e.a > 0.0)) {
             ++k;
             continue;

@@ -27,7 +27,7 @@ CurrentScope::~CurrentScope() = default;
 }  // namespace gl
 
 struct GlRenderer::State {};
-GlRenderer::GlRenderer(const Volume&, Skip, int) { unavailable(); }
+GlRenderer::GlRenderer(const Volume&, Skip, int, Sampling) { unavailable(); }
 GlRenderer::~GlRenderer() = default;
 void GlRenderer::set_transfer_function(const TransferFunction&, const TreeParams&) { unavailable(); }
 Image GlRenderer::render(const Camera&, const RenderOptions&, GlRenderStats*) const { unavailable(); }

@@ -46,16 +46,28 @@ struct VisibleRange {
 };
 
 // The TF as the kernel reads it: per table entry r, g, b and the opacity
-// corrected for the step, 1 - (1 - alpha)^step, at the entry's centre value;
-// entry = clamp(int((v - base) * scale), 0, kTableSize - 1).
+// corrected for the step, 1 - (1 - alpha)^step. Trilinear sampling: at the
+// entry's centre value, entry = clamp(int((v - base) * scale), 0,
+// kTableSize - 1). Nearest sampling (labels): one entry per integer value
+// of the volume, entry = v - first_id, exact (an entry of opacity 0 for an
+// invisible id).
 struct Classification {
     std::vector<VisibleRange> visible;
-    std::vector<float> rgba;  // kTableSize * 4
+    std::vector<float> rgba;  // entries * 4
     float base = 0, scale = 0;
+    std::int64_t first_id = 0;  // nearest sampling: the value of entry 0
+    std::int64_t entries = kTableSize;
     double step = -1;  // the step the opacities are corrected for
 };
 Classification make_classification(const TransferFunction& tf, double data_lo, double data_hi, double step,
                                    int threads);
+// Nearest sampling: an entry per integer in [data_lo, data_hi] (see
+// check_label_volume), alpha and colour at exactly that value.
+Classification make_label_classification(const TransferFunction& tf, double data_lo, double data_hi, double step,
+                                         int threads);
+// Throws kdskip::Error unless a volume of this type and value range can be
+// sampled nearest: an integer type, ids spanning at most kMaxLabelSpan values.
+void check_label_volume(ScalarType type, double data_lo, double data_hi);
 
 // One ray: doubles for the traversal (voxel coordinates, t in world units),
 // floats for the sample positions.
@@ -72,6 +84,7 @@ struct Lattice {
 
 struct FrameContext {
     ScalarType type;
+    Sampling sampling;
     const void* voxels;
     std::int64_t dims[3];
     const Classification* tf_table;

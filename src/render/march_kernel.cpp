@@ -101,11 +101,15 @@ bool cell_occupied_corners(const FrameContext& c, const std::int32_t cell[3]) {
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     for (std::int64_t o : {std::int64_t(0), std::int64_t(1), sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1}) {
         const double x = double(q[o]);
+        if (c.sampling == Sampling::Nearest) {  // Mode::Label: a visible corner
+            if (c.tf->visible_at(x)) return true;
+            continue;
+        }
         if (std::isnan(x)) continue;
         lo = std::min(lo, x);
         hi = std::max(hi, x);
     }
-    return c.tf->visible_in(lo, hi);
+    return c.sampling == Sampling::Trilinear && c.tf->visible_in(lo, hi);
 }
 
 // Leaps along one ray over empty cubes of blocks (hybrid). The cube around
@@ -375,15 +379,34 @@ double value_clamped(const FrameContext& c, double p[3]) {
     return lerp1(lerp1(x00, x10, f[1]), lerp1(x01, x11, f[1]), f[2]);
 }
 
+// Nearest sampling: the (step-corrected) opacity of the voxel nearest to p
+// (clamped to the volume), the field whose gradient shades label volumes
+// (their ids have no meaningful gradient).
+template <class T>
+double label_opacity(const FrameContext& c, const double p[3]) {
+    std::int64_t index = 0, stride = 1;
+    for (int a = 0; a < 3; ++a) {
+        const double x = std::clamp(std::floor(p[a] + 0.5), 0.0, double(c.dims[a] - 1));
+        index += std::int64_t(x) * stride;
+        stride *= c.dims[a];
+    }
+    const detail::Classification& t = *c.tf_table;
+    const std::int64_t entry = std::int64_t(static_cast<const T*>(c.voxels)[index]) - t.first_id;
+    return double(t.rgba[std::size_t(entry) * 4 + 3]);
+}
+
 // Blinn-Phong with a headlight: the half vector is the view vector.
 template <class T>
 void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rgb[3]) {
     double g[3], len2 = 0;
+    const bool nearest = c.sampling == Sampling::Nearest;
     for (int a = 0; a < 3; ++a) {
         double p1[3] = {pos[0], pos[1], pos[2]}, p0[3] = {pos[0], pos[1], pos[2]};
         p1[a] += 1;
         p0[a] -= 1;
-        g[a] = (value_clamped<T>(c, p1) - value_clamped<T>(c, p0)) / (2 * c.spacing[a]);
+        // (Of the opacity for labels, whose opacity falls off outwards.)
+        g[a] = nearest ? (label_opacity<T>(c, p0) - label_opacity<T>(c, p1)) / (2 * c.spacing[a])
+                       : (value_clamped<T>(c, p1) - value_clamped<T>(c, p0)) / (2 * c.spacing[a]);
         len2 += g[a] * g[a];
     }
     if (!(len2 > 0)) return;  // flat (or NaN): unshaded
@@ -440,7 +463,11 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
 // brick's (positions made local, lanes outside the box left out); without
 // it both steps are identities (the clamped cells lie in the grid, and the
 // origin is 0) and are skipped.
-template <class T, bool kBoxed>
+//
+// kNearest: nearest sampling (label volumes): each lane reads the voxel
+// nearest to its position, a corner of its clamped cell, and looks its id
+// up exactly; no visible-set test, as an invisible id's entry adds nothing.
+template <class T, bool kBoxed, bool kNearest>
 void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
     const DF df;
     const DI di;
@@ -522,17 +549,33 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
         }
         const VF fx = hn::Sub(px, fcx), fy = hn::Sub(py, fcy), fz = hn::Sub(pz, fcz);
         const VI offset = hn::Add(cx, hn::Add(hn::Mul(cy, hn::Set(di, sy)), hn::Mul(cz, hn::Set(di, sz))));
-        auto not_nan = fx == fx;  // all true
-        const VF v = interpolate(data, offset, sy, sz, fx, fy, fz, not_nan);
-        const auto vis = hn::And(hn::And(hn::RebindMask(df, mask), not_nan), visible(tab, v));
-        if (hn::AllFalse(df, vis)) {
-            acc.samples += std::int64_t(hn::CountTrue(di, mask));
-            k += std::int64_t(n);
-            continue;
+        auto vis = hn::RebindMask(df, mask);
+        if constexpr (kNearest) {
+            // (Round half up: p = i + 0.5 reads voxel i + 1.)
+            const VF half = hn::Set(df, 0.5f);
+            const VI nearest =
+                hn::Add(hn::Add(offset, hn::IfThenElseZero(hn::RebindMask(di, fx >= half), hn::Set(di, 1))),
+                        hn::Add(hn::IfThenElseZero(hn::RebindMask(di, fy >= half), hn::Set(di, sy)),
+                                hn::IfThenElseZero(hn::RebindMask(di, fz >= half), hn::Set(di, sz))));
+            alignas(HWY_MAX_BYTES) std::int32_t voxel[kMaxLanes];
+            hn::Store(nearest, di, voxel);
+            // Every lane's voxel lies in the volume (its cell is clamped),
+            // and every id in the table (it spans the volume's values).
+            for (std::size_t i = 0; i < lanes; ++i)
+                entries[i] = std::int32_t(std::int64_t(data[voxel[i]]) - tab.first_id) << 2;
+        } else {
+            auto not_nan = fx == fx;  // all true
+            const VF v = interpolate(data, offset, sy, sz, fx, fy, fz, not_nan);
+            vis = hn::And(hn::And(vis, not_nan), visible(tab, v));
+            if (hn::AllFalse(df, vis)) {
+                acc.samples += std::int64_t(hn::CountTrue(di, mask));
+                k += std::int64_t(n);
+                continue;
+            }
+            const VF x = hn::Mul(hn::Sub(hn::IfThenElseZero(vis, v), base), scale);
+            const VI entry = hn::ShiftLeft<2>(small_int(hn::Floor(hn::Min(hn::Max(x, zero_f), table_last))));
+            hn::Store(entry, di, entries);
         }
-        const VF x = hn::Mul(hn::Sub(hn::IfThenElseZero(vis, v), base), scale);
-        const VI entry = hn::ShiftLeft<2>(small_int(hn::Floor(hn::Min(hn::Max(x, zero_f), table_last))));
-        hn::Store(entry, di, entries);
         if (c.shading) {
             hn::Store(px, df, px_);
             hn::Store(py, df, py_);
@@ -566,10 +609,19 @@ template <class T>
 void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
     bool boxed = c.brick != nullptr;
     for (int a = 0; a < 3; ++a) boxed = boxed || s.lo[a] > 0 || s.hi[a] < std::int32_t(c.dims[a] - 1);
-    if (boxed)
-        march_in<T, true>(c, r, s, k_next, acc);
-    else
-        march_in<T, false>(c, r, s, k_next, acc);
+    const bool nearest = std::is_integral_v<T> && c.sampling == Sampling::Nearest;
+    if (nearest) {
+        if constexpr (std::is_integral_v<T>) {
+            if (boxed)
+                march_in<T, true, true>(c, r, s, k_next, acc);
+            else
+                march_in<T, false, true>(c, r, s, k_next, acc);
+        }
+    } else if (boxed) {
+        march_in<T, true, false>(c, r, s, k_next, acc);
+    } else {
+        march_in<T, false, false>(c, r, s, k_next, acc);
+    }
 }
 
 // [ka, kb]: the samples whose t lies in [te, tx], rounded outwards, clipped

@@ -30,6 +30,8 @@ std::string_view skip_name(Skip s) {
     return "hybrid";
 }
 
+std::string_view sampling_name(Sampling s) { return s == Sampling::Nearest ? "nearest" : "trilinear"; }
+
 std::optional<Skip> parse_skip(std::string_view name) {
     for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid})
         if (skip_name(s) == name) return s;
@@ -107,6 +109,34 @@ Classification make_classification(const TransferFunction& tf, double data_lo, d
     return c;
 }
 
+void check_label_volume(ScalarType type, double data_lo, double data_hi) {
+    if (type == ScalarType::Float32 || type == ScalarType::Float64)
+        throw Error("label volumes (nearest sampling) need an integer type, not " + std::string(scalar_name(type)));
+    if (data_lo <= data_hi && data_hi - data_lo >= double(kMaxLabelSpan))
+        throw Error("label ids from " + format_number(data_lo) + " to " + format_number(data_hi) + " span more than " +
+                    std::to_string(kMaxLabelSpan) + " values (renumber them)");
+}
+
+Classification make_label_classification(const TransferFunction& tf, double data_lo, double data_hi, double step,
+                                         int threads) {
+    Classification c;
+    c.step = step;
+    c.first_id = data_lo <= data_hi ? std::int64_t(data_lo) : 0;
+    c.entries = data_lo <= data_hi ? std::int64_t(data_hi) - c.first_id + 1 : 1;
+    c.rgba.assign(std::size_t(c.entries) * 4, 0.0f);
+    par::parallel_for(0, c.entries, threads, [&](std::int64_t i) {
+        const double id = double(c.first_id + i), alpha = tf.alpha(id);
+        if (!(alpha > 0)) return;  // (all zero: an invisible id adds nothing)
+        const auto rgb = tf.color(id);
+        float* e = &c.rgba[std::size_t(i) * 4];
+        e[0] = float(rgb[0]);
+        e[1] = float(rgb[1]);
+        e[2] = float(rgb[2]);
+        e[3] = float(step == 1 ? alpha : 1 - std::pow(1 - alpha, step));
+    }, 4096);
+    return c;
+}
+
 Lattice setup_lattice(const Ray& world, const FrameContext& c) {
     Lattice r;
     double scale = 1;
@@ -167,8 +197,8 @@ Lattice setup_lattice(const Ray& world, const FrameContext& c) {
 
 struct Renderer::Impl {
     detail::SkipStructures structures;
-    Impl(const Volume& volume, Skip skip, int threads, std::string_view builder)
-        : structures(volume, skip, threads, builder) {}
+    Impl(const Volume& volume, Skip skip, int threads, std::string_view builder, Sampling sampling)
+        : structures(volume, skip, threads, builder, sampling) {}
 };
 
 namespace {
@@ -179,8 +209,8 @@ void render_into(const detail::SkipStructures& s, const Camera& camera, const Re
 
 }  // namespace
 
-Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder)
-    : impl_(std::make_unique<Impl>(volume, skip, threads, builder)) {}
+Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder, Sampling sampling)
+    : impl_(std::make_unique<Impl>(volume, skip, threads, builder, sampling)) {}
 
 Renderer::~Renderer() = default;
 
@@ -189,6 +219,7 @@ void Renderer::set_transfer_function(const TransferFunction& tf, const TreeParam
 }
 
 Skip Renderer::skip() const { return impl_->structures.skip(); }
+Sampling Renderer::sampling() const { return impl_->structures.sampling(); }
 int Renderer::threads() const { return impl_->structures.threads(); }
 double Renderer::prepare_ms() const { return impl_->structures.prepare_ms(); }
 double Renderer::build_ms() const { return impl_->structures.build_ms(); }
@@ -269,6 +300,7 @@ void render_into(const detail::SkipStructures& s, const Camera& camera, const Re
     const std::shared_ptr<const detail::Classification> table = s.table(o.step);
     detail::FrameContext c{};
     c.type = volume.type();
+    c.sampling = s.sampling();
     c.voxels = volume.data();
     for (int a = 0; a < 3; ++a) {
         c.dims[a] = d[std::size_t(a)];

@@ -26,8 +26,9 @@ void check_samples_per_ray(const Dims& d, const std::array<double, 3>& sp, doubl
         throw Error("step too small for this volume: more than 2^23 samples per ray");
 }
 
-SkipStructures::SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder)
-    : volume_(&volume), skip_(skip), threads_(threads) {
+SkipStructures::SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder,
+                               Sampling sampling)
+    : volume_(&volume), skip_(skip), sampling_(sampling), threads_(threads) {
     check_threads(threads);
     for (auto n : volume.dims()) {
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
@@ -41,10 +42,18 @@ SkipStructures::SkipStructures(const Volume& volume, Skip skip, int threads, std
     // throws to the caller instead of out of a pool worker.
     simd::init();
     Stopwatch clock;
+    // The volume's value range: the span of the TF tables (NaN ignored; lo >
+    // hi when every voxel is NaN), scanned once per volume.
+    const auto range = kdskip::value_range(volume);
+    data_lo_ = range ? (*range)[0] : std::numeric_limits<double>::infinity();
+    data_hi_ = range ? (*range)[1] : -std::numeric_limits<double>::infinity();
+    if (sampling == Sampling::Nearest) check_label_volume(volume.type(), data_lo_, data_hi_);
     // int32 and float64 values are rounded to float for sampling, so the
     // occupancy bits gate every sample (see march.hpp); they need the bits
     // whatever the mode.
-    gate_by_bits_ = volume.type() == ScalarType::Int32 || volume.type() == ScalarType::Float64;
+    // (Nearest sampling looks ids up as integers: nothing is rounded.)
+    gate_by_bits_ = sampling == Sampling::Trilinear &&
+                    (volume.type() == ScalarType::Int32 || volume.type() == ScalarType::Float64);
     if (skip == Skip::KdTree || skip == Skip::Hybrid || gate_by_bits_) {
         const bool needs_bits = skip == Skip::Hybrid || gate_by_bits_;
         builder_ = make_builder(builder, threads);
@@ -56,20 +65,16 @@ SkipStructures::SkipStructures(const Volume& volume, Skip skip, int threads, std
                             " builder (its per-cell occupancy bits), not \"" + std::string(builder) + "\"");
             blocks_ = std::make_unique<BlockDistance>();
         }
-        builder_->prepare(volume, kRenderMode);
+        builder_->prepare(volume, render_mode(sampling));
     }
     if (skip == Skip::Grid) grid_ = std::make_unique<Macrocells>(volume, threads);
-    // The value range the TF tables span (NaN ignored; lo > hi when every
-    // voxel is NaN): the volume's, scanned once per volume.
-    const auto range = kdskip::value_range(volume);
-    data_lo_ = range ? (*range)[0] : std::numeric_limits<double>::infinity();
-    data_hi_ = range ? (*range)[1] : -std::numeric_limits<double>::infinity();
     prepare_ms_ = clock.ms();
 }
 
 SkipStructures::~SkipStructures() = default;
 
 void SkipStructures::set_value_range(double lo, double hi) {
+    if (sampling_ == Sampling::Nearest) check_label_volume(volume_->type(), lo, hi);
     data_lo_ = lo;
     data_hi_ = hi;
     // The tables span the range: those of the current TF are made again.
@@ -77,7 +82,7 @@ void SkipStructures::set_value_range(double lo, double hi) {
         const std::lock_guard lock(tables_mutex_);
         tables_.clear();
         tables_.push_back(std::make_shared<const Classification>(
-            make_classification(*tf_, data_lo_, data_hi_, RenderOptions{}.step, threads_)));
+            make_table(*tf_, RenderOptions{}.step)));
     }
 }
 
@@ -89,7 +94,7 @@ void SkipStructures::set_transfer_function(const TransferFunction& tf, const Tre
         const std::lock_guard lock(tables_mutex_);
         tables_.clear();
         tables_.push_back(std::make_shared<const Classification>(
-            make_classification(tf, data_lo_, data_hi_, RenderOptions{}.step, threads_)));
+            make_table(tf, RenderOptions{}.step)));
     }
     {
         const std::lock_guard lock(tree_mutex_);
@@ -108,6 +113,11 @@ void SkipStructures::set_transfer_function(const TransferFunction& tf, const Tre
     build_ms_ = clock.ms();
 }
 
+Classification SkipStructures::make_table(const TransferFunction& tf, double step) const {
+    return sampling_ == Sampling::Nearest ? make_label_classification(tf, data_lo_, data_hi_, step, threads_)
+                                          : make_classification(tf, data_lo_, data_hi_, step, threads_);
+}
+
 const TransferFunction& SkipStructures::transfer_function() const {
     if (!tf_) throw Error("renderer: set_transfer_function() must come before render()");
     return *tf_;
@@ -122,7 +132,7 @@ std::shared_ptr<const Classification> SkipStructures::table(double step) const {
     }
     // Made outside the lock (it is parallel); a frame racing for the same
     // step at worst makes it twice.
-    auto made = std::make_shared<const Classification>(make_classification(tf, data_lo_, data_hi_, step, threads_));
+    auto made = std::make_shared<const Classification>(make_table(tf, step));
     const std::lock_guard lock(tables_mutex_);
     // The default step's table (first) stays; the oldest other one goes.
     if (tables_.size() > kTablesKept) tables_.erase(tables_.begin() + 1);

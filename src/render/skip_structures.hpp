@@ -31,7 +31,10 @@ public:
     // (kdtree, hybrid, int32 / float64 volumes), or the macrocells' value
     // ranges (grid), and the volume's value range. Checks the volume's
     // dims, size and spacing for rendering.
-    SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder);
+    // Nearest sampling (label volumes) needs an integer volume whose values
+    // span at most kMaxLabelSpan; its tables hold one entry per value.
+    SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder,
+                   Sampling sampling = Sampling::Trilinear);
     ~SkipStructures();
     SkipStructures(const SkipStructures&) = delete;
     SkipStructures& operator=(const SkipStructures&) = delete;
@@ -47,6 +50,7 @@ public:
 
     const Volume& volume() const { return *volume_; }
     Skip skip() const { return skip_; }
+    Sampling sampling() const { return sampling_; }
     int threads() const { return threads_; }
     bool gate_by_bits() const { return gate_by_bits_; }
     // The occupancy bits (when blocks() is not null).
@@ -69,8 +73,11 @@ public:
     double build_ms() const { return build_ms_; }
 
 private:
+    Classification make_table(const TransferFunction& tf, double step) const;
+
     const Volume* volume_;
     Skip skip_;
+    Sampling sampling_;
     int threads_;
     bool gate_by_bits_ = false;
     std::unique_ptr<Builder> builder_;

@@ -19,6 +19,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "kdskip/gl.hpp"
 #include "kdskip/render.hpp"
@@ -90,6 +91,14 @@ public:
     // render().
     void set_transfer_function(const TransferFunction& tf) { set_transfer_function(tf, config_.tree); }
     virtual void set_transfer_function(const TransferFunction& tf, const TreeParams& params) = 0;
+    // Multi-channel volumes: one channel's TF (the others keep theirs; only
+    // it is classified again). The form above sets every channel's.
+    void set_transfer_function(int channel, const TransferFunction& tf) {
+        set_transfer_function(channel, tf, config_.tree);
+    }
+    virtual void set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) = 0;
+    // The volume's channels (1 unless made from several).
+    virtual int channels() const = 0;
     virtual Image render(const Camera& camera, const RenderOptions& options, FrameStats* stats = nullptr) const = 0;
     // The edges of the boxes the rays visit over an image of the same camera.
     virtual void draw_boxes(Image& image, const Camera& camera) const = 0;
@@ -97,9 +106,10 @@ public:
     virtual PartialImage render_brick(const Camera& camera, const RenderOptions& options, const Brick& brick,
                                       const float* alpha_in = nullptr, RenderStats* stats = nullptr) const = 0;
 
-    // The value range the TF tables span (Renderer::value_range).
-    virtual std::array<double, 2> value_range() const = 0;
-    virtual void set_value_range(double lo, double hi) = 0;
+    // The value range the TF tables span (Renderer::value_range; of each
+    // channel of a multi-channel volume).
+    virtual std::array<double, 2> value_range(int channel = 0) const = 0;
+    virtual void set_value_range(double lo, double hi, int channel = 0) = 0;
     // The CPU threads the renderer runs with (its frames on cpu, its
     // structures on both devices), as the renderer reports it.
     virtual int threads() const = 0;
@@ -120,5 +130,10 @@ private:
 // the renderer of the config's device. Device gl with GlContext::Current
 // needs a current OpenGL 4.3 context on the calling thread.
 std::unique_ptr<VolumeRenderer> make_renderer(const Volume& volume, const RendererConfig& config);
+// A multi-channel volume (Renderer's multi-channel constructor: 1 to
+// kMaxChannels channels of the same dims, type and spacing; trilinear
+// sampling). Copies of Volume share their voxels, which must outlive the
+// renderer.
+std::unique_ptr<VolumeRenderer> make_renderer(std::vector<Volume> channels, const RendererConfig& config);
 
 }  // namespace kdskip

@@ -160,6 +160,16 @@ public:
     // needs the fast builder (its per-cell bits).
     Renderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = 1,
              std::string_view builder = kDefaultBuilder, Sampling sampling = Sampling::Trilinear);
+    // A multi-channel volume: 1 to kMaxChannels channels of the same dims,
+    // type and spacing (io.hpp: check_channels; copies of Volume share their
+    // voxels, which must outlive the renderer), each with its own TF. One
+    // ray per pixel samples every channel: at each sample the channels'
+    // extinctions add and the colour is their colours weighted by
+    // extinction (docs/rendering.md). A cell is skipped only where every
+    // channel's TF leaves it empty. The fast builder classifies (trilinear
+    // sampling).
+    Renderer(std::vector<Volume> channels, Skip skip = kDefaultSkip, int threads = 1,
+             std::string_view builder = kDefaultBuilder);
     ~Renderer();
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
@@ -169,6 +179,12 @@ public:
     // tree(), boxes() or draw_boxes()) or the macrocells' visibility (Grid).
     // Required before render().
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params = kRenderTreeParams);
+    // One channel's TF (the others keep theirs): only that channel is
+    // classified again. Every channel needs one before render() (the form
+    // above sets them all).
+    void set_transfer_function(int channel, const TransferFunction& tf,
+                               const TreeParams& params = kRenderTreeParams);
+    int channels() const;
 
     Image render(const Camera& camera, const RenderOptions& options, RenderStats* stats = nullptr) const;
 
@@ -183,8 +199,9 @@ public:
     // The value range the TF tables span: the volume's (NaN ignored; lo > hi
     // when every voxel is NaN) unless set, as a brick sets the whole volume's
     // before set_transfer_function so that its tables are the whole one's.
-    std::array<double, 2> value_range() const;
-    void set_value_range(double lo, double hi);
+    // (Multi-channel volumes: each channel's.)
+    std::array<double, 2> value_range(int channel = 0) const;
+    void set_value_range(double lo, double hi, int channel = 0);
 
     // Draws the edges of the boxes the rays visit (tree leaves, or visible
     // macrocells) over an image rendered with the same camera.

@@ -39,10 +39,16 @@ class CpuRenderer final : public VolumeRenderer {
 public:
     CpuRenderer(const Volume& volume, const RendererConfig& config)
         : VolumeRenderer(config), r_(volume, config.skip, config.threads, config.builder, config.sampling) {}
+    CpuRenderer(std::vector<Volume> channels, const RendererConfig& config)
+        : VolumeRenderer(config), r_(std::move(channels), config.skip, config.threads, config.builder) {}
 
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params) override {
         r_.set_transfer_function(tf, params);
     }
+    void set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) override {
+        r_.set_transfer_function(channel, tf, params);
+    }
+    int channels() const override { return r_.channels(); }
     Image render(const Camera& camera, const RenderOptions& options, FrameStats* stats) const override {
         return r_.render(camera, options, stats);
     }
@@ -51,8 +57,8 @@ public:
                               const float* alpha_in, RenderStats* stats) const override {
         return r_.render_brick(camera, options, brick, alpha_in, stats);
     }
-    std::array<double, 2> value_range() const override { return r_.value_range(); }
-    void set_value_range(double lo, double hi) override { r_.set_value_range(lo, hi); }
+    std::array<double, 2> value_range(int channel) const override { return r_.value_range(channel); }
+    void set_value_range(double lo, double hi, int channel) override { r_.set_value_range(lo, hi, channel); }
     int threads() const override { return r_.threads(); }
     double prepare_ms() const override { return r_.prepare_ms(); }
     double build_ms() const override { return r_.build_ms(); }
@@ -104,8 +110,17 @@ public:
                               RenderStats*) const override {
         throw Error(ErrorCode::Unsupported, "distributed (brick) rendering runs on device cpu, not gl");
     }
-    std::array<double, 2> value_range() const override { return r_->value_range(); }
-    void set_value_range(double lo, double hi) override {
+    void set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) override {
+        only_channel(channel);
+        set_transfer_function(tf, params);
+    }
+    int channels() const override { return 1; }
+    std::array<double, 2> value_range(int channel) const override {
+        only_channel(channel);
+        return r_->value_range();
+    }
+    void set_value_range(double lo, double hi, int channel) override {
+        only_channel(channel);
         const Guard guard(*this);
         r_->set_value_range(lo, hi);
     }
@@ -120,6 +135,11 @@ public:
 
 private:
     bool headless() const { return config().gl_context == GlContext::Headless; }
+    // (The GL renderer's volumes have one channel.)
+    static void only_channel(int channel) {
+        if (channel != 0)
+            throw Error(ErrorCode::Argument, "channel " + std::to_string(channel) + " of a volume of 1 channel");
+    }
     // Headless: the process's context, current on this thread for the call
     // (then what was current before), one call at a time; Current: nothing
     // to do (the caller's context is current).
@@ -146,6 +166,15 @@ std::unique_ptr<VolumeRenderer> make_renderer(const Volume& volume, const Render
     check_config(config);
     if (config.device == Device::Gl) return std::make_unique<GpuRenderer>(volume, config);
     return std::make_unique<CpuRenderer>(volume, config);
+}
+
+std::unique_ptr<VolumeRenderer> make_renderer(std::vector<Volume> channels, const RendererConfig& config) {
+    check_config(config);
+    if (config.sampling != Sampling::Trilinear)
+        throw Error(ErrorCode::Unsupported, "multi-channel volumes are sampled trilinearly (label volumes have one channel)");
+    if (config.device == Device::Gl)
+        throw Error(ErrorCode::Unsupported, "multi-channel volumes render on device cpu (not yet on gl)");
+    return std::make_unique<CpuRenderer>(std::move(channels), config);
 }
 
 }  // namespace kdskip

@@ -24,12 +24,15 @@ class Macrocells {
 public:
     static constexpr std::int64_t kSize = 8;  // cells per macrocell edge
 
-    // Value ranges of every macrocell (NaN voxels ignored).
-    Macrocells(const Volume& volume, int threads);
-    // Recomputes the flags; returns the number of visible macrocells.
-    std::int64_t set_transfer_function(const TransferFunction& tf, int threads);
+    // Value ranges of every macrocell (NaN voxels ignored) in each channel
+    // (one volume, or a multi-channel volume's channels, of the same dims).
+    Macrocells(const std::vector<Volume>& channels, int threads);
+    // Recomputes the flags, visible where some channel's TF (tfs[c], null:
+    // nothing) makes a value of its range visible; returns the number of
+    // visible macrocells.
+    std::int64_t set_transfer_functions(const std::vector<const TransferFunction*>& tfs, int threads);
 
-    std::int64_t count() const { return std::int64_t(lo_.size()); }
+    std::int64_t count() const { return std::int64_t(visible_.size()); }
     const std::array<std::int64_t, 3>& dims() const { return n_; }  // macrocells per axis
     bool visible(std::int64_t m) const { return visible_[std::size_t(m)] != 0; }
     std::int64_t index(const std::array<std::int64_t, 3>& m) const { return (m[2] * n_[1] + m[1]) * n_[0] + m[0]; }
@@ -39,7 +42,7 @@ public:
 private:
     std::array<std::int64_t, 3> cells_{};  // cell grid dims (voxel dims - 1)
     std::array<std::int64_t, 3> n_{};      // macrocells per axis
-    std::vector<double> lo_, hi_;          // value range per macrocell
+    std::vector<double> lo_, hi_;          // value range per channel and macrocell (channel-major)
     std::vector<std::uint8_t> visible_;
 };
 

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "kdskip/io.hpp"
 #include "kdskip/render.hpp"
 #include "occupancy/cell_bits.hpp"
 #include "render/view.hpp"
@@ -36,6 +37,8 @@ struct RayBounds;
 inline constexpr float kOpaque = 0.99f;
 // Entries of the classification table over the visible part of the data range.
 inline constexpr int kTableSize = 4096;
+// The most channels a multi-channel volume may have (io.hpp's kMaxChannels).
+inline constexpr int kMaxChannels = kdskip::kMaxChannels;
 
 // One interval of the TF's visible set with float bounds that give the same
 // answer as the double ones for every float value (rounded outwards, open
@@ -56,6 +59,10 @@ struct Classification {
     std::vector<float> rgba;  // entries * 4
     float base = 0, scale = 0;
     std::int64_t first_id = 0;  // nearest sampling: the value of entry 0
+    // Trilinear: per entry the extinction -ln(1 - alpha) of the corrected
+    // opacity (finite: alpha is capped just below 1), by which a
+    // multi-channel volume's sample weighs the channels' colours.
+    std::vector<float> extinction;
     std::int64_t entries = kTableSize;
     double step = -1;  // the step the opacities are corrected for
 };
@@ -89,6 +96,12 @@ struct FrameContext {
     std::int64_t dims[3];
     const Classification* tf_table;
     const TransferFunction* tf;  // exact occupancy for the samples_occupied count
+    // Multi-channel volumes (channels > 1; voxels, tf_table and tf are then
+    // channel 0's): every channel's voxels (same dims and type), table and TF.
+    int channels;
+    const void* channel_voxels[kMaxChannels];
+    const Classification* channel_tables[kMaxChannels];
+    const TransferFunction* channel_tfs[kMaxChannels];
     Skip skip;
     const Tree* tree;
     const Macrocells* grid;

@@ -94,22 +94,32 @@ void lattice_cell(const FrameContext& c, const Lattice& r, std::int64_t k, std::
 // Exact cell-mode occupancy from the 8 corners (NaN corners ignored), for
 // the samples_occupied count of modes without bits.
 template <class T>
-bool cell_occupied_corners(const FrameContext& c, const std::int32_t cell[3]) {
-    const T* v = static_cast<const T*>(c.voxels);
+bool cell_occupied_corners(const FrameContext& c, const void* voxels, const TransferFunction& tf,
+                           const std::int32_t cell[3]) {
+    const T* v = static_cast<const T*>(voxels);
     const std::int64_t sy = c.dims[0], sz = c.dims[0] * c.dims[1];
     const T* q = v + cell[0] + cell[1] * sy + cell[2] * sz;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     for (std::int64_t o : {std::int64_t(0), std::int64_t(1), sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1}) {
         const double x = double(q[o]);
         if (c.sampling == Sampling::Nearest) {  // Mode::Label: a visible corner
-            if (c.tf->visible_at(x)) return true;
+            if (tf.visible_at(x)) return true;
             continue;
         }
         if (std::isnan(x)) continue;
         lo = std::min(lo, x);
         hi = std::max(hi, x);
     }
-    return c.sampling == Sampling::Trilinear && c.tf->visible_in(lo, hi);
+    return c.sampling == Sampling::Trilinear && tf.visible_in(lo, hi);
+}
+
+// ... of every channel: occupied if any channel's cell is.
+template <class T>
+bool cell_occupied_corners(const FrameContext& c, const std::int32_t cell[3]) {
+    if (c.channels <= 1) return cell_occupied_corners<T>(c, c.voxels, *c.tf, cell);
+    for (int ch = 0; ch < c.channels; ++ch)
+        if (cell_occupied_corners<T>(c, c.channel_voxels[ch], *c.channel_tfs[ch], cell)) return true;
+    return false;
 }
 
 // Leaps along one ray over empty cubes of blocks (hybrid). The cube around
@@ -359,10 +369,11 @@ HWY_INLINE MI occupied_lanes(const FrameContext& c, VI cx, VI cy, VI cz) {
     return hn::RebindMask(di, bit == hn::Set(du, 1u));
 }
 
-// Double-precision trilinear value for the shading gradients.
+// Double-precision trilinear value of `voxels` (the volume's, or a
+// channel's) for the shading gradients.
 template <class T>
-double value_clamped(const FrameContext& c, double p[3]) {
-    const T* v = static_cast<const T*>(c.voxels);
+double value_clamped(const FrameContext& c, const void* voxels, double p[3]) {
+    const T* v = static_cast<const T*>(voxels);
     std::int64_t cell[3];
     double f[3];
     for (int a = 0; a < 3; ++a) {
@@ -397,7 +408,7 @@ double label_opacity(const FrameContext& c, const double p[3]) {
 
 // Blinn-Phong with a headlight: the half vector is the view vector.
 template <class T>
-void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rgb[3]) {
+void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rgb[3], const void* voxels) {
     double g[3], len2 = 0;
     const bool nearest = c.sampling == Sampling::Nearest;
     for (int a = 0; a < 3; ++a) {
@@ -406,7 +417,7 @@ void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rg
         p0[a] -= 1;
         // (Of the opacity for labels, whose opacity falls off outwards.)
         g[a] = nearest ? (label_opacity<T>(c, p0) - label_opacity<T>(c, p1)) / (2 * c.spacing[a])
-                       : (value_clamped<T>(c, p1) - value_clamped<T>(c, p0)) / (2 * c.spacing[a]);
+                       : (value_clamped<T>(c, voxels, p1) - value_clamped<T>(c, voxels, p0)) / (2 * c.spacing[a]);
         len2 += g[a] * g[a];
     }
     if (!(len2 > 0)) return;  // flat (or NaN): unshaded
@@ -437,13 +448,64 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
         float rgb[3] = {e[0], e[1], e[2]};
         if constexpr (kShading) {
             const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};
-            shade<T>(c, r, p, rgb);
+            shade<T>(c, r, p, rgb, c.voxels);
         }
         const float w = t * alpha;
         cr += w * rgb[0];
         cg += w * rgb[1];
         cb += w * rgb[2];
         t *= 1 - alpha;
+        if (1 - t >= detail::kOpaque) {
+            opaque = int(i);
+            break;
+        }
+    }
+    acc.r = cr;
+    acc.g = cg;
+    acc.b = cb;
+    acc.t = t;
+    return opaque;
+}
+
+// Multi-channel volumes: composites the lanes where some channel is
+// visible (bits per channel over the lanes), front to back. Per sample the
+// channels' extinctions add (transmittance: the product of the channels'
+// 1 - alpha) and the colour is their colours weighted by extinction
+// (docs/rendering.md, "Multi-channel volumes"); each channel shaded with its
+// own gradient. Returns the lane where the ray turned opaque, or -1.
+template <class T, bool kShading>
+HWY_INLINE int composite_channels(const FrameContext& c, const Lattice& r, const std::uint64_t* channel_bits,
+                                  std::uint64_t visible_bits, const std::int32_t (*entry)[kMaxLanes],
+                                  const float* const pos[3], Accum& acc) {
+    float cr = acc.r, cg = acc.g, cb = acc.b, t = acc.t;
+    int opaque = -1;
+    for (; visible_bits; visible_bits &= visible_bits - 1) {
+        const std::size_t i = std::size_t(hwy::Num0BitsBelowLS1Bit_Nonzero64(visible_bits));
+        float transmit = 1, extinction = 0, er = 0, eg = 0, eb = 0;
+        for (int ch = 0; ch < c.channels; ++ch) {
+            if (!((channel_bits[ch] >> i) & 1)) continue;
+            const detail::Classification& tab = *c.channel_tables[ch];
+            const float* e = tab.rgba.data() + entry[ch][i];
+            const float alpha = e[3];
+            if (!(alpha > 0)) continue;
+            float rgb[3] = {e[0], e[1], e[2]};
+            if constexpr (kShading) {
+                const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};
+                shade<T>(c, r, p, rgb, c.channel_voxels[ch]);
+            }
+            const float sigma = tab.extinction[std::size_t(entry[ch][i] >> 2)];
+            extinction += sigma;
+            er += sigma * rgb[0];
+            eg += sigma * rgb[1];
+            eb += sigma * rgb[2];
+            transmit *= 1 - alpha;
+        }
+        if (!(extinction > 0)) continue;
+        const float w = t * (1 - transmit) / extinction;
+        cr += w * er;
+        cg += w * eg;
+        cb += w * eb;
+        t *= transmit;
         if (1 - t >= detail::kOpaque) {
             opaque = int(i);
             break;
@@ -467,7 +529,10 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
 // kNearest: nearest sampling (label volumes): each lane reads the voxel
 // nearest to its position, a corner of its clamped cell, and looks its id
 // up exactly; no visible-set test, as an invisible id's entry adds nothing.
-template <class T, bool kBoxed, bool kNearest>
+//
+// kChannels: a multi-channel volume (c.channels > 1): every channel
+// interpolated at the lane's position, tested and looked up in its own table.
+template <class T, bool kBoxed, bool kNearest, bool kChannels>
 void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::int64_t& k_next, Accum& acc) {
     const DF df;
     const DI di;
@@ -550,7 +615,48 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
         const VF fx = hn::Sub(px, fcx), fy = hn::Sub(py, fcy), fz = hn::Sub(pz, fcz);
         const VI offset = hn::Add(cx, hn::Add(hn::Mul(cy, hn::Set(di, sy)), hn::Mul(cz, hn::Set(di, sz))));
         auto vis = hn::RebindMask(df, mask);
-        if constexpr (kNearest) {
+        if constexpr (kChannels) {
+            alignas(HWY_MAX_BYTES) std::int32_t channel_entries[detail::kMaxChannels][kMaxLanes];
+            std::uint64_t channel_bits[detail::kMaxChannels] = {}, any = 0;
+            for (int ch = 0; ch < c.channels; ++ch) {
+                const detail::Classification& t = *c.channel_tables[ch];
+                auto not_nan = fx == fx;  // all true
+                const VF v = interpolate(static_cast<const T*>(c.channel_voxels[ch]), offset, sy, sz, fx, fy, fz, not_nan);
+                const auto vis_ch = hn::And(hn::And(vis, not_nan), visible(t, v));
+                const VF x = hn::Mul(hn::Sub(hn::IfThenElseZero(vis_ch, v), hn::Set(df, t.base)), hn::Set(df, t.scale));
+                hn::Store(hn::ShiftLeft<2>(small_int(hn::Floor(hn::Min(hn::Max(x, zero_f), table_last)))), di,
+                          channel_entries[ch]);
+                std::uint8_t bytes[8] = {};
+                hn::StoreMaskBits(df, vis_ch, bytes);
+                std::memcpy(&channel_bits[ch], bytes, sizeof channel_bits[ch]);
+                any |= channel_bits[ch];
+            }
+            std::uint8_t taken_bytes[8] = {};
+            hn::StoreMaskBits(di, mask, taken_bytes);
+            std::uint64_t taken = 0;
+            std::memcpy(&taken, taken_bytes, sizeof taken);
+            acc.samples += std::int64_t(hwy::PopCount(taken));
+            if (any) {
+                if (c.shading) {
+                    hn::Store(px, df, px_);
+                    hn::Store(py, df, py_);
+                    hn::Store(pz, df, pz_);
+                }
+                const int opaque =
+                    c.shading ? composite_channels<T, true>(c, r, channel_bits, any, channel_entries, pos, acc)
+                              : composite_channels<T, false>(c, r, channel_bits, any, channel_entries, pos, acc);
+                if (opaque >= 0) {
+                    const std::size_t i = std::size_t(opaque);
+                    acc.done = true;
+                    acc.samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
+                    acc.steps -= std::int64_t(n - 1 - i);
+                    acc.k_end = k + std::int64_t(i);
+                    return;
+                }
+            }
+            k += std::int64_t(n);
+            continue;
+        } else if constexpr (kNearest) {
             // (Round half up: p = i + 0.5 reads voxel i + 1.)
             const VF half = hn::Set(df, 0.5f);
             const VI nearest =
@@ -610,17 +716,22 @@ void march(const FrameContext& c, const Lattice& r, const Segment& s, std::int64
     bool boxed = c.brick != nullptr;
     for (int a = 0; a < 3; ++a) boxed = boxed || s.lo[a] > 0 || s.hi[a] < std::int32_t(c.dims[a] - 1);
     const bool nearest = std::is_integral_v<T> && c.sampling == Sampling::Nearest;
-    if (nearest) {
+    if (c.channels > 1) {
+        if (boxed)
+            march_in<T, true, false, true>(c, r, s, k_next, acc);
+        else
+            march_in<T, false, false, true>(c, r, s, k_next, acc);
+    } else if (nearest) {
         if constexpr (std::is_integral_v<T>) {
             if (boxed)
-                march_in<T, true, true>(c, r, s, k_next, acc);
+                march_in<T, true, true, false>(c, r, s, k_next, acc);
             else
-                march_in<T, false, true>(c, r, s, k_next, acc);
+                march_in<T, false, true, false>(c, r, s, k_next, acc);
         }
     } else if (boxed) {
-        march_in<T, true, false>(c, r, s, k_next, acc);
+        march_in<T, true, false, false>(c, r, s, k_next, acc);
     } else {
-        march_in<T, false, false>(c, r, s, k_next, acc);
+        march_in<T, false, false, false>(c, r, s, k_next, acc);
     }
 }
 

@@ -57,8 +57,8 @@ void draw_line(Image& img, Projected a, Projected b, const std::array<std::uint8
 namespace detail {
 
 void SkipStructures::draw_boxes(Image& image, const Camera& camera, const std::array<std::uint8_t, 4>& rgba) const {
-    const View view(camera, *volume_, image.width, image.height);
-    const auto& sp = volume_->spacing();
+    const View view(camera, volume(), image.width, image.height);
+    const auto& sp = volume().spacing();
     for (const auto& b : box_list()) {
         // Corner i has coordinate hi on axis a if bit a of i is set.
         auto corner = [&](int i) {

@@ -61,6 +61,10 @@ namespace {
 // Float bounds for a double bound: the same answer for every float value.
 // A bound that is not a float is rounded outwards and made open (no float
 // equals it).
+// The largest opacity whose extinction a multi-channel sample weighs: an
+// opaque channel's -ln(0) would be infinite.
+constexpr double kMaxChannelAlpha = 1 - 1e-7;
+
 float float_bound(double x, bool lower, bool& closed) {
     float f = float(x);
     if (double(f) == x || std::isinf(x)) return f;
@@ -94,6 +98,7 @@ Classification make_classification(const TransferFunction& tf, double data_lo, d
     const double width = double(float(hi)) - double(c.base);
     c.scale = width > 0 ? float(kTableSize / width) : 0.0f;
     c.rgba.assign(std::size_t(kTableSize) * 4, 0.0f);
+    c.extinction.assign(std::size_t(kTableSize), 0.0f);
     par::parallel_for(0, kTableSize, threads, [&](std::int64_t i) {
         // The entry's centre value (entry 0 only when the range is one value).
         const double v = c.scale > 0 ? std::min(double(c.base) + (double(i) + 0.5) / double(c.scale), hi) : lo;
@@ -105,6 +110,7 @@ Classification make_classification(const TransferFunction& tf, double data_lo, d
         e[2] = float(rgb[2]);
         // Opacity correction: alpha is given per voxel of the smallest spacing.
         e[3] = float(step == 1 ? alpha : 1 - std::pow(1 - alpha, step));
+        c.extinction[std::size_t(i)] = float(-std::log1p(-std::min(double(e[3]), kMaxChannelAlpha)));
     }, 256);
     return c;
 }
@@ -199,6 +205,8 @@ struct Renderer::Impl {
     detail::SkipStructures structures;
     Impl(const Volume& volume, Skip skip, int threads, std::string_view builder, Sampling sampling)
         : structures(volume, skip, threads, builder, sampling) {}
+    Impl(std::vector<Volume> channels, Skip skip, int threads, std::string_view builder)
+        : structures(std::move(channels), skip, threads, builder) {}
 };
 
 namespace {
@@ -212,7 +220,16 @@ void render_into(const detail::SkipStructures& s, const Camera& camera, const Re
 Renderer::Renderer(const Volume& volume, Skip skip, int threads, std::string_view builder, Sampling sampling)
     : impl_(std::make_unique<Impl>(volume, skip, threads, builder, sampling)) {}
 
+Renderer::Renderer(std::vector<Volume> channels, Skip skip, int threads, std::string_view builder)
+    : impl_(std::make_unique<Impl>(std::move(channels), skip, threads, builder)) {}
+
 Renderer::~Renderer() = default;
+
+void Renderer::set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) {
+    impl_->structures.set_transfer_function(channel, tf, params);
+}
+
+int Renderer::channels() const { return impl_->structures.channels(); }
 
 void Renderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
     impl_->structures.set_transfer_function(tf, params);
@@ -225,8 +242,10 @@ double Renderer::prepare_ms() const { return impl_->structures.prepare_ms(); }
 double Renderer::build_ms() const { return impl_->structures.build_ms(); }
 const Tree& Renderer::tree() const { return impl_->structures.tree(); }
 std::int64_t Renderer::boxes() const { return impl_->structures.boxes(); }
-std::array<double, 2> Renderer::value_range() const { return impl_->structures.value_range(); }
-void Renderer::set_value_range(double lo, double hi) { impl_->structures.set_value_range(lo, hi); }
+std::array<double, 2> Renderer::value_range(int channel) const { return impl_->structures.value_range(channel); }
+void Renderer::set_value_range(double lo, double hi, int channel) {
+    impl_->structures.set_value_range(lo, hi, channel);
+}
 void Renderer::draw_boxes(Image& image, const Camera& camera, std::array<std::uint8_t, 4> rgba) const {
     impl_->structures.draw_boxes(image, camera, rgba);
 }
@@ -277,7 +296,8 @@ namespace {
 void render_into(const detail::SkipStructures& s, const Camera& camera, const RenderOptions& o, const Brick* brick,
                  const float* alpha_in, Image* image, PartialImage* partial, RenderStats* stats) {
     check_render_input(camera, o);
-    const TransferFunction& tf = s.transfer_function();  // (throws before the first TF)
+    if (!s.has_transfer_function()) s.transfer_function(s.channels() - 1);  // (throws: a channel without a TF)
+    const TransferFunction& tf = s.transfer_function();
     Stopwatch clock;
     const Volume& volume = s.volume();
     const Dims& d = volume.dims();
@@ -316,6 +336,14 @@ void render_into(const detail::SkipStructures& s, const Camera& camera, const Re
     c.alpha_in = alpha_in;
     c.tf_table = table.get();
     c.tf = &tf;
+    c.channels = s.channels();
+    std::shared_ptr<const detail::Classification> channel_tables[detail::kMaxChannels];
+    for (int ch = 0; ch < s.channels(); ++ch) {
+        channel_tables[ch] = ch == 0 ? table : s.table(o.step, ch);
+        c.channel_voxels[ch] = s.volume(ch).data();
+        c.channel_tables[ch] = channel_tables[ch].get();
+        c.channel_tfs[ch] = &s.transfer_function(ch);
+    }
     c.skip = s.skip();
     c.tree = s.skip() == Skip::KdTree ? &s.tree() : nullptr;
     c.grid = s.grid();

@@ -7,6 +7,7 @@
 
 #include "kdskip/error.hpp"
 #include "occupancy/cell_occupancy.hpp"
+#include "occupancy/channel_occupancy.hpp"
 #include "render/empty_space.hpp"
 #include "render/macrocells.hpp"
 #include "util/simd.hpp"
@@ -28,8 +29,21 @@ void check_samples_per_ray(const Dims& d, const std::array<double, 3>& sp, doubl
 
 SkipStructures::SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder,
                                Sampling sampling)
-    : volume_(&volume), skip_(skip), sampling_(sampling), threads_(threads) {
-    check_threads(threads);
+    : skip_(skip), sampling_(sampling), threads_(threads) {
+    channels_.push_back(Channel{volume});
+    prepare(builder);
+}
+
+SkipStructures::SkipStructures(std::vector<Volume> channels, Skip skip, int threads, std::string_view builder)
+    : skip_(skip), sampling_(Sampling::Trilinear), threads_(threads) {
+    check_channels(channels);
+    for (Volume& v : channels) channels_.push_back(Channel{std::move(v)});
+    prepare(builder);
+}
+
+void SkipStructures::prepare(std::string_view builder) {
+    const Volume& volume = channels_.front().volume;
+    check_threads(threads_);
     for (auto n : volume.dims()) {
         if (n < 2) throw Error("rendering needs at least 2 voxels on every axis");
         if (n > kMaxRenderExtent)
@@ -42,110 +56,181 @@ SkipStructures::SkipStructures(const Volume& volume, Skip skip, int threads, std
     // throws to the caller instead of out of a pool worker.
     simd::init();
     Stopwatch clock;
-    // The volume's value range: the span of the TF tables (NaN ignored; lo >
-    // hi when every voxel is NaN), scanned once per volume.
-    const auto range = kdskip::value_range(volume);
-    data_lo_ = range ? (*range)[0] : std::numeric_limits<double>::infinity();
-    data_hi_ = range ? (*range)[1] : -std::numeric_limits<double>::infinity();
-    if (sampling == Sampling::Nearest) check_label_volume(volume.type(), data_lo_, data_hi_);
+    // Each channel's value range: the span of its TF tables (NaN ignored; lo
+    // > hi when every voxel is NaN), scanned once per volume.
+    for (Channel& ch : channels_) {
+        const auto range = kdskip::value_range(ch.volume);
+        ch.data_lo = range ? (*range)[0] : std::numeric_limits<double>::infinity();
+        ch.data_hi = range ? (*range)[1] : -std::numeric_limits<double>::infinity();
+    }
+    if (sampling_ == Sampling::Nearest) check_label_volume(volume.type(), channels_[0].data_lo, channels_[0].data_hi);
     // int32 and float64 values are rounded to float for sampling, so the
     // occupancy bits gate every sample (see march.hpp); they need the bits
-    // whatever the mode.
-    // (Nearest sampling looks ids up as integers: nothing is rounded.)
-    gate_by_bits_ = sampling == Sampling::Trilinear &&
+    // whatever the mode. (Nearest sampling looks ids up as integers: nothing
+    // is rounded.)
+    gate_by_bits_ = sampling_ == Sampling::Trilinear &&
                     (volume.type() == ScalarType::Int32 || volume.type() == ScalarType::Float64);
-    if (skip == Skip::KdTree || skip == Skip::Hybrid || gate_by_bits_) {
-        const bool needs_bits = skip == Skip::Hybrid || gate_by_bits_;
-        builder_ = make_builder(builder, threads);
-        if (needs_bits) {
-            occupancy_ = builder_->cell_occupancy();
-            if (!occupancy_)
-                throw Error(std::string(skip == Skip::Hybrid ? "skip hybrid" : "rendering int32 or float64 volumes") +
-                            " needs the " + std::string(kDefaultBuilder) +
-                            " builder (its per-cell occupancy bits), not \"" + std::string(builder) + "\"");
-            blocks_ = std::make_unique<BlockDistance>();
+    const Mode mode = render_mode(sampling_);
+    if (skip_ == Skip::KdTree || skip_ == Skip::Hybrid || gate_by_bits_) {
+        const bool needs_bits = skip_ == Skip::Hybrid || gate_by_bits_;
+        if (channels() > 1) {
+            // The union of the channels' occupancy comes from the fast
+            // builder's classification, channel by channel.
+            if (builder != kDefaultBuilder)
+                throw Error("multi-channel volumes are classified by the " + std::string(kDefaultBuilder) +
+                            " builder, not \"" + std::string(builder) + "\"");
+            std::vector<const Volume*> volumes;
+            for (const Channel& ch : channels_) volumes.push_back(&ch.volume);
+            channel_occupancy_ = make_channel_occupancy(volumes, mode, threads_);
+        } else {
+            builder_ = make_builder(builder, threads_);
+            if (needs_bits) {
+                occupancy_ = builder_->cell_occupancy();
+                if (!occupancy_)
+                    throw Error(std::string(skip_ == Skip::Hybrid ? "skip hybrid" : "rendering int32 or float64 volumes") +
+                                " needs the " + std::string(kDefaultBuilder) +
+                                " builder (its per-cell occupancy bits), not \"" + std::string(builder) + "\"");
+            }
+            builder_->prepare(volume, mode);
         }
-        builder_->prepare(volume, render_mode(sampling));
+        if (needs_bits) blocks_ = std::make_unique<BlockDistance>();
     }
-    if (skip == Skip::Grid) grid_ = std::make_unique<Macrocells>(volume, threads);
+    if (skip_ == Skip::Grid) {
+        std::vector<Volume> volumes;
+        for (const Channel& ch : channels_) volumes.push_back(ch.volume);
+        grid_ = std::make_unique<Macrocells>(volumes, threads_);
+    }
     prepare_ms_ = clock.ms();
 }
 
 SkipStructures::~SkipStructures() = default;
 
-void SkipStructures::set_value_range(double lo, double hi) {
-    if (sampling_ == Sampling::Nearest) check_label_volume(volume_->type(), lo, hi);
-    data_lo_ = lo;
-    data_hi_ = hi;
+void SkipStructures::check_channel(int channel) const {
+    if (channel < 0 || channel >= channels())
+        throw Error("channel " + std::to_string(channel) + " of a volume of " + std::to_string(channels()) +
+                    (channels() == 1 ? " channel" : " channels"));
+}
+
+std::array<double, 2> SkipStructures::value_range(int channel) const {
+    check_channel(channel);
+    return {channels_[std::size_t(channel)].data_lo, channels_[std::size_t(channel)].data_hi};
+}
+
+void SkipStructures::set_value_range(double lo, double hi, int channel) {
+    check_channel(channel);
+    Channel& ch = channels_[std::size_t(channel)];
+    if (sampling_ == Sampling::Nearest) check_label_volume(ch.volume.type(), lo, hi);
+    ch.data_lo = lo;
+    ch.data_hi = hi;
     // The tables span the range: those of the current TF are made again.
-    if (tf_) {
+    if (ch.tf) {
+        auto table = std::make_shared<const Classification>(make_table(ch, RenderOptions{}.step));
         const std::lock_guard lock(tables_mutex_);
-        tables_.clear();
-        tables_.push_back(std::make_shared<const Classification>(
-            make_table(*tf_, RenderOptions{}.step)));
+        ch.tables.assign(1, std::move(table));
     }
 }
 
+Classification SkipStructures::make_table(const Channel& ch, double step) const {
+    return sampling_ == Sampling::Nearest ? make_label_classification(*ch.tf, ch.data_lo, ch.data_hi, step, threads_)
+                                          : make_classification(*ch.tf, ch.data_lo, ch.data_hi, step, threads_);
+}
+
 void SkipStructures::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
-    Stopwatch clock;
     check_params(params);
-    tf_ = std::make_unique<TransferFunction>(tf);
-    {
+    for (int c = 0; c < channels(); ++c) channels_[std::size_t(c)].tf = std::make_unique<TransferFunction>(tf);
+    update(-1, params);
+}
+
+void SkipStructures::set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) {
+    check_channel(channel);
+    check_params(params);
+    channels_[std::size_t(channel)].tf = std::make_unique<TransferFunction>(tf);
+    update(channel, params);
+}
+
+void SkipStructures::update(int channel, const TreeParams& params) {
+    Stopwatch clock;
+    const bool all = channel < 0;
+    for (int c = 0; c < channels(); ++c) {
+        if (!all && c != channel) continue;
+        Channel& ch = channels_[std::size_t(c)];
+        auto table = std::make_shared<const Classification>(make_table(ch, RenderOptions{}.step));
         const std::lock_guard lock(tables_mutex_);
-        tables_.clear();
-        tables_.push_back(std::make_shared<const Classification>(
-            make_table(tf, RenderOptions{}.step)));
+        ch.tables.assign(1, std::move(table));
     }
     {
         const std::lock_guard lock(tree_mutex_);
         tree_ = Tree{};
         tree_params_ = params;
         tree_pending_ = false;
-        if (skip_ == Skip::KdTree) {
-            tree_ = builder_->build(tf, params);
+        if (channel_occupancy_) {
+            // Only the channels whose TF changed are classified again (a
+            // channel without a TF yet counts as empty).
+            for (int c = 0; c < channels(); ++c)
+                if ((all || c == channel) && channels_[std::size_t(c)].tf)
+                    channel_occupancy_->classify(c, *channels_[std::size_t(c)].tf);
+            if (skip_ == Skip::KdTree) tree_ = channel_occupancy_->tree_from_bits(params);
+            tree_pending_ = skip_ == Skip::Hybrid;
+        } else if (skip_ == Skip::KdTree) {
+            tree_ = builder_->build(*channels_[0].tf, params);
         } else if (occupancy_) {  // hybrid, or only the bits (int32 / float64 volumes): the tree waits
-            occupancy_->classify(tf);
+            occupancy_->classify(*channels_[0].tf);
             tree_pending_ = skip_ == Skip::Hybrid;
         }
     }
-    if (blocks_) blocks_->build(occupancy_->cell_bits(), threads_);
-    if (grid_) visible_macrocells_ = grid_->set_transfer_function(tf, threads_);
+    if (blocks_) blocks_->build(bits(), threads_);
+    if (grid_) {
+        std::vector<const TransferFunction*> tfs;
+        for (const Channel& ch : channels_) tfs.push_back(ch.tf.get());
+        visible_macrocells_ = grid_->set_transfer_functions(tfs, threads_);
+    }
     build_ms_ = clock.ms();
 }
 
-Classification SkipStructures::make_table(const TransferFunction& tf, double step) const {
-    return sampling_ == Sampling::Nearest ? make_label_classification(tf, data_lo_, data_hi_, step, threads_)
-                                          : make_classification(tf, data_lo_, data_hi_, step, threads_);
+bool SkipStructures::has_transfer_function() const {
+    for (const Channel& ch : channels_)
+        if (!ch.tf) return false;
+    return true;
 }
 
-const TransferFunction& SkipStructures::transfer_function() const {
-    if (!tf_) throw Error("renderer: set_transfer_function() must come before render()");
-    return *tf_;
+const TransferFunction& SkipStructures::transfer_function(int channel) const {
+    check_channel(channel);
+    const Channel& ch = channels_[std::size_t(channel)];
+    if (!ch.tf)
+        throw Error(channels() == 1 ? std::string("renderer: set_transfer_function() must come before render()")
+                                    : "renderer: channel " + std::to_string(channel) +
+                                          " has no transfer function yet (set_transfer_function before render())");
+    return *ch.tf;
 }
 
-std::shared_ptr<const Classification> SkipStructures::table(double step) const {
-    const TransferFunction& tf = transfer_function();
+std::shared_ptr<const Classification> SkipStructures::table(double step, int channel) const {
+    transfer_function(channel);  // (throws before the channel has a TF)
+    const Channel& ch = channels_[std::size_t(channel)];
     {
         const std::lock_guard lock(tables_mutex_);
-        for (const auto& t : tables_)
+        for (const auto& t : ch.tables)
             if (t->step == step) return t;
     }
     // Made outside the lock (it is parallel); a frame racing for the same
     // step at worst makes it twice.
-    auto made = std::make_shared<const Classification>(make_table(tf, step));
+    auto made = std::make_shared<const Classification>(make_table(ch, step));
     const std::lock_guard lock(tables_mutex_);
     // The default step's table (first) stays; the oldest other one goes.
-    if (tables_.size() > kTablesKept) tables_.erase(tables_.begin() + 1);
-    tables_.push_back(made);
+    if (ch.tables.size() > kTablesKept) ch.tables.erase(ch.tables.begin() + 1);
+    ch.tables.push_back(made);
     return made;
 }
 
-CellBitsView SkipStructures::bits() const { return occupancy_ && blocks_ ? occupancy_->cell_bits() : CellBitsView{}; }
+CellBitsView SkipStructures::bits() const {
+    if (!blocks_) return CellBitsView{};
+    return channel_occupancy_ ? channel_occupancy_->cell_bits() : occupancy_->cell_bits();
+}
 
 const Tree& SkipStructures::tree() const {
     const std::lock_guard lock(tree_mutex_);
     if (tree_pending_) {
-        tree_ = occupancy_->tree_from_bits(*tf_, tree_params_);
+        tree_ = channel_occupancy_ ? channel_occupancy_->tree_from_bits(tree_params_)
+                                   : occupancy_->tree_from_bits(*channels_[0].tf, tree_params_);
         tree_pending_ = false;
     }
     return tree_;

@@ -23,6 +23,7 @@ namespace kdskip::detail {
 
 class BlockDistance;
 class CellOccupancy;
+class ChannelOccupancy;
 class Macrocells;
 
 class SkipStructures {
@@ -30,25 +31,36 @@ public:
     // Once per volume (which must outlive this): the builder's prepare
     // (kdtree, hybrid, int32 / float64 volumes), or the macrocells' value
     // ranges (grid), and the volume's value range. Checks the volume's
-    // dims, size and spacing for rendering.
-    // Nearest sampling (label volumes) needs an integer volume whose values
-    // span at most kMaxLabelSpan; its tables hold one entry per value.
+    // dims, size and spacing for rendering. Nearest sampling (label volumes)
+    // needs an integer volume whose values span at most kMaxLabelSpan; its
+    // tables hold one entry per value.
     SkipStructures(const Volume& volume, Skip skip, int threads, std::string_view builder,
                    Sampling sampling = Sampling::Trilinear);
+    // A multi-channel volume: 1 to kMaxChannels channels of the same dims,
+    // type and spacing (check_channels), each with its own TF; a cell is
+    // occupied where some channel's TF makes it so. (Copies of the
+    // volumes, which share their voxels.) Trilinear sampling only.
+    SkipStructures(std::vector<Volume> channels, Skip skip, int threads, std::string_view builder);
     ~SkipStructures();
     SkipStructures(const SkipStructures&) = delete;
     SkipStructures& operator=(const SkipStructures&) = delete;
 
-    // Per TF: the default step's table and the structures of the mode.
+    // Per TF: the default step's table and the structures of the mode. The
+    // first form sets every channel's TF; the second one channel's, and
+    // reclassifies only that channel. Every channel needs a TF before
+    // render().
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params);
-    bool has_transfer_function() const { return tf_ != nullptr; }
-    const TransferFunction& transfer_function() const;  // throws before set_transfer_function
+    void set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params);
+    bool has_transfer_function() const;
+    const TransferFunction& transfer_function(int channel = 0) const;  // throws before it is set
 
-    // The TF table for a sample step: the default step's is made with the
-    // TF, another step's on first use; the last few stay until the next TF.
-    std::shared_ptr<const Classification> table(double step) const;
+    // The TF table of a channel for a sample step: the default step's is
+    // made with the TF, another step's on first use; the last few stay until
+    // the next TF.
+    std::shared_ptr<const Classification> table(double step, int channel = 0) const;
 
-    const Volume& volume() const { return *volume_; }
+    int channels() const { return int(channels_.size()); }
+    const Volume& volume(int channel = 0) const { return channels_[std::size_t(channel)].volume; }
     Skip skip() const { return skip_; }
     Sampling sampling() const { return sampling_; }
     int threads() const { return threads_; }
@@ -67,25 +79,37 @@ public:
     // Their edges over an image rendered with `camera` (overlay.cpp).
     void draw_boxes(Image& image, const Camera& camera, const std::array<std::uint8_t, 4>& rgba) const;
 
-    std::array<double, 2> value_range() const { return {data_lo_, data_hi_}; }
-    void set_value_range(double lo, double hi);
+    // The value range a channel's TF tables span: its volume's unless set.
+    std::array<double, 2> value_range(int channel = 0) const;
+    void set_value_range(double lo, double hi, int channel = 0);
     double prepare_ms() const { return prepare_ms_; }
     double build_ms() const { return build_ms_; }
 
 private:
-    Classification make_table(const TransferFunction& tf, double step) const;
+    struct Channel {
+        Volume volume;
+        std::unique_ptr<TransferFunction> tf;
+        double data_lo = 0, data_hi = 0;
+        // Tables of this TF, the default step's first, most recent last.
+        mutable std::vector<std::shared_ptr<const Classification>> tables;
+    };
+    void prepare(std::string_view builder);
+    void check_channel(int channel) const;
+    Classification make_table(const Channel& ch, double step) const;
+    // After channel `channel`'s TF changed: its tables, the occupancy and
+    // the structures of the mode.
+    void update(int channel, const TreeParams& params);
 
-    const Volume* volume_;
+    std::vector<Channel> channels_;
     Skip skip_;
     Sampling sampling_;
     int threads_;
     bool gate_by_bits_ = false;
     std::unique_ptr<Builder> builder_;
-    CellOccupancy* occupancy_ = nullptr;  // builder_'s bits, where the mode reads them
+    CellOccupancy* occupancy_ = nullptr;  // builder_'s bits, where the mode reads them (one channel)
+    std::unique_ptr<ChannelOccupancy> channel_occupancy_;  // several channels: the union's bits and tree
     std::unique_ptr<BlockDistance> blocks_;
     std::unique_ptr<Macrocells> grid_;
-    std::unique_ptr<TransferFunction> tf_;
-    double data_lo_ = 0, data_hi_ = 0;
     TreeParams tree_params_;
     std::int64_t visible_macrocells_ = 0;
     double prepare_ms_ = 0, build_ms_ = 0;
@@ -94,7 +118,6 @@ private:
     mutable Tree tree_;
     mutable bool tree_pending_ = false;
     mutable std::mutex tables_mutex_;
-    mutable std::vector<std::shared_ptr<const Classification>> tables_;  // most recent last
 };
 
 // Sample indices are exact in float up to 2^24: the check of both renderers.

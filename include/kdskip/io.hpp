@@ -121,6 +121,23 @@ std::optional<std::uint64_t> parse_memory_size(std::string_view text);
 
 Volume load_volume(const std::filesystem::path& path, const LoadOptions& options = {});
 
+// The channels of a multi-channel file, each read as load_volume reads it
+// with LoadOptions::channel set (so with the same errors; options.channel
+// itself is not used): `channels` the indices along the file's channel axis
+// in the order wanted, empty for all of them (a file without a channel axis
+// then gives its one volume). At most kMaxChannels; an explicit list for a
+// file without a channel axis, an index out of range or repeated, and more
+// than kMaxChannels are each a one-line kdskip::Error (code Argument). The
+// memory check (options.max_memory) is made for all of them together.
+std::vector<Volume> load_channels(const std::filesystem::path& path, const LoadOptions& options = {},
+                                  const std::vector<int>& channels = {});
+
+// Throws kdskip::Error (code Argument) naming the first channel that differs
+// from channel 0 and how (its dims, type or spacing), or for no channels or
+// more than kMaxChannels: for channels loaded from separate files.
+void check_channels(const std::vector<Volume>& channels);
+void check_channels(const std::vector<const Volume*>& channels);  // (none null)
+
 // Where the voxels of a volume file lie, for programs that read parts of it
 // (kdskip-mpi reads one brick per process): raw files and NRRD / NIfTI-1 /
 // MetaImage files with uncompressed data in one file (one channel), x

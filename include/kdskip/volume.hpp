@@ -59,6 +59,11 @@ inline constexpr std::int64_t kMaxVoxels = (std::int64_t{1} << 36);
 // Throws kdskip::Error if any extent is < 1 or the volume is absurdly large.
 void check_dims(const Dims& dims, std::string_view where);
 
+// The most channels of a multi-channel volume (fluorescence microscopy: 2 to
+// 4), each a Volume of the same dims, type and spacing with its own TF
+// (load_channels and check_channels, kdskip/io.hpp).
+inline constexpr int kMaxChannels = 4;
+
 // Voxel spacings accepted by the readers and the renderer: each finite and in
 // [kMinSpacing, kMaxSpacing]. Far beyond any physical scale, yet narrow
 // enough that extents (up to 2^30 spacings), their squares and the

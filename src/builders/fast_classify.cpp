@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <optional>
 
 #include "builders/fast_classify.hpp"
 #include "occupancy/bounds.hpp"
@@ -81,10 +82,14 @@ void PrepareRanges(const Volume& volume, Mode mode, const CellBitGrid& grid, int
 // columns (all bx of 4x4 rows) go to threads whole.
 template <class T>
 Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& r,
-                    CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
+                    CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists,
+                    const TransferFunction* previous, std::uint8_t* touched) {
     using detail::BlockState;
     constexpr std::int64_t kBlockX = CellBitGrid::kBlockX, kBlockY = CellBitGrid::kBlockY, kBlockZ = CellBitGrid::kBlockZ;
     const detail::VisibleBounds<T> bounds = detail::make_bounds<T>(tf);
+    // Only blocks whose range overlaps `changed` may classify otherwise than under `previous`.
+    const std::optional<detail::VisibleBounds<T>> changed =
+        previous ? detail::changed_bounds(detail::make_bounds<T>(*previous), bounds) : std::nullopt;
     const T* v = volume.as<T>();
     const T* v_end = v + volume.voxel_count();
     // By value, like everything the inner loops read: their stores (through
@@ -103,6 +108,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
             const std::int64_t by = column % blocks[1], bz = column / blocks[1];
             const std::int64_t y0 = by * kBlockY, y1 = std::min(cells[1], y0 + kBlockY);
             const std::int64_t z0 = bz * kBlockZ, z1 = std::min(cells[2], z0 + kBlockZ);
+            if (changed && !changed->overlaps(column_lo[column], column_hi[column])) return Classified{};
             // A column none of whose values is visible, and whose blocks are
             // all zero already: nothing to read or write.
             if (!bounds.overlaps(column_lo[column], column_hi[column]) && !grid.is_live(column)) return Classified{};
@@ -115,6 +121,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
             mixed.clear();
             for (std::int64_t bx = 0; bx < blocks[0]; ++bx) {
                 const std::size_t b = std::size_t(column * blocks[0] + bx);
+                if (changed && !changed->overlaps(lo[b], hi[b])) continue;  // its bits as they are
                 BlockState next = detail::kMixed;
                 if (!bounds.overlaps(lo[b], hi[b]))
                     next = detail::kZero;
@@ -122,6 +129,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
                     next = detail::kFull;
                 if (next == detail::kMixed) {
                     mixed.push_back(std::int32_t(bx));
+                    if (touched) touched[b] = 1;
                     continue;
                 }
                 const int n = int(std::min<std::int64_t>(kBlockX, cells[0] - bx * kBlockX));
@@ -137,6 +145,7 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
                             out[bx].rows[zz * kBlockY + yy] = zz < z1 - z0 && yy < y1 - y0 ? word : 0u;
                     r.state[b] = next;
                     grid.set_nonzero(column, bx, next != detail::kZero);
+                    if (touched) touched[b] = 1;
                 }
                 if (next == detail::kFull) {
                     occupied += std::int64_t(n) * (y1 - y0) * (z1 - z0);
@@ -187,9 +196,10 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
 }
 
 Classified ClassifyBlocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& ranges,
-                          CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
+                          CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists,
+                          const TransferFunction* previous, std::uint8_t* touched) {
     return dispatch_scalar(volume.type(), [&](auto t) {
-        return classify<decltype(t)>(volume, mode, tf, threads, ranges, grid, mixed_lists);
+        return classify<decltype(t)>(volume, mode, tf, threads, ranges, grid, mixed_lists, previous, touched);
     });
 }
 
@@ -219,9 +229,12 @@ void prepare_block_ranges(const Volume& volume, Mode mode, const CellBitGrid& gr
 }
 
 Classified classify_blocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads,
-                           BlockRanges& ranges, CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
+                           BlockRanges& ranges, CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists,
+                           const TransferFunction* previous, std::vector<std::uint8_t>* touched) {
+    if (touched) touched->assign(ranges.state.size(), 0);
     simd::init();
-    return HWY_DYNAMIC_DISPATCH(ClassifyBlocks)(volume, mode, tf, threads, ranges, grid, mixed_lists);
+    return HWY_DYNAMIC_DISPATCH(ClassifyBlocks)(volume, mode, tf, threads, ranges, grid, mixed_lists, previous,
+                                                touched ? touched->data() : nullptr);
 }
 
 }  // namespace detail

@@ -53,7 +53,15 @@ void prepare_block_ranges(const Volume& volume, Mode mode, const CellBitGrid& gr
 // those whose state changed, reads the voxels of mixed ones. `mixed_lists`:
 // one scratch list per thread. Returns the occupied cell count and the tight
 // box of the grid (the root).
+//
+// With `previous` (the TF the grid's bits are of now), only the blocks whose
+// value range overlaps changed_bounds(previous, tf) (occupancy/bounds.hpp)
+// are decided again: the others keep their state and bits, which are the
+// same under both, and the count and box returned are then of the blocks
+// decided only. With `touched` (resized to one byte per block): 1 for the
+// blocks whose bits may have changed (state changed, or read again), else 0.
 Classified classify_blocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads,
-                           BlockRanges& ranges, CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists);
+                           BlockRanges& ranges, CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists,
+                           const TransferFunction* previous = nullptr, std::vector<std::uint8_t>* touched = nullptr);
 
 }  // namespace kdskip::detail

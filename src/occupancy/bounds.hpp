@@ -12,8 +12,10 @@
 // open end becomes the next representable value inside, so the closed test
 // is exact; NaN fails every comparison and is never visible.
 #include <cmath>
+#include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -87,6 +89,29 @@ VisibleBounds<T> make_bounds(const TransferFunction& tf) {
         }
     }
     return b;
+}
+
+// Where the classification under `now` may differ from that under `before`:
+// bounds such that a value range [l, h] that overlaps none of them has the
+// same answer to every test above (overlaps, contains, and those of every
+// sub-range -- a cell's, a voxel's) under both. For bound i of both, the
+// values between its two A_i and between its two B_i: a range holding
+// neither pair's values lies on the same side of both of each pair. Nullopt
+// if the two have different counts of bounds (anything may differ).
+template <class T>
+std::optional<VisibleBounds<T>> changed_bounds(const VisibleBounds<T>& before, const VisibleBounds<T>& now) {
+    if (before.lo.size() != now.lo.size()) return std::nullopt;
+    VisibleBounds<T> changed;
+    const auto add = [&](T a, T b) {
+        if (a == b) return;
+        changed.lo.push_back(std::min(a, b));
+        changed.hi.push_back(std::max(a, b));
+    };
+    for (std::size_t i = 0; i < now.lo.size(); ++i) {
+        add(before.lo[i], now.lo[i]);
+        add(before.hi[i], now.hi[i]);
+    }
+    return changed;
 }
 
 }  // namespace kdskip::detail

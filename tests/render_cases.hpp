@@ -20,6 +20,22 @@
 
 namespace kdskip {
 
+// A camera at these angles, and options of this size (the rest default).
+inline Camera view_camera(double azimuth, double elevation) {
+    Camera c;
+    c.azimuth = azimuth;
+    c.elevation = elevation;
+    return c;
+}
+inline RenderOptions view_options(int width, int height, double step = 0.5, bool shading = false) {
+    RenderOptions o;
+    o.width = width;
+    o.height = height;
+    o.step = step;
+    o.shading = shading;
+    return o;
+}
+
 // Every skip mode; none first, which the others are compared with.
 inline constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
 

@@ -19,22 +19,6 @@
 namespace kdskip {
 namespace {
 
-Camera camera(double azimuth, double elevation) {
-    Camera c;
-    c.azimuth = azimuth;
-    c.elevation = elevation;
-    return c;
-}
-
-RenderOptions options(int width, int height, double step = 0.5, bool shading = false) {
-    RenderOptions o;
-    o.width = width;
-    o.height = height;
-    o.step = step;
-    o.shading = shading;
-    return o;
-}
-
 // The plain reference: the renderer's rays (detail::View), sampled at
 // t0 + k * dt in double precision, the nearest voxel's id looked up in the
 // TF, opacity corrected for the step, composited front to back until 0.99.
@@ -117,8 +101,8 @@ Volume touching_labels() {
 
 TEST(RenderLabels, NoPhantomShellBetweenTouchingLabels) {
     const Volume v = touching_labels();
-    const Camera cam = camera(0, 0);  // along +y: the 1|3 plane edge-on
-    const RenderOptions o = options(96, 96);
+    const Camera cam = view_camera(0, 0);  // along +y: the 1|3 plane edge-on
+    const RenderOptions o = view_options(96, 96);
     // 2 shown in pure green: no pixel may have red or blue, none may light
     // where the 1|3 plane projects and 2 does not.
     const TransferFunction only2 = label_tf({{2, {{0, 1, 0}, 1}}});
@@ -156,8 +140,8 @@ void check_against_reference(std::uint32_t seed) {
     for (int id = 1; id <= 9; ++id)
         if (u(rng) < 0.5) shown[id] = {{u(rng), u(rng), u(rng)}, 0.05 + 0.9 * u(rng)};
     const TransferFunction tf = label_tf(shown);
-    const Camera cam = camera(360 * u(rng), 170 * u(rng) - 85);
-    const RenderOptions o = options(64, 48, 0.3 + u(rng));
+    const Camera cam = view_camera(360 * u(rng), 170 * u(rng) - 85);
+    const RenderOptions o = view_options(64, 48, 0.3 + u(rng));
     const Image want = reference_render(v, tf, cam, o);
     std::vector<Image> got;
     for (Skip s : kModes) got.push_back(render(v, tf, s, cam, o));
@@ -188,8 +172,8 @@ TEST(RenderLabels, LargeIdsAreExact) {
         return 20000000 + (x < 6 ? 1 : 2);
     });
     const TransferFunction tf = label_tf({{20000002, {{1, 0, 0}, 1}}});
-    const Camera cam = camera(0, 0);
-    const RenderOptions o = options(32, 32);
+    const Camera cam = view_camera(0, 0);
+    const RenderOptions o = view_options(32, 32);
     const Image img = render(v, tf, Skip::None, cam, o);
     EXPECT_EQ(differing_pixels(img, reference_render(v, tf, cam, o), 2), 0u);
     EXPECT_EQ(render(v, tf, Skip::Hybrid, cam, o).rgba, img.rgba);
@@ -204,8 +188,8 @@ TEST(RenderLabels, LargeIdsAreExact) {
 TEST(RenderLabels, StructuresFollowEveryToggle) {
     std::mt19937 rng(7);
     const Volume v = random_labels<std::uint16_t>(rng, {30, 26, 22}, 12);
-    const Camera cam = camera(40, 25);
-    const RenderOptions o = options(56, 56, 0.5, true);
+    const Camera cam = view_camera(40, 25);
+    const RenderOptions o = view_options(56, 56, 0.5, true);
     std::map<std::int64_t, Shown> shown;
     std::vector<std::unique_ptr<Renderer>> renderers;
     for (Skip s : kModes) renderers.push_back(std::make_unique<Renderer>(v, s, 2, kDefaultBuilder, Sampling::Nearest));

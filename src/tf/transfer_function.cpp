@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "kdskip/error.hpp"
+#include "tf/text_input.hpp"
 #include "util/atomic_file.hpp"
 #include "util/format.hpp"
 #include "util/text.hpp"
@@ -170,10 +170,6 @@ std::vector<double> number_array(const nlohmann::json& preset, const char* key, 
     return out;
 }
 
-// Arrays and objects nested deeper than this are refused.
-constexpr int kMaxJsonDepth = 64;
-
-
 std::string preset_name(const nlohmann::json& preset) {
     return preset.contains("Name") && preset["Name"].is_string() ? preset["Name"].get<std::string>() : std::string();
 }
@@ -230,28 +226,8 @@ bool points_in_unit_range(const TransferFunction& tf) {
 TransferFunction TransferFunction::parse_paraview(std::string_view text, const std::optional<std::string>& name,
                                                   std::string_view source) {
     const std::string src(source);
-    // nlohmann's lexer takes a NUL byte for the end of the input, so
-    // "{...}\0garbage" would parse; JSON text holds no raw control bytes.
-    if (const std::size_t nul = text.find('\0'); nul != std::string_view::npos)
-        throw Error(ErrorCode::Format, src + ": malformed JSON (a NUL byte at offset " + std::to_string(nul) + ")");
-    // A preset is 3 levels deep (array, preset, "Points"); refusing deep
-    // nesting as it is met bounds the parser's memory and time ("[[[[..."
-    // megabytes long would otherwise build a DOM of millions of arrays).
-    const auto depth_limit = [&](int depth, nlohmann::json::parse_event_t event, nlohmann::json&) {
-        if ((event == nlohmann::json::parse_event_t::array_start ||
-             event == nlohmann::json::parse_event_t::object_start) && depth >= kMaxJsonDepth)
-            throw Error(ErrorCode::Format, src + ": malformed JSON (nested deeper than " +
-                                               std::to_string(kMaxJsonDepth) + " levels; a preset needs 3)");
-        return true;
-    };
-    nlohmann::json doc;
-    try {
-        doc = nlohmann::json::parse(text, depth_limit);
-    } catch (const nlohmann::json::exception& e) {
-        std::string what = e.what();
-        std::replace(what.begin(), what.end(), '\n', ' ');
-        throw Error(ErrorCode::Format, src + ": malformed JSON (" + what + ")");
-    }
+    // A preset is 3 levels deep (array, preset, "Points").
+    const nlohmann::json doc = tf_detail::parse_json(text, src, "a preset needs 3");
     std::vector<const nlohmann::json*> presets;
     if (doc.is_array()) {
         for (const auto& p : doc) presets.push_back(&p);
@@ -291,16 +267,7 @@ TransferFunction TransferFunction::parse_paraview(std::string_view text, const s
 
 TransferFunction TransferFunction::load_paraview(const std::filesystem::path& path,
                                                  const std::optional<std::string>& name) {
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) throw Error(ErrorCode::NotFound, path.string() + ": no such file");
-    if (std::filesystem::is_directory(path, ec)) throw Error(ErrorCode::Io, path.string() + ": is a directory, not a JSON file");
-    auto size = std::filesystem::file_size(path, ec);
-    if (ec) throw Error(ErrorCode::Io, path.string() + ": cannot read (" + ec.message() + ")");
-    if (size > (std::uintmax_t{64} << 20)) throw Error(ErrorCode::Format, path.string() + ": too large for a transfer function file");
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(ErrorCode::Io, path.string() + ": cannot open");
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw Error(ErrorCode::Format, path.string() + ": empty file");
+    const std::string text = tf_detail::read_text_file(path, std::uintmax_t{64} << 20, "a transfer function file");
     TransferFunction tf = parse_paraview(text, name, path.string());
     if (tf.name_.empty()) tf.name_ = path.filename().string();
     return tf;

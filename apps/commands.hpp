@@ -58,8 +58,9 @@ struct BuildOptions {
 // tree file (known by its magic), its header and counts.
 struct InfoOptions {
     InputOptions input;
-    bool json = false;  // tree files only
+    bool json = false;  // tree files, --labels
     bool devices = false;  // what EGL offers (apps/gl_command.cpp)
+    std::optional<std::string> labels;  // --labels [TABLE]: the labels present ("" without a table)
 };
 // `kdskip info --devices`: EGL's devices and displays (apps/gl_command.cpp).
 int run_devices(bool json);

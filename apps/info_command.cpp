@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // `kdskip info`: a volume's dims, type, value range and histogram, or a tree
-// file's header and counts; --devices lists EGL's (apps/gl_command.cpp).
+// file's header and counts; --devices lists EGL's (apps/gl_command.cpp);
+// --labels the labels of a label volume (docs/labels.md).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -8,6 +9,8 @@
 #include <limits>
 
 #include "commands.hpp"
+#include "kdskip/labels.hpp"
+#include "kdskip/threads.hpp"
 #include "tools/report.hpp"
 
 namespace kdskip::cli {
@@ -63,6 +66,100 @@ int print_tree_info(const std::string& path, bool json) {
     return 0;
 }
 
+
+// "#rrggbb"
+std::string hex_color(const std::array<double, 3>& c) {
+    char buf[8];
+    std::snprintf(buf, sizeof buf, "#%02x%02x%02x", int(std::lround(c[0] * 255)), int(std::lround(c[1] * 255)),
+                  int(std::lround(c[2] * 255)));
+    return buf;
+}
+
+// "12.34 %", "<0.01 %" for a share too small to show but not nothing.
+std::string percent(std::int64_t part, std::int64_t whole) {
+    const double p = 100.0 * double(part) / double(whole);
+    char buf[32];
+    if (part > 0 && p < 0.005) return "<0.01 %";
+    std::snprintf(buf, sizeof buf, "%.2f %%", p);
+    return buf;
+}
+
+// At most 20 of `ids`, then "and N more".
+std::string id_list(const std::vector<std::int64_t>& ids) {
+    constexpr std::size_t kShown = 20;
+    std::string out;
+    for (std::size_t i = 0; i < ids.size() && i < kShown; ++i) out += (i ? " " : "") + std::to_string(ids[i]);
+    if (ids.size() > kShown) out += " and " + std::to_string(ids.size() - kShown) + " more";
+    return out;
+}
+
+// `info VOLUME --labels [TABLE]`: the values present with their voxel
+// counts and share, and from a table their names, colours and visibility;
+// the ids on one side only are said. `preamble` (the file and dims) comes
+// first in the text form, once nothing can fail.
+int print_labels(const Volume& v, const std::string& path, const std::string& table_path, bool json,
+                 const std::string& preamble) {
+    const std::vector<LabelCount> counts = label_counts(v, default_threads());
+    const std::vector<std::int64_t> present = label_ids(counts);
+    const bool with_table = !table_path.empty();
+    const LabelTable table = with_table ? LabelTable::load(table_path) : LabelTable();
+    std::vector<std::int64_t> absent;  // in the table, not in the volume
+    for (const Label& l : table.labels())
+        if (!std::binary_search(present.begin(), present.end(), l.id)) absent.push_back(l.id);
+    const std::int64_t total = v.voxel_count();
+    if (json) {
+        namespace field = report::field;
+        nlohmann::json out;
+        out[field::file] = path;
+        out[field::type] = scalar_name(v.type());
+        out[field::volume_dims] = v.dims();
+        out["table"] = with_table ? nlohmann::json(table_path) : nlohmann::json(nullptr);
+        auto labels = nlohmann::json::array();
+        for (const LabelCount& c : counts) {
+            nlohmann::json e = {{"id", c.id}, {"voxels", c.voxels}, {"share", double(c.voxels) / double(total)}};
+            if (with_table) {
+                const Label* l = table.find(c.id);
+                e["in_table"] = l != nullptr;
+                if (l) {
+                    e["name"] = l->name;
+                    e["color"] = l->color;
+                    e["opacity"] = l->opacity;
+                    e["visible"] = l->visible;
+                }
+            }
+            labels.push_back(std::move(e));
+        }
+        out["labels"] = std::move(labels);
+        out["absent_from_volume"] = absent;
+        std::cout << report::dump(out) << '\n';
+        return 0;
+    }
+    std::fputs(preamble.c_str(), stdout);
+    std::size_t unknown = 0;  // present, not in the table
+    for (std::int64_t id : present) unknown += with_table && !table.find(id);
+    std::printf("%zu labels present", counts.size());
+    if (!counts.empty()) std::printf(" (ids %lld .. %lld)", (long long)present.front(), (long long)present.back());
+    if (with_table)
+        std::printf("; table %s: %zu entries, %zu of them present, %zu ids present not in it", table_path.c_str(),
+                    table.size(), table.size() - absent.size(), unknown);
+    std::printf("\n");
+    std::printf(with_table ? "%11s %12s %9s  %-4s %-7s  %s\n" : "%11s %12s %9s\n", "id", "voxels", "share", "vis",
+                "colour", "name");
+    for (const LabelCount& c : counts) {
+        std::printf("%11lld %12lld %9s", (long long)c.id, (long long)c.voxels, percent(c.voxels, total).c_str());
+        if (with_table) {
+            if (const Label* l = table.find(c.id))
+                std::printf("  %-4s %-7s  %s", l->visible && l->opacity > 0 ? "yes" : "no", hex_color(l->color).c_str(),
+                            one_line(l->name).c_str());
+            else
+                std::printf("  %-4s %-7s  %s", "-", "-", "(not in the table)");
+        }
+        std::printf("\n");
+    }
+    if (!absent.empty()) std::printf("%zu table ids absent from the volume: %s\n", absent.size(), id_list(absent).c_str());
+    return 0;
+}
+
 }  // namespace
 
 int run_info(const InfoOptions& o) {
@@ -77,7 +174,7 @@ int run_info(const InfoOptions& o) {
             throw Error("--dims and --type are for raw volumes, not tree files");
         return print_tree_info(in.volume, o.json);
     }
-    if (o.json) throw Error("info --json is for tree files; " + in.volume + " is not one");
+    if (o.json && !o.labels) throw Error("info --json is for tree files and --labels; " + in.volume + " is not a tree file");
     const LoadOptions options = in.source.options();
     const VolumeFileInfo file = inspect_volume(in.volume, options);
     // (Printed once the volume is read: an error leaves stdout empty.)
@@ -101,6 +198,13 @@ int run_info(const InfoOptions& o) {
     }
     const Volume v = load_volume(in.volume, options);
     const auto& d = v.dims();
+    if (o.labels) {  // (the header goes out once nothing can fail)
+        char dims[160];
+        std::snprintf(dims, sizeof dims, "dims %lld x %lld x %lld, %s, %lld voxels\nspacing %g %g %g\n",
+                      (long long)d[0], (long long)d[1], (long long)d[2], std::string(scalar_name(v.type())).c_str(),
+                      (long long)v.voxel_count(), v.spacing()[0], v.spacing()[1], v.spacing()[2]);
+        return print_labels(v, in.volume, *o.labels, o.json, header + dims);
+    }
     std::fputs(header.c_str(), stdout);
     // The range and histogram are of the finite values; NaN and +-inf
     // voxels are counted apart (an infinite end would make every bin edge

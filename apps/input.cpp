@@ -130,6 +130,14 @@ TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
     return placed;
 }
 
+void add_labels_option(CLI::App* cmd, std::optional<std::string>& labels, const std::string& help) {
+    cmd->add_option_function<std::vector<std::string>>(
+           "--labels", [&labels](const std::vector<std::string>& table) { labels = table.empty() ? "" : table.front(); },
+           help)
+        ->expected(0, 1)
+        ->type_name("[TABLE]");
+}
+
 void add_threads_option(CLI::App* cmd, std::optional<int>& threads, const std::string& help) {
     cmd->add_option("--threads", threads, help);
 }

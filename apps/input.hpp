@@ -75,6 +75,11 @@ struct InputOptions {
 // Declares the volume argument, --dims and --type, and with_tf the TF
 // options (--tf, --tf-name, --tf-range, --alpha-range) on a subcommand.
 void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf);
+// --labels [TABLE]: the volume is a label volume, coloured by the label
+// table file TABLE (docs/labels.md: kdskip JSON, ITK-SNAP, FreeSurfer) or,
+// without one, by kdskip's default table. Sets `labels` when given: the path,
+// or "" for the default table.
+void add_labels_option(CLI::App* cmd, std::optional<std::string>& labels, const std::string& help);
 // The help text of --tf-range (build, render and bench take it).
 std::string tf_range_help();
 

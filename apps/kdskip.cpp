@@ -80,7 +80,10 @@ int main(int argc, char** argv) {
     auto* i = app.add_subcommand("info", "print dims, type, value range and a histogram of a volume, or the header "
                                          "and counts of a tree file");
     kdskip::cli::add_input_options(i, info.input, false);
-    i->add_flag("--json", info.json, "print one JSON object (tree files, --devices)");
+    i->add_flag("--json", info.json, "print one JSON object (tree files, --devices, --labels)");
+    kdskip::cli::add_labels_option(i, info.labels,
+                                   "list the labels of an integer volume with their voxel counts (after the volume), "
+                                   "and names, colours and visibility from TABLE (docs/labels.md)");
     i->add_flag("--devices", info.devices,
                 "list the GPU devices and displays EGL offers, and the OpenGL renderer of each (for --device gl)");
     i->get_option("volume")->required(false);

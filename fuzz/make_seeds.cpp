@@ -445,6 +445,17 @@ int main(int argc, char** argv) {
                                    R"( "RGBPoints": [0, 0, 0, 1, 100, 1, 1, 1]}])");
     seed("fuzz_tf_json", "object", R"({"Name": "steps", "Points": [10, 0, 0.5, 0, 10, 0.8, 0.5, 0, 20, 0.8, 0.5, 0, 20.5, 0, 0.5, 0]})");
     seed("fuzz_tf_json", "two", R"([{"Name": "a", "Points": [-1e300, 0, 0.5, 0, 1e300, 1, 0.5, 0]}, {"Name": "b", "Points": []}])");
+    // Label tables (docs/labels.md), one of each format.
+    seed("fuzz_tf_json", "labels_json", R"({"labels": [{"id": 0, "visible": false},)"
+                                        R"( {"id": 7, "name": "a b", "color": [1, 0.5, 0], "opacity": 0.25}]})");
+    seed("fuzz_tf_json", "labels_itksnap", "# IDX   -R-  -G-  -B-  -A--  VIS MSH  LABEL\n"
+                                           "    0     0    0    0        0  0  0    \"Clear Label\"\n"
+                                           "    1   255    0    0     0.75  1  1    \"Label 1\"\r\n"
+                                           "    2     0  255    0        1  0  1    \"Label 2\"\n");
+    seed("fuzz_tf_json", "labels_freesurfer", "#No. Label Name:                R   G   B   A\n\n"
+                                              "0   Unknown                     0   0   0   0\n"
+                                              "2   Left-Cerebral-White-Matter  245 245 245 0\n"
+                                              "17  Left-Hippocampus            220 216 20  0  3\n");
     // Every action of docs/viewer.md's table, and the bare-array form.
     seed("fuzz_view_script", "every_action",
          R"({"wait_for_images": false, "actions": [{"do": "wait", "frames": 2}, {"do": "camera", "camera": "30,20,3.5"},)"

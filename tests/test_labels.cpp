@@ -200,6 +200,11 @@ TEST(Labels, ParseTellsTheFormatsApart) {
     expect_same(LabelTable::parse(kFreeSurferLut), reference_freesurfer(kFreeSurferLut));
     const LabelTable json = LabelTable::parse(LabelTable::parse_freesurfer(kFreeSurferLut).to_json());
     expect_same(json, reference_freesurfer(kFreeSurferLut));
+    // A UTF-8 byte order mark (as Windows editors save) is not part of the first line.
+    const std::string bom = "\xEF\xBB\xBF";
+    expect_same(LabelTable::parse(bom + "1 a 1 2 3 0\n"), reference_freesurfer("1 a 1 2 3 0\n"));
+    expect_same(LabelTable::parse(bom + kItkSnapDkt), reference_itksnap(kItkSnapDkt));
+    expect_same(LabelTable::parse(bom + LabelTable::parse_itksnap(kItkSnapDkt).to_json()), reference_itksnap(kItkSnapDkt));
 }
 
 // ---------------------------------------------------------------- bad input

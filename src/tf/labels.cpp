@@ -73,12 +73,16 @@ std::vector<Label> checked_labels(std::vector<Located> read, const std::string& 
 
 // ---------------------------------------------------------------- text lines
 
+constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
+
 // fn(number, line) for each line of `text` that holds an entry: not blank,
 // not a comment ('#' first, after any blanks); the line without its
 // leading blanks and "\r\n" end. A control character anywhere (binary data)
-// is an error.
+// is an error; a UTF-8 byte order mark at the start (Windows editors write
+// one) is not part of the first line.
 template <class Fn>
 void for_each_entry_line(std::string_view text, const std::string& source, Fn&& fn) {
+    if (text.starts_with(kByteOrderMark)) text.remove_prefix(kByteOrderMark.size());
     std::size_t number = 0;
     for (std::size_t pos = 0; pos < text.size();) {
         std::size_t end = text.find('\n', pos);
@@ -427,8 +431,8 @@ LabelTable LabelTable::parse_freesurfer(std::string_view text, std::string_view 
 // ---------------------------------------------------------------- any format
 
 LabelTable LabelTable::parse(std::string_view text, std::string_view source) {
-    const std::size_t first = text.find_first_not_of(" \t\r\n");
-    if (first != std::string_view::npos && text[first] == '{') return parse_json(text, source);
+    const std::size_t first = text.find_first_not_of(" \t\r\n", text.starts_with(kByteOrderMark) ? kByteOrderMark.size() : 0);
+    if (first != std::string_view::npos && text[first] == '{') return parse_json(text, source);  // (nlohmann skips the mark)
     // The first entry line tells ITK-SNAP's quoted names from FreeSurfer's.
     bool quoted = false, seen = false;
     try {

@@ -131,10 +131,20 @@ TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
 }
 
 void add_labels_option(CLI::App* cmd, std::optional<std::string>& labels, const std::string& help) {
+    // CLI11 hands a bare --labels and --labels '' alike as "" unless a
+    // default stands for the bare one (help shows it); "" is then refused,
+    // as every empty value is.
+    static const std::string bare = "(default)";
     cmd->add_option_function<std::vector<std::string>>(
-           "--labels", [&labels](const std::vector<std::string>& table) { labels = table.empty() ? "" : table.front(); },
+           "--labels",
+           [&labels](const std::vector<std::string>& table) {
+               const std::string value = table.empty() ? bare : table.front();
+               if (value.empty()) throw CLI::ValidationError("--labels", "an empty value (give a table, or none)");
+               labels = value == bare ? "" : value;
+           },
            help)
         ->expected(0, 1)
+        ->default_str(bare)
         ->type_name("[TABLE]");
 }
 

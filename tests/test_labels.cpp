@@ -647,6 +647,9 @@ TEST_F(InfoLabels, FloatVolumesAndBadTablesAreOneLineErrors) {
     EXPECT_EQ(bad.out, "");
     EXPECT_NE(bad.err.find("bad.txt: line 1: A 300 is outside 0..255"), std::string::npos) << bad.err;
     EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+    const auto empty = run_cli("info " + volume + " --labels ''");  // refused, not the default table
+    EXPECT_EQ(empty.status, 2);
+    EXPECT_NE(empty.err.find("--labels: an empty value"), std::string::npos) << empty.err;
 }
 
 }  // namespace

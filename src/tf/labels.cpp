@@ -224,14 +224,21 @@ Label LabelTable::default_label(std::int64_t id) {
 
 LabelTable LabelTable::for_ids(const std::vector<std::int64_t>& ids) { return LabelTable().completed(ids); }
 
+namespace {
+// For lower_bound over labels sorted by id.
+bool id_below(const Label& label, std::int64_t id) { return label.id < id; }
+}  // namespace
+
 const Label* LabelTable::find(std::int64_t id) const {
-    auto it = std::lower_bound(labels_.begin(), labels_.end(), id, [](const Label& l, std::int64_t v) { return l.id < v; });
+    const auto it = std::lower_bound(labels_.begin(), labels_.end(), id, id_below);
     return it != labels_.end() && it->id == id ? &*it : nullptr;
 }
 
 Label& LabelTable::entry(std::int64_t id, const char* what) {
-    if (const Label* l = find(id)) return const_cast<Label&>(*l);
-    throw Error(std::string(what) + ": the label table has no id " + std::to_string(id));
+    const auto it = std::lower_bound(labels_.begin(), labels_.end(), id, id_below);
+    if (it == labels_.end() || it->id != id)
+        throw Error(std::string(what) + ": the label table has no id " + std::to_string(id));
+    return *it;
 }
 
 void LabelTable::set_visible(std::int64_t id, bool visible) { entry(id, "set_visible").visible = visible; }

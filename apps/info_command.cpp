@@ -66,7 +66,6 @@ int print_tree_info(const std::string& path, bool json) {
     return 0;
 }
 
-
 // "#rrggbb"
 std::string hex_color(const std::array<double, 3>& c) {
     char buf[8];

@@ -130,6 +130,24 @@ TransferFunction for_values(const TransferFunction& tf, const TfRange& range,
     return placed;
 }
 
+void add_labels_option(CLI::App* cmd, std::optional<std::string>& labels, const std::string& help) {
+    // CLI11 hands a bare --labels and --labels '' alike as "" unless a
+    // default stands for the bare one (help shows it); "" is then refused,
+    // as every empty value is.
+    static const std::string bare = "(default)";
+    cmd->add_option_function<std::vector<std::string>>(
+           "--labels",
+           [&labels](const std::vector<std::string>& table) {
+               const std::string value = table.empty() ? bare : table.front();
+               if (value.empty()) throw CLI::ValidationError("--labels", "an empty value (give a table, or none)");
+               labels = value == bare ? "" : value;
+           },
+           help)
+        ->expected(0, 1)
+        ->default_str(bare)
+        ->type_name("[TABLE]");
+}
+
 void add_threads_option(CLI::App* cmd, std::optional<int>& threads, const std::string& help) {
     cmd->add_option("--threads", threads, help);
 }

@@ -22,14 +22,7 @@
 namespace kdskip {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
+using testing::error_of;
 
 // The OR of the reference occupancies of every channel under its TF.
 std::vector<std::uint8_t> union_occupancy(const std::vector<Volume>& channels, const std::vector<TransferFunction>& tfs,

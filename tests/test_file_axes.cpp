@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
-#include <functional>
 
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
@@ -16,15 +15,6 @@ namespace kdskip::testing {
 namespace {
 
 class FileAxes : public TempDirTest {};
-
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
 
 TEST_F(FileAxes, InspectTellsWhatLoadWouldReadWithoutTheVoxels) {
     const std::string raw = blobs({12, 10, 7}, 3, 1);

@@ -13,12 +13,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "kdskip/builder.hpp"
+#include "kdskip/error.hpp"
 #include "kdskip/io.hpp"
 #include "kdskip/procedural.hpp"
 #include "kdskip/reference.hpp"
@@ -52,6 +54,16 @@ inline std::string base64(const std::string& in) {
         for (std::size_t j = 0; j < 4; ++j) out += j <= n ? k[(b >> (18 - 6 * j)) & 63] : '=';
     }
     return out;
+}
+
+// The message of the kdskip::Error f() throws, "(no error)" if none.
+inline std::string error_of(const std::function<void()>& f) {
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "(no error)";
 }
 
 // KDSKIP_TEST_QUICK=1 (the sanitizer run) asks tests to trim their largest cases.

@@ -19,6 +19,7 @@
 
 #include "builders/fast_classify.hpp"
 #include "builders/fast_split.hpp"
+#include "kdskip/builder.hpp"
 #include "occupancy/cell_bit_grid.hpp"
 #include "occupancy/channel_occupancy.hpp"
 

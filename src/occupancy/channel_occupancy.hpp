@@ -13,11 +13,14 @@
 #include <memory>
 #include <vector>
 
-#include "kdskip/builder.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "kdskip/tree.hpp"
 #include "kdskip/volume.hpp"
 #include "occupancy/cell_bits.hpp"
+
+namespace kdskip {
+struct PhaseTimes;  // kdskip/builder.hpp (a layer above this one)
+}
 
 namespace kdskip::detail {
 

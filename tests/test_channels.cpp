@@ -182,6 +182,13 @@ TEST(Channels, EmptyAndUnclassifiedChannelsAddNothing) {
     EXPECT_EQ(o->classify(2, TransferFunction::alpha_range(300, 400)), 0);
     expect_union(*o, 0, std::vector<std::uint8_t>(want.size(), 0), g, {});
     EXPECT_TRUE(o->tree_from_bits({}).empty());
+    // A volume one voxel thin has no cells at all.
+    const Volume thin = procedural::random({1, 6, 5}, ScalarType::UInt8, 1, 1, 255, 0, 2);
+    const auto none = detail::make_channel_occupancy({&thin, &thin}, Mode::Cell, 2);
+    EXPECT_EQ(none->classify(1, tf), 0);
+    const Tree empty = none->tree_from_bits({});
+    EXPECT_TRUE(empty.empty());
+    EXPECT_EQ(empty.grid_dims, (std::array<std::int64_t, 3>{0, 5, 4}));
 }
 
 TEST(Channels, IdenticalChannelsGiveTheOneChannelsBitsAndTree) {
@@ -224,6 +231,8 @@ TEST(Channels, MismatchedChannelsAndBadArgumentsAreOneLineErrors) {
     EXPECT_EQ(error_of([&] { detail::make_channel_occupancy({&a, &taller}, Mode::Cell, 1); }),
               "channels: channel 1 is 8x9x8 uint8, channel 0 8x8x8 uint8");
     EXPECT_EQ(error_of([&] { detail::make_channel_occupancy({&a}, Mode::Cell, 0); }).find("threads"), 0u);
+    EXPECT_EQ(error_of([&] { detail::make_channel_occupancy({&a, &a}, Mode::Label, 1); }),
+              "channels: label mode is not supported (cell or voxel)");
     const auto o = detail::make_channel_occupancy({&a, &a}, Mode::Voxel, 1);
     EXPECT_EQ(error_of([&] { o->classify(2, TransferFunction()); }), "channels: channel 2 of 2 (0 to 1)");
 }

@@ -52,7 +52,7 @@ TEST(Builders, MatchReferenceOnRandomVolumes) {
         Volume vol = procedural::random(dims, tr.type, density, tr.lo, tr.hi, tr.lo, 1000 + c, nan_rate);
         TransferFunction tf = testing::random_tf(rng, tr.lo, tr.hi);
         TreeParams params = c % 3 == 0 ? TreeParams{} : testing::random_params(rng);
-        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+        for (Mode mode : {Mode::Voxel, Mode::Cell, Mode::Label}) {
             const auto occ = reference::occupancy(vol, tf, mode);
             const auto g = grid_dims(dims, mode);
             Tree expected = reference::build(occ, g, params);

@@ -175,7 +175,7 @@ TEST_F(TreeFile, RandomTreesOfEveryBuilderAndModeLoadBackEqual) {
         Volume vol = procedural::random(dims, type, 0.3 * (c % 4), 0, 100, 0, 700 + std::uint32_t(c));
         const TransferFunction tf = testing::random_tf(rng, 0, 100);
         const TreeParams params = c % 3 ? testing::random_params(rng) : TreeParams{};
-        for (Mode mode : {Mode::Voxel, Mode::Cell})
+        for (Mode mode : {Mode::Voxel, Mode::Cell, Mode::Label})
             for (const auto& name : builder_names()) {
                 auto b = make_builder(name, 2);
                 b->prepare(vol, mode);

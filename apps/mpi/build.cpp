@@ -82,7 +82,7 @@ int run_build(const cli::BuildOptions& o) {
     Piece piece;
     Source source = open_source(o.input, piece);
     // The grid of the mode, split; a rank reads its cells' voxels.
-    const std::int64_t cell = mode == Mode::Cell ? 1 : 0;
+    const std::int64_t cell = mode == Mode::Voxel ? 0 : 1;
     const Dims grid{piece.dims[0] - cell, piece.dims[1] - cell, piece.dims[2] - cell};
     Bricks bricks;
     agree([&] {

@@ -16,7 +16,8 @@ namespace kdskip::reference {
 // Occupancy grid (1 = occupied), x fastest, from alpha() evaluated directly:
 // voxel mode alpha(v) > 0; cell mode alpha > 0 at some s in [min, max] of
 // the cell's 8 voxels, found by sampling alpha at the ends, at every control
-// point inside and at the middle of every linear piece inside.
+// point inside and at the middle of every linear piece inside; label mode
+// alpha > 0 at one of the cell's 8 voxels.
 std::vector<std::uint8_t> occupancy(const Volume& volume, const TransferFunction& tf, Mode mode);
 
 // The tree of the spec, by brute force over an occupancy grid.

@@ -55,6 +55,9 @@ void BrickedBuilder::classify(const TransferFunction& tf) {
     const Classifier<T> c(tf);
     const T* all = reinterpret_cast<const T*>(swizzled_.data());
     const std::int64_t sx = layout_.span[0], sxy = sx * layout_.span[1];
+    // The next rows in y and z, which voxel mode does not read (and which
+    // may lie past the swizzled copy there).
+    const std::int64_t dy = mode_ == Mode::Voxel ? 0 : sx, dz = mode_ == Mode::Voxel ? 0 : sxy;
     const auto& edge = layout_.edge;
     const std::int64_t cells = layout_.cells();
     par::parallel_for(0, layout_.count(), threads_, [&](std::int64_t b) {
@@ -66,10 +69,7 @@ void BrickedBuilder::classify(const TransferFunction& tf) {
             for (std::int32_t y = 0; y < e[1]; ++y) {
                 const T* r00 = v + z * sxy + y * sx;
                 std::uint8_t* o = out + (std::int64_t(z) * edge[1] + y) * edge[0];
-                if (mode_ == Mode::Voxel)
-                    classify_voxel_row(c, r00, e[0], o);
-                else
-                    classify_cell_row(c, r00, r00 + sx, r00 + sxy, r00 + sxy + sx, e[0], o);
+                classify_row(c, mode_, r00, r00 + dy, r00 + dz, r00 + dz + dy, e[0], o);
             }
     });
 }

@@ -10,6 +10,8 @@
 
 #include <algorithm>
 #include <functional>
+#include <type_traits>
+#include <utility>
 
 #include "builders/fast_classify.hpp"
 #include "occupancy/bounds.hpp"
@@ -21,6 +23,7 @@ HWY_BEFORE_NAMESPACE();
 namespace kdskip::HWY_NAMESPACE {
 
 using detail::BlockRanges;
+using detail::BlockState;
 using detail::CellBitGrid;
 using detail::Classified;
 
@@ -31,7 +34,7 @@ void prepare_ranges(const Volume& volume, Mode mode, const CellBitGrid& grid, in
     const T* v = volume.as<T>();
     const Dims& d = volume.dims();
     const auto& blocks = grid.blocks();
-    const std::int64_t overlap = mode == Mode::Cell ? 1 : 0;
+    const std::int64_t overlap = mode == Mode::Voxel ? 0 : 1;
     T* lo = reinterpret_cast<T*>(r.lo.data());
     T* hi = reinterpret_cast<T*>(r.hi.data());
     par::parallel_for(
@@ -73,55 +76,148 @@ void prepare_ranges(const Volume& volume, Mode mode, const CellBitGrid& grid, in
         par::grain_for(grid.columns(), threads));
 }
 
-void PrepareRanges(const Volume& volume, Mode mode, const CellBitGrid& grid, int threads, BlockRanges& ranges) {
-    dispatch_scalar(volume.type(), [&](auto t) { prepare_ranges<decltype(t)>(volume, mode, grid, threads, ranges); });
+// Label mode: the distinct labels of the voxels each block's cells touch (its
+// range's voxels), as dense ids value - first, the smallest label. Needs the
+// ranges (prepare_ranges) for the volume's span; leaves the labels inactive
+// for a span over kMaxLabelSpan.
+template <class T>
+void prepare_labels(const Volume& volume, const CellBitGrid& grid, int threads, BlockRanges& r) {
+    constexpr std::int64_t kBlockX = CellBitGrid::kBlockX, kBlockY = CellBitGrid::kBlockY, kBlockZ = CellBitGrid::kBlockZ;
+    detail::BlockLabels& labels = r.labels;
+    const T* column_lo = reinterpret_cast<const T*>(r.column_lo.data());
+    const T* column_hi = reinterpret_cast<const T*>(r.column_hi.data());
+    const auto columns = grid.columns();
+    const auto blocks = grid.blocks();
+    if (columns == 0 || blocks[0] == 0) return;
+    const std::int64_t first = *std::min_element(column_lo, column_lo + columns);
+    const std::int64_t span = std::int64_t(*std::max_element(column_hi, column_hi + columns)) - first + 1;
+    if (span > detail::BlockLabels::kMaxLabelSpan) return;
+    const T* v = volume.as<T>();
+    const Dims& d = volume.dims();
+    // Per column its blocks' sorted label lists, one after the other, and
+    // per block their length; joined in block order below.
+    std::vector<std::vector<std::uint32_t>> column_ids(std::size_t(columns), std::vector<std::uint32_t>{});
+    std::vector<std::int64_t> count(std::size_t(grid.block_count()), 0);
+    par::parallel_for(
+        0, columns, threads, [&](std::int64_t column) {
+        const std::int64_t by = column % blocks[1], bz = column / blocks[1];
+        const std::int64_t z1 = std::min(d[2], (bz + 1) * kBlockZ + 1), y1 = std::min(d[1], (by + 1) * kBlockY + 1);
+        auto& ids = column_ids[std::size_t(column)];
+        for (std::int64_t bx = 0; bx < blocks[0]; ++bx) {
+            const std::size_t start = ids.size();
+            const std::int64_t x0 = bx * kBlockX, x1 = std::min(d[0], x0 + kBlockX + 1);
+            for (std::int64_t z = bz * kBlockZ; z < z1; ++z)
+                for (std::int64_t y = by * kBlockY; y < y1; ++y) {
+                    const T* row = v + (z * d[1] + y) * d[0];
+                    for (std::int64_t x = x0; x < x1; ++x) {
+                        const auto id = std::uint32_t(std::int64_t(row[x]) - first);
+                        if (ids.size() == start || ids.back() != id) ids.push_back(id);  // runs of a label: once
+                    }
+                }
+            std::sort(ids.begin() + std::ptrdiff_t(start), ids.end());
+            ids.erase(std::unique(ids.begin() + std::ptrdiff_t(start), ids.end()), ids.end());
+            count[std::size_t(column * blocks[0] + bx)] = std::int64_t(ids.size() - start);
+        }
+        },
+        par::grain_for(columns, threads));
+    labels.first = first;
+    labels.offsets.assign(count.size() + 1, 0);
+    for (std::size_t b = 0; b < count.size(); ++b) labels.offsets[b + 1] = labels.offsets[b] + count[b];
+    labels.ids.clear();
+    labels.ids.reserve(std::size_t(labels.offsets.back()));
+    for (auto& ids : column_ids) {
+        labels.ids.insert(labels.ids.end(), ids.begin(), ids.end());
+        std::vector<std::uint32_t>().swap(ids);
+    }
+    labels.visible.assign(std::size_t(span), 0);
+    labels.changed.assign(std::size_t(span), 0);
+    for (const std::uint32_t id : labels.ids) labels.visible[id] = 1;  // for now: present
+    for (std::uint32_t id = 0; id < std::uint32_t(span); ++id)
+        if (labels.visible[id]) labels.present.push_back(id);
+    std::fill(labels.visible.begin(), labels.visible.end(), std::uint8_t{0});
+    labels.fresh = true;
+    labels.active = true;
 }
 
-// Blocks are decided from their ranges; only mixed ones read voxels. Block
-// columns (all bx of 4x4 rows) go to threads whole.
+void PrepareRanges(const Volume& volume, Mode mode, const CellBitGrid& grid, int threads, BlockRanges& ranges) {
+    dispatch_scalar(volume.type(), [&](auto t) {
+        using T = decltype(t);
+        prepare_ranges<T>(volume, mode, grid, threads, ranges);
+        if constexpr (std::is_integral_v<T>)
+            if (mode == Mode::Label) prepare_labels<T>(volume, grid, threads, ranges);
+    });
+}
+
+// Label mode: the visibility of every label of the volume under the TF's
+// bounds, and which changed since the last classify (all, the first time).
+// One merge of the sorted labels with the sorted bounds.
 template <class T>
-Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& r,
-                    CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
-    using detail::BlockState;
+void update_label_visibility(const detail::VisibleBounds<T>& bounds, detail::BlockLabels& labels) {
+    std::vector<std::pair<std::int64_t, std::int64_t>> visible;  // the bounds' integer ranges, sorted, merged
+    for (std::size_t i = 0; i < bounds.lo.size(); ++i)
+        if (!(bounds.lo[i] > bounds.hi[i])) visible.emplace_back(bounds.lo[i], bounds.hi[i]);
+    std::sort(visible.begin(), visible.end());
+    std::size_t k = 0;
+    for (const std::uint32_t id : labels.present) {
+        const std::int64_t value = labels.first + id;
+        while (k < visible.size() && visible[k].second < value) ++k;
+        // The first range not below value: visible iff it starts at or
+        // before it; otherwise a later range, overlapping this one, might.
+        bool on = false;
+        for (std::size_t j = k; j < visible.size() && visible[j].first <= value; ++j) on = on || visible[j].second >= value;
+        labels.changed[id] = labels.fresh || labels.visible[id] != std::uint8_t(on);
+        labels.visible[id] = std::uint8_t(on);
+    }
+    labels.fresh = false;
+}
+
+// What classify_columns needs to know of a block: its next state, and for a
+// mixed one whether its bits are right already (label mode: none of its
+// labels changed visibility).
+struct Decision {
+    detail::BlockState next;
+    bool keep = false;
+};
+
+// Blocks are decided by `decide(b)`; only mixed ones not kept read voxels, by
+// `kernel(r00, n)` (the bits of the n <= 32 cells from voxel r00 on). Block
+// columns (all bx of 4x4 rows) go to threads whole; `skip(column)`: nothing
+// to read or write in it.
+template <class T, class Skip, class Decide, class Kernel>
+Classified classify_columns(const Volume& volume, int threads, BlockRanges& r, CellBitGrid& grid,
+                            std::vector<std::vector<std::int32_t>>& mixed_lists, const Skip& skip, const Decide& decide,
+                            const Kernel kernel) {
     constexpr std::int64_t kBlockX = CellBitGrid::kBlockX, kBlockY = CellBitGrid::kBlockY, kBlockZ = CellBitGrid::kBlockZ;
-    const detail::VisibleBounds<T> bounds = detail::make_bounds<T>(tf);
     const T* v = volume.as<T>();
-    const T* v_end = v + volume.voxel_count();
     // By value, like everything the inner loops read: their stores (through
     // uint32_t pointers) could otherwise alias it and force reloads.
     const Dims d = volume.dims();
     const auto cells = grid.cells();
     const auto blocks = grid.blocks();
-    const T* lo = reinterpret_cast<const T*>(r.lo.data());
-    const T* hi = reinterpret_cast<const T*>(r.hi.data());
-    const T* column_lo = reinterpret_cast<const T*>(r.column_lo.data());
-    const T* column_hi = reinterpret_cast<const T*>(r.column_hi.data());
-    const bool cell = mode == Mode::Cell;
     return par::parallel_reduce<Classified>(
         0, grid.columns(), threads, Classified{},
         [&](std::int64_t column) {
             const std::int64_t by = column % blocks[1], bz = column / blocks[1];
             const std::int64_t y0 = by * kBlockY, y1 = std::min(cells[1], y0 + kBlockY);
             const std::int64_t z0 = bz * kBlockZ, z1 = std::min(cells[2], z0 + kBlockZ);
-            // A column none of whose values is visible, and whose blocks are
-            // all zero already: nothing to read or write.
-            if (!bounds.overlaps(column_lo[column], column_hi[column]) && !grid.is_live(column)) return Classified{};
+            if (skip(column)) return Classified{};
             std::int64_t occupied = 0;
             Box box = kEmptyBox;
             CellBitGrid::Block* out = grid.column_blocks(column);
             // 1. Decide every block of the column; zero and full blocks are
-            //    written at once (unless their bits are right already).
+            //    written at once (unless their bits are right already), kept
+            //    mixed ones only counted.
             auto& mixed = mixed_lists[std::size_t(par::this_worker())];
             mixed.clear();
             for (std::int64_t bx = 0; bx < blocks[0]; ++bx) {
                 const std::size_t b = std::size_t(column * blocks[0] + bx);
-                BlockState next = detail::kMixed;
-                if (!bounds.overlaps(lo[b], hi[b]))
-                    next = detail::kZero;
-                else if (!r.has_nan[b] && bounds.contains(lo[b], hi[b]))
-                    next = detail::kFull;
+                const Decision decision = decide(b);
+                const BlockState next = decision.next;
                 if (next == detail::kMixed) {
-                    mixed.push_back(std::int32_t(bx));
+                    if (decision.keep && r.state[b] == detail::kMixed)
+                        box = box_union(box, block_box(out[bx], bx, by, bz, occupied));
+                    else
+                        mixed.push_back(std::int32_t(bx));
                     continue;
                 }
                 const int n = int(std::min<std::int64_t>(kBlockX, cells[0] - bx * kBlockX));
@@ -148,29 +244,14 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
             // 2. Mixed blocks, row by row: consecutive mixed blocks of a row
             //    are consecutive in memory.
             const std::int64_t last_width = cells[0] - (blocks[0] - 1) * kBlockX;  // of the last block
-            auto rows = [&](const auto bound) {  // a copy, in registers
-                for (std::int64_t z = z0; z < z1; ++z)
-                    for (std::int64_t y = y0; y < y1; ++y) {
-                        const T* row = v + (z * d[1] + y) * d[0];
-                        const std::int64_t row_in_block = (z - z0) * kBlockY + (y - y0);
-                        for (const std::int32_t bx : mixed) {
-                            const T* r00 = row + std::int64_t(bx) * kBlockX;
-                            const int n = int(bx + 1 < blocks[0] ? kBlockX : last_width);
-                            // A row's last block may read on into the next row
-                            // (its bits are masked), only not past the volume
-                            // (compared as distances: no pointer past its end).
-                            const T* r11 = r00 + d[0] * d[1] + d[0];
-                            out[bx].rows[row_in_block] =
-                                cell ? classify_cells32(bound, r00, r00 + d[0], r00 + d[0] * d[1], r11, n,
-                                                        v_end - r11 >= kBlockX + 1)
-                                     : classify_voxels32(bound, r00, n, v_end - r00 >= kBlockX);
-                        }
-                    }
-            };
-            if (OneBound<T>::suits(bounds))
-                rows(OneBound<T>(bounds));
-            else
-                rows(AnyBound<T>(bounds));
+            for (std::int64_t z = z0; z < z1; ++z)
+                for (std::int64_t y = y0; y < y1; ++y) {
+                    const T* row = v + (z * d[1] + y) * d[0];
+                    const std::int64_t row_in_block = (z - z0) * kBlockY + (y - y0);
+                    for (const std::int32_t bx : mixed)
+                        out[bx].rows[row_in_block] =
+                            kernel(row + std::int64_t(bx) * kBlockX, int(bx + 1 < blocks[0] ? kBlockX : last_width));
+                }
             // 3. Their counts and boxes, from the lines just written.
             for (const std::int32_t bx : mixed) {
                 const std::size_t b = std::size_t(column * blocks[0] + bx);
@@ -184,6 +265,78 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
         },
         std::plus<Classified>(),
         par::grain_for(grid.columns(), threads));
+}
+
+// Label mode with label sets: a block is zero if none of its labels is
+// visible, full if all are, else mixed, kept if none changed visibility; a
+// mixed block's voxels are looked up in the visibility table.
+template <class T>
+Classified classify_labels(const Volume& volume, const detail::VisibleBounds<T>& bounds, int threads, BlockRanges& r,
+                           CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
+    detail::BlockLabels& labels = r.labels;
+    update_label_visibility(bounds, labels);
+    const std::int64_t* offsets = labels.offsets.data();
+    const std::uint32_t* ids = labels.ids.data();
+    const std::uint8_t* visible = labels.visible.data();
+    const std::uint8_t* changed = labels.changed.data();
+    const std::int64_t first = labels.first, dy = volume.dims()[0], dz = dy * volume.dims()[1];
+    auto decide = [&](std::size_t b) {
+        const std::int64_t n = offsets[b + 1] - offsets[b];
+        std::int64_t on = 0;
+        unsigned any_changed = 0;
+        for (const std::uint32_t* id = ids + offsets[b]; id != ids + offsets[b + 1]; ++id) {
+            on += visible[*id];
+            any_changed |= changed[*id];
+        }
+        return Decision{on == 0 ? detail::kZero : on == n ? detail::kFull : detail::kMixed, any_changed == 0};
+    };
+    return classify_columns<T>(
+        volume, threads, r, grid, mixed_lists, [](std::int64_t) { return false; }, decide,
+        [=](const T* r00, int n) {
+            return classify_labels32_table(visible, first, r00, r00 + dy, r00 + dz, r00 + dz + dy, n);
+        });
+}
+
+// Blocks decided from their ranges and the TF's bounds; mixed ones read by
+// the SIMD kernel of the mode.
+template <class T>
+Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& r,
+                    CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
+    constexpr std::int64_t kBlockX = CellBitGrid::kBlockX;
+    const detail::VisibleBounds<T> bounds = detail::make_bounds<T>(tf);
+    if (mode == Mode::Label && r.labels.active) return classify_labels<T>(volume, bounds, threads, r, grid, mixed_lists);
+    const T* v = volume.as<T>();
+    const T* v_end = v + volume.voxel_count();
+    const std::int64_t dy = volume.dims()[0], dz = dy * volume.dims()[1];
+    const T* lo = reinterpret_cast<const T*>(r.lo.data());
+    const T* hi = reinterpret_cast<const T*>(r.hi.data());
+    const T* column_lo = reinterpret_cast<const T*>(r.column_lo.data());
+    const T* column_hi = reinterpret_cast<const T*>(r.column_hi.data());
+    // A column none of whose values is visible, and whose blocks are all
+    // zero already: nothing to read or write.
+    auto skip = [&](std::int64_t column) {
+        return !bounds.overlaps(column_lo[column], column_hi[column]) && !grid.is_live(column);
+    };
+    // Zero: no visible value in the range; full: all of them visible (a
+    // cell's every corner too, in label mode).
+    auto decide = [&](std::size_t b) {
+        if (!bounds.overlaps(lo[b], hi[b])) return Decision{detail::kZero};
+        if (!r.has_nan[b] && bounds.contains(lo[b], hi[b])) return Decision{detail::kFull};
+        return Decision{detail::kMixed};
+    };
+    auto run = [&](const auto bound) {  // a copy, in registers
+        return classify_columns<T>(volume, threads, r, grid, mixed_lists, skip, decide, [=](const T* r00, int n) {
+            // A row's last block may read on into the next row (its bits are
+            // masked), only not past the volume (compared as distances: no
+            // pointer past its end).
+            if (mode == Mode::Voxel) return classify_voxels32(bound, r00, n, v_end - r00 >= kBlockX);
+            const T* r11 = r00 + dz + dy;
+            const bool readable = v_end - r11 >= kBlockX + 1;
+            return mode == Mode::Cell ? classify_cells32(bound, r00, r00 + dy, r00 + dz, r11, n, readable)
+                                      : classify_labels32(bound, r00, r00 + dy, r00 + dz, r11, n, readable);
+        });
+    };
+    return OneBound<T>::suits(bounds) ? run(OneBound<T>(bounds)) : run(AnyBound<T>(bounds));
 }
 
 Classified ClassifyBlocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& ranges,
@@ -214,6 +367,7 @@ void prepare_block_ranges(const Volume& volume, Mode mode, const CellBitGrid& gr
     r.column_lo.assign(ncolumns * tsize, std::byte{0});
     r.column_hi.assign(ncolumns * tsize, std::byte{0});
     r.state.assign(nblocks, kZero);
+    r.labels = {};
     simd::init();
     HWY_DYNAMIC_DISPATCH(PrepareRanges)(volume, mode, grid, threads, r);
 }

@@ -3,10 +3,13 @@
 // The fast builder's classification, TF -> CellBitGrid, in two phases:
 //  - prepare (once per volume and mode): per block of 32x4x4 cells the value
 //    range of the voxels its cells touch (with the one-voxel overlap in cell
-//    mode), per block column the range of its blocks;
+//    and label mode), per block column the range of its blocks; in label
+//    mode on integer volumes also each block's set of labels;
 //  - classify (per TF): per block an O(1) decision from that range and the
-//    TF's closed visible bounds -- zero, full or mixed -- and only mixed
-//    blocks read voxels, 32 cells at a time with SIMD.
+//    TF's closed visible bounds (label mode: O(its labels) from the labels'
+//    visibility) -- zero, full or mixed -- and only mixed blocks read voxels,
+//    32 cells at a time with SIMD (label mode: only those whose labels
+//    changed visibility since the last classify).
 // Both are compiled for every SIMD target (fast_classify.cpp) and dispatched
 // once per phase.
 #include <cstddef>
@@ -23,15 +26,37 @@ namespace kdskip::detail {
 // What a block's bits hold now.
 enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
 
+// Label mode on an integer volume whose labels span at most kMaxLabelSpan
+// values: per block the set of distinct labels its cells' corners hold, so
+// that a TF decides a block in O(its labels), and a toggle of a few labels
+// touches only the blocks that hold them. Labels are dense ids, value - first.
+struct BlockLabels {
+    static constexpr std::int64_t kMaxLabelSpan = std::int64_t{1} << 24;
+    bool active = false;                 // false: blocks are decided by their ranges
+    std::int64_t first = 0;              // the smallest label of the volume
+    std::vector<std::int64_t> offsets;   // per block + 1: its labels are ids[offsets[b], offsets[b + 1])
+    std::vector<std::uint32_t> ids;      // the blocks' labels, each block's sorted
+    std::vector<std::uint32_t> present;  // the labels of the volume, sorted
+    // Per label, of the last classify: visible, and changed since the one
+    // before (every label counts as changed after prepare).
+    std::vector<std::uint8_t> visible, changed;
+    bool fresh = true;  // no classify since prepare: every block reads its voxels
+    std::size_t bytes() const {
+        return offsets.capacity() * sizeof(std::int64_t) + (ids.capacity() + present.capacity()) * sizeof(std::uint32_t) +
+               visible.capacity() + changed.capacity();
+    }
+};
+
 // The per-volume state of the classification.
 struct BlockRanges {
     std::vector<std::byte> lo, hi;                // per block, in the volume's scalar type
     std::vector<std::uint8_t> has_nan;            // per block
     std::vector<std::byte> column_lo, column_hi;  // per block column, the volume's type: its blocks' range
     std::vector<std::uint8_t> state;              // per block: BlockState of its bits
+    BlockLabels labels;                           // label mode: the blocks' label sets
     std::size_t bytes() const {
         return lo.capacity() + hi.capacity() + has_nan.capacity() + column_lo.capacity() + column_hi.capacity() +
-               state.capacity();
+               state.capacity() + labels.bytes();
     }
 };
 

@@ -43,6 +43,11 @@ std::vector<std::uint8_t> occupancy(const Volume& vol, const TransferFunction& t
                 bool on = false;
                 if (mode == Mode::Voxel) {
                     on = tf.alpha(vol.value(x, y, z)) > 0;
+                } else if (mode == Mode::Label) {  // a visible corner (NaN never is)
+                    for (int c = 0; c < 8; ++c) {
+                        const double v = vol.value(x + (c & 1), y + ((c >> 1) & 1), z + (c >> 2));
+                        on = on || (!std::isnan(v) && tf.alpha(v) > 0);
+                    }
                 } else {
                     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
                     for (int c = 0; c < 8; ++c) {

@@ -20,17 +20,14 @@ void classify_grid(const Volume& vol, Mode mode, const TransferFunction& tf, std
     const auto g = grid_dims(d, mode);
     occ.resize(static_cast<std::size_t>(g[0] * g[1] * g[2]));
     if (occ.empty()) return;  // a grid with a zero extent (cell mode, a flat volume)
+    // The next rows in y and z, which voxel mode does not read (and which
+    // may lie past the volume there).
+    const std::int64_t dy = mode == Mode::Voxel ? 0 : d[0], dz = mode == Mode::Voxel ? 0 : d[0] * d[1];
     for (std::int64_t z = 0; z < g[2]; ++z)
         for (std::int64_t y = 0; y < g[1]; ++y) {
             std::uint8_t* out = &occ[static_cast<std::size_t>((z * g[1] + y) * g[0])];
             const T* r00 = v + (z * d[1] + y) * d[0];
-            if (mode == Mode::Voxel) {
-                classify_voxel_row(c, r00, g[0], out);
-            } else {
-                const T* r10 = r00 + d[0];
-                const T* r01 = r00 + d[0] * d[1];
-                classify_cell_row(c, r00, r10, r01, r01 + d[0], g[0], out);
-            }
+            classify_row(c, mode, r00, r00 + dy, r00 + dz, r00 + dz + dy, g[0], out);
         }
 }
 

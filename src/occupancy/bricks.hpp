@@ -2,7 +2,7 @@
 #pragma once
 // The paper's brick decomposition: the grid cut into bricks of at most
 // 32^3 cells, each with its own copy of the voxels it needs (a brick-swizzled
-// volume, made once at prepare; in cell mode with a one-voxel overlap) so
+// volume, made once at prepare; in cell and label mode with a one-voxel overlap) so
 // that a brick is classified from one contiguous block of memory.
 //
 // Bricks are 32^3 cells when every axis of the grid has at least 32 cells.
@@ -30,7 +30,7 @@ struct BrickLayout {
     std::array<std::int64_t, 3> grid{0, 0, 0};
     std::array<std::int32_t, 3> edge{kBrick, kBrick, kBrick};  // cells per brick edge, per axis (powers of two)
     std::array<std::int32_t, 3> bricks{0, 0, 0};              // per axis
-    std::array<std::int32_t, 3> span{kBrick, kBrick, kBrick};  // voxels per brick edge (edge + 1 in cell mode)
+    std::array<std::int32_t, 3> span{kBrick, kBrick, kBrick};  // voxels per brick edge (edge + 1 in cell and label mode)
 
     BrickLayout() = default;
     BrickLayout(const std::array<std::int64_t, 3>& g, Mode mode) : grid(g) {
@@ -53,7 +53,7 @@ struct BrickLayout {
         }
         for (int a = 0; a < 3; ++a) {
             bricks[a] = static_cast<std::int32_t>((g[a] + edge[a] - 1) / edge[a]);
-            span[a] = edge[a] + (mode == Mode::Cell ? 1 : 0);
+            span[a] = edge[a] + (mode == Mode::Voxel ? 0 : 1);
         }
     }
     std::int64_t count() const { return std::int64_t(bricks[0]) * bricks[1] * bricks[2]; }

@@ -110,12 +110,14 @@ HWY_INLINE std::uint32_t classify_voxels32(const Bound& bound, const T* row, int
     return n < 32 ? std::uint32_t(m) & ((1u << n) - 1) : std::uint32_t(m);
 }
 
-// Bits of 32 cells (n == 32) or the first n < 32: cell i spans voxels i and
-// i+1 of the four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1).
-// `readable`: 33 values of every row may be read even if n < 32.
-template <class T, class Bound>
-HWY_INLINE std::uint32_t classify_cells32(const Bound& bound, const T* r00, const T* r10, const T* r01,
-                                          const T* r11, int n, bool readable) {
+// The bits of 32 cells (n == 32) or the first n < 32 whose corners are the
+// four rows r00 (y, z), r10 (y+1, z), r01 (y, z+1), r11 (y+1, z+1): cell i
+// spans voxels i and i+1 of each. `readable`: 33 values of every row may be
+// read even if n < 32. bits(rows, j) gives the bits of the cells j.. of one
+// vector.
+template <class T, class CellBits>
+HWY_INLINE std::uint32_t cells32(const T* r00, const T* r10, const T* r01, const T* r11, int n, bool readable,
+                                 const CellBits& bits) {
     const RowTag<T> d;
     const T* rows[4] = {r00, r10, r01, r11};
     T pad[4][33];
@@ -126,17 +128,54 @@ HWY_INLINE std::uint32_t classify_cells32(const Bound& bound, const T* r00, cons
         }
     }
     std::uint64_t m = 0;
-    for (std::size_t j = 0; j < 32; j += hn::MaxLanes(d)) {
+    for (std::size_t j = 0; j < 32; j += hn::MaxLanes(d)) m |= bits(rows, j) << j;
+    return n < 32 ? std::uint32_t(m) & ((1u << n) - 1) : std::uint32_t(m);
+}
+
+// Cell mode: a cell is occupied iff the range of its 8 voxels overlaps a bound.
+template <class T, class Bound>
+HWY_INLINE std::uint32_t classify_cells32(const Bound& bound, const T* r00, const T* r10, const T* r01,
+                                          const T* r11, int n, bool readable) {
+    return cells32(r00, r10, r01, r11, n, readable, [&](const T* const* rows, std::size_t j) {
+        const RowTag<T> d;
         auto lo = hn::Set(d, detail::range_init_lo<T>()), hi = hn::Set(d, detail::range_init_hi<T>());
-        for (const T* r : rows)
+        for (int r = 0; r < 4; ++r)
             for (int o = 0; o < 2; ++o) {
-                const auto v = hn::LoadU(d, r + j + o);
+                const auto v = hn::LoadU(d, rows[r] + j + o);
                 lo = keep_min(v, lo);
                 hi = keep_max(v, hi);
             }
-        m |= bound.overlap_bits(lo, hi) << j;
+        return bound.overlap_bits(lo, hi);
+    });
+}
+
+// Label mode: a cell is occupied iff one of its 8 voxels is visible.
+template <class T, class Bound>
+HWY_INLINE std::uint32_t classify_labels32(const Bound& bound, const T* r00, const T* r10, const T* r01,
+                                           const T* r11, int n, bool readable) {
+    return cells32(r00, r10, r01, r11, n, readable, [&](const T* const* rows, std::size_t j) {
+        const RowTag<T> d;
+        std::uint64_t any = 0;
+        for (int r = 0; r < 4; ++r)
+            for (int o = 0; o < 2; ++o) any |= bound.voxel_bits(hn::LoadU(d, rows[r] + j + o));
+        return any;
+    });
+}
+
+// Label mode by table: visible[v - first] says whether label v is visible.
+// One lookup per voxel, whatever the number of visible labels; reads only
+// the n + 1 voxels of each row.
+template <class T>
+HWY_INLINE std::uint32_t classify_labels32_table(const std::uint8_t* visible, std::int64_t first, const T* r00,
+                                                 const T* r10, const T* r01, const T* r11, int n) {
+    std::uint64_t corners = 0;  // bit j: a voxel j of the four rows is visible
+    for (int j = 0; j <= n; ++j) {
+        const unsigned any = visible[std::int64_t(r00[j]) - first] | visible[std::int64_t(r10[j]) - first] |
+                             visible[std::int64_t(r01[j]) - first] | visible[std::int64_t(r11[j]) - first];
+        corners |= std::uint64_t(any) << j;
     }
-    return n < 32 ? std::uint32_t(m) & ((1u << n) - 1) : std::uint32_t(m);
+    const std::uint64_t cells = corners | corners >> 1;  // cell i: voxel column i or i + 1
+    return n < 32 ? std::uint32_t(cells) & ((1u << n) - 1) : std::uint32_t(cells);
 }
 
 }  // namespace kdskip::HWY_NAMESPACE

@@ -36,7 +36,7 @@ template <class T>
 std::int64_t read_pass(const Volume& volume, Mode mode, const ClassifiedBlocks& cb) {
     const T* v = volume.as<T>();
     const Dims& d = volume.dims();
-    const std::int64_t overlap = mode == Mode::Cell ? 1 : 0;
+    const std::int64_t overlap = mode == Mode::Voxel ? 0 : 1;
     const std::int64_t columns = cb.blocks[1] * cb.blocks[2];
     std::vector<std::vector<std::int32_t>> lists(std::size_t(std::max(1, cb.threads)));
     return par::parallel_reduce<std::int64_t>(

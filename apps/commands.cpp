@@ -70,7 +70,7 @@ std::string builder_list() {
 
 std::vector<std::string> mode_names() {
     std::vector<std::string> out;
-    for (Mode m : {Mode::Voxel, Mode::Cell}) out.emplace_back(mode_name(m));
+    for (Mode m : {Mode::Voxel, Mode::Cell, Mode::Label}) out.emplace_back(mode_name(m));
     return out;
 }
 
@@ -96,7 +96,7 @@ CLI::Option* one_of(CLI::Option* option, const std::string& what, const std::vec
 
 Mode resolve_mode(const std::string& name) {
     auto m = parse_mode(name);
-    if (!m) throw Error("--mode: unknown mode \"" + name + "\" (voxel or cell)");
+    if (!m) throw Error("--mode: unknown mode \"" + name + "\" (voxel, cell or label)");
     return *m;
 }
 

@@ -125,7 +125,7 @@ class Tree:
 
     @property
     def mode(self) -> str:
-        """``"voxel"`` or ``"cell"``."""
+        """``"voxel"``, ``"cell"`` or ``"label"``."""
         return self._native.mode
 
     @property
@@ -250,8 +250,10 @@ class Builder:
 
     Args:
         volume: 3-D array indexed ``[z, y, x]``, dtype one of :data:`DTYPES`.
-        mode: ``"voxel"`` (a cell per voxel) or ``"cell"`` (cells between
-            voxels, conservative for trilinear interpolation).
+        mode: ``"voxel"`` (a cell per voxel), ``"cell"`` (cells between
+            voxels, conservative for trilinear interpolation) or ``"label"``
+            (the same cells, occupied if one of their 8 corners is visible:
+            for nearest-voxel sampling of label volumes).
         builder: one of :data:`BUILDERS` (default :data:`DEFAULT_BUILDER`).
         threads: threads, 1 to ``DEFAULTS["max_threads"]`` (default: all processors).
     """

@@ -5,3 +5,7 @@ add_executable(kdskip_micro micro.cpp)
 # White-box: the kernels are private headers of src/.
 target_include_directories(kdskip_micro PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(kdskip_micro PRIVATE kdskip_core kdskip_render benchmark::benchmark)
+# The fast builder's label mode after one label toggle (bench/label_toggle.cpp).
+add_executable(kdskip_label_toggle label_toggle.cpp)
+target_include_directories(kdskip_label_toggle PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(kdskip_label_toggle PRIVATE kdskip_core)

@@ -267,19 +267,18 @@ Classified classify_columns(const Volume& volume, int threads, BlockRanges& r, C
         par::grain_for(grid.columns(), threads));
 }
 
-// Label mode with label sets: a block is zero if none of its labels is
-// visible, full if all are, else mixed, kept if none changed visibility; a
-// mixed block's voxels are looked up in the visibility table.
-template <class T>
-Classified classify_labels(const Volume& volume, const detail::VisibleBounds<T>& bounds, int threads, BlockRanges& r,
-                           CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
-    detail::BlockLabels& labels = r.labels;
-    update_label_visibility(bounds, labels);
+// Label mode with label sets (whose visibility update_label_visibility has
+// set for this TF): a block is zero if none of its labels is visible, full
+// if all are, else mixed, kept if none changed visibility; `kernel` reads
+// the others.
+template <class T, class Kernel>
+Classified classify_labels(const Volume& volume, int threads, BlockRanges& r, CellBitGrid& grid,
+                           std::vector<std::vector<std::int32_t>>& mixed_lists, const Kernel& kernel) {
+    const detail::BlockLabels& labels = r.labels;
     const std::int64_t* offsets = labels.offsets.data();
     const std::uint32_t* ids = labels.ids.data();
     const std::uint8_t* visible = labels.visible.data();
     const std::uint8_t* changed = labels.changed.data();
-    const std::int64_t first = labels.first, dy = volume.dims()[0], dz = dy * volume.dims()[1];
     auto decide = [&](std::size_t b) {
         const std::int64_t n = offsets[b + 1] - offsets[b];
         std::int64_t on = 0;
@@ -290,24 +289,51 @@ Classified classify_labels(const Volume& volume, const detail::VisibleBounds<T>&
         }
         return Decision{on == 0 ? detail::kZero : on == n ? detail::kFull : detail::kMixed, any_changed == 0};
     };
-    return classify_columns<T>(
-        volume, threads, r, grid, mixed_lists, [](std::int64_t) { return false; }, decide,
-        [=](const T* r00, int n) {
-            return classify_labels32_table(visible, first, r00, r00 + dy, r00 + dz, r00 + dz + dy, n);
-        });
+    return classify_columns<T>(volume, threads, r, grid, mixed_lists, [](std::int64_t) { return false; }, decide,
+                               kernel);
 }
 
-// Blocks decided from their ranges and the TF's bounds; mixed ones read by
-// the SIMD kernel of the mode.
+// Label mode: up to this many visible bounds, mixed blocks are read by the
+// SIMD kernel (compares per bound); with more, one table lookup per voxel
+// is faster.
+constexpr std::size_t kMaxSimdLabelBounds = 8;
+
+// Blocks decided from their ranges and the TF's bounds (label mode with
+// label sets: from their labels); mixed ones read by the SIMD kernel of the
+// mode.
 template <class T>
 Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& r,
                     CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
     constexpr std::int64_t kBlockX = CellBitGrid::kBlockX;
     const detail::VisibleBounds<T> bounds = detail::make_bounds<T>(tf);
-    if (mode == Mode::Label && r.labels.active) return classify_labels<T>(volume, bounds, threads, r, grid, mixed_lists);
     const T* v = volume.as<T>();
     const T* v_end = v + volume.voxel_count();
     const std::int64_t dy = volume.dims()[0], dz = dy * volume.dims()[1];
+    auto simd_kernel = [&](const auto bound) {  // a copy, in registers
+        return [=](const T* r00, int n) {
+            // A row's last block may read on into the next row (its bits are
+            // masked), only not past the volume (compared as distances: no
+            // pointer past its end).
+            if (mode == Mode::Voxel) return classify_voxels32(bound, r00, n, v_end - r00 >= kBlockX);
+            const T* r11 = r00 + dz + dy;
+            const bool readable = v_end - r11 >= kBlockX + 1;
+            return mode == Mode::Cell ? classify_cells32(bound, r00, r00 + dy, r00 + dz, r11, n, readable)
+                                      : classify_labels32(bound, r00, r00 + dy, r00 + dz, r11, n, readable);
+        };
+    };
+    const bool one_bound = OneBound<T>::suits(bounds);
+    if (mode == Mode::Label && r.labels.active) {
+        update_label_visibility(bounds, r.labels);
+        if (bounds.lo.size() > kMaxSimdLabelBounds) {
+            const std::uint8_t* visible = r.labels.visible.data();
+            const std::int64_t first = r.labels.first;
+            return classify_labels<T>(volume, threads, r, grid, mixed_lists, [=](const T* r00, int n) {
+                return classify_labels32_table(visible, first, r00, r00 + dy, r00 + dz, r00 + dz + dy, n);
+            });
+        }
+        return one_bound ? classify_labels<T>(volume, threads, r, grid, mixed_lists, simd_kernel(OneBound<T>(bounds)))
+                         : classify_labels<T>(volume, threads, r, grid, mixed_lists, simd_kernel(AnyBound<T>(bounds)));
+    }
     const T* lo = reinterpret_cast<const T*>(r.lo.data());
     const T* hi = reinterpret_cast<const T*>(r.hi.data());
     const T* column_lo = reinterpret_cast<const T*>(r.column_lo.data());
@@ -324,19 +350,8 @@ Classified classify(const Volume& volume, Mode mode, const TransferFunction& tf,
         if (!r.has_nan[b] && bounds.contains(lo[b], hi[b])) return Decision{detail::kFull};
         return Decision{detail::kMixed};
     };
-    auto run = [&](const auto bound) {  // a copy, in registers
-        return classify_columns<T>(volume, threads, r, grid, mixed_lists, skip, decide, [=](const T* r00, int n) {
-            // A row's last block may read on into the next row (its bits are
-            // masked), only not past the volume (compared as distances: no
-            // pointer past its end).
-            if (mode == Mode::Voxel) return classify_voxels32(bound, r00, n, v_end - r00 >= kBlockX);
-            const T* r11 = r00 + dz + dy;
-            const bool readable = v_end - r11 >= kBlockX + 1;
-            return mode == Mode::Cell ? classify_cells32(bound, r00, r00 + dy, r00 + dz, r11, n, readable)
-                                      : classify_labels32(bound, r00, r00 + dy, r00 + dz, r11, n, readable);
-        });
-    };
-    return OneBound<T>::suits(bounds) ? run(OneBound<T>(bounds)) : run(AnyBound<T>(bounds));
+    return one_bound ? classify_columns<T>(volume, threads, r, grid, mixed_lists, skip, decide, simd_kernel(OneBound<T>(bounds)))
+                     : classify_columns<T>(volume, threads, r, grid, mixed_lists, skip, decide, simd_kernel(AnyBound<T>(bounds)));
 }
 
 Classified ClassifyBlocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads, BlockRanges& ranges,

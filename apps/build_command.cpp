@@ -38,7 +38,7 @@ void print_summary(const Tree& tree, const PhaseTimes& t, const Builder& b, int 
 
 void add_build_options(CLI::App* b, BuildOptions& build) {
     // [defaults] in --help are the options' initial values (commands.hpp).
-    one_of(b->add_option("--mode", build.mode, "occupancy: voxel (the paper's) or cell (conservative for trilinear)"),
+    one_of(b->add_option("--mode", build.mode, "occupancy: voxel (the paper's), cell (conservative for trilinear) or label (label volumes, nearest-voxel)"),
            "mode", mode_names())
         ->capture_default_str();
     one_of(b->add_option("--builder", build.builder, "k-d tree builder (all give the same tree)"), "builder",

@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
         ->type_name("data|preset|auto|LO:HI")
         ->capture_default_str();
     bn->add_option("--builders", bench.builders, "comma-separated builders: " + kdskip::cli::builder_list() + " (default: all)");
-    kdskip::cli::one_of(bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's) or cell"), "mode",
+    kdskip::cli::one_of(bn->add_option("--mode", bench.mode, "occupancy: voxel (the paper's), cell or label"), "mode",
                         kdskip::cli::mode_names())
         ->capture_default_str();
     kdskip::cli::add_threads_option(bn, bench.threads);

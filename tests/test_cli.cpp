@@ -387,7 +387,7 @@ TEST_F(Cli, HelpShowsChoicesAndDefaults) {
         << render.out;
     EXPECT_NE(render.out.find("data|preset|auto|LO:HI=auto"), std::string::npos) << render.out;
     CliRun build = run_cli("build --help");
-    EXPECT_NE(build.out.find("{voxel,cell}=" + std::string(mode_name(kDefaultMode))), std::string::npos) << build.out;
+    EXPECT_NE(build.out.find("{voxel,cell,label}=" + std::string(mode_name(kDefaultMode))), std::string::npos) << build.out;
     EXPECT_NE(build.out.find("{" + builders + "}=" + std::string(kDefaultBuilder)), std::string::npos) << build.out;
     for (const char* cmd : {"bench", "resample", "info"}) {
         CliRun h = run_cli(std::string(cmd) + " --help");

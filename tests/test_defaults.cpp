@@ -20,7 +20,7 @@ using testing::run_cli;
 class Defaults : public testing::TempDirTest {};
 
 // "  --leaf-div INT=10 ..." holds "=10" right after the option's type (and
-// "--mode TEXT:{voxel,cell}=voxel" ends its line there when the type is long).
+// "--mode TEXT:{voxel,cell,label}=voxel" ends its line there when the type is long).
 bool help_shows(const std::string& help, const std::string& option, const std::string& value) {
     const auto at = help.find("  " + option + " ");
     if (at == std::string::npos) return false;

@@ -165,7 +165,7 @@ TEST(Builders, FastFollowsAChangingTransferFunction) {
 // per-block overhead, for every scalar type and both modes.
 TEST(Builders, FastAuxiliaryMemoryStaysUnderAQuarterBytePerVoxel) {
     for (ScalarType type : {ScalarType::UInt8, ScalarType::Int16, ScalarType::Float32, ScalarType::Float64})
-        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+        for (Mode mode : {Mode::Voxel, Mode::Cell, Mode::Label}) {
             Volume vol = procedural::random({256, 128, 96}, type, 0.3, 0, 100, 0, 9);
             auto b = make_builder("fast", 2);
             b->prepare(vol, mode);

@@ -274,6 +274,22 @@ TEST(LabelMode, LabelVolumesFromRealVolumesMatchTheReference) {
     if (tested == 0) KDSKIP_SKIP_NO_DATA("no small uint8 volume in " << testing::shared_data());
 }
 
+// A segmentation's label sets (8 bytes of offsets a block, 4 per label of a
+// block) stay under a quarter byte per voxel; a scan in label mode drops
+// them (Builders.FastAuxiliaryMemoryStaysUnderAQuarterBytePerVoxel).
+TEST(LabelMode, FastLabelSetsStaySmall) {
+    std::mt19937 rng(32);
+    std::vector<std::int64_t> ids(200);
+    for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = std::int64_t(i);
+    const Volume vol = blob_volume<std::uint16_t>({128, 96, 64}, ids, 0, 60, rng);
+    auto voxel = make_builder("fast", 2), label = make_builder("fast", 2);
+    voxel->prepare(vol, Mode::Cell);
+    label->prepare(vol, Mode::Label);
+    const double extra = double(label->aux_bytes()) - double(voxel->aux_bytes());
+    EXPECT_GT(extra, 0) << "label mode keeps label sets for a label volume";
+    EXPECT_LE(extra / double(vol.voxel_count()), 0.25) << "label sets per voxel";
+}
+
 TEST(LabelMode, TreesRoundTripThroughTreeFiles) {
     std::mt19937 rng(31);
     const Volume vol = blob_volume<std::uint16_t>({40, 30, 20}, {0, 4, 9, 600}, 0, 8, rng);

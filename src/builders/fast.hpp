@@ -32,7 +32,7 @@ public:
     CellOccupancy* cell_occupancy() override { return this; }
 
     // The occupancy of the last build, one bit per cell (valid until the
-    // next build or prepare; in cell mode: the cells of the renderer).
+    // next build or prepare; in cell and label mode: the cells of the renderer).
     CellBitsView cell_bits() const override { return grid_.view(); }
 
     // Only the occupancy of build(tf, ...) -- the bits of cell_bits() --

@@ -79,7 +79,7 @@ void prepare_ranges(const Volume& volume, Mode mode, const CellBitGrid& grid, in
 // Label mode: the distinct labels of the voxels each block's cells touch (its
 // range's voxels), as dense ids value - first, the smallest label. Needs the
 // ranges (prepare_ranges) for the volume's span; leaves the labels inactive
-// for a span over kMaxLabelSpan.
+// for a span over kMaxLabelSpan or over kMaxMeanLabelsPerBlock labels a block.
 template <class T>
 void prepare_labels(const Volume& volume, const CellBitGrid& grid, int threads, BlockRanges& r) {
     constexpr std::int64_t kBlockX = CellBitGrid::kBlockX, kBlockY = CellBitGrid::kBlockY, kBlockZ = CellBitGrid::kBlockZ;
@@ -120,6 +120,9 @@ void prepare_labels(const Volume& volume, const CellBitGrid& grid, int threads, 
         }
         },
         par::grain_for(columns, threads));
+    std::int64_t total = 0;
+    for (const std::int64_t n : count) total += n;
+    if (total > detail::BlockLabels::kMaxMeanLabelsPerBlock * grid.block_count()) return;
     labels.first = first;
     labels.offsets.assign(count.size() + 1, 0);
     for (std::size_t b = 0; b < count.size(); ++b) labels.offsets[b + 1] = labels.offsets[b] + count[b];

@@ -32,6 +32,11 @@ enum BlockState : std::uint8_t { kZero = 0, kFull = 1, kMixed = 2 };
 // touches only the blocks that hold them. Labels are dense ids, value - first.
 struct BlockLabels {
     static constexpr std::int64_t kMaxLabelSpan = std::int64_t{1} << 24;
+    // More labels per block than this on average is no label volume (a
+    // scan's noise: hundreds of values a block, 4 bytes each): the sets are
+    // dropped and the ranges decide, exactly. So the sets add at most
+    // (8 + 4 * 28) / 512 < 0.25 bytes per voxel (and the span's tables).
+    static constexpr std::int64_t kMaxMeanLabelsPerBlock = 28;
     bool active = false;                 // false: blocks are decided by their ranges
     std::int64_t first = 0;              // the smallest label of the volume
     std::vector<std::int64_t> offsets;   // per block + 1: its labels are ids[offsets[b], offsets[b + 1])

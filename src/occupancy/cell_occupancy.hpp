@@ -16,7 +16,8 @@ class CellOccupancy {
 public:
     virtual ~CellOccupancy() = default;
     // The occupancy of `tf`, one bit per cell (the builder must have been
-    // prepared in cell mode). Returns the occupied cells.
+    // prepared in cell mode, or label mode for label volumes). Returns the
+    // occupied cells.
     virtual std::int64_t classify(const TransferFunction& tf) = 0;
     // The bits of the last classify(), valid until the next classify() or
     // prepare().

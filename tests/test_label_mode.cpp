@@ -105,6 +105,20 @@ void expect_bits(const detail::CellBitsView& bits, const std::vector<std::uint8_
                     << "cell " << x << "," << y << "," << z << " on " << what;
 }
 
+// Does block b (of 32x4x4 cells, with the voxels of its cells' corners) hold
+// label id?
+bool block_holds(const Volume& vol, const ClassifiedBlocks& blocks, std::size_t b, std::int64_t id) {
+    const auto& n = blocks.blocks;
+    const std::int64_t bx = std::int64_t(b) % n[0], by = (std::int64_t(b) / n[0]) % n[1], bz = std::int64_t(b) / (n[0] * n[1]);
+    const auto& d = vol.dims();
+    const auto& e = blocks.block_cells;
+    for (std::int64_t z = bz * e[2]; z <= std::min(d[2] - 1, (bz + 1) * e[2]); ++z)
+        for (std::int64_t y = by * e[1]; y <= std::min(d[1] - 1, (by + 1) * e[1]); ++y)
+            for (std::int64_t x = bx * e[0]; x <= std::min(d[0] - 1, (bx + 1) * e[0]); ++x)
+                if (std::int64_t(vol.value(x, y, z)) == id) return true;
+    return false;
+}
+
 struct LabelType {
     ScalarType type;
     std::vector<std::int64_t> ids;  // the labels the volumes draw from
@@ -209,6 +223,7 @@ TEST(LabelMode, FastFollowsLabelTogglesExactly) {
         const LabelType& lt = types[(s * 2) % types.size()];
         const Volume vol = blob_volume_of(lt, shapes[s], 12, rng);
         const std::set<std::int64_t> present = labels_of(vol);
+        const bool with_sets = lt.ids.back() - lt.ids.front() < detail::BlockLabels::kMaxLabelSpan;
         for (int threads : {1, 2}) {
             auto fast = make_builder("fast", threads);
             fast->prepare(vol, Mode::Label);
@@ -234,6 +249,19 @@ TEST(LabelMode, FastFollowsLabelTogglesExactly) {
                         ASSERT_EQ(occupancy->tree_from_bits(tf, params), expected) << what;
                     }
                     expect_bits(occupancy->cell_bits(), occ, what);
+                    // With label sets (a span of labels the fast builder
+                    // keeps sets for), after the first classify (which reads
+                    // every mixed block), only blocks that hold the toggled
+                    // label read voxels, and the same TF again reads none.
+                    if (!with_sets) continue;
+                    const auto read = fast->classified_blocks();
+                    ASSERT_TRUE(read.has_value());
+                    const bool first = pass == 0 && id == order.front();
+                    for (std::size_t b = 0; b < read->classified.size(); ++b)
+                        if (read->classified[b] && !first) ASSERT_TRUE(block_holds(vol, *read, b, id)) << what << ", block " << b;
+                    fast->build(tf, params);
+                    const auto again = fast->classified_blocks()->classified;
+                    EXPECT_EQ(std::count(again.begin(), again.end(), 1), 0) << what << ": the same TF again reads voxels";
                     if (HasFatalFailure()) return;
                 }
         }

@@ -65,7 +65,7 @@ std::optional<ClassifiedBlocks> FastBuilder::classified_blocks() const {
     out.blocks = grid_.blocks();
     out.threads = rebuild_threads_;
     out.classified.resize(ranges_.state.size());
-    for (std::size_t b = 0; b < ranges_.state.size(); ++b) out.classified[b] = ranges_.state[b] == kMixed;
+    for (std::size_t b = 0; b < ranges_.read.size(); ++b) out.classified[b] = ranges_.read[b] != 0;
     return out;
 }
 

@@ -156,7 +156,7 @@ void PrepareRanges(const Volume& volume, Mode mode, const CellBitGrid& grid, int
 // One merge of the sorted labels with the sorted bounds.
 template <class T>
 void update_label_visibility(const detail::VisibleBounds<T>& bounds, detail::BlockLabels& labels) {
-    std::vector<std::pair<std::int64_t, std::int64_t>> visible;  // the bounds' integer ranges, sorted, merged
+    std::vector<std::pair<std::int64_t, std::int64_t>> visible;  // the bounds' integer ranges, sorted
     for (std::size_t i = 0; i < bounds.lo.size(); ++i)
         if (!(bounds.lo[i] > bounds.hi[i])) visible.emplace_back(bounds.lo[i], bounds.hi[i]);
     std::sort(visible.begin(), visible.end());
@@ -164,8 +164,8 @@ void update_label_visibility(const detail::VisibleBounds<T>& bounds, detail::Blo
     for (const std::uint32_t id : labels.present) {
         const std::int64_t value = labels.first + id;
         while (k < visible.size() && visible[k].second < value) ++k;
-        // The first range not below value: visible iff it starts at or
-        // before it; otherwise a later range, overlapping this one, might.
+        // Ranges below value are behind k for good (labels come in
+        // order); any later one starting at or before value may hold it.
         bool on = false;
         for (std::size_t j = k; j < visible.size() && visible[j].first <= value; ++j) on = on || visible[j].second >= value;
         labels.changed[id] = labels.fresh || labels.visible[id] != std::uint8_t(on);
@@ -258,6 +258,7 @@ Classified classify_columns(const Volume& volume, int threads, BlockRanges& r, C
             // 3. Their counts and boxes, from the lines just written.
             for (const std::int32_t bx : mixed) {
                 const std::size_t b = std::size_t(column * blocks[0] + bx);
+                r.read[b] = 1;
                 if (r.state[b] != detail::kMixed) {
                     r.state[b] = detail::kMixed;
                     grid.set_nonzero(column, bx, true);
@@ -385,6 +386,7 @@ void prepare_block_ranges(const Volume& volume, Mode mode, const CellBitGrid& gr
     r.column_lo.assign(ncolumns * tsize, std::byte{0});
     r.column_hi.assign(ncolumns * tsize, std::byte{0});
     r.state.assign(nblocks, kZero);
+    r.read.assign(nblocks, 0);
     r.labels = {};
     simd::init();
     HWY_DYNAMIC_DISPATCH(PrepareRanges)(volume, mode, grid, threads, r);
@@ -393,6 +395,7 @@ void prepare_block_ranges(const Volume& volume, Mode mode, const CellBitGrid& gr
 Classified classify_blocks(const Volume& volume, Mode mode, const TransferFunction& tf, int threads,
                            BlockRanges& ranges, CellBitGrid& grid, std::vector<std::vector<std::int32_t>>& mixed_lists) {
     simd::init();
+    std::fill(ranges.read.begin(), ranges.read.end(), std::uint8_t{0});
     return HWY_DYNAMIC_DISPATCH(ClassifyBlocks)(volume, mode, tf, threads, ranges, grid, mixed_lists);
 }
 

@@ -58,10 +58,11 @@ struct BlockRanges {
     std::vector<std::uint8_t> has_nan;            // per block
     std::vector<std::byte> column_lo, column_hi;  // per block column, the volume's type: its blocks' range
     std::vector<std::uint8_t> state;              // per block: BlockState of its bits
+    std::vector<std::uint8_t> read;               // per block: its voxels were read by the last classify
     BlockLabels labels;                           // label mode: the blocks' label sets
     std::size_t bytes() const {
         return lo.capacity() + hi.capacity() + has_nan.capacity() + column_lo.capacity() + column_hi.capacity() +
-               state.capacity() + labels.bytes();
+               state.capacity() + read.capacity() + labels.bytes();
     }
 };
 

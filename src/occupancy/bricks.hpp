@@ -2,8 +2,8 @@
 #pragma once
 // The paper's brick decomposition: the grid cut into bricks of at most
 // 32^3 cells, each with its own copy of the voxels it needs (a brick-swizzled
-// volume, made once at prepare; in cell and label mode with a one-voxel overlap) so
-// that a brick is classified from one contiguous block of memory.
+// volume, made once at prepare; in cell and label mode with a one-voxel
+// overlap) so that a brick is classified from one contiguous block of memory.
 //
 // Bricks are 32^3 cells when every axis of the grid has at least 32 cells.
 // A thin axis gets a thinner brick (the next power of two over its extent),

@@ -34,11 +34,12 @@ std::vector<NamedTf> load_tfs(const std::vector<std::string>& specs, const std::
         InputOptions in;
         std::string label;
         if (spec.starts_with("file:")) {
-            in.tf = spec.substr(5);
+            in.tf = {spec.substr(5)};
             in.tf_range = tf_range;
-            label = fs::path(in.tf).filename().string();
+            label = fs::path(in.tf.front()).filename().string();
         } else {
-            in.alpha_range = label = spec.substr(6);  // "range:LO:HI"
+            label = spec.substr(6);  // "range:LO:HI"
+            in.alpha_range = {label};
         }
         for (const auto& t : out)
             if (t.label == label) throw Error("transfer function " + label + " is given twice");

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <charconv>
 
 #include "commands.hpp"
 #include "kdskip/threads.hpp"
@@ -28,7 +29,7 @@ LoadOptions VolumeSource::options() const {
                         "\" (uint8, int8, uint16, int16, int32, float32 or float64)");
     }
     opt.array = array;
-    opt.channel = channel;
+    if (channel.size() == 1 && !multi_channel()) opt.channel = std::stoll(channel.front());
     opt.time = time;
     if (!spacing.empty()) opt.spacing = report::parse_spacing(spacing, prefix + "spacing");
     opt.series = series;
@@ -36,7 +37,25 @@ LoadOptions VolumeSource::options() const {
     return opt;
 }
 
-Volume VolumeSource::load(const std::string& path) const { return load_volume(path, options()); }
+namespace {
+
+// A --channel value that is a channel index (a number), not a file.
+bool is_channel_index(const std::string& text) {
+    return !text.empty() && text.size() <= 9 && std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+}  // namespace
+
+bool VolumeSource::multi_channel() const {
+    return channel.size() > 1 || (channel.size() == 1 && !is_channel_index(channel.front()));
+}
+
+Volume VolumeSource::load(const std::string& path) const {
+    if (multi_channel())
+        throw Error(prefix + "channel " + channel.front() + (channel.size() > 1 ? " ..." : "") +
+                    ": this command reads one channel (--channel C); render, view and bench draw several");
+    return load_volume(path, options());
+}
 
 void add_volume_source_options(CLI::App* cmd, VolumeSource& source) {
     const std::string& p = source.prefix;
@@ -46,9 +65,13 @@ void add_volume_source_options(CLI::App* cmd, VolumeSource& source) {
            "scalar type", {"uint8", "int8", "uint16", "int16", "int32", "float32", "float64"});
     cmd->add_option(p + "array", source.array, "the point-data array of a .vti file (default: the first)")
         ->type_name("NAME");
-    cmd->add_option(p + "channel", source.channel, "the channel to read of a file with several (kdskip info shows a file's axes)")
-        ->type_name("C")
-        ->check(CLI::NonNegativeNumber);
+    cmd->add_option(p + "channel", source.channel,
+                    "the channel to read of a file with several (kdskip info shows a file's axes); render, view and "
+                    "bench take several: --channel 0 --channel 2, --channel all, or --channel FILE for each further "
+                    "channel in its own file")
+        ->type_name("C|all|FILE")
+        ->expected(1)
+        ->take_all();
     cmd->add_option(p + "time", source.time, "the time step to read of a file with several")
         ->type_name("T")
         ->check(CLI::NonNegativeNumber);
@@ -70,16 +93,30 @@ TransferFunction TfInput::on(const std::optional<std::array<double, 2>>& values,
 
 Volume InputOptions::load() const { return source.load(volume); }
 
-TransferFunction InputOptions::transfer_function() const {
-    if (!tf.empty()) return TransferFunction::load_paraview(tf, tf_name);
-    if (tf_name) throw Error("--tf-name needs --tf");
-    if (!alpha_range.empty()) {
-        if (range().kind != TfRange::Kind::Auto && range().kind != TfRange::Kind::Preset)
-            throw Error("--tf-range " + tf_range + " needs --tf: an alpha range is in the volume's values already");
-        auto r = report::parse_alpha_range(alpha_range);
+namespace {
+
+// One TF of the options: the i-th --tf or --alpha-range.
+TransferFunction one_tf(const InputOptions& in, std::size_t i) {
+    if (!in.tf.empty()) return TransferFunction::load_paraview(in.tf[i], in.tf_name);
+    if (in.tf_name) throw Error("--tf-name needs --tf");
+    if (!in.alpha_range.empty()) {
+        if (in.range().kind != TfRange::Kind::Auto && in.range().kind != TfRange::Kind::Preset)
+            throw Error("--tf-range " + in.tf_range + " needs --tf: an alpha range is in the volume's values already");
+        auto r = report::parse_alpha_range(in.alpha_range[i]);
         return TransferFunction::alpha_range(r[0], r[1]);
     }
     throw Error("a transfer function is required: --tf FILE or --alpha-range LO:HI");
+}
+
+std::size_t tf_count(const InputOptions& in) { return std::max(in.tf.size(), in.alpha_range.size()); }
+
+}  // namespace
+
+TransferFunction InputOptions::transfer_function() const {
+    if (tf_count(*this) > 1)
+        throw Error(std::string(tf.size() > 1 ? "--tf" : "--alpha-range") + " given " + std::to_string(tf_count(*this)) +
+                    " times: one transfer function here (several are for the channels of render, view and bench)");
+    return one_tf(*this, 0);
 }
 
 TfRange InputOptions::range() const { return TfRange::parse(tf_range, "--tf-range"); }
@@ -97,22 +134,158 @@ std::string tf_range_help() {
            "auto: data for presets whose points all lie in [0, 1] (ParaView's colour maps), preset otherwise";
 }
 
-void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf) {
+void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf, bool with_labels) {
     cmd->add_option("volume", in.volume,
                     "volume file (.raw, .raw.gz, .nrrd, .nhdr, .nii, .nii.gz, .vti, .tif: a stack, a folder or glob of slices)")
         ->required();
     add_volume_source_options(cmd, in.source);
     if (!with_tf) return;
-    auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset file (JSON)")->type_name("FILE");
+    auto* tf = cmd->add_option("--tf", in.tf, "ParaView transfer function preset file (JSON); one per channel, or one for all")
+                   ->type_name("FILE")
+                   ->expected(1)
+                   ->take_all();
     cmd->add_option("--tf-name", in.tf_name, "preset to use from the --tf file, by \"Name\", any case (default: the first)")
         ->type_name("NAME");
     cmd->add_option("--tf-range", in.tf_range, tf_range_help())
         ->type_name("data|preset|auto|LO:HI")
         ->capture_default_str();
-    auto* range = cmd->add_option("--alpha-range", in.alpha_range, "opacity 1 for LO <= value <= HI, else 0")
-                      ->type_name("LO:HI");
+    auto* range = cmd->add_option("--alpha-range", in.alpha_range,
+                                  "opacity 1 for LO <= value <= HI, else 0; one per channel, or one for all")
+                      ->type_name("LO:HI")
+                      ->expected(1)
+                      ->take_all();
     tf->excludes(range);
     range->excludes(tf);
+    if (!with_labels) return;
+    add_labels_option(cmd, in.labels,
+                      "a label volume (an integer id per voxel): nearest-voxel sampling, coloured by the label table "
+                      "TABLE (kdskip JSON, ITK-SNAP, FreeSurfer; docs/labels.md) or by default colours");
+    cmd->add_option("--show", in.show, "with --labels: only these labels visible, e.g. 2,5,17 or 1-9,12")->type_name("IDS");
+    cmd->add_option("--hide", in.hide, "with --labels: these labels hidden (after --show)")->type_name("IDS");
+}
+
+std::vector<std::int64_t> parse_label_ids(const std::string& text, const std::string& option) {
+    std::vector<std::int64_t> ids;
+    auto number = [&](std::string_view part) {
+        std::int64_t v = 0;
+        const bool minus = !part.empty() && part.front() == '-';
+        if (minus) part.remove_prefix(1);
+        const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
+        if (part.empty() || ec != std::errc() || end != part.data() + part.size() || v > kMaxLabelId)
+            throw Error(option + ": expected label ids such as 2,5,17 or 1-9, got \"" + text + "\"");
+        return minus ? -v : v;
+    };
+    std::string_view rest(text);
+    while (!rest.empty()) {
+        const auto comma = rest.find(',');
+        const std::string_view part = rest.substr(0, comma);
+        // A range "A-B" (a dash after the first character: "-3" is a number).
+        const auto dash = part.find('-', 1);
+        if (dash == std::string_view::npos) {
+            ids.push_back(number(part));
+        } else {
+            const std::int64_t a = number(part.substr(0, dash)), b = number(part.substr(dash + 1));
+            if (a > b || b - a > (std::int64_t{1} << 24))
+                throw Error(option + ": the range " + std::string(part) + " is empty or too long");
+            for (std::int64_t id = a; id <= b; ++id) ids.push_back(id);
+        }
+        if (comma == std::string_view::npos) break;
+        rest.remove_prefix(comma + 1);
+        if (rest.empty()) throw Error(option + ": a trailing comma in \"" + text + "\"");
+    }
+    if (ids.empty()) throw Error(option + ": no label ids given");
+    return ids;
+}
+
+TransferFunction Scene::label_tf() const { return labels->transfer_function(&label_ids); }
+
+std::unique_ptr<VolumeRenderer> Scene::make_renderer(RendererConfig config) const {
+    config.sampling = sampling();
+    std::unique_ptr<VolumeRenderer> r =
+        channels.size() == 1 ? kdskip::make_renderer(channels.front(), config) : kdskip::make_renderer(channels, config);
+    if (channels.size() == 1) {
+        r->set_transfer_function(tfs.front());
+    } else {
+        for (std::size_t c = 0; c < channels.size(); ++c) r->set_transfer_function(int(c), tfs[c]);
+    }
+    return r;
+}
+
+namespace {
+
+// The ids of `ids` that `present` (sorted) lacks, as "a, b (of ids lo..hi)".
+void check_present(const std::vector<std::int64_t>& ids, const std::vector<std::int64_t>& present,
+                   const std::string& option) {
+    for (const std::int64_t id : ids)
+        if (!std::binary_search(present.begin(), present.end(), id))
+            throw Error(option + ": the volume holds no label " + std::to_string(id) + " (" +
+                        std::to_string(present.size()) + " labels from " + std::to_string(present.front()) + " to " +
+                        std::to_string(present.back()) + "; kdskip info VOLUME --labels lists them)");
+}
+
+}  // namespace
+
+Scene InputOptions::scene(int threads) const {
+    Scene scene;
+    const bool multi = source.multi_channel();
+    if (labels) {
+        if (tf_count(*this) > 0)
+            throw Error(std::string(tf.empty() ? "--alpha-range" : "--tf") +
+                        " and --labels: a label volume's colours and opacities come from its label table");
+        if (multi) throw Error("--labels and several --channel: a label volume has one channel");
+        const Volume volume = load();
+        scene.label_ids = label_ids(label_counts(volume, threads));
+        LabelTable table = labels->empty() ? LabelTable::for_ids(scene.label_ids)
+                                           : LabelTable::load(*labels).completed(scene.label_ids);
+        if (!show.empty()) {
+            const auto ids = parse_label_ids(show, "--show");
+            check_present(ids, scene.label_ids, "--show");
+            table.show_only(ids);
+        }
+        if (!hide.empty()) {
+            const auto ids = parse_label_ids(hide, "--hide");
+            check_present(ids, scene.label_ids, "--hide");
+            for (const std::int64_t id : ids) table.set_visible(id, false);
+        }
+        scene.labels = std::move(table);
+        scene.channels.push_back(volume);
+        scene.tfs.push_back(scene.label_tf());
+        return scene;
+    }
+    if (!show.empty() || !hide.empty()) throw Error(std::string(show.empty() ? "--hide" : "--show") + " needs --labels");
+    // The TFs first: their errors are cheaper than a volume's.
+    const TfRange placement = range();
+    std::vector<TransferFunction> presets;
+    for (std::size_t i = 0, n = std::max<std::size_t>(1, tf_count(*this)); i < n; ++i) presets.push_back(one_tf(*this, i));
+    if (!multi) {
+        scene.channels.push_back(load());
+    } else if (std::all_of(source.channel.begin(), source.channel.end(), is_channel_index) ||
+               (source.channel.size() == 1 && source.channel.front() == "all")) {
+        // Channels of the volume's channel axis.
+        std::vector<int> picked;
+        if (source.channel.front() != "all")
+            for (const std::string& c : source.channel) picked.push_back(std::stoi(c));
+        scene.channels = load_channels(volume, source.options(), picked);
+    } else {
+        // The volume, then a file for each further channel.
+        if (std::any_of(source.channel.begin(), source.channel.end(), is_channel_index))
+            throw Error("--channel: give channel numbers of one file, or files for the further channels, not both");
+        LoadOptions options = source.options();
+        scene.channels.push_back(load_volume(volume, options));
+        for (const std::string& file : source.channel) scene.channels.push_back(load_volume(file, options));
+        check_channels(scene.channels);
+    }
+    const std::size_t n = scene.channels.size();
+    if (presets.size() != 1 && presets.size() != n)
+        throw Error(std::to_string(n) + " channels need 1 or " + std::to_string(n) + " " +
+                    (tf.empty() ? "--alpha-range" : "--tf") + ", got " + std::to_string(presets.size()));
+    for (std::size_t c = 0; c < n; ++c) {
+        TransferFunction placed = for_volume(presets[presets.size() == 1 ? 0 : c], placement, scene.channels[c]);
+        // A channel's TF without colours of its own: the channel's colour.
+        if (n > 1 && placed.color_points().empty()) placed = placed.tinted(channel_color(int(c)));
+        scene.tfs.push_back(std::move(placed));
+    }
+    return scene;
 }
 
 TransferFunction for_volume(const TransferFunction& tf, const TfRange& range, const Volume& volume) {

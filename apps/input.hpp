@@ -8,10 +8,14 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
+#include "kdskip/front.hpp"
 #include "kdskip/io.hpp"
+#include "kdskip/labels.hpp"
 #include "kdskip/transfer_function.hpp"
 
 namespace CLI {
@@ -32,14 +36,24 @@ struct VolumeSource {
     std::string prefix = "--";  // of the option names in messages
     std::optional<std::string> array = {};  // --array NAME: the point-data array of a .vti file
     std::string max_memory = {};  // --max-memory SIZE ("4G"); empty: the memory available
-    std::optional<std::int64_t> channel = {};  // --channel C, --time T: of a file with several
+    // --channel C (repeatable): a channel of a file with several; given more
+    // than once (or "all", or a file's path), the channels of a
+    // multi-channel volume (Scene).
+    std::vector<std::string> channel = {};
+    // --time T: of a file with several
     std::optional<std::int64_t> time = {};
     std::string spacing = {};  // --spacing X,Y,Z: replaces the file's
     std::optional<std::string> series = {};  // --series UID|N: of a DICOM folder with several
     std::optional<int> level = {};  // --level N: of an OME-Zarr pyramid
 
+    // LoadOptions of the options (LoadOptions::channel: the one --channel
+    // C, if that is what was given).
     LoadOptions options() const;
+    // One volume; kdskip::Error if --channel asks for several.
     Volume load(const std::string& path) const;
+    // Whether --channel names several channels or a file: a multi-channel
+    // volume.
+    bool multi_channel() const;
 };
 void add_volume_source_options(CLI::App* cmd, VolumeSource& source);
 
@@ -55,26 +69,56 @@ struct TfInput {
     TransferFunction on(const std::optional<std::array<double, 2>>& values, bool warnings = true) const;
 };
 
+// What render, view and bench draw (issue 28): a volume under a TF, a label
+// volume under its label table (nearest sampling), or a multi-channel
+// volume with a TF per channel.
+struct Scene {
+    std::vector<Volume> channels;        // the volume, or 2 to kMaxChannels channels
+    std::vector<TransferFunction> tfs;   // per channel, placed on its values (labels: the table's TF)
+    std::optional<LabelTable> labels;    // a label volume's table, completed with the ids it holds
+    std::vector<std::int64_t> label_ids; // the ids the label volume holds, sorted
+
+    const Volume& volume() const { return channels.front(); }
+    Sampling sampling() const { return labels ? Sampling::Nearest : Sampling::Trilinear; }
+    // The label table's TF over the volume's ids (after an edit of labels).
+    TransferFunction label_tf() const;
+    // make_renderer with `config` (its sampling set from the scene) and every
+    // channel's TF.
+    std::unique_ptr<VolumeRenderer> make_renderer(RendererConfig config) const;
+};
+
 // Options every command that reads a volume and a TF shares.
 struct InputOptions {
     std::string volume;
     VolumeSource source;      // --dims X,Y,Z --type T for raw files without a telling name, --array NAME
-    std::string tf;           // --tf FILE (ParaView preset JSON)
+    std::vector<std::string> tf;           // --tf FILE (ParaView preset JSON); one per channel, or one for all
     std::optional<std::string> tf_name;
     std::string tf_range = TfRange{kDefaultTfRange}.str();  // --tf-range data|preset|auto|LO:HI
-    std::string alpha_range;  // --alpha-range LO:HI
+    std::vector<std::string> alpha_range;  // --alpha-range LO:HI; likewise
+    // --labels [TABLE] (with_labels): a label volume; "" for the default
+    // table. --show / --hide IDS: which of its labels are visible.
+    std::optional<std::string> labels;
+    std::string show, hide;
 
     Volume load() const;
     // The TF as the options give it, before --tf-range places it on a
-    // volume's values (for_volume).
+    // volume's values (for_volume). kdskip::Error when several are given
+    // (they are for the channels of a Scene).
     TransferFunction transfer_function() const;
     TfRange range() const;
     // range() and transfer_function(), in that order (the order of their errors).
     TfInput tf_input() const;
+    // The scene: options checked first (their errors are cheaper than a
+    // volume's), then the volume or channels read and their TFs placed.
+    // `threads`: for counting a label volume's ids.
+    Scene scene(int threads) const;
 };
-// Declares the volume argument, --dims and --type, and with_tf the TF
-// options (--tf, --tf-name, --tf-range, --alpha-range) on a subcommand.
-void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf);
+// Declares the volume argument, --dims and --type, with_tf the TF options
+// (--tf, --tf-name, --tf-range, --alpha-range) and with_labels --labels,
+// --show and --hide on a subcommand.
+void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf, bool with_labels = false);
+// IDS of --show / --hide: "2,5,17" or ranges "1-9,12" (integers); kdskip::Error naming `option`.
+std::vector<std::int64_t> parse_label_ids(const std::string& text, const std::string& option);
 // --labels [TABLE]: the volume is a label volume, coloured by the label
 // table file TABLE (docs/labels.md: kdskip JSON, ITK-SNAP, FreeSurfer) or,
 // without one, by kdskip's default table. Sets `labels` when given: the path,

@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
 
     kdskip::cli::RenderOptions render;
     auto* r = app.add_subcommand("render", "ray-cast an image of a volume, with lossless empty-space skipping");
-    kdskip::cli::add_input_options(r, render.input, true);
+    kdskip::cli::add_input_options(r, render.input, true, true);
     kdskip::cli::add_render_options(r, render);
 
     kdskip::cli::BenchOptions bench;

@@ -166,14 +166,11 @@ int run_render(const RenderOptions& o) {
     config.tree = o.tree;
     check_config(config);
     check_png_out(o.out, o.force);  // before any work: a .png in a writable folder, never a device or link
-    const TfInput tf_input = o.input.tf_input();
-    const Volume volume = o.input.load();
-    const TransferFunction tf = tf_input.on(volume);
+    const Scene scene = o.input.scene(config.threads);
 
     // --device gl: the headless context first (no GL, no render), then the
     // volume's upload.
-    const std::unique_ptr<VolumeRenderer> renderer = make_renderer(volume, config);
-    renderer->set_transfer_function(tf);
+    const std::unique_ptr<VolumeRenderer> renderer = scene.make_renderer(config);
     const bool gpu = config.device == Device::Gl;
     Image image;
     FrameStats stats;

@@ -100,6 +100,11 @@ public:
     // to skip); empty otherwise. For `kdskip: warning:` lines.
     std::string visibility_warning(const std::array<double, 2>& values) const;
 
+    // The same TF in one colour: its colour points replaced by `rgb`
+    // everywhere (opacity and visible set as they are). How a multi-channel
+    // volume's channel without colours of its own gets channel_color().
+    TransferFunction tinted(const std::array<double, 3>& rgb) const;
+
     // alpha(value); NaN is never visible.
     double alpha(double value) const;
     // RGB in [0, 1], linearly interpolated over RGBPoints (white if none).
@@ -137,5 +142,11 @@ private:
     bool maps_to_data_ = false;                    // see maps_to_data()
     std::string name_;
 };
+
+// The colour of channel `channel` (0 to 3; cycled beyond) of a
+// multi-channel volume whose TF brings none (an alpha range, a preset
+// without RGBPoints): green, magenta, cyan, yellow, as fluorescence viewers
+// show them (green and magenta stay apart for red-green colour blindness).
+std::array<double, 3> channel_color(int channel);
 
 }  // namespace kdskip

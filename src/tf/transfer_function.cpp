@@ -111,6 +111,17 @@ std::array<double, 3> TransferFunction::color(double v) const {
     return {a.r + t * (b.r - a.r), a.g + t * (b.g - a.g), a.b + t * (b.b - a.b)};
 }
 
+TransferFunction TransferFunction::tinted(const std::array<double, 3>& rgb) const {
+    TransferFunction tf = *this;
+    tf.colors_ = {ColorPoint{0, rgb[0], rgb[1], rgb[2]}};  // one point: that colour at every value
+    return tf;
+}
+
+std::array<double, 3> channel_color(int channel) {
+    static constexpr std::array<std::array<double, 3>, 4> kColors{{{0, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 0}}};
+    return kColors[std::size_t(((channel % 4) + 4) % 4)];
+}
+
 std::vector<double> TransferFunction::breakpoints() const {
     if (range_) return {(*range_)[0], (*range_)[1]};
     std::vector<double> b;

@@ -118,6 +118,8 @@ nlohmann::json renderer_json(const VolumeRenderer& r) {
     const RendererConfig& c = r.config();
     nlohmann::json out = {{field::device, device_name(c.device)},
                           {field::skip, skip_name(c.skip)},
+                          {field::sampling, sampling_name(c.sampling)},
+                          {field::channels, r.channels()},
                           {field::threads, r.threads()},
                           {field::builder, c.builder},
                           {field::build_ms, r.build_ms()},

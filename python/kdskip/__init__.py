@@ -61,18 +61,21 @@ from __future__ import annotations
 #   _tf      transfer_function(), TransferFunctionWarning, tf_range
 #   _tree    Tree, Builder, build(), load_tree(), NODE_DTYPE, NODE_RECORD_DTYPE
 #   _image   Image (PNG for Jupyter and files)
-#   _render  Renderer, render(), DEFAULT_SKIP, RENDER_TREE_PARAMS
+#   _labels  label_counts() and what labels=, label_table=, show=, hide= take
+#   _render  Renderer, render(), DEFAULT_SKIP, RENDER_TREE_PARAMS, CHANNEL_COLORS
 from . import _kdskip
 from ._args import BUILDERS, DEFAULT_BUILDER, DEFAULTS
 from ._image import Image
-from ._kdskip import TransferFunction, UnsupportedError
-from ._render import DEFAULT_SKIP, RENDER_TREE_PARAMS, Renderer, render
+from ._kdskip import Label, LabelTable, TransferFunction, UnsupportedError
+from ._labels import label_counts
+from ._render import CHANNEL_COLORS, DEFAULT_SKIP, RENDER_TREE_PARAMS, Renderer, render
 from ._tf import TransferFunctionWarning, transfer_function
 from ._tree import NODE_DTYPE, NODE_RECORD_DTYPE, Builder, Tree, build, load_tree
-from ._volume import DTYPES, inspect, load
+from ._volume import DTYPES, inspect, load, load_channels
 
 __all__ = [
     "BUILDERS",
+    "CHANNEL_COLORS",
     "DEFAULTS",
     "DEFAULT_BUILDER",
     "DEFAULT_SKIP",
@@ -82,6 +85,8 @@ __all__ = [
     "NODE_RECORD_DTYPE",
     "RENDER_TREE_PARAMS",
     "Builder",
+    "Label",
+    "LabelTable",
     "Renderer",
     "TransferFunction",
     "TransferFunctionWarning",
@@ -89,7 +94,9 @@ __all__ = [
     "UnsupportedError",
     "build",
     "inspect",
+    "label_counts",
     "load",
+    "load_channels",
     "load_tree",
     "render",
     "transfer_function",
@@ -99,7 +106,7 @@ __version__: str = _kdskip.__version__
 
 # What is defined in Python is shown, pickled and documented as kdskip.<name>,
 # where users find it, not under the private module that holds it.
-for _public in (Builder, Image, Renderer, TransferFunctionWarning, Tree, build, inspect, load, load_tree, render,
-                transfer_function):
+for _public in (Builder, Image, Label, LabelTable, Renderer, TransferFunctionWarning, Tree, build, inspect,
+                label_counts, load, load_channels, load_tree, render, transfer_function):
     _public.__module__ = __name__
 del _public

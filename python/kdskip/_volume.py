@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import operator
 import os
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -144,3 +144,26 @@ def inspect(path: "str | os.PathLike[str]", dims: Optional[Sequence[int]] = None
     would pick under `max_memory`). The keywords are :func:`load`'s."""
     options = _load_options("inspect", dims, dtype, array, max_memory, channel, time, None, series, level)
     return _kdskip.inspect(os.fspath(path), options)
+
+
+def load_channels(path: "str | os.PathLike[str]", channels: Optional[Sequence[int]] = None,
+                  dims: Optional[Sequence[int]] = None, dtype: Any = None, array: Optional[str] = None,
+                  max_memory: "int | str | None" = None, *, time: Optional[int] = None,
+                  spacing: Optional[Sequence[float]] = None, series: "str | int | None" = None,
+                  level: Optional[int] = None) -> Tuple[List[np.ndarray], Tuple[float, float, float]]:
+    """Read the channels of a multi-channel file (an OME-TIFF or ImageJ
+    hyperstack, a NIfTI or NRRD with a channel axis, an OME-Zarr image, ...),
+    each as :func:`load` reads it with ``channel=``: `channels` the indices
+    along the file's channel axis in the order wanted, None for all (a file
+    without a channel axis then gives its one volume). At most 4 channels;
+    an index out of range or repeated is a ValueError. The other keywords
+    are :func:`load`'s.
+
+    Returns:
+        ``([array, ...], spacing)``: one ``(nz, ny, nx)`` array per channel
+        (``np.stack`` makes the ``(C, z, y, x)`` array), which
+        :func:`render` and :class:`Renderer` take as ``channels=``.
+    """
+    options = _load_options("load_channels", dims, dtype, array, max_memory, None, time, spacing, series, level)
+    wanted = [] if channels is None else [_int_arg("channels", c) for c in channels]
+    return _kdskip.load_channels(os.fspath(path), options, wanted)

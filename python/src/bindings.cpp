@@ -19,16 +19,20 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <iomanip>
 #include <memory>
 #include <mutex>
+#include <sstream>
 #include <string>
 
 #include "kdskip/builder.hpp"
 #include "kdskip/error.hpp"
 #include "kdskip/io.hpp"
+#include "kdskip/labels.hpp"
 #include "kdskip/transfer_function.hpp"
 #include "kdskip/tree.hpp"
 #include "kdskip/version.hpp"
@@ -167,10 +171,10 @@ nb::object to_python(const nlohmann::json& j) {
 }
 
 // A numpy int64 array of the given shape that owns `data`.
-nb::object int64_array(std::vector<std::int64_t>&& data, std::size_t rows, std::size_t cols) {
+nb::object int64_array(std::vector<std::int64_t>&& data, std::initializer_list<std::size_t> shape) {
     auto* heap = new std::vector<std::int64_t>(std::move(data));
     nb::capsule owner(heap, [](void* p) noexcept { delete static_cast<std::vector<std::int64_t>*>(p); });
-    nb::ndarray<nb::numpy, std::int64_t, nb::ndim<2>> a(heap->data(), {rows, cols}, owner);
+    nb::ndarray<nb::numpy, std::int64_t> a(heap->data(), shape, owner);
     return nb::cast(a);
 }
 
@@ -197,8 +201,8 @@ nb::dict tree_dict(const kdskip::Tree& tree) {
     nb::dict d;
     d[field::grid_dims] = nb::make_tuple(tree.grid_dims[0], tree.grid_dims[1], tree.grid_dims[2]);
     d[field::occupied] = tree.occupied;
-    d[field::nodes] = int64_array(std::move(nodes), tree.nodes.size(), 10);
-    d[field::leaves] = int64_array(std::move(leaves), tree.leaves.size(), 6);
+    d[field::nodes] = int64_array(std::move(nodes), {tree.nodes.size(), 10});
+    d[field::leaves] = int64_array(std::move(leaves), {tree.leaves.size(), 6});
     return d;
 }
 
@@ -229,21 +233,25 @@ private:
     bool known_ = false;
 };
 
+// A kdskip::Volume viewing a numpy array (which must outlive it).
+kdskip::Volume volume_view(const VolumeArray& array, const std::array<double, 3>& spacing = {1.0, 1.0, 1.0}) {
+    const auto type = scalar_type_of(array.dtype());
+    if (!type) throw nb::type_error("kdskip: unsupported volume dtype (use uint8, int8, uint16, int16, int32, "
+                                    "float32 or float64)");
+    // numpy shape is (nz, ny, nx); kdskip dims are (nx, ny, nz).
+    const kdskip::Dims dims{std::int64_t(array.shape(2)), std::int64_t(array.shape(1)), std::int64_t(array.shape(0))};
+    kdskip::check_dims(dims, "volume");
+    return kdskip::Volume::view(array.data(), dims, *type, spacing);
+}
+
 // A prepared builder over a volume that views a numpy array.
 class PyBuilder {
 public:
     PyBuilder(VolumeArray array, const std::string& mode, const std::string& builder, int threads)
         : array_(std::move(array)) {
-        const auto type = scalar_type_of(array_.dtype());
-        if (!type) throw nb::type_error("kdskip: unsupported volume dtype (use uint8, int8, uint16, int16, int32, "
-                                        "float32 or float64)");
         const auto m = kdskip::parse_mode(mode);
         if (!m) throw kdskip::Error("mode: unknown mode \"" + mode + "\" (voxel or cell)");
-        // numpy shape is (nz, ny, nx); kdskip dims are (nx, ny, nz).
-        const kdskip::Dims dims{std::int64_t(array_.shape(2)), std::int64_t(array_.shape(1)),
-                                std::int64_t(array_.shape(0))};
-        kdskip::check_dims(dims, "volume");
-        volume_ = kdskip::Volume::view(array_.data(), dims, *type);
+        volume_ = volume_view(array_);
         builder_ = kdskip::make_builder(builder, threads);
         nb::gil_scoped_release release;
         builder_->prepare(volume_, *m);
@@ -287,36 +295,42 @@ private:
     ValueRange value_range_;
 };
 
-// A renderer over a volume that views a numpy array (as PyBuilder does),
-// made by the front (include/kdskip/front.hpp): device gl in the process's
-// headless context.
+// A renderer over a volume that views numpy arrays (as PyBuilder does): one
+// array, or one per channel of a multi-channel volume, made by the front
+// (include/kdskip/front.hpp): device gl in the process's headless context.
 class PyRenderer {
 public:
-    PyRenderer(VolumeArray array, std::array<double, 3> spacing, const std::string& skip, int threads,
-               const std::string& builder, const std::string& device)
-        : array_(std::move(array)) {
+    PyRenderer(std::vector<VolumeArray> arrays, std::array<double, 3> spacing, const std::string& skip, int threads,
+               const std::string& builder, const std::string& device, const std::string& sampling)
+        : arrays_(std::move(arrays)), value_ranges_(arrays_.size()) {
         kdskip::RendererConfig config;
         config.device = kdskip::parse_device(device, "device");
         config.skip = kdskip::parse_skip_mode(skip, "skip");
         config.threads = threads;
         config.builder = builder;
+        if (sampling == "nearest") config.sampling = kdskip::Sampling::Nearest;
+        else if (sampling != "trilinear") throw kdskip::Error("sampling: expected trilinear or nearest, got " + sampling);
         kdskip::check_config(config);
-        const auto type = scalar_type_of(array_.dtype());
-        if (!type) throw nb::type_error("kdskip: unsupported volume dtype");
-        const kdskip::Dims dims{std::int64_t(array_.shape(2)), std::int64_t(array_.shape(1)),
-                                std::int64_t(array_.shape(0))};
-        kdskip::check_dims(dims, "volume");
-        volume_ = kdskip::Volume::view(array_.data(), dims, *type, spacing);
+        for (const VolumeArray& a : arrays_) volumes_.push_back(volume_view(a, spacing));
+        kdskip::check_channels(volumes_);
+        if (volumes_.size() > 1 && config.sampling == kdskip::Sampling::Nearest)
+            throw kdskip::Error("labels: a label volume has one channel, got " + std::to_string(volumes_.size()));
         nb::gil_scoped_release release;
-        renderer_ = kdskip::make_renderer(volume_, config);
+        renderer_ = volumes_.size() == 1 ? kdskip::make_renderer(volumes_[0], config)
+                                         : kdskip::make_renderer(volumes_, config);
     }
 
-    void set_transfer_function(const kdskip::TransferFunction& tf, int dl, int leaf_div, int gain_div) {
+    // All channels' TF (channel < 0), or one channel's.
+    void set_transfer_function(const kdskip::TransferFunction& tf, int dl, int leaf_div, int gain_div, int channel) {
         const kdskip::TreeParams params{dl, leaf_div, gain_div};
         kdskip::check_params(params);
+        if (channel >= int(volumes_.size()))
+            throw kdskip::Error("channel " + std::to_string(channel) + ": the volume has " +
+                                std::to_string(volumes_.size()) + " channel(s)");
         nb::gil_scoped_release release;
         std::lock_guard<std::mutex> lock(mutex_);
-        renderer_->set_transfer_function(tf, params);
+        if (channel < 0) renderer_->set_transfer_function(tf, params);
+        else renderer_->set_transfer_function(channel, tf, params);
         has_tf_ = true;
     }
 
@@ -366,7 +380,11 @@ public:
         return nb::make_tuple(nb::cast(a), to_python(j));
     }
 
-    std::optional<std::array<double, 2>> value_range() { return value_range_.of(volume_); }
+    std::optional<std::array<double, 2>> value_range(int channel) {
+        if (channel < 0 || channel >= int(volumes_.size())) throw kdskip::Error("value_range: no channel " + std::to_string(channel));
+        return value_ranges_[std::size_t(channel)].of(volumes_[std::size_t(channel)]);
+    }
+    int channels() const { return int(volumes_.size()); }
 
     std::string skip() const { return std::string(kdskip::skip_name(renderer_->config().skip)); }
     int threads() const { return renderer_->threads(); }
@@ -374,15 +392,15 @@ public:
     double build_ms() const { return renderer_->build_ms(); }
     std::int64_t boxes() const { return renderer_->boxes(); }
     std::string device() const { return std::string(kdskip::device_name(renderer_->config().device)); }
-    std::uintptr_t data_address() const { return reinterpret_cast<std::uintptr_t>(volume_.data()); }
+    std::uintptr_t data_address() const { return reinterpret_cast<std::uintptr_t>(volumes_[0].data()); }
 
 private:
-    VolumeArray array_;  // keeps the voxels alive; declared first, destroyed last
-    kdskip::Volume volume_;
+    std::vector<VolumeArray> arrays_;  // keep the voxels alive; declared first, destroyed last
+    std::vector<kdskip::Volume> volumes_;
     std::unique_ptr<kdskip::VolumeRenderer> renderer_;
     std::mutex mutex_;
     bool has_tf_ = false;
-    ValueRange value_range_;
+    std::vector<ValueRange> value_ranges_;
 };
 
 // kdskip.load's and kdskip.inspect's keywords (checked in _volume.py first).
@@ -437,25 +455,112 @@ nb::dict inspect(nb::handle path_object, const PyLoadOptions& o) {
     return d;
 }
 
-// load_volume into a numpy array (shape (nz, ny, nx)) that owns the voxels.
-nb::tuple load(nb::handle path_object, const PyLoadOptions& o) {
-    const FsPath path(path_object);
-    const kdskip::LoadOptions opt = o.options();
-    auto* volume = new kdskip::Volume();
+// A loaded volume as a numpy array (shape (nz, ny, nx)) that owns the voxels.
+nb::object numpy_array(kdskip::Volume&& loaded) {
+    auto* volume = new kdskip::Volume(std::move(loaded));
     nb::capsule owner(volume, [](void* p) noexcept { delete static_cast<kdskip::Volume*>(p); });
-    {
-        nb::gil_scoped_release release;
-        *volume = kdskip::load_volume(*path, opt);
-    }
     const auto& d = volume->dims();
-    nb::object array = kdskip::dispatch_scalar(volume->type(), [&](auto t) -> nb::object {
+    return kdskip::dispatch_scalar(volume->type(), [&](auto t) -> nb::object {
         using T = decltype(t);
         nb::ndarray<nb::numpy, T, nb::ndim<3>> a(volume->mutable_as<T>(),
                                                  {std::size_t(d[2]), std::size_t(d[1]), std::size_t(d[0])}, owner);
         return nb::cast(a);
     });
-    const auto& s = volume->spacing();
-    return nb::make_tuple(array, nb::make_tuple(s[0], s[1], s[2]));
+}
+
+nb::tuple spacing_tuple(const kdskip::Volume& volume) {
+    const auto& s = volume.spacing();
+    return nb::make_tuple(s[0], s[1], s[2]);
+}
+
+// load_volume: (array, spacing).
+nb::tuple load(nb::handle path_object, const PyLoadOptions& o) {
+    const FsPath path(path_object);
+    const kdskip::LoadOptions opt = o.options();
+    kdskip::Volume volume;
+    {
+        nb::gil_scoped_release release;
+        volume = kdskip::load_volume(*path, opt);
+    }
+    const nb::tuple spacing = spacing_tuple(volume);
+    return nb::make_tuple(numpy_array(std::move(volume)), spacing);
+}
+
+// load_channels: ([array per channel], spacing).
+nb::tuple load_channels(nb::handle path_object, const PyLoadOptions& o, const std::vector<int>& channels) {
+    const FsPath path(path_object);
+    const kdskip::LoadOptions opt = o.options();
+    std::vector<kdskip::Volume> volumes;
+    {
+        nb::gil_scoped_release release;
+        volumes = kdskip::load_channels(*path, opt, channels);
+    }
+    const nb::tuple spacing = spacing_tuple(volumes.at(0));
+    nb::list arrays;
+    for (kdskip::Volume& v : volumes) arrays.append(numpy_array(std::move(v)));
+    return nb::make_tuple(arrays, spacing);
+}
+
+// kdskip.Label(id, name=..., ...): what is not given is default_label(id)'s,
+// as in a label table's JSON.
+kdskip::Label make_label(std::int64_t id, std::optional<std::string> name, std::optional<std::array<double, 3>> color,
+                         std::optional<double> opacity, std::optional<bool> visible) {
+    kdskip::Label l = kdskip::LabelTable::default_label(id);
+    if (name) l.name = *name;
+    if (color) l.color = *color;
+    if (opacity) l.opacity = *opacity;
+    if (visible) l.visible = *visible;
+    return l;
+}
+
+// kdskip.LabelTable(labels): each a kdskip.Label or a dict of its fields.
+kdskip::LabelTable make_label_table(nb::iterable labels) {
+    static const char* const keys[] = {"id", "name", "color", "opacity", "visible"};
+    const nb::handle label_type = nb::type<kdskip::Label>();
+    std::vector<kdskip::Label> out;
+    for (nb::handle item : labels) {
+        const std::string where = "LabelTable: label " + std::to_string(out.size());
+        if (nb::isinstance<nb::dict>(item)) {
+            const auto d = nb::borrow<nb::dict>(item);
+            for (auto [key, value] : d) {
+                const std::string k = nb::cast<std::string>(nb::str(key));
+                if (std::find(std::begin(keys), std::end(keys), k) == std::end(keys))
+                    throw kdskip::Error(where + ": unknown key \"" + k + "\" (id, name, color, opacity, visible)");
+            }
+            if (!d.contains("id")) throw kdskip::Error(where + ": no \"id\"");
+            out.push_back(nb::cast<kdskip::Label>(label_type(**d)));
+        } else if (nb::isinstance<kdskip::Label>(item)) {
+            out.push_back(nb::cast<kdskip::Label>(item));
+        } else {
+            throw nb::type_error((where + ": expected a kdskip.Label or a dict, got " +
+                                  nb::cast<std::string>(nb::str(item.type().attr("__name__")))).c_str());
+        }
+    }
+    return kdskip::LabelTable(std::move(out));
+}
+
+std::string label_repr(const kdskip::Label& l) {
+    std::ostringstream out;
+    out << "kdskip.Label(" << l.id << ", \"" << l.name << "\", #" << std::hex << std::setfill('0');
+    for (double c : l.color) out << std::setw(2) << int(c * 255 + 0.5);
+    out << std::dec << ", opacity " << l.opacity << (l.visible ? "" : ", hidden") << ")";
+    return out.str();
+}
+
+// label_counts of a volume: (ids, voxel counts), int64 numpy arrays.
+nb::tuple label_counts(const VolumeArray& array, int threads) {
+    const kdskip::Volume volume = volume_view(array);
+    std::vector<kdskip::LabelCount> counts;
+    {
+        nb::gil_scoped_release release;
+        counts = kdskip::label_counts(volume, threads);
+    }
+    std::vector<std::int64_t> ids, voxels;
+    for (const auto& c : counts) {
+        ids.push_back(c.id);
+        voxels.push_back(c.voxels);
+    }
+    return nb::make_tuple(int64_array(std::move(ids), {counts.size()}), int64_array(std::move(voxels), {counts.size()}));
 }
 
 // The library's defaults (kdskip/builder.hpp, tree.hpp, render.hpp), which
@@ -559,6 +664,8 @@ NB_MODULE(_kdskip, m) {
             },
             "values"_a,
              "Why the TF makes nothing or everything visible over the values (min, max); empty if neither.")
+        .def("to_paraview", &kdskip::TransferFunction::to_paraview,
+             "The TF as ParaView JSON preset text (an alpha range as its points), which parse_paraview reads back.")
         .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
         .def("color", &kdskip::TransferFunction::color, "value"_a, "RGB in [0, 1] at a value.")
         .def("visible_at", &kdskip::TransferFunction::visible_at, "value"_a, "Is alpha(value) > 0?")
@@ -670,12 +777,14 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("value_range", &PyBuilder::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("array", &PyBuilder::array);
 
-    nb::class_<PyRenderer>(m, "Renderer", "A ray caster prepared for one volume (a numpy array it views).")
-        .def(nb::init<VolumeArray, std::array<double, 3>, const std::string&, int, const std::string&,
-                      const std::string&>(),
-             "array"_a, "spacing"_a, "skip"_a, "threads"_a, "builder"_a, "device"_a = "cpu")
+    nb::class_<PyRenderer>(m, "Renderer",
+                           "A ray caster prepared for one volume (numpy arrays it views: one, or one per channel).")
+        .def(nb::init<std::vector<VolumeArray>, std::array<double, 3>, const std::string&, int, const std::string&,
+                      const std::string&, const std::string&>(),
+             "arrays"_a, "spacing"_a, "skip"_a, "threads"_a, "builder"_a, "device"_a = "cpu",
+             "sampling"_a = "trilinear")
         .def("set_transfer_function", &PyRenderer::set_transfer_function, "tf"_a, "dl"_a, "leaf_div"_a,
-             "gain_div"_a)
+             "gain_div"_a, "channel"_a = -1, "Every channel's TF (channel -1), or one channel's.")
         .def("render", &PyRenderer::render, "width"_a, "height"_a, "azimuth"_a, "elevation"_a, "distance"_a,
              "fov"_a, "ortho"_a, "step"_a, "shading"_a, "transparent"_a, "draw_boxes"_a, "count_occupied"_a = false)
         .def_prop_ro("skip", &PyRenderer::skip)
@@ -684,8 +793,93 @@ NB_MODULE(_kdskip, m) {
         .def_prop_ro("build_ms", &PyRenderer::build_ms)
         .def_prop_ro("boxes", &PyRenderer::boxes)
         .def_prop_ro("device", &PyRenderer::device)
-        .def_prop_ro("value_range", &PyRenderer::value_range, "The volume's (min, max), NaN ignored; None if all NaN.")
+        .def_prop_ro("channels", &PyRenderer::channels)
+        .def("value_range", &PyRenderer::value_range, "channel"_a = 0,
+             "A channel's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("data_address", &PyRenderer::data_address);
+
+    nb::class_<kdskip::Label>(m, "Label", "One entry of a label table: id, name, colour (RGB in [0, 1]), opacity, "
+                                          "visibility. What is not given is the default entry's (LabelTable.default_label).")
+        .def(nb::new_(&make_label), "id"_a, "name"_a = nb::none(), "color"_a = nb::none(), "opacity"_a = nb::none(),
+             "visible"_a = nb::none())
+        .def_rw("id", &kdskip::Label::id)
+        .def_rw("name", &kdskip::Label::name)
+        .def_rw("color", &kdskip::Label::color)
+        .def_rw("opacity", &kdskip::Label::opacity)
+        .def_rw("visible", &kdskip::Label::visible)
+        .def("__eq__", [](const kdskip::Label& a, const kdskip::Label& b) {
+            return a.id == b.id && a.name == b.name && a.color == b.color && a.opacity == b.opacity &&
+                   a.visible == b.visible;
+        })
+        .def("__repr__", [](const kdskip::Label& l) { return escaped_text(label_repr(l)); });
+
+    nb::class_<kdskip::LabelTable>(
+        m, "LabelTable",
+        "A label table (docs/labels.md): per label id a name, colour, opacity and visibility, sorted by id.\n\n"
+        "LabelTable(labels) takes kdskip.Label entries or dicts {\"id\", \"name\", \"color\", \"opacity\", "
+        "\"visible\"} (what an entry leaves out is the default entry's); LabelTable.load(path) reads kdskip JSON, "
+        "ITK-SNAP label descriptions or FreeSurfer colour tables; LabelTable.for_ids(ids) makes the default table.\n"
+        "table[id] is a copy of an entry: edit with set_visible, set_opacity, set_color, show_only.")
+        .def(nb::new_(&make_label_table), "labels"_a)
+        .def_static("default_label", &kdskip::LabelTable::default_label, "id"_a,
+                    "The entry kdskip makes up for an id: \"label ID\", shown, a colour of the id alone (id 0: "
+                    "\"background\", hidden).")
+        .def_static("for_ids", &kdskip::LabelTable::for_ids, "ids"_a, "default_label() for each distinct id.")
+        .def_static(
+            "parse",
+            [](const std::string& text, const std::string& source) { return kdskip::LabelTable::parse(text, source); },
+            "text"_a, "source"_a = "label table",
+            "A table from the text of a file: kdskip JSON, ITK-SNAP or FreeSurfer, told by content.")
+        .def_static(
+            "load", [](nb::handle path) { return kdskip::LabelTable::load(*FsPath(path)); }, "path"_a,
+            "A table file: kdskip JSON (also any .json name), ITK-SNAP or FreeSurfer, told by content.")
+        .def_prop_ro("labels", &kdskip::LabelTable::labels, "The entries (copies), sorted by id.")
+        .def("__len__", &kdskip::LabelTable::size)
+        .def("__contains__",
+             [](const kdskip::LabelTable& t, nb::handle id) {
+                 // Any integer (numpy's too); other objects are simply not ids.
+                 if (PyBool_Check(id.ptr()) || !PyIndex_Check(id.ptr())) return false;
+                 const nb::object index = nb::steal(PyNumber_Index(id.ptr()));
+                 if (!index.is_valid()) throw nb::python_error();
+                 int overflow = 0;
+                 const long long v = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
+                 return overflow == 0 && t.find(v) != nullptr;
+             })
+        .def("__getitem__",
+             [](const kdskip::LabelTable& t, std::int64_t id) {
+                 const kdskip::Label* l = t.find(id);
+                 if (!l) throw nb::key_error(("no label " + std::to_string(id) + " in the table").c_str());
+                 return *l;
+             })
+        .def("__iter__", [](nb::handle self) { return nb::iter(self.attr("labels")); })
+        .def("set_visible", &kdskip::LabelTable::set_visible, "id"_a, "visible"_a)
+        .def("set_opacity", &kdskip::LabelTable::set_opacity, "id"_a, "opacity"_a)
+        .def("set_color", &kdskip::LabelTable::set_color, "id"_a, "color"_a)
+        .def("show_only", &kdskip::LabelTable::show_only, "ids"_a,
+             "Every entry visible iff its id is one of ids (ids without an entry are ignored).")
+        .def("visible_ids", &kdskip::LabelTable::visible_ids, "The ids shown (visible, opacity > 0), sorted.")
+        .def("completed", &kdskip::LabelTable::completed, "ids"_a,
+             "This table plus the default entry of each id of ids it lacks (shown: drawn, not silently hidden).")
+        .def("to_json", &kdskip::LabelTable::to_json, "kdskip's JSON, which parse reads back to the same table.")
+        .def(
+            "save_json",
+            [](const kdskip::LabelTable& t, nb::handle path, bool overwrite) { t.save_json(*FsPath(path), overwrite); },
+            "path"_a, "overwrite"_a = false, "to_json() to a file (atomically; an existing one only if overwrite).")
+        .def(
+            "transfer_function",
+            [](const kdskip::LabelTable& t, std::optional<std::vector<std::int64_t>> present) {
+                return t.transfer_function(present ? &*present : nullptr);
+            },
+            "present"_a = nb::none(),
+            "The table as a TransferFunction over label ids (only the ids of `present`, when given); for "
+            "nearest-voxel rendering, never to be rescaled to the data.")
+        .def("__eq__", [](const kdskip::LabelTable& a, const kdskip::LabelTable& b) { return a.to_json() == b.to_json(); })
+        .def("__repr__", [](const kdskip::LabelTable& t) {
+            return "kdskip.LabelTable(" + std::to_string(t.size()) + " labels, " +
+                   std::to_string(t.visible_ids().size()) + " shown)";
+        });
+    m.def("label_counts", &label_counts, "array"_a, "threads"_a,
+          "The distinct values of an integer volume and their voxel counts: (ids, counts), int64, sorted by id.");
 
     m.def(
         "tree_arrays", [](const kdskip::Tree& t) { return tree_dict(t); }, "tree"_a,
@@ -703,6 +897,9 @@ NB_MODULE(_kdskip, m) {
         .def_rw("level", &PyLoadOptions::level);
     m.def("load", &load, "path"_a, "options"_a,
           "Load a volume file: (array of shape (nz, ny, nx), spacing (sx, sy, sz)).");
+    m.def("load_channels", &load_channels, "path"_a, "options"_a, "channels"_a,
+          "Load channels of a multi-channel file ([] for all): ([array (nz, ny, nx) per channel], spacing).");
+    m.attr("max_channels") = kdskip::kMaxChannels;
     m.def("inspect", &inspect, "path"_a, "options"_a,
           "A volume file's format, axes, dtype, spacing and details, its voxels unread.");
     m.def("parse_memory_size", &kdskip::parse_memory_size, "text"_a,

@@ -2,15 +2,15 @@
 # Type stubs of the kdskip package: its public names, wherever python/kdskip/_*.py
 # define them (docstrings: see those modules).
 import os
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BUILDERS", "DEFAULTS", "DEFAULT_BUILDER", "DEFAULT_SKIP", "DTYPES", "Image", "NODE_DTYPE",
-           "NODE_RECORD_DTYPE", "RENDER_TREE_PARAMS", "Builder", "Renderer", "TransferFunction",
-           "TransferFunctionWarning", "Tree", "UnsupportedError", "build", "load", "load_tree", "render",
-           "transfer_function"]
+__all__ = ["BUILDERS", "CHANNEL_COLORS", "DEFAULTS", "DEFAULT_BUILDER", "DEFAULT_SKIP", "DTYPES", "Image",
+           "NODE_DTYPE", "NODE_RECORD_DTYPE", "RENDER_TREE_PARAMS", "Builder", "Label", "LabelTable", "Renderer",
+           "TransferFunction", "TransferFunctionWarning", "Tree", "UnsupportedError", "build", "inspect",
+           "label_counts", "load", "load_channels", "load_tree", "render", "transfer_function"]
 __version__: str
 BUILDERS: Tuple[str, ...]
 DEFAULT_BUILDER: str
@@ -20,6 +20,7 @@ NODE_DTYPE: np.dtype[np.void]
 NODE_RECORD_DTYPE: np.dtype[np.void]
 DEFAULT_SKIP: str
 RENDER_TREE_PARAMS: Dict[str, int]
+CHANNEL_COLORS: Tuple[Tuple[float, float, float], ...]
 
 class UnsupportedError(ValueError, NotImplementedError):
     """Valid input that kdskip does not handle (a file type, encoding or version)."""
@@ -52,6 +53,7 @@ class TransferFunction:
                        source: str = "transfer function") -> TransferFunction: ...
     @staticmethod
     def load_paraview(path: _Path, name: Optional[str] = None) -> TransferFunction: ...
+    def to_paraview(self) -> str: ...
     def mapped(self, range: str, values: Optional[Tuple[float, float]] = None) -> TransferFunction: ...
     def rescaled(self, lo: float, hi: float) -> TransferFunction: ...
     @property
@@ -69,6 +71,55 @@ class TransferFunction:
     def color_points(self) -> List[List[float]]: ...
     @property
     def name(self) -> str: ...
+
+class Label:
+    """One entry of a label table; what is not given is LabelTable.default_label(id)'s."""
+    id: int
+    name: str
+    color: List[float]
+    opacity: float
+    visible: bool
+    def __init__(self, id: int, name: Optional[str] = None, color: Optional[Sequence[float]] = None,
+                 opacity: Optional[float] = None, visible: Optional[bool] = None) -> None: ...
+
+_LabelEntry = Union[Label, Dict[str, Any]]
+
+class LabelTable:
+    """A label table: per label id a name, colour, opacity and visibility (docs/labels.md)."""
+    def __init__(self, labels: Sequence[_LabelEntry]) -> None: ...
+    @staticmethod
+    def default_label(id: int) -> Label: ...
+    @staticmethod
+    def for_ids(ids: Sequence[int]) -> LabelTable: ...
+    @staticmethod
+    def parse(text: str, source: str = "label table") -> LabelTable: ...
+    @staticmethod
+    def load(path: _Path) -> LabelTable: ...
+    @property
+    def labels(self) -> List[Label]: ...
+    def __len__(self) -> int: ...
+    def __contains__(self, id: object) -> bool: ...
+    def __getitem__(self, id: int) -> Label: ...
+    def __iter__(self) -> Iterator[Label]: ...
+    def set_visible(self, id: int, visible: bool) -> None: ...
+    def set_opacity(self, id: int, opacity: float) -> None: ...
+    def set_color(self, id: int, color: Sequence[float]) -> None: ...
+    def show_only(self, ids: Sequence[int]) -> None: ...
+    def visible_ids(self) -> List[int]: ...
+    def completed(self, ids: Sequence[int]) -> LabelTable: ...
+    def to_json(self) -> str: ...
+    def save_json(self, path: _Path, overwrite: bool = False) -> None: ...
+    def transfer_function(self, present: Optional[Sequence[int]] = None) -> TransferFunction: ...
+
+# labels=: True (the default table), a table file, a LabelTable or entries; or the label volume.
+_Labels = Union[bool, _Path, LabelTable, Sequence[_LabelEntry], npt.ArrayLike]
+_LabelTableLike = Union[bool, _Path, LabelTable, Sequence[_LabelEntry]]
+_Ids = Union[int, Sequence[int], npt.NDArray[np.integer[Any]]]
+# tf= of a multi-channel volume: one TF for all, or a list of one per channel.
+_ChannelTFs = Union[_TFLike, List[_TFLike]]
+
+def label_counts(volume: npt.ArrayLike,
+                 threads: Optional[int] = None) -> Tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
 
 def transfer_function(tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
                       *, name: Optional[str] = None, tf_range: Optional[_TFRange] = None) -> TransferFunction: ...
@@ -153,6 +204,12 @@ def load(path: _Path, dims: Optional[Sequence[int]] = None,
          series: Union[str, int, None] = None,
          level: Optional[int] = None) -> Tuple[npt.NDArray[Any], Tuple[float, float, float]]: ...
 
+def load_channels(path: _Path, channels: Optional[Sequence[int]] = None,
+                  dims: Optional[Sequence[int]] = None, dtype: Any = None, array: Optional[str] = None,
+                  max_memory: Union[int, str, None] = None, *, time: Optional[int] = None,
+                  spacing: Optional[Sequence[float]] = None, series: Union[str, int, None] = None,
+                  level: Optional[int] = None) -> Tuple[List[npt.NDArray[Any]], Tuple[float, float, float]]: ...
+
 def inspect(path: _Path, dims: Optional[Sequence[int]] = None,
             dtype: Any = None, array: Optional[str] = None,
             max_memory: Union[int, str, None] = None, *, channel: Optional[int] = None,
@@ -161,19 +218,30 @@ def inspect(path: _Path, dims: Optional[Sequence[int]] = None,
 
 class Renderer:
     stats: Dict[str, Any]
-    tf: Optional[TransferFunction]
-    def __init__(self, volume: npt.ArrayLike, spacing: Sequence[float] = (1.0, 1.0, 1.0),
+    tf: Union[TransferFunction, List[Optional[TransferFunction]], None]
+    label_table: Optional[LabelTable]
+    label_ids: Optional[npt.NDArray[np.int64]]
+    def __init__(self, volume: Optional[npt.ArrayLike] = None, spacing: Sequence[float] = (1.0, 1.0, 1.0),
                  skip: str = ..., builder: Optional[str] = None,
-                 threads: Optional[int] = None, device: str = "cpu") -> None: ...
-    def set_transfer_function(self, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
+                 threads: Optional[int] = None, device: str = "cpu", *, labels: Optional[_Labels] = None,
+                 label_table: Optional[_LabelTableLike] = None, show: Optional[_Ids] = None,
+                 hide: Optional[_Ids] = None, channels: Optional[Sequence[npt.ArrayLike]] = None) -> None: ...
+    def set_label_table(self, table: _LabelTableLike = True, *, show: Optional[_Ids] = None,
+                        hide: Optional[_Ids] = None, dl: Optional[int] = None, leaf_div: Optional[int] = None,
+                        gain_div: Optional[int] = None) -> None: ...
+    def set_transfer_function(self, tf: Optional[_ChannelTFs] = None, alpha_range: Optional[Sequence[float]] = None,
                               dl: int = ..., leaf_div: int = ..., gain_div: int = ...,
-                              tf_range: Optional[_TFRange] = None) -> None: ...
+                              tf_range: Optional[_TFRange] = None, *, channel: Optional[int] = None) -> None: ...
     def render(self, size: Sequence[int] = ..., camera: Sequence[float] = ...,
                fov: float = ..., ortho: bool = ..., step: float = ..., shading: bool = ...,
                transparent: bool = ..., draw_boxes: bool = False,
                count_occupied: bool = False) -> Image: ...
     @property
     def value_range(self) -> Optional[Tuple[float, float]]: ...
+    @property
+    def value_ranges(self) -> List[Optional[Tuple[float, float]]]: ...
+    @property
+    def channels(self) -> int: ...
     @property
     def skip(self) -> str: ...
     @property
@@ -189,10 +257,13 @@ class Renderer:
     @property
     def data_address(self) -> int: ...
 
-def render(volume: npt.ArrayLike, tf: Optional[_TFLike] = None, alpha_range: Optional[Sequence[float]] = None,
+def render(volume: Optional[npt.ArrayLike] = None, tf: Optional[_ChannelTFs] = None, alpha_range: Optional[Sequence[float]] = None,
            size: Sequence[int] = ..., camera: Sequence[float] = ...,
            skip: str = ..., spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = ...,
            ortho: bool = ..., step: float = ..., shading: bool = ..., transparent: bool = ...,
            draw_boxes: bool = False, builder: Optional[str] = None,
            threads: Optional[int] = None, dl: int = ..., leaf_div: int = ...,
-           gain_div: int = ..., tf_range: Optional[_TFRange] = None, device: str = "cpu") -> Image: ...
+           gain_div: int = ..., tf_range: Optional[_TFRange] = None, device: str = "cpu", *,
+           labels: Optional[_Labels] = None, label_table: Optional[_LabelTableLike] = None,
+           show: Optional[_Ids] = None, hide: Optional[_Ids] = None,
+           channels: Optional[Sequence[npt.ArrayLike]] = None) -> Image: ...

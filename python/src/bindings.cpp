@@ -434,16 +434,20 @@ struct PyLoadOptions {
     }
 };
 
+// read(path, options) of a volume file, the GIL released: what load,
+// load_channels and inspect do with the file.
+template <class Read>
+auto read_file(nb::handle path_object, const PyLoadOptions& o, Read&& read) {
+    const FsPath path(path_object);
+    const kdskip::LoadOptions opt = o.options();
+    nb::gil_scoped_release release;
+    return read(*path, opt);
+}
+
 // inspect_volume as a dict: format, axes [(name, size)] slowest first, dtype,
 // spacing (x, y, z), details [str].
 nb::dict inspect(nb::handle path_object, const PyLoadOptions& o) {
-    const FsPath path(path_object);
-    const kdskip::LoadOptions opt = o.options();
-    kdskip::VolumeFileInfo info;
-    {
-        nb::gil_scoped_release release;
-        info = kdskip::inspect_volume(*path, opt);
-    }
+    const kdskip::VolumeFileInfo info = read_file(path_object, o, kdskip::inspect_volume);
     nb::list axes;
     for (const kdskip::FileAxis& a : info.axes) axes.append(nb::make_tuple(std::string(kdskip::axis_name(a.kind)), a.size));
     nb::dict d;
@@ -475,26 +479,16 @@ nb::tuple spacing_tuple(const kdskip::Volume& volume) {
 
 // load_volume: (array, spacing).
 nb::tuple load(nb::handle path_object, const PyLoadOptions& o) {
-    const FsPath path(path_object);
-    const kdskip::LoadOptions opt = o.options();
-    kdskip::Volume volume;
-    {
-        nb::gil_scoped_release release;
-        volume = kdskip::load_volume(*path, opt);
-    }
+    kdskip::Volume volume = read_file(path_object, o, kdskip::load_volume);
     const nb::tuple spacing = spacing_tuple(volume);
     return nb::make_tuple(numpy_array(std::move(volume)), spacing);
 }
 
 // load_channels: ([array per channel], spacing).
 nb::tuple load_channels(nb::handle path_object, const PyLoadOptions& o, const std::vector<int>& channels) {
-    const FsPath path(path_object);
-    const kdskip::LoadOptions opt = o.options();
-    std::vector<kdskip::Volume> volumes;
-    {
-        nb::gil_scoped_release release;
-        volumes = kdskip::load_channels(*path, opt, channels);
-    }
+    std::vector<kdskip::Volume> volumes = read_file(path_object, o, [&](const auto& path, const auto& opt) {
+        return kdskip::load_channels(path, opt, channels);
+    });
     const nb::tuple spacing = spacing_tuple(volumes.at(0));
     nb::list arrays;
     for (kdskip::Volume& v : volumes) arrays.append(numpy_array(std::move(v)));

@@ -52,7 +52,7 @@ TEST(Builders, MatchReferenceOnRandomVolumes) {
         Volume vol = procedural::random(dims, tr.type, density, tr.lo, tr.hi, tr.lo, 1000 + c, nan_rate);
         TransferFunction tf = testing::random_tf(rng, tr.lo, tr.hi);
         TreeParams params = c % 3 == 0 ? TreeParams{} : testing::random_params(rng);
-        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+        for (Mode mode : {Mode::Voxel, Mode::Cell, Mode::Label}) {
             const auto occ = reference::occupancy(vol, tf, mode);
             const auto g = grid_dims(dims, mode);
             Tree expected = reference::build(occ, g, params);
@@ -165,7 +165,7 @@ TEST(Builders, FastFollowsAChangingTransferFunction) {
 // per-block overhead, for every scalar type and both modes.
 TEST(Builders, FastAuxiliaryMemoryStaysUnderAQuarterBytePerVoxel) {
     for (ScalarType type : {ScalarType::UInt8, ScalarType::Int16, ScalarType::Float32, ScalarType::Float64})
-        for (Mode mode : {Mode::Voxel, Mode::Cell}) {
+        for (Mode mode : {Mode::Voxel, Mode::Cell, Mode::Label}) {
             Volume vol = procedural::random({256, 128, 96}, type, 0.3, 0, 100, 0, 9);
             auto b = make_builder("fast", 2);
             b->prepare(vol, mode);

@@ -57,7 +57,7 @@ def test_one_channel_shown_equals_that_channel_alone(stack):
 def test_every_skip_mode_equals_none(stack, skip):
     tfs = [kdskip.transfer_function(alpha_range=(lo, 255)) for lo in (150, 120, 180)]
     want = kdskip.render(stack, tf=tfs, skip="none", size=SIZE)
-    assert want.any() and np.array_equal(kdskip.render(stack, tf=tfs, skip=skip, size=SIZE), want)
+    assert want[..., :3].any() and np.array_equal(kdskip.render(stack, tf=tfs, skip=skip, size=SIZE), want)
 
 
 @pytest.mark.filterwarnings("ignore::kdskip.TransferFunctionWarning")
@@ -82,7 +82,7 @@ def test_channels_without_colours_get_the_default_ones(stack):
 def test_one_tf_for_every_channel(stack):
     one = kdskip.render(stack, alpha_range=(120, 255), size=SIZE)
     each = kdskip.render(stack, tf=[kdskip.transfer_function(alpha_range=(120, 255))] * 3, size=SIZE)
-    assert one.any() and np.array_equal(one, each)
+    assert one[..., :3].any() and np.array_equal(one, each)
 
 
 def test_value_ranges_are_per_channel(stack):

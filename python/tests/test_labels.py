@@ -53,7 +53,7 @@ def test_every_skip_mode_equals_none(head_labels, skip):
     for show in ({}, {"hide": hidden}):
         want = kdskip.render(head_labels, labels=True, skip="none", size=SIZE, **show)
         got = kdskip.render(head_labels, labels=True, skip=skip, size=SIZE, **show)
-        assert want.any() and np.array_equal(got, want), (skip, show)
+        assert want[..., :3].any() and np.array_equal(got, want), (skip, show)
 
 
 def test_hidden_labels_are_drawn_as_background(blob_labels):
@@ -64,7 +64,7 @@ def test_hidden_labels_are_drawn_as_background(blob_labels):
     kept = np.where(np.isin(blob_labels, shown), blob_labels, 0)
     for skip in SKIPS:
         want = kdskip.render(kept, labels=True, skip=skip, size=SIZE)
-        assert want.any()
+        assert want[..., :3].any()
         assert np.array_equal(kdskip.render(blob_labels, labels=True, show=shown, skip=skip, size=SIZE), want)
         hide = [int(i) for i in ids if i not in shown]
         assert np.array_equal(kdskip.render(labels=blob_labels, label_table=True, hide=hide, skip=skip,
@@ -109,7 +109,7 @@ def test_renderer_toggles_labels(blob_labels):
     table.set_visible(first, True)
     r.set_label_table(table)
     assert np.array_equal(r.render(size=SIZE), kdskip.render(blob_labels, labels=True, size=SIZE))
-    assert r.data_address == address  # the volume was not prepared again
+    assert r.data_address == address  # still the caller's array, not a copy
     with pytest.raises(ValueError, match="set_label_table"):
         r.set_transfer_function(alpha_range=(1, 2))
 
@@ -117,11 +117,12 @@ def test_renderer_toggles_labels(blob_labels):
 def test_bool_and_int64_label_arrays_are_converted():
     mask = np.zeros((10, 12, 14), bool)
     mask[3:7, 3:9, 4:10] = True
-    want = kdskip.render(mask.astype(np.uint8), labels=True, size=(24, 24))
-    assert want.any()
-    assert np.array_equal(kdskip.render(mask, labels=True, size=(24, 24)), want)
-    assert np.array_equal(kdskip.render(mask.astype(np.int64) * 2**20, labels=True, size=(24, 24))[..., 3],
-                          want[..., 3])
+    want = kdskip.render(mask.astype(np.uint8), labels=True, size=(24, 24), transparent=True)
+    assert want[..., 3].any() and not want[..., 3].all()
+    assert np.array_equal(kdskip.render(mask, labels=True, size=(24, 24), transparent=True), want)
+    # Id 2**20 (int64 in, int32 inside): another colour, the same coverage.
+    big = kdskip.render(mask.astype(np.int64) * 2**20, labels=True, size=(24, 24), transparent=True)
+    assert np.array_equal(big[..., 3], want[..., 3])
 
 
 def test_bad_label_input_is_a_clear_error():

@@ -257,7 +257,8 @@ class Renderer:
     @property
     def data_address(self) -> int: ...
 
-def render(volume: Optional[npt.ArrayLike] = None, tf: Optional[_ChannelTFs] = None, alpha_range: Optional[Sequence[float]] = None,
+def render(volume: Optional[npt.ArrayLike] = None, tf: Optional[_ChannelTFs] = None,
+           alpha_range: Optional[Sequence[float]] = None,
            size: Sequence[int] = ..., camera: Sequence[float] = ...,
            skip: str = ..., spacing: Sequence[float] = (1.0, 1.0, 1.0), fov: float = ...,
            ortho: bool = ..., step: float = ..., shading: bool = ..., transparent: bool = ...,

@@ -309,7 +309,8 @@ public:
         config.threads = threads;
         config.builder = builder;
         if (sampling == "nearest") config.sampling = kdskip::Sampling::Nearest;
-        else if (sampling != "trilinear") throw kdskip::Error("sampling: expected trilinear or nearest, got " + sampling);
+        else if (sampling != "trilinear")
+            throw kdskip::Error("sampling: expected trilinear or nearest, got " + sampling);
         kdskip::check_config(config);
         for (const VolumeArray& a : arrays_) volumes_.push_back(volume_view(a, spacing));
         kdskip::check_channels(volumes_);
@@ -381,7 +382,8 @@ public:
     }
 
     std::optional<std::array<double, 2>> value_range(int channel) {
-        if (channel < 0 || channel >= int(volumes_.size())) throw kdskip::Error("value_range: no channel " + std::to_string(channel));
+        if (channel < 0 || channel >= int(volumes_.size()))
+            throw kdskip::Error("value_range: no channel " + std::to_string(channel));
         return value_ranges_[std::size_t(channel)].of(volumes_[std::size_t(channel)]);
     }
     int channels() const { return int(volumes_.size()); }
@@ -554,7 +556,8 @@ nb::tuple label_counts(const VolumeArray& array, int threads) {
         ids.push_back(c.id);
         voxels.push_back(c.voxels);
     }
-    return nb::make_tuple(int64_array(std::move(ids), {counts.size()}), int64_array(std::move(voxels), {counts.size()}));
+    return nb::make_tuple(int64_array(std::move(ids), {counts.size()}),
+                          int64_array(std::move(voxels), {counts.size()}));
 }
 
 // The library's defaults (kdskip/builder.hpp, tree.hpp, render.hpp), which
@@ -792,8 +795,9 @@ NB_MODULE(_kdskip, m) {
              "A channel's (min, max), NaN ignored; None if all NaN.")
         .def_prop_ro("data_address", &PyRenderer::data_address);
 
-    nb::class_<kdskip::Label>(m, "Label", "One entry of a label table: id, name, colour (RGB in [0, 1]), opacity, "
-                                          "visibility. What is not given is the default entry's (LabelTable.default_label).")
+    nb::class_<kdskip::Label>(m, "Label",
+                              "One entry of a label table: id, name, colour (RGB in [0, 1]), opacity, visibility. "
+                              "What is not given is the default entry's (LabelTable.default_label).")
         .def(nb::new_(&make_label), "id"_a, "name"_a = nb::none(), "color"_a = nb::none(), "opacity"_a = nb::none(),
              "visible"_a = nb::none())
         .def_rw("id", &kdskip::Label::id)
@@ -867,7 +871,8 @@ NB_MODULE(_kdskip, m) {
             "present"_a = nb::none(),
             "The table as a TransferFunction over label ids (only the ids of `present`, when given); for "
             "nearest-voxel rendering, never to be rescaled to the data.")
-        .def("__eq__", [](const kdskip::LabelTable& a, const kdskip::LabelTable& b) { return a.to_json() == b.to_json(); })
+        .def("__eq__",
+             [](const kdskip::LabelTable& a, const kdskip::LabelTable& b) { return a.to_json() == b.to_json(); })
         .def("__repr__", [](const kdskip::LabelTable& t) {
             return "kdskip.LabelTable(" + std::to_string(t.size()) + " labels, " +
                    std::to_string(t.visible_ids().size()) + " shown)";

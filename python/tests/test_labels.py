@@ -100,7 +100,6 @@ def test_a_label_is_drawn_in_its_colour():
 def test_renderer_toggles_labels(blob_labels):
     r = kdskip.Renderer(blob_labels, labels=True, skip="hybrid")
     assert np.array_equal(r.label_ids, np.unique(blob_labels))
-    address = r.data_address
     first = int(r.label_ids[1])
     r.set_label_table(r.label_table, hide=[first])
     assert first not in r.label_table.visible_ids()
@@ -109,7 +108,7 @@ def test_renderer_toggles_labels(blob_labels):
     table.set_visible(first, True)
     r.set_label_table(table)
     assert np.array_equal(r.render(size=SIZE), kdskip.render(blob_labels, labels=True, size=SIZE))
-    assert r.data_address == address  # still the caller's array, not a copy
+    assert r.data_address == blob_labels.ctypes.data  # the caller's array, not a copy
     with pytest.raises(ValueError, match="set_label_table"):
         r.set_transfer_function(alpha_range=(1, 2))
 

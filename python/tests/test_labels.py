@@ -224,20 +224,28 @@ def rows(text):
     return [line.split() for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
 
 
-def test_itksnap_table(tmp_path):
+def test_itksnap_table(tmp_path, blob_labels):
     path = tmp_path / "labels.txt"
     path.write_text(ITKSNAP)
     table = kdskip.LabelTable.load(path)
-    for row, label in zip(rows(ITKSNAP), table, strict=True):
+    assert len(table) == len(rows(ITKSNAP))
+    for row, label in zip(rows(ITKSNAP), table):
         assert label.id == int(row[0]) and label.color == [int(c) / 255 for c in row[1:4]]
         assert label.opacity == float(row[4]) and label.visible == (row[5] == "1")
         assert label.name == " ".join(row[7:]).strip('"')
     assert table.visible_ids() == [1, 2]
+    seg = np.clip(blob_labels, 0, 3)
+    from_file = kdskip.render(seg, labels=path, size=SIZE)
+    assert from_file[..., :3].any()
+    assert np.array_equal(from_file, kdskip.render(labels=seg, label_table=table, size=SIZE))
+    with pytest.raises(FileNotFoundError):
+        kdskip.render(seg, labels=tmp_path / "absent.txt")
 
 
 def test_freesurfer_table_renders_a_segmentation(blob_labels):
     table = kdskip.LabelTable.parse(FREESURFER, "lut.txt")
-    for row, label in zip(rows(FREESURFER), table, strict=True):
+    assert len(table) == len(rows(FREESURFER))
+    for row, label in zip(rows(FREESURFER), table):
         assert (label.id, label.name) == (int(row[0]), row[1])
         assert label.color == [int(c) / 255 for c in row[2:5]]
     # A segmentation with ids 0, 2, 17 (in the table) and 5 (not: drawn in its default colour).

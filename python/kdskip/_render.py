@@ -177,17 +177,17 @@ class Renderer:
             raise ValueError("a label volume's TF is its label table: use set_label_table")
         p = _tree_params(dl, leaf_div, gain_div)
         n = self.channels
-        if n == 1 and channel is None:
+        if channel is not None:
+            channel = _int_arg("channel", channel)
+            if not 0 <= channel < n:
+                raise ValueError(f"channel must be in 0..{n - 1}, got {channel}")
+        if n == 1:
             t = _placed(transfer_function(tf, alpha_range, tf_range=tf_range), self.value_range)
             self._native.set_transfer_function(t, p["dl"], p["leaf_div"], p["gain_div"])
             self.tf = t
             return
         if channel is not None:
-            channel = _int_arg("channel", channel)
-            if not 0 <= channel < n:
-                raise ValueError(f"channel must be in 0..{n - 1}, got {channel}")
-            targets = [channel]
-            tfs = [tf]
+            targets, tfs = [channel], [tf]
         else:
             targets = list(range(n))
             tfs = tf if isinstance(tf, list) else [tf] * n

@@ -122,5 +122,10 @@ def test_bad_channel_input_is_a_clear_error(stack):
     r = kdskip.Renderer(stack)
     with pytest.raises(ValueError, match=r"channel must be in 0..2, got 3"):
         r.set_transfer_function(alpha_range=(1, 2), channel=3)
+    single = kdskip.Renderer(one)
+    single.set_transfer_function(alpha_range=(120, 255), channel=0)  # white: its own colour, not channel 0's
+    assert np.array_equal(single.render(size=SIZE), kdskip.render(one, alpha_range=(120, 255), size=SIZE))
+    with pytest.raises(ValueError, match=r"channel must be in 0..0, got 1"):
+        single.set_transfer_function(alpha_range=(1, 2), channel=1)
     with pytest.raises(ValueError, match="a label volume has one channel"):
         kdskip.Renderer(channels=list(stack), labels=True)

@@ -38,7 +38,8 @@ def _camera(camera: Any) -> Tuple[float, float, Optional[float]]:
 
 #: The colours of the channels of a multi-channel volume whose TFs have none
 #: (green, magenta, cyan, yellow: a fluorescence viewer's, apart when mixed).
-CHANNEL_COLORS: Tuple[Tuple[float, float, float], ...] = ((0, 1, 0), (1, 0, 1), (0, 1, 1), (1, 1, 0))
+CHANNEL_COLORS: Tuple[Tuple[float, float, float], ...] = tuple(
+    tuple(_kdskip.channel_color(c)) for c in range(_kdskip.max_channels))  # the library's (channel_color)
 
 
 def _channel_arrays(volume: Any, channels: Any) -> List[np.ndarray]:
@@ -63,14 +64,8 @@ def _channel_arrays(volume: Any, channels: Any) -> List[np.ndarray]:
 
 def _colored(t: TransferFunction, rgb: Tuple[float, float, float]) -> TransferFunction:
     """`t` in the colour `rgb` if it has no colours of its own (it would be
-    white), else `t`: the same opacity points (an alpha range as its points)."""
-    if t.color_points:
-        return t
-    import json  # here: only multi-channel volumes need it
-
-    preset = json.loads(t.to_paraview())[0]
-    preset["RGBPoints"] = [0, *rgb]
-    return TransferFunction.parse_paraview(json.dumps([preset]), None, t.name)
+    white), else `t`."""
+    return t if t.color_points else t.tinted(rgb)
 
 
 class Renderer:

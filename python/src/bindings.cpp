@@ -663,6 +663,8 @@ NB_MODULE(_kdskip, m) {
              "Why the TF makes nothing or everything visible over the values (min, max); empty if neither.")
         .def("to_paraview", &kdskip::TransferFunction::to_paraview,
              "The TF as ParaView JSON preset text (an alpha range as its points), which parse_paraview reads back.")
+        .def("tinted", &kdskip::TransferFunction::tinted, "rgb"_a,
+             "The same TF in one colour (its colour points replaced by rgb; opacity as it is).")
         .def("alpha", &kdskip::TransferFunction::alpha, "value"_a, "Opacity at a value (NaN: 0).")
         .def("color", &kdskip::TransferFunction::color, "value"_a, "RGB in [0, 1] at a value.")
         .def("visible_at", &kdskip::TransferFunction::visible_at, "value"_a, "Is alpha(value) > 0?")
@@ -899,6 +901,8 @@ NB_MODULE(_kdskip, m) {
     m.def("load_channels", &load_channels, "path"_a, "options"_a, "channels"_a,
           "Load channels of a multi-channel file ([] for all): ([array (nz, ny, nx) per channel], spacing).");
     m.attr("max_channels") = kdskip::kMaxChannels;
+    m.def("channel_color", &kdskip::channel_color, "channel"_a,
+          "The colour of a multi-channel volume's channel whose TF brings none.");
     m.def("inspect", &inspect, "path"_a, "options"_a,
           "A volume file's format, axes, dtype, spacing and details, its voxels unread.");
     m.def("parse_memory_size", &kdskip::parse_memory_size, "text"_a,

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
@@ -16,15 +17,20 @@
 #include "kdskip/procedural.hpp"
 #include "kdskip/render.hpp"
 #include "kdskip/transfer_function.hpp"
+#include "render/view.hpp"
 #include "test_util.hpp"
 
 namespace kdskip {
 
-// A camera at these angles, and options of this size (the rest default).
-inline Camera view_camera(double azimuth, double elevation) {
+// A camera at these angles (and distance, projection), and options of this
+// size (the rest default).
+inline Camera view_camera(double azimuth, double elevation, std::optional<double> distance = std::nullopt,
+                          bool ortho = false) {
     Camera c;
     c.azimuth = azimuth;
     c.elevation = elevation;
+    c.distance = distance;
+    c.ortho = ortho;
     return c;
 }
 inline RenderOptions view_options(int width, int height, double step = 0.5, bool shading = false) {
@@ -34,6 +40,53 @@ inline RenderOptions view_options(int width, int height, double step = 0.5, bool
     o.step = step;
     o.shading = shading;
     return o;
+}
+
+// One sample of a plain reference renderer: its opacity (corrected for the
+// step) and colour.
+struct ReferenceSample {
+    double opacity = 0;
+    std::array<double, 3> rgb{0, 0, 0};
+};
+// The plain reference ray caster the model tests compare with: the
+// renderer's rays (detail::View), clipped to the volume's box in double,
+// sampled at t0 + k * dt (positions in voxels), each sample's opacity and
+// colour from `sample`, composited front to back until 0.99, over black.
+inline Image reference_image(const Dims& d, const std::array<double, 3>& sp, const Camera& cam,
+                             const RenderOptions& o,
+                             const std::function<ReferenceSample(const std::array<double, 3>&)>& sample) {
+    const detail::View view(cam, d, sp, o.width, o.height);
+    const double dt = o.step * std::min({sp[0], sp[1], sp[2]});
+    Image img{o.width, o.height, std::vector<std::uint8_t>(std::size_t(o.width) * std::size_t(o.height) * 4)};
+    for (int py = 0; py < o.height; ++py)
+        for (int px = 0; px < o.width; ++px) {
+            const auto ray = view.ray(px, py);
+            double t0 = 0, t1 = INFINITY;
+            for (std::size_t a = 0; a < 3; ++a) {
+                const double hi = double(d[a] - 1) * sp[a];
+                if (ray.dir[a] == 0) {
+                    if (ray.origin[a] < 0 || ray.origin[a] > hi) t1 = -1;
+                    continue;
+                }
+                const double ta = -ray.origin[a] / ray.dir[a], tb = (hi - ray.origin[a]) / ray.dir[a];
+                t0 = std::max(t0, std::min(ta, tb));
+                t1 = std::min(t1, std::max(ta, tb));
+            }
+            double rgb[3] = {0, 0, 0}, opacity = 0;
+            for (double t = t0; t <= t1 && opacity < 0.99; t += dt) {
+                std::array<double, 3> p;
+                for (std::size_t a = 0; a < 3; ++a) p[a] = (ray.origin[a] + t * ray.dir[a]) / sp[a];
+                const ReferenceSample s = sample(p);
+                if (!(s.opacity > 0)) continue;
+                const double w = (1 - opacity) * s.opacity;
+                for (std::size_t k = 0; k < 3; ++k) rgb[k] += w * s.rgb[k];
+                opacity += w;
+            }
+            std::uint8_t* out = &img.rgba[(std::size_t(py) * std::size_t(o.width) + std::size_t(px)) * 4];
+            for (int k = 0; k < 3; ++k) out[k] = std::uint8_t(std::clamp(rgb[k], 0.0, 1.0) * 255 + 0.5);
+            out[3] = 255;
+        }
+    return img;
 }
 
 // Every skip mode; none first, which the others are compared with.

@@ -17,6 +17,7 @@
 #include "kdskip/render.hpp"
 #include "mpi/bricks.hpp"
 #include "mpi/composite.hpp"
+#include "render_cases.hpp"
 #include "test_util.hpp"
 
 namespace kdskip {
@@ -126,15 +127,6 @@ TransferFunction smooth_tf(double lo, double hi, double peak) {
         {{lo, 1, 0.2, 0.1}, {0.5 * (lo + hi), 0.2, 1, 0.3}, {hi, 0.9, 0.9, 1}});
 }
 
-Camera cam(double az, double el, std::optional<double> dist = std::nullopt, bool ortho = false) {
-    Camera c;
-    c.azimuth = az;
-    c.elevation = el;
-    c.distance = dist;
-    c.ortho = ortho;
-    return c;
-}
-
 void check(const Case& c, const std::vector<int>& ranks, const std::string& what) {
     Renderer single(*c.volume, c.skip, 1);
     single.set_transfer_function(c.tf);
@@ -179,7 +171,7 @@ TEST(Distributed, BisectionCoversTheGridAndOrdersEveryView) {
 
 TEST(Distributed, SmoothTfEqualsSingleProcess) {
     const Volume v = procedural::sparse_blobs({40, 34, 30}, 14, 3);
-    for (const Camera& c : {cam(30, 20), cam(200, -35), cam(0, 0, std::nullopt, true), cam(90, 0), cam(0, 90, 2.5)})
+    for (const Camera& c : {view_camera(30, 20), view_camera(200, -35), view_camera(0, 0, std::nullopt, true), view_camera(90, 0), view_camera(0, 90, 2.5)})
         check({&v, smooth_tf(10, 255, 0.08), c, small()}, quick() ? std::vector<int>{2, 3} : std::vector<int>{1, 2, 3, 4, 5, 8},
               "blobs, smooth TF, camera " + std::to_string(c.azimuth) + "," + std::to_string(c.elevation));
 }
@@ -189,16 +181,16 @@ TEST(Distributed, OpaqueTfsAndEarlyTerminationBehindOtherBricks) {
     // others; at peak 0.35 the opacity creeps past 0.99 (the hard case).
     const Volume v = procedural::random({30, 28, 26}, ScalarType::UInt16, 0.6, 100, 4000, 0, 5);
     for (double peak : {1.0, 0.35, 0.05}) {
-        check({&v, smooth_tf(100, 4000, peak), cam(35, 25), small()}, {2, 3, 4, 8},
+        check({&v, smooth_tf(100, 4000, peak), view_camera(35, 25), small()}, {2, 3, 4, 8},
               "random uint16, peak " + std::to_string(peak));
     }
-    check({&v, TransferFunction::alpha_range(2000, 4000), cam(120, 10), small()}, {3, 4}, "alpha range");
+    check({&v, TransferFunction::alpha_range(2000, 4000), view_camera(120, 10), small()}, {3, 4}, "alpha range");
 }
 
 TEST(Distributed, CameraInsideTheVolume) {
     const Volume v = procedural::random({32, 30, 28}, ScalarType::UInt8, 0.3, 50, 255, 0, 9);
     for (double dist : {0.05, 0.4})
-        check({&v, smooth_tf(50, 255, 0.1), cam(70, 15, dist), small(48, 48)}, {2, 3, 4, 8},
+        check({&v, smooth_tf(50, 255, 0.1), view_camera(70, 15, dist), small(48, 48)}, {2, 3, 4, 8},
               "inside, distance " + std::to_string(dist));
 }
 
@@ -206,8 +198,8 @@ TEST(Distributed, AxisAlignedSamplesOnBrickPlanes) {
     // Orthographic axis-aligned views with step 1 put samples exactly on
     // the integer planes between bricks: each belongs to exactly one.
     const Volume v = procedural::random({33, 17, 20}, ScalarType::UInt8, 0.5, 30, 255, 0, 11);
-    for (const Camera& c : {cam(0, 0, std::nullopt, true), cam(90, 0, std::nullopt, true), cam(0, 90, std::nullopt, true),
-                            cam(180, 0), cam(270, 0, 0.3)})
+    for (const Camera& c : {view_camera(0, 0, std::nullopt, true), view_camera(90, 0, std::nullopt, true), view_camera(0, 90, std::nullopt, true),
+                            view_camera(180, 0), view_camera(270, 0, 0.3)})
         for (double step : {1.0, 0.5, 2.0})
             check({&v, smooth_tf(30, 255, 0.2), c, small(40, 32, step)}, {2, 3, 4, 7},
                   "axis-aligned " + std::to_string(c.azimuth) + "," + std::to_string(c.elevation) + " step " +
@@ -217,21 +209,21 @@ TEST(Distributed, AxisAlignedSamplesOnBrickPlanes) {
 TEST(Distributed, EverySkipModeShadingTransparentAndTypes) {
     const Volume u8 = procedural::sparse_blobs({36, 30, 28}, 10, 4);
     for (Skip s : {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid}) {
-        Case c{&u8, smooth_tf(10, 255, 0.15), cam(40, 30), small()};
+        Case c{&u8, smooth_tf(10, 255, 0.15), view_camera(40, 30), small()};
         c.skip = s;
         c.options.shading = true;
         check(c, {3, 4}, "shading, skip " + std::string(skip_name(s)));
     }
-    Case t{&u8, smooth_tf(10, 255, 0.15), cam(-60, 20), small()};
+    Case t{&u8, smooth_tf(10, 255, 0.15), view_camera(-60, 20), small()};
     t.options.transparent = true;
     check(t, {2, 5}, "transparent");
     const Volume f32 = procedural::random({26, 24, 22}, ScalarType::Float32, 0.5, -1, 1, 0, 2, 0.02);
-    check({&f32, smooth_tf(-1, 1, 0.2), cam(10, 50), small()}, {2, 3}, "float32 with NaN");
+    check({&f32, smooth_tf(-1, 1, 0.2), view_camera(10, 50), small()}, {2, 3}, "float32 with NaN");
     const Volume f64 = procedural::random({20, 22, 24}, ScalarType::Float64, 0.5, -1, 1, 0, 2);
-    check({&f64, smooth_tf(-1, 1, 0.2), cam(10, -30), small()}, {3, 4}, "float64");
+    check({&f64, smooth_tf(-1, 1, 0.2), view_camera(10, -30), small()}, {3, 4}, "float64");
     Volume spaced = procedural::sparse_blobs({30, 26, 20}, 10, 8);
     spaced.set_spacing({1.0, 0.7, 1.9});
-    check({&spaced, smooth_tf(10, 255, 0.2), cam(25, 35), small()}, {2, 4}, "anisotropic spacing");
+    check({&spaced, smooth_tf(10, 255, 0.2), view_camera(25, 35), small()}, {2, 4}, "anisotropic spacing");
 }
 
 TEST(Distributed, RenderBrickRefusesABrickThatDoesNotFit) {

@@ -66,50 +66,23 @@ double trilinear(const Volume& v, const double p[3]) {
 Image reference_render(const std::vector<Volume>& channels, const std::vector<TransferFunction>& tfs,
                        const Camera& cam, const RenderOptions& o) {
     const Volume& v0 = channels.front();
-    const detail::View view(cam, v0.dims(), v0.spacing(), o.width, o.height);
-    const Dims& d = v0.dims();
-    const auto& sp = v0.spacing();
-    const double dt = o.step * std::min({sp[0], sp[1], sp[2]});
-    Image img{o.width, o.height, std::vector<std::uint8_t>(std::size_t(o.width * o.height) * 4)};
-    for (int py = 0; py < o.height; ++py)
-        for (int px = 0; px < o.width; ++px) {
-            const auto ray = view.ray(px, py);
-            double t0 = 0, t1 = INFINITY;
-            for (std::size_t a = 0; a < 3; ++a) {
-                const double hi = double(d[a] - 1) * sp[a];
-                if (ray.dir[a] == 0) {
-                    if (ray.origin[a] < 0 || ray.origin[a] > hi) t1 = -1;
-                    continue;
-                }
-                const double ta = -ray.origin[a] / ray.dir[a], tb = (hi - ray.origin[a]) / ray.dir[a];
-                t0 = std::max(t0, std::min(ta, tb));
-                t1 = std::min(t1, std::max(ta, tb));
-            }
-            double rgb[3] = {0, 0, 0}, a = 0;
-            for (double t = t0; t <= t1 && a < 0.99; t += dt) {
-                double p[3];
-                for (std::size_t ax = 0; ax < 3; ++ax) p[ax] = (ray.origin[ax] + t * ray.dir[ax]) / sp[ax];
-                double transmit = 1, extinction = 0, mixed[3] = {0, 0, 0};
-                for (std::size_t c = 0; c < channels.size(); ++c) {
-                    const double value = trilinear(channels[c], p);
-                    const double alpha = 1 - std::pow(1 - tfs[c].alpha(value), o.step);
-                    if (!(alpha > 0)) continue;
-                    const double sigma = -std::log1p(-std::min(alpha, 1 - 1e-7));
-                    const auto col = tfs[c].color(value);
-                    for (int k = 0; k < 3; ++k) mixed[k] += sigma * col[std::size_t(k)];
-                    extinction += sigma;
-                    transmit *= 1 - alpha;
-                }
-                if (!(extinction > 0)) continue;
-                const double w = (1 - a) * (1 - transmit);
-                for (int k = 0; k < 3; ++k) rgb[k] += w * mixed[k] / extinction;
-                a += w;
-            }
-            std::uint8_t* out = &img.rgba[(std::size_t(py) * std::size_t(o.width) + std::size_t(px)) * 4];
-            for (int k = 0; k < 3; ++k) out[k] = std::uint8_t(std::clamp(rgb[k], 0.0, 1.0) * 255 + 0.5);
-            out[3] = 255;
+    return reference_image(v0.dims(), v0.spacing(), cam, o, [&](const std::array<double, 3>& p) {
+        double transmit = 1, extinction = 0;
+        std::array<double, 3> mixed{0, 0, 0};
+        for (std::size_t c = 0; c < channels.size(); ++c) {
+            const double value = trilinear(channels[c], p.data());
+            const double alpha = 1 - std::pow(1 - tfs[c].alpha(value), o.step);
+            if (!(alpha > 0)) continue;
+            const double sigma = -std::log1p(-std::min(alpha, 1 - 1e-7));
+            const auto col = tfs[c].color(value);
+            for (std::size_t k = 0; k < 3; ++k) mixed[k] += sigma * col[k];
+            extinction += sigma;
+            transmit *= 1 - alpha;
         }
-    return img;
+        if (!(extinction > 0)) return ReferenceSample{};
+        for (double& m : mixed) m /= extinction;
+        return ReferenceSample{1 - transmit, mixed};
+    });
 }
 
 std::size_t pixels_off(const Image& a, const Image& b, int tolerance) {

@@ -19,52 +19,15 @@
 namespace kdskip {
 namespace {
 
-// The plain reference: the renderer's rays (detail::View), sampled at
-// t0 + k * dt in double precision, the nearest voxel's id looked up in the
-// TF, opacity corrected for the step, composited front to back until 0.99.
+// The plain reference: the nearest voxel's id looked up in the TF.
 Image reference_render(const Volume& v, const TransferFunction& tf, const Camera& cam, const RenderOptions& o) {
-    const detail::View view(cam, v.dims(), v.spacing(), o.width, o.height);
     const Dims& d = v.dims();
-    const auto& sp = v.spacing();
-    const double dt = o.step * std::min({sp[0], sp[1], sp[2]});
-    Image img{o.width, o.height, std::vector<std::uint8_t>(std::size_t(o.width * o.height) * 4)};
-    for (int py = 0; py < o.height; ++py)
-        for (int px = 0; px < o.width; ++px) {
-            const auto ray = view.ray(px, py);
-            double t0 = 0, t1 = INFINITY;
-            for (int a = 0; a < 3; ++a) {
-                const double lo = 0, hi = double(d[std::size_t(a)] - 1) * sp[std::size_t(a)];
-                const double o_a = ray.origin[std::size_t(a)], d_a = ray.dir[std::size_t(a)];
-                if (d_a == 0) {
-                    if (o_a < lo || o_a > hi) t1 = -1;
-                    continue;
-                }
-                const double ta = (lo - o_a) / d_a, tb = (hi - o_a) / d_a;
-                t0 = std::max(t0, std::min(ta, tb));
-                t1 = std::min(t1, std::max(ta, tb));
-            }
-            double r = 0, g = 0, b = 0, a = 0;
-            for (double t = t0; t <= t1 && a < 0.99; t += dt) {
-                std::int64_t idx[3];
-                for (int ax = 0; ax < 3; ++ax) {
-                    const double p = (ray.origin[std::size_t(ax)] + t * ray.dir[std::size_t(ax)]) / sp[std::size_t(ax)];
-                    idx[ax] = std::clamp<std::int64_t>(std::int64_t(std::floor(p + 0.5)), 0, d[std::size_t(ax)] - 1);
-                }
-                const double id = v.value(idx[0], idx[1], idx[2]);
-                const double alpha = 1 - std::pow(1 - tf.alpha(id), o.step);
-                if (!(alpha > 0)) continue;
-                const auto rgb = tf.color(id);
-                const double w = (1 - a) * alpha;
-                r += w * rgb[0];
-                g += w * rgb[1];
-                b += w * rgb[2];
-                a += w;
-            }
-            std::uint8_t* out = &img.rgba[(std::size_t(py) * std::size_t(o.width) + std::size_t(px)) * 4];
-            for (int c = 0; c < 3; ++c) out[c] = std::uint8_t(std::clamp((c == 0 ? r : c == 1 ? g : b), 0.0, 1.0) * 255 + 0.5);
-            out[3] = 255;
-        }
-    return img;
+    return reference_image(d, v.spacing(), cam, o, [&](const std::array<double, 3>& p) {
+        std::int64_t idx[3];
+        for (std::size_t a = 0; a < 3; ++a) idx[a] = std::clamp<std::int64_t>(std::int64_t(std::floor(p[a] + 0.5)), 0, d[a] - 1);
+        const double id = v.value(idx[0], idx[1], idx[2]);
+        return ReferenceSample{1 - std::pow(1 - tf.alpha(id), o.step), tf.color(id)};
+    });
 }
 
 Image render(const Volume& v, const TransferFunction& tf, Skip skip, const Camera& cam, const RenderOptions& o,

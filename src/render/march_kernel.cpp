@@ -69,6 +69,12 @@ struct Accum {
     std::int64_t k_end = -1;  // the last k the ray needs (its end, or where it turned opaque)
     float r = 0, g = 0, b = 0;
     float opacity() const { return 1 - t; }
+    void store(float r_, float g_, float b_, float t_) {
+        r = r_;
+        g = g_;
+        b = b_;
+        t = t_;
+    }
 };
 
 // The samples [ka, kb] of a ray whose cell lies in [lo, hi); `occupancy`:
@@ -428,6 +434,16 @@ void shade(const FrameContext& c, const Lattice& r, const float pos[3], float rg
     for (int ch = 0; ch < 3; ++ch) rgb[ch] = float(double(rgb[ch]) * (kAmbient + kDiffuse * ndotv) + spec);
 }
 
+// One sample into the accumulators (in registers): its colour weighted by
+// w, the transmittance times `transmit`; whether the ray turned opaque.
+HWY_INLINE bool add_sample(float& cr, float& cg, float& cb, float& t, float w, const float rgb[3], float transmit) {
+    cr += w * rgb[0];
+    cg += w * rgb[1];
+    cb += w * rgb[2];
+    t *= transmit;
+    return 1 - t >= detail::kOpaque;
+}
+
 // Composites the visible lanes (bits over the lanes) of one vector into
 // acc, front to back, with the accumulators in registers; returns the lane
 // where the ray turned opaque, or -1. Each lane's colour and opacity are
@@ -450,20 +466,12 @@ HWY_INLINE int composite(const FrameContext& c, const Lattice& r, std::uint64_t 
             const float p[3] = {pos[0][i], pos[1][i], pos[2][i]};
             shade<T>(c, r, p, rgb, c.voxels);
         }
-        const float w = t * alpha;
-        cr += w * rgb[0];
-        cg += w * rgb[1];
-        cb += w * rgb[2];
-        t *= 1 - alpha;
-        if (1 - t >= detail::kOpaque) {
+        if (add_sample(cr, cg, cb, t, t * alpha, rgb, 1 - alpha)) {
             opaque = int(i);
             break;
         }
     }
-    acc.r = cr;
-    acc.g = cg;
-    acc.b = cb;
-    acc.t = t;
+    acc.store(cr, cg, cb, t);
     return opaque;
 }
 
@@ -501,20 +509,13 @@ HWY_INLINE int composite_channels(const FrameContext& c, const Lattice& r, const
             transmit *= 1 - alpha;
         }
         if (!(extinction > 0)) continue;
-        const float w = t * (1 - transmit) / extinction;
-        cr += w * er;
-        cg += w * eg;
-        cb += w * eb;
-        t *= transmit;
-        if (1 - t >= detail::kOpaque) {
+        const float mixed[3] = {er, eg, eb};
+        if (add_sample(cr, cg, cb, t, t * (1 - transmit) / extinction, mixed, transmit)) {
             opaque = int(i);
             break;
         }
     }
-    acc.r = cr;
-    acc.g = cg;
-    acc.b = cb;
-    acc.t = t;
+    acc.store(cr, cg, cb, t);
     return opaque;
 }
 

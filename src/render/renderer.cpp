@@ -65,6 +65,19 @@ namespace {
 // opaque channel's -ln(0) would be infinite.
 constexpr double kMaxChannelAlpha = 1 - 1e-7;
 
+// Entry i of c's table: the colour and step-corrected opacity of value v.
+const float* table_entry(Classification& c, std::int64_t i, const TransferFunction& tf, double v, double step) {
+    const double alpha = tf.alpha(v);
+    const auto rgb = tf.color(v);
+    float* e = &c.rgba[std::size_t(i) * 4];
+    e[0] = float(rgb[0]);
+    e[1] = float(rgb[1]);
+    e[2] = float(rgb[2]);
+    // Opacity correction: alpha is given per voxel of the smallest spacing.
+    e[3] = float(step == 1 ? alpha : 1 - std::pow(1 - alpha, step));
+    return e;
+}
+
 float float_bound(double x, bool lower, bool& closed) {
     float f = float(x);
     if (double(f) == x || std::isinf(x)) return f;
@@ -102,14 +115,7 @@ Classification make_classification(const TransferFunction& tf, double data_lo, d
     par::parallel_for(0, kTableSize, threads, [&](std::int64_t i) {
         // The entry's centre value (entry 0 only when the range is one value).
         const double v = c.scale > 0 ? std::min(double(c.base) + (double(i) + 0.5) / double(c.scale), hi) : lo;
-        const double alpha = tf.alpha(v);
-        const auto rgb = tf.color(v);
-        float* e = &c.rgba[std::size_t(i) * 4];
-        e[0] = float(rgb[0]);
-        e[1] = float(rgb[1]);
-        e[2] = float(rgb[2]);
-        // Opacity correction: alpha is given per voxel of the smallest spacing.
-        e[3] = float(step == 1 ? alpha : 1 - std::pow(1 - alpha, step));
+        const float* e = table_entry(c, i, tf, v, step);
         c.extinction[std::size_t(i)] = float(-std::log1p(-std::min(double(e[3]), kMaxChannelAlpha)));
     }, 256);
     return c;
@@ -131,14 +137,7 @@ Classification make_label_classification(const TransferFunction& tf, double data
     c.entries = data_lo <= data_hi ? std::int64_t(data_hi) - c.first_id + 1 : 1;
     c.rgba.assign(std::size_t(c.entries) * 4, 0.0f);
     par::parallel_for(0, c.entries, threads, [&](std::int64_t i) {
-        const double id = double(c.first_id + i), alpha = tf.alpha(id);
-        if (!(alpha > 0)) return;  // (all zero: an invisible id adds nothing)
-        const auto rgb = tf.color(id);
-        float* e = &c.rgba[std::size_t(i) * 4];
-        e[0] = float(rgb[0]);
-        e[1] = float(rgb[1]);
-        e[2] = float(rgb[2]);
-        e[3] = float(step == 1 ? alpha : 1 - std::pow(1 - alpha, step));
+        table_entry(c, i, tf, double(c.first_id + i), step);
     }, 4096);
     return c;
 }

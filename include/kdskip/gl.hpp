@@ -121,12 +121,22 @@ public:
     // the volume exceeds GL_MAX_3D_TEXTURE_SIZE or device memory.
     explicit GlRenderer(const Volume& volume, Skip skip = kDefaultSkip, int threads = default_threads(),
                         Sampling sampling = Sampling::Trilinear);
+    // A multi-channel volume, as Renderer's (render.hpp): 1 to kMaxChannels
+    // channels of the same dims, type and spacing, each with its own TF,
+    // sampled trilinearly; one 3-D texture per channel.
+    explicit GlRenderer(std::vector<Volume> channels, Skip skip = kDefaultSkip, int threads = default_threads());
     ~GlRenderer();
     GlRenderer(const GlRenderer&) = delete;
     GlRenderer& operator=(const GlRenderer&) = delete;
 
     // Per TF: the CPU renderer's tables and structures, then their upload.
     void set_transfer_function(const TransferFunction& tf, const TreeParams& params = kRenderTreeParams);
+    // One channel's TF (the others keep theirs): that channel's table and the
+    // union's structures are made and uploaded again. Every channel needs
+    // one before render() (the form above sets them all).
+    void set_transfer_function(int channel, const TransferFunction& tf,
+                               const TreeParams& params = kRenderTreeParams);
+    int channels() const;
 
     Image render(const Camera& camera, const RenderOptions& options, GlRenderStats* stats = nullptr) const;
 
@@ -135,9 +145,9 @@ public:
 
     Skip skip() const;
     int threads() const;        // of the CPU part
-    // As Renderer's: the value range the TF tables span.
-    std::array<double, 2> value_range() const;
-    void set_value_range(double lo, double hi);
+    // As Renderer's: the value range a channel's TF tables span.
+    std::array<double, 2> value_range(int channel = 0) const;
+    void set_value_range(double lo, double hi, int channel = 0);
     double prepare_ms() const;  // CPU preparation and volume upload (wall clock)
     double build_ms() const;    // of the last set_transfer_function (CPU build + upload)
     double volume_upload_ms() const;  // GPU time of the volume upload

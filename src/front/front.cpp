@@ -87,8 +87,12 @@ public:
     GpuRenderer(const Volume& volume, const RendererConfig& config) : VolumeRenderer(config) {
         const Guard guard(*this);
         r_ = std::make_unique<GlRenderer>(volume, config.skip, config.threads, config.sampling);
-        renderer_ = gl::current_renderer();
-        if (headless()) platform_ = headless_context().platform();
+        describe_context();
+    }
+    GpuRenderer(std::vector<Volume> channels, const RendererConfig& config) : VolumeRenderer(config) {
+        const Guard guard(*this);
+        r_ = std::make_unique<GlRenderer>(std::move(channels), config.skip, config.threads);
+        describe_context();
     }
     ~GpuRenderer() override {
         const Guard guard(*this);
@@ -111,18 +115,14 @@ public:
         throw Error(ErrorCode::Unsupported, "distributed (brick) rendering runs on device cpu, not gl");
     }
     void set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) override {
-        only_channel(channel);
-        set_transfer_function(tf, params);
-    }
-    int channels() const override { return 1; }
-    std::array<double, 2> value_range(int channel) const override {
-        only_channel(channel);
-        return r_->value_range();
-    }
-    void set_value_range(double lo, double hi, int channel) override {
-        only_channel(channel);
         const Guard guard(*this);
-        r_->set_value_range(lo, hi);
+        r_->set_transfer_function(channel, tf, params);
+    }
+    int channels() const override { return r_->channels(); }
+    std::array<double, 2> value_range(int channel) const override { return r_->value_range(channel); }
+    void set_value_range(double lo, double hi, int channel) override {
+        const Guard guard(*this);
+        r_->set_value_range(lo, hi, channel);
     }
     int threads() const override { return r_->threads(); }
     double prepare_ms() const override { return r_->prepare_ms(); }
@@ -135,10 +135,10 @@ public:
 
 private:
     bool headless() const { return config().gl_context == GlContext::Headless; }
-    // (The GL renderer's volumes have one channel.)
-    static void only_channel(int channel) {
-        if (channel != 0)
-            throw Error(ErrorCode::Argument, "channel " + std::to_string(channel) + " of a volume of 1 channel");
+    // (With the context current.)
+    void describe_context() {
+        renderer_ = gl::current_renderer();
+        if (headless()) platform_ = headless_context().platform();
     }
     // Headless: the process's context, current on this thread for the call
     // (then what was current before), one call at a time; Current: nothing
@@ -172,8 +172,7 @@ std::unique_ptr<VolumeRenderer> make_renderer(std::vector<Volume> channels, cons
     check_config(config);
     if (config.sampling != Sampling::Trilinear)
         throw Error(ErrorCode::Unsupported, "multi-channel volumes are sampled trilinearly (label volumes have one channel)");
-    if (config.device == Device::Gl)
-        throw Error(ErrorCode::Unsupported, "multi-channel volumes render on device cpu (not yet on gl)");
+    if (config.device == Device::Gl) return std::make_unique<GpuRenderer>(std::move(channels), config);
     return std::make_unique<CpuRenderer>(std::move(channels), config);
 }
 

@@ -75,12 +75,15 @@ std::string one_line(std::string s) {
 // sampling (label volumes).
 enum Variant { kBisect = 1, kChunked = 2, kScaled = 4, kNearest = 8, kVariants = 16 };
 
-GLuint compile_program(ScalarType type, int variant) {
+GLuint compile_program(ScalarType type, int channels, int variant) {
     const bool is_float = type == ScalarType::Float32 || type == ScalarType::Float64;
     const bool is_signed = type == ScalarType::Int8 || type == ScalarType::Int16 || type == ScalarType::Int32;
     const bool is_double = type == ScalarType::Float64;
+    const bool float_texture = is_float && !is_double;
     const std::string source = std::string("#version 430\n#define VOLUME_SAMPLER ") +
-                               (is_float && !is_double ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
+                               (float_texture ? "sampler3D" : is_signed ? "isampler3D" : "usampler3D") +
+                               "\n#define VOLUME_TEXEL " + (float_texture ? "vec4" : is_signed ? "ivec4" : "uvec4") +
+                               "\n#define CHANNELS " + std::to_string(channels) +
                                "\n#define FLOAT_VOLUME " + (is_float ? "1" : "0") +
                                "\n#define DOUBLE_VOLUME " + (is_double ? "1" : "0") +
                                "\n#define DOUBLE_GRADIENT " + (is_float || type == ScalarType::Int32 ? "1" : "0") +
@@ -120,21 +123,21 @@ GLuint compile_program(ScalarType type, int variant) {
     return program;
 }
 
-// Programs per (HeadlessContext, volume type and variant); see programs.hpp.
+// Programs per (HeadlessContext, volume type, channels and variant); see programs.hpp.
 std::mutex programs_mutex;
 std::map<std::pair<const void*, int>, GLuint> programs;
 
-// The program for `type` and `variant` in the current context, and whether
-// the caller owns it.
-GLuint program_for(ScalarType type, int variant, bool& owned) {
+// The program for `type`, `channels` and `variant` in the current context,
+// and whether the caller owns it.
+GLuint program_for(ScalarType type, int channels, int variant, bool& owned) {
     const void* context = gl::detail::current_headless_context();
     owned = context == nullptr;
-    if (owned) return compile_program(type, variant);
+    if (owned) return compile_program(type, channels, variant);
     const std::lock_guard<std::mutex> lock(programs_mutex);
-    const auto key = std::make_pair(context, int(type) * kVariants + variant);
+    const auto key = std::make_pair(context, (int(type) * (kMaxChannels + 1) + channels) * kVariants + variant);
     auto it = programs.find(key);
     if (it == programs.end() || !glIsProgram(it->second))
-        it = programs.insert_or_assign(key, compile_program(type, variant)).first;
+        it = programs.insert_or_assign(key, compile_program(type, channels, variant)).first;
     return it->second;
 }
 
@@ -189,8 +192,64 @@ int llvmpipe_lanes(const std::string& renderer) {
     return std::clamp(width / 32, 1, 64);
 }
 
-// Buffer bindings of shader.hpp.
-enum Binding { kTable, kVisible, kBits, kDist, kCoarse, kNodes, kMacro, kPixels, kCounts, kState, kBindings };
+// Buffer bindings of shader.hpp (kExtinction: multi-channel volumes only).
+enum Binding { kTable, kVisible, kBits, kDist, kCoarse, kNodes, kMacro, kPixels, kCounts, kState, kExtinction, kBindings };
+
+// The loop iterations of shader.hpp's visible() for this table's visible
+// set, at most: a few intervals one by one; more, the bisection's
+// iterations, then the scan from the first interval whose hi is not below v
+// over those whose lo is not above it (one, or more where rounded bounds
+// overlap).
+int visible_search(const detail::Classification& c) {
+    const std::size_t n = c.visible.size();
+    if (n <= 8) return int(std::max<std::size_t>(n, 1));
+    int bisection = 0;
+    while ((std::size_t{1} << bisection) <= n) ++bisection;
+    std::size_t scan = 1;
+    for (std::size_t i = 0, j = 0; i < n; ++i) {
+        j = std::max(j, i);
+        while (j + 1 < n && c.visible[j + 1].lo <= c.visible[i].hi) ++j;
+        scan = std::max(scan, j - i + 1);
+    }
+    return bisection + int(std::min<std::size_t>(scan, std::size_t{1} << 20)) + 1;
+}
+
+// A visible set as shader.hpp's u_vis holds it: lo, hi, lo closed, hi closed.
+std::vector<float> visible_intervals(const detail::Classification& c) {
+    std::vector<float> vis;
+    for (const auto& r : c.visible) vis.insert(vis.end(), {r.lo, r.hi, r.lo_closed ? 1.0f : 0.0f, r.hi_closed ? 1.0f : 0.0f});
+    return vis;
+}
+
+// One channel's volume as a 3-D texture, uploaded in slabs of z; throws
+// when device memory runs out.
+GLuint upload_texture(const Volume& volume) {
+    const Dims& d = volume.dims();
+    const TexFormat f = tex_format(volume.type());
+    GLuint texture = 0;
+    glGenTextures(1, &texture);
+    glBindTexture(GL_TEXTURE_3D, texture);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+    glTexStorage3D(GL_TEXTURE_3D, 1, f.internal, GLsizei(d[0]), GLsizei(d[1]), GLsizei(d[2]));
+    if (const GLenum err = glGetError(); err != GL_NO_ERROR) {
+        glDeleteTextures(1, &texture);
+        throw Error(err == GL_OUT_OF_MEMORY ? ErrorCode::OutOfMemory : ErrorCode::Internal,
+                    std::string(err == GL_OUT_OF_MEMORY ? "out of GPU memory (GL_OUT_OF_MEMORY)" : "OpenGL error " + hex(err)) +
+                    " allocating the volume's 3-D texture (" + std::to_string(volume.byte_size() >> 20) + " MiB)");
+    }
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    const std::int64_t slice = d[0] * d[1];
+    const std::int64_t slab = std::max<std::int64_t>(1, (std::int64_t{64} << 20) / std::max<std::int64_t>(1, slice * 8));
+    static_assert(std::endian::native == std::endian::little, "float64 voxels upload as (low, high) words");
+    for (std::int64_t z = 0; z < d[2]; z += slab) {
+        const std::int64_t n = std::min(slab, d[2] - z);
+        const void* src = volume.data() + std::size_t(z * slice) * scalar_size(volume.type());
+        glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, GLint(z), GLsizei(d[0]), GLsizei(d[1]), GLsizei(n), f.format, f.type, src);
+    }
+    return texture;
+}
 
 }  // namespace
 
@@ -200,10 +259,13 @@ void gl::detail::forget_programs(const void* context) {
 }
 
 struct GlRenderer::State {
-    const Volume* volume = nullptr;
+    const Volume* volume = nullptr;  // (channel 0's)
     Skip skip = kDefaultSkip;
     std::unique_ptr<detail::SkipStructures> cpu;  // the structures, tables and overlay
-    GLuint program = 0, texture = 0;  // program: the frame's variant (of `variants`)
+    GLuint program = 0;  // the frame's variant (of `variants`)
+    // One texture per channel (see the constructor of channels).
+    std::array<GLuint, kMaxChannels> textures{};
+    int channels = 1;
     GLuint variants[kVariants] = {};
     bool owns_program = true;  // false: the context's cached programs
     GLuint buffers[kBindings] = {};
@@ -223,6 +285,15 @@ struct GlRenderer::State {
     GLint table_visible = 0;
     int table_search = 1;  // loop iterations of the shader's visible-set test, at most
     GLsizeiptr state_bytes = 0;  // the size of buffers[kState] (the rays' state between dispatches)
+    // Several channels: each one's table in its slot of buffers[kTable] and
+    // buffers[kExtinction] (u_ch_* in shader.hpp), -1 steps until uploaded.
+    struct ChannelTable {
+        double step = -1;
+        float base = 0, scale = 0;
+        std::vector<float> visible;  // visible_intervals
+        int search = 1;              // visible_search
+    };
+    std::array<ChannelTable, kMaxChannels> channel_tables;
 
     GLint loc(const char* name) const { return glGetUniformLocation(program, name); }
     template <class T>
@@ -235,47 +306,68 @@ struct GlRenderer::State {
         check_gl(std::string("uploading ") + what);
     }
     void upload_table(const detail::Classification& c) {
-        std::vector<float> vis;
-        for (const auto& r : c.visible) vis.insert(vis.end(), {r.lo, r.hi, r.lo_closed ? 1.0f : 0.0f, r.hi_closed ? 1.0f : 0.0f});
         upload(kTable, c.rgba, "the TF table");
-        upload(kVisible, vis, "the TF's visible set");
+        upload(kVisible, visible_intervals(c), "the TF's visible set");
         // Uniforms at each frame: the program may be shared with other renderers.
         table_base = c.base;
         table_scale = c.scale;
         table_first_id = std::int32_t(c.first_id);
         table_visible = GLint(c.visible.size());
         table_step = c.step;
-        // shader.hpp's visible(): a few intervals one by one; more, the
-        // bisection's iterations, then the scan from the first interval whose
-        // hi is not below v over those whose lo is not above it (one, or more
-        // where rounded bounds overlap).
-        const std::size_t n = c.visible.size();
-        if (n <= 8) {
-            table_search = int(std::max<std::size_t>(n, 1));
+        table_search = visible_search(c);
+    }
+    // Several channels: channel `channel`'s table into its slot, then every
+    // channel's visible set again (a few intervals each; the slots of the
+    // others' tables stay).
+    void upload_channel_table(int channel, const detail::Classification& c) {
+        const auto slot = GLintptr(channel) * detail::kTableSize;
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, buffers[kTable]);
+        glBufferSubData(GL_SHADER_STORAGE_BUFFER, slot * 16, GLsizeiptr(c.rgba.size() * sizeof(float)), c.rgba.data());
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, buffers[kExtinction]);
+        glBufferSubData(GL_SHADER_STORAGE_BUFFER, slot * 4, GLsizeiptr(c.extinction.size() * sizeof(float)),
+                        c.extinction.data());
+        check_gl("uploading the TF table of channel " + std::to_string(channel));
+        ChannelTable& t = channel_tables[std::size_t(channel)];
+        t = {c.step, c.base, c.scale, visible_intervals(c), visible_search(c)};
+        std::vector<float> vis;
+        for (int ch = 0; ch < channels; ++ch)
+            vis.insert(vis.end(), channel_tables[std::size_t(ch)].visible.begin(), channel_tables[std::size_t(ch)].visible.end());
+        upload(kVisible, vis, "the TFs' visible sets");
+    }
+    // After set_transfer_function (`channel`, or -1: every channel) or
+    // set_value_range: the default step's tables of the channels that
+    // changed.
+    void upload_tables(int channel) {
+        const double step = RenderOptions{}.step;
+        if (channels == 1) return upload_table(*cpu->table(step));
+        for (int ch = 0; ch < channels; ++ch)
+            if (channel < 0 || ch == channel) upload_channel_table(ch, *cpu->table(step, ch));
+    }
+    // The tables of the frame's step (a TF's first frame at another step
+    // than the default: its tables made and uploaded).
+    void tables_for_step(double step) {
+        if (channels == 1) {
+            if (step != table_step) upload_table(*cpu->table(step));
             return;
         }
-        int bisection = 0;
-        while ((std::size_t{1} << bisection) <= n) ++bisection;
-        std::size_t scan = 1;
-        for (std::size_t i = 0, j = 0; i < n; ++i) {
-            j = std::max(j, i);
-            while (j + 1 < n && c.visible[j + 1].lo <= c.visible[i].hi) ++j;
-            scan = std::max(scan, j - i + 1);
-        }
-        table_search = bisection + int(std::min<std::size_t>(scan, std::size_t{1} << 20)) + 1;
+        for (int ch = 0; ch < channels; ++ch)
+            if (channel_tables[std::size_t(ch)].step != step) upload_channel_table(ch, *cpu->table(step, ch));
     }
+    // After the CPU structures' preparation: the textures and programs.
+    void prepare();
+    bool prepared = false;  // prepare() ran (in a context): GL objects to free
+    ~State();
+    // The occupancy bits, block distances, tree and macrocells of the
+    // current TFs (the union's, for several channels).
+    void upload_structures();
+    // After a TF edit of `channel` (-1: every channel).
+    void tf_changed(int channel);
 };
 
-GlRenderer::GlRenderer(const Volume& volume, Skip skip, int threads, Sampling sampling)
-    : s_(std::make_unique<State>()) {
-    require_context();
-    Stopwatch clock;
-    s_->volume = &volume;
-    s_->skip = skip;
-    s_->renderer = gl::current_renderer();
-    s_->loop_lanes = llvmpipe_lanes(s_->renderer);
-    s_->cpu = std::make_unique<detail::SkipStructures>(volume, skip, threads, kDefaultBuilder, sampling);
-    const Dims& d = volume.dims();
+namespace {
+
+// Throws unless every axis of `d` fits the device's 3-D textures.
+void check_texture_size(const Dims& d) {
     GLint max_side = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_side);
     if (d[0] > max_side || d[1] > max_side || d[2] > max_side)
@@ -283,59 +375,111 @@ GlRenderer::GlRenderer(const Volume& volume, Skip skip, int threads, Sampling sa
                     " exceeds this GL device's largest 3-D texture (" + std::to_string(max_side) +
                     " per side, GL_MAX_3D_TEXTURE_SIZE; kdskip does not brick volumes on the GPU): render it with "
                     "--device cpu, or resample it");
-    s_->program = s_->variants[0] = program_for(volume.type(), 0, s_->owns_program);
-    s_->timer = std::make_unique<GpuTimer>();
-    glGenBuffers(kBindings, s_->buffers);
+}
 
-    // The volume: one 3-D texture, uploaded in slabs of z.
-    const TexFormat f = tex_format(volume.type());
-    glGenTextures(1, &s_->texture);
-    glBindTexture(GL_TEXTURE_3D, s_->texture);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-    s_->timer->begin();
-    glTexStorage3D(GL_TEXTURE_3D, 1, f.internal, GLsizei(d[0]), GLsizei(d[1]), GLsizei(d[2]));
-    GLenum err = glGetError();
-    if (err != GL_NO_ERROR) {
-        s_->timer->end_ms();
-        throw Error(err == GL_OUT_OF_MEMORY ? ErrorCode::OutOfMemory : ErrorCode::Internal,
-                    std::string(err == GL_OUT_OF_MEMORY ? "out of GPU memory (GL_OUT_OF_MEMORY)" : "OpenGL error " + hex(err)) +
-                    " allocating the volume's 3-D texture (" + std::to_string(volume.byte_size() >> 20) + " MiB)");
-    }
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    const std::int64_t slice = d[0] * d[1];
-    const std::int64_t slab = std::max<std::int64_t>(1, (std::int64_t{64} << 20) / std::max<std::int64_t>(1, slice * 8));
-    static_assert(std::endian::native == std::endian::little, "float64 voxels upload as (low, high) words");
-    for (std::int64_t z = 0; z < d[2]; z += slab) {
-        const std::int64_t n = std::min(slab, d[2] - z);
-        const void* src = volume.data() + std::size_t(z * slice) * scalar_size(volume.type());
-        glTexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, GLint(z), GLsizei(d[0]), GLsizei(d[1]), GLsizei(n), f.format, f.type, src);
-    }
-    s_->volume_upload_ms = s_->timer->end_ms();
-    check_gl("uploading the volume's 3-D texture (" + std::to_string(volume.byte_size() >> 20) + " MiB)");
+}  // namespace
+
+GlRenderer::GlRenderer(const Volume& volume, Skip skip, int threads, Sampling sampling)
+    : s_(std::make_unique<State>()) {
+    require_context();
+    Stopwatch clock;
+    s_->cpu = std::make_unique<detail::SkipStructures>(volume, skip, threads, kDefaultBuilder, sampling);
+    s_->prepare();
     s_->prepare_ms = clock.ms();
 }
 
-GlRenderer::~GlRenderer() {
-    if (!s_) return;
-    s_->timer.reset();
-    glDeleteBuffers(kBindings, s_->buffers);
-    if (s_->texture) glDeleteTextures(1, &s_->texture);
-    if (s_->owns_program)
-        for (GLuint v : s_->variants)
+// Several channels: one texture per channel, each as a single volume's
+// (integer types as integer textures, float64 as its two words), rather
+// than one texture of the channels interleaved as components: every type
+// keeps its format (float64's two words per channel do not fit four
+// components for three or four channels), the upload needs no interleaving
+// copy of the volume on the host, and a channel's texture is what a volume
+// of one channel uploads. The price is a texelFetch per corner and channel
+// (interleaved: one per corner for all); measured on llvmpipe, a sample of
+// four channels costs about twice one of one channel (docs/rendering.md,
+// "GPU"), most of a sample's cost being the march's, not the fetches'.
+// (Interleaving was not measured: it needs the channels interpolated
+// together, as vectors, which the per-channel loop of shader.hpp is not.)
+GlRenderer::GlRenderer(std::vector<Volume> channels, Skip skip, int threads) : s_(std::make_unique<State>()) {
+    require_context();
+    Stopwatch clock;
+    s_->cpu = std::make_unique<detail::SkipStructures>(std::move(channels), skip, threads, kDefaultBuilder);
+    s_->prepare();
+    s_->prepare_ms = clock.ms();
+}
+
+void GlRenderer::State::prepare() {
+    State& s = *this;
+    s.prepared = true;
+    s.volume = &s.cpu->volume();
+    s.channels = s.cpu->channels();
+    s.skip = s.cpu->skip();
+    s.renderer = gl::current_renderer();
+    s.loop_lanes = llvmpipe_lanes(s.renderer);
+    check_texture_size(s.volume->dims());
+    s.program = s.variants[0] = program_for(s.volume->type(), s.channels, 0, s.owns_program);
+    s.timer = std::make_unique<GpuTimer>();
+    glGenBuffers(kBindings, s.buffers);
+    if (s.channels > 1) {
+        // The tables' slots, filled channel by channel (upload_channel_table).
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kTable]);
+        glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(s.channels) * detail::kTableSize * 16, nullptr, GL_STATIC_DRAW);
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kExtinction]);
+        glBufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(s.channels) * detail::kTableSize * 4, nullptr, GL_STATIC_DRAW);
+        check_gl("allocating the TF tables");
+    }
+    s.timer->begin();
+    try {
+        for (int ch = 0; ch < s.channels; ++ch) s.textures[std::size_t(ch)] = upload_texture(s.cpu->volume(ch));
+    } catch (...) {
+        s.timer->end_ms();
+        throw;
+    }
+    s.volume_upload_ms = s.timer->end_ms();
+    check_gl("uploading the volume's 3-D texture (" + std::to_string(s.volume->byte_size() * std::size_t(s.channels) >> 20) +
+             " MiB)");
+}
+
+GlRenderer::~GlRenderer() = default;
+
+// (Also when a constructor throws: a texture that did not fit frees those before it.)
+GlRenderer::State::~State() {
+    if (!prepared) return;  // (no GL call without a context)
+    timer.reset();
+    glDeleteBuffers(kBindings, buffers);
+    for (GLuint t : textures)
+        if (t) glDeleteTextures(1, &t);
+    if (owns_program)
+        for (GLuint v : variants)
             if (v) glDeleteProgram(v);
 }
 
 void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreeParams& params) {
     Stopwatch clock;
-    State& s = *s_;
-    s.cpu->set_transfer_function(tf, params);
-    const detail::SkipStructures& cpu = *s.cpu;
-    s.gate = cpu.gate_by_bits();
-    s.timer->begin();
-    s.upload_table(*cpu.table(RenderOptions{}.step));
+    s_->cpu->set_transfer_function(tf, params);
+    s_->tf_changed(-1);
+    s_->build_ms = clock.ms();
+}
 
+void GlRenderer::set_transfer_function(int channel, const TransferFunction& tf, const TreeParams& params) {
+    Stopwatch clock;
+    s_->cpu->set_transfer_function(channel, tf, params);
+    s_->tf_changed(channel);
+    s_->build_ms = clock.ms();
+}
+
+void GlRenderer::State::tf_changed(int channel) {
+    gate = cpu->gate_by_bits();
+    timer->begin();
+    upload_tables(channel);
+    upload_structures();
+    tf_upload_ms = timer->end_ms();
+    have_tf = cpu->has_transfer_function();
+}
+
+void GlRenderer::State::upload_structures() {
+    State& s = *this;
+    const detail::SkipStructures& cpu = *s.cpu;
     // The per-cell bits (every line, an empty block's zero) and the block
     // distances.
     std::vector<std::uint32_t> bits, dist, coarse;
@@ -390,18 +534,16 @@ void GlRenderer::set_transfer_function(const TransferFunction& tf, const TreePar
         s.macro_dims = {std::int32_t(g->dims()[0]), std::int32_t(g->dims()[1]), std::int32_t(g->dims()[2])};
     }
     s.upload(kMacro, macro, "the macrocells");
-    s.tf_upload_ms = s.timer->end_ms();
-    s.have_tf = true;
-    s.build_ms = clock.ms();
 }
 
 Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderStats* stats) const {
     check_render_input(camera, o);
     State& s = *s_;
-    if (!s.have_tf) throw Error("renderer: set_transfer_function() must come before render()");
+    if (!s.have_tf)  // (the CPU's words: which channel has no TF)
+        for (int ch = 0; ch < s.channels; ++ch) s.cpu->transfer_function(ch);
     detail::check_samples_per_ray(s.volume->dims(), s.volume->spacing(), o.step);
     Stopwatch clock;
-    if (o.step != s.table_step) s.upload_table(*s.cpu->table(o.step));
+    s.tables_for_step(o.step);
     const detail::View view(camera, *s.volume, o.width, o.height);
     const std::size_t pixels = std::size_t(o.width) * std::size_t(o.height);
     const bool count = stats != nullptr;
@@ -418,7 +560,8 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     // traversal takes the rest of a lane's share: the DDA's macrocells, the
     // tree's nodes (each popped once, restarts aside; at most half the share,
     // so that a ray through a tree of thousands of nodes keeps its samples'
-    // budget). The rays' colour, transmittance and termination wait in a
+    // budget). Several channels: the channel loop's iteration and each
+    // channel's visible-set test and shading. The rays' colour, transmittance and termination wait in a
     // buffer between dispatches. One dispatch for most frames there (the
     // aneurism at step 1, shaded or not), and always on other drivers.
     std::int64_t chunk = std::numeric_limits<std::int32_t>::max(), dispatches = 1;
@@ -432,7 +575,13 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
         if (s.skip == Skip::Grid) traversal += std::int64_t(s.macro_dims[0]) + s.macro_dims[1] + s.macro_dims[2];
         if (s.skip == Skip::KdTree) traversal += std::int64_t(s.node_count);
         traversal = std::min(traversal, share / 2);
-        const std::int64_t per_sample = 2 + std::max<std::int64_t>(s.table_search + (o.shading ? 3 : 0), 6);
+        std::int64_t classify = s.table_search + (o.shading ? 3 : 0);
+        if (s.channels > 1) {
+            classify = 0;
+            for (int ch = 0; ch < s.channels; ++ch)
+                classify += 1 + s.channel_tables[std::size_t(ch)].search + (o.shading ? 3 : 0);
+        }
+        const std::int64_t per_sample = 2 + std::max<std::int64_t>(classify, 6);
         chunk = std::max<std::int64_t>(1, (share - traversal) / per_sample);
         dispatches = (ray_samples + chunk - 1) / chunk;
     }
@@ -441,10 +590,26 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     bool extreme_spacing = false;
     for (double x : s.volume->spacing()) extreme_spacing = extreme_spacing || !(x >= 1e-10 && x <= 1e10);
     const bool nearest = s.cpu->sampling() == Sampling::Nearest;
+    GLint most_visible = s.table_visible;
+    std::array<GLint, 2 * kMaxChannels> channel_visible{};  // u_ch_vis: first, count
+    std::array<float, kMaxChannels> channel_base{}, channel_scale{};
+    if (s.channels > 1) {
+        GLint first = 0;
+        for (int ch = 0; ch < s.channels; ++ch) {
+            const State::ChannelTable& t = s.channel_tables[std::size_t(ch)];
+            const auto count = GLint(t.visible.size() / 4);
+            channel_visible[std::size_t(2 * ch)] = first;
+            channel_visible[std::size_t(2 * ch + 1)] = count;
+            channel_base[std::size_t(ch)] = t.base;
+            channel_scale[std::size_t(ch)] = t.scale;
+            first += count;
+            most_visible = std::max(most_visible, count);
+        }
+    }
     const int variant = nearest ? kNearest | (dispatches > 1 ? kChunked : 0)
-                                : (s.table_visible > 8 ? kBisect : 0) | (dispatches > 1 ? kChunked : 0) |
+                                : (most_visible > 8 ? kBisect : 0) | (dispatches > 1 ? kChunked : 0) |
                                       (o.shading && small_ints && extreme_spacing ? kScaled : 0);
-    if (!s.variants[variant]) s.variants[variant] = program_for(type, variant, s.owns_program);
+    if (!s.variants[variant]) s.variants[variant] = program_for(type, s.channels, variant, s.owns_program);
     s.program = s.variants[variant];
 
     const GLuint p = s.program;
@@ -496,6 +661,11 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     glProgramUniform1i(p, s.loc("u_first_id"), s.table_first_id);
     glProgramUniform1i(p, s.loc("u_nvis"), s.table_visible);
     glProgramUniform1i(p, s.loc("u_volume"), 0);
+    if (s.channels > 1) {
+        glProgramUniform1fv(p, s.loc("u_ch_base"), s.channels, channel_base.data());
+        glProgramUniform1fv(p, s.loc("u_ch_scale"), s.channels, channel_scale.data());
+        glProgramUniform2iv(p, s.loc("u_ch_vis"), s.channels, channel_visible.data());
+    }
     check_gl("setting the ray caster's uniforms");
 
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, s.buffers[kState]);
@@ -507,9 +677,13 @@ Image GlRenderer::render(const Camera& camera, const RenderOptions& o, GlRenderS
     }
 
     glUseProgram(p);
+    for (int ch = 0; ch < s.channels; ++ch) {
+        glActiveTexture(GLenum(GL_TEXTURE0 + ch));
+        glBindTexture(GL_TEXTURE_3D, s.textures[std::size_t(ch)]);
+    }
     glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_3D, s.texture);
-    for (int b = 0; b < kBindings; ++b) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, GLuint(b), s.buffers[b]);
+    for (int b = 0; b < (s.channels > 1 ? kBindings : kExtinction); ++b)
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, GLuint(b), s.buffers[b]);
     glFinish();  // the uploads above are not the frame's
     Stopwatch dispatch_clock;
     s.timer->begin();
@@ -560,10 +734,14 @@ void GlRenderer::draw_boxes(Image& image, const Camera& camera, std::array<std::
 }
 
 int GlRenderer::threads() const { return s_->cpu->threads(); }
-std::array<double, 2> GlRenderer::value_range() const { return s_->cpu->value_range(); }
-void GlRenderer::set_value_range(double lo, double hi) {
-    s_->cpu->set_value_range(lo, hi);
-    if (s_->have_tf) s_->upload_table(*s_->cpu->table(RenderOptions{}.step));
+int GlRenderer::channels() const { return s_->channels; }
+std::array<double, 2> GlRenderer::value_range(int channel) const { return s_->cpu->value_range(channel); }
+void GlRenderer::set_value_range(double lo, double hi, int channel) {
+    State& s = *s_;
+    s.cpu->set_value_range(lo, hi, channel);
+    // (A channel's table once it has a TF: a single volume's, or each of several channels'.)
+    const bool has_tf = s.channels == 1 ? s.have_tf : s.channel_tables[std::size_t(channel)].step >= 0;
+    if (has_tf) s.upload_tables(channel);
 }
 
 Skip GlRenderer::skip() const { return s_->skip; }

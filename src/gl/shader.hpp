@@ -15,6 +15,9 @@
 //   NEAREST         1 for nearest sampling (label volumes): the nearest voxel's
 //                   id looked up exactly (u_tf[id - u_first_id]), no
 //                   visible-set test, shading from the opacity's gradient
+//   CHANNELS        the volume's channels, 1 to 4 (march_kernel.cpp's
+//                   composite_channels for more than one)
+//   VOLUME_TEXEL    what texelFetch of VOLUME_SAMPLER gives (uvec4, ivec4, vec4)
 //
 // Rounding: `precise` keeps every multiply and add of the sample positions,
 // lerps and compositing apart (no fused multiply-add), as the CPU's SIMD
@@ -25,7 +28,37 @@ namespace kdskip::gl::detail {
 inline constexpr const char* kRayCastShader = R"GLSL(
 layout(local_size_x = 8, local_size_y = 8) in;
 
+#if CHANNELS > 1
+// One texture per channel (units 0 ..), read through texel(), which the
+// current channel g_channel selects: every function that reads the volume
+// (the samples' corners, the shading's gradients) then reads that channel's.
+// (An if-chain over separate samplers, not a sampler array indexed by
+// g_channel: GLSL 4.30 defines such an index only where it is dynamically
+// uniform, which diverging rays need not keep.)
+layout(binding = 0) uniform VOLUME_SAMPLER u_volume0;
+layout(binding = 1) uniform VOLUME_SAMPLER u_volume1;
+#if CHANNELS > 2
+layout(binding = 2) uniform VOLUME_SAMPLER u_volume2;
+#endif
+#if CHANNELS > 3
+layout(binding = 3) uniform VOLUME_SAMPLER u_volume3;
+#endif
+int g_channel;
+VOLUME_TEXEL texel(ivec3 c) {
+    // (Branches, not ?:, whose both sides llvmpipe would fetch.)
+    if (g_channel == 0) return texelFetch(u_volume0, c, 0);
+#if CHANNELS > 2
+    if (g_channel == 2) return texelFetch(u_volume2, c, 0);
+#endif
+#if CHANNELS > 3
+    if (g_channel == 3) return texelFetch(u_volume3, c, 0);
+#endif
+    return texelFetch(u_volume1, c, 0);
+}
+#else
 layout(binding = 0) uniform VOLUME_SAMPLER u_volume;
+VOLUME_TEXEL texel(ivec3 c) { return texelFetch(u_volume, c, 0); }
+#endif
 
 layout(std430, binding = 0) readonly buffer TfTable { vec4 u_tf[]; };        // kTableSize entries
 layout(std430, binding = 1) readonly buffer VisibleSet { vec4 u_vis[]; };    // lo, hi, lo closed, hi closed
@@ -37,6 +70,14 @@ layout(std430, binding = 6) readonly buffer MacroFlags { uint u_macro[]; };  // 
 layout(std430, binding = 7) writeonly buffer Pixels { uint u_pixels[]; };    // RGBA8, rows top to bottom
 layout(std430, binding = 8) writeonly buffer Counts { uvec2 u_counts[]; };   // per pixel: hit, samples
 layout(std430, binding = 9) buffer RayState { vec4 u_state[]; };             // per pixel: rgb, t; done, samples (< 2^24)
+#if CHANNELS > 1
+// The channels' tables one after another (kTableSize entries each, in u_tf
+// too), their extinctions -ln(1 - alpha) per entry, and their visible sets
+// one after another in u_vis, channel c's at [u_ch_vis[c].x, + u_ch_vis[c].y).
+layout(std430, binding = 10) readonly buffer Extinction { float u_ext[]; };
+uniform float u_ch_base[CHANNELS], u_ch_scale[CHANNELS];
+uniform ivec2 u_ch_vis[CHANNELS];
+#endif
 
 uniform dvec3 u_eye, u_forward, u_right, u_up;
 uniform dvec2 u_half;
@@ -59,7 +100,7 @@ uniform int u_node_count;
 uniform int u_k_begin, u_k_end;  // this dispatch's samples of each ray: [u_k_begin, u_k_end)
 uniform int u_first, u_last;     // the frame's first and last dispatch (else the rays' state is in u_state)
 
-const int kTableLast = 4095;
+const int kTableSize = 4096, kTableLast = kTableSize - 1;
 const float kOpaque = 0.99;
 const int kStackSize = 16;
 
@@ -78,10 +119,10 @@ uint g_samples;
 // float64 voxels as two 32-bit words (RG32UI), so that the shading's
 // gradients see the values the CPU's do; samples take them rounded to float,
 // as the CPU's.
-double fetch_d(ivec3 c) { return packDouble2x32(texelFetch(u_volume, c, 0).rg); }
+double fetch_d(ivec3 c) { return packDouble2x32(texel(c).rg); }
 float fetch(ivec3 c) { return float(fetch_d(c)); }
 #else
-float fetch(ivec3 c) { return float(texelFetch(u_volume, c, 0).r); }
+float fetch(ivec3 c) { return float(texel(c).r); }
 #endif
 bool is_nan(float x) { return (floatBitsToUint(x) & 0x7fffffffu) > 0x7f800000u; }
 
@@ -132,14 +173,14 @@ bool in_interval(vec4 iv, float v) {
     bool below = iv.w != 0.0 ? v <= iv.y : v < iv.y;
     return above && below;
 }
-bool visible(float v) {
+// The intervals are u_vis[first, end).
+bool visible(float v, int first, int end) {
 #if !BISECT_VISIBLE
-    for (int i = 0; i < u_nvis; ++i)
+    for (int i = first; i < end; ++i)
         if (in_interval(u_vis[i], v)) return true;
     return false;
 #else
-    int first = 0;
-    for (int n = u_nvis; n > 0;) {
+    for (int n = end - first; n > 0;) {
         int m = n >> 1;
         if (u_vis[first + m].y < v) {
             first += m + 1;
@@ -148,7 +189,7 @@ bool visible(float v) {
             n = m;
         }
     }
-    for (int i = first; i < u_nvis && u_vis[i].x <= v; ++i)
+    for (int i = first; i < end && u_vis[i].x <= v; ++i)
         if (in_interval(u_vis[i], v)) return true;
     return false;
 #endif
@@ -179,7 +220,7 @@ vec3 shade(vec3 pos, vec3 rgb) {
 #elif DOUBLE_GRADIENT
 double lerp1(double a, double b, double t) { return a + t * (b - a); }
 #if !DOUBLE_VOLUME
-double fetch_d(ivec3 c) { return double(texelFetch(u_volume, c, 0).r); }
+double fetch_d(ivec3 c) { return double(texel(c).r); }
 #endif
 
 // The trilinear value at p clamped into the volume, in double from the
@@ -277,6 +318,31 @@ vec3 shade(vec3 pos, vec3 rgb) {
 #endif
 #endif
 
+#if !NEAREST
+// The trilinear value v at fractions f of the cell (of the current channel
+// where there are several), clamped to the corners' range as the CPU's
+// interpolate does; false where a corner is NaN (never visible).
+bool interpolate(ivec3 cell, vec3 f, out float v) {
+    float c00 = fetch(cell), c01 = fetch(cell + ivec3(1, 0, 0));
+    float c10 = fetch(cell + ivec3(0, 1, 0)), c11 = fetch(cell + ivec3(1, 1, 0));
+    float c20 = fetch(cell + ivec3(0, 0, 1)), c21 = fetch(cell + ivec3(1, 0, 1));
+    float c30 = fetch(cell + ivec3(0, 1, 1)), c31 = fetch(cell + ivec3(1, 1, 1));
+    v = 0.0;
+#if FLOAT_VOLUME
+    if (is_nan(c00) || is_nan(c01) || is_nan(c10) || is_nan(c11) || is_nan(c20) || is_nan(c21) ||
+        is_nan(c30) || is_nan(c31))
+        return false;
+#endif
+    float x00 = lerp(c00, c01, f.x), x10 = lerp(c10, c11, f.x);
+    float x01 = lerp(c20, c21, f.x), x11 = lerp(c30, c31, f.x);
+    float x = lerp(lerp(x00, x10, f.y), lerp(x01, x11, f.y), f.z);
+    float lo = min(min(min(c00, c01), min(c10, c11)), min(min(c20, c21), min(c30, c31)));
+    float hi = max(max(max(c00, c01), max(c10, c11)), max(max(c20, c21), max(c30, c31)));
+    v = min(max(x, lo), hi);
+    return true;
+}
+#endif
+
 // Leaps over the empty cube around k's block (march_kernel.cpp's Leaper).
 int leap_from(int k, int kb, inout ivec3 cell) {
     uint dist = dist_at(cell >> 2);
@@ -352,26 +418,41 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
         // (round half up), as the CPU's kNearest.
         ivec3 nearest = cell + ivec3(greaterThanEqual(f, vec3(0.5)));
         vec4 e = u_tf[int(texelFetch(u_volume, nearest, 0).r) - u_first_id];
-#else
-        float c00 = fetch(cell), c01 = fetch(cell + ivec3(1, 0, 0));
-        float c10 = fetch(cell + ivec3(0, 1, 0)), c11 = fetch(cell + ivec3(1, 1, 0));
-        float c20 = fetch(cell + ivec3(0, 0, 1)), c21 = fetch(cell + ivec3(1, 0, 1));
-        float c30 = fetch(cell + ivec3(0, 1, 1)), c31 = fetch(cell + ivec3(1, 1, 1));
-#if FLOAT_VOLUME
-        if (is_nan(c00) || is_nan(c01) || is_nan(c10) || is_nan(c11) || is_nan(c20) || is_nan(c21) ||
-            is_nan(c30) || is_nan(c31)) {
+#elif CHANNELS > 1
+        // Every channel at the same position (cell, fractions), tested and
+        // looked up in its own table; the channels' extinctions add and the
+        // colour is their colours weighted by extinction, each shaded with
+        // its own gradient (march_kernel.cpp's composite_channels).
+        float transmit = 1.0, extinction = 0.0;
+        vec3 emitted = vec3(0.0);  // sum of extinction * colour
+        for (int ch = 0; ch < CHANNELS; ++ch) {
+            g_channel = ch;
+            float v;
+            if (!interpolate(cell, f, v) || !visible(v, u_ch_vis[ch].x, u_ch_vis[ch].x + u_ch_vis[ch].y)) continue;
+            precise float x = (v - u_ch_base[ch]) * u_ch_scale[ch];
+            int entry = ch * kTableSize + int(clamp(x, 0.0, float(kTableLast)));
+            vec4 e = u_tf[entry];
+            if (!(e.a > 0.0)) continue;
+            vec3 rgb = e.rgb;
+            if (u_shading != 0) rgb = shade(p, rgb);
+            float sigma = u_ext[entry];
+            precise float sum = extinction + sigma;
+            precise vec3 em = emitted + sigma * rgb;
+            precise float tr = transmit * (1.0 - e.a);
+            extinction = sum;
+            emitted = em;
+            transmit = tr;
+        }
+        if (!(extinction > 0.0)) {
             ++k;
             continue;
         }
-#endif
-        float x00 = lerp(c00, c01, f.x), x10 = lerp(c10, c11, f.x);
-        float x01 = lerp(c20, c21, f.x), x11 = lerp(c30, c31, f.x);
-        float v = lerp(lerp(x00, x10, f.y), lerp(x01, x11, f.y), f.z);
-        // Clamped to the corners' range, as the CPU's interpolate does.
-        float lo = min(min(min(c00, c01), min(c10, c11)), min(min(c20, c21), min(c30, c31)));
-        float hi = max(max(max(c00, c01), max(c10, c11)), max(max(c20, c21), max(c30, c31)));
-        v = min(max(v, lo), hi);
-        if (!visible(v)) {
+        precise float w = g_t * (1.0 - transmit) / extinction;
+        precise vec3 acc = g_rgb + w * emitted;
+        precise float t = g_t * transmit;
+#else
+        float v;
+        if (!interpolate(cell, f, v) || !visible(v, 0, u_nvis)) {
             ++k;
             continue;
         }
@@ -379,6 +460,7 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
         int entry = int(clamp(x, 0.0, float(kTableLast)));
         vec4 e = u_tf[entry];
 #endif
+#if CHANNELS == 1
         if (!(e.a > 0.0)) {
             ++k;
             continue;
@@ -388,6 +470,7 @@ void march(int ka, int kb, ivec3 lo, ivec3 hi, bool occupancy, bool leaps, inout
         precise float w = g_t * e.a;
         precise vec3 acc = g_rgb + w * rgb;
         precise float t = g_t * (1.0 - e.a);
+#endif
         g_rgb = acc;
         g_t = t;
         precise float opacity = 1.0 - g_t;

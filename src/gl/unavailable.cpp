@@ -28,14 +28,17 @@ CurrentScope::~CurrentScope() = default;
 
 struct GlRenderer::State {};
 GlRenderer::GlRenderer(const Volume&, Skip, int, Sampling) { unavailable(); }
+GlRenderer::GlRenderer(std::vector<Volume>, Skip, int) { unavailable(); }
 GlRenderer::~GlRenderer() = default;
 void GlRenderer::set_transfer_function(const TransferFunction&, const TreeParams&) { unavailable(); }
+void GlRenderer::set_transfer_function(int, const TransferFunction&, const TreeParams&) { unavailable(); }
+int GlRenderer::channels() const { unavailable(); }
 Image GlRenderer::render(const Camera&, const RenderOptions&, GlRenderStats*) const { unavailable(); }
 void GlRenderer::draw_boxes(Image&, const Camera&, std::array<std::uint8_t, 4>) const { unavailable(); }
 Skip GlRenderer::skip() const { unavailable(); }
 int GlRenderer::threads() const { unavailable(); }
-std::array<double, 2> GlRenderer::value_range() const { unavailable(); }
-void GlRenderer::set_value_range(double, double) { unavailable(); }
+std::array<double, 2> GlRenderer::value_range(int) const { unavailable(); }
+void GlRenderer::set_value_range(double, double, int) { unavailable(); }
 double GlRenderer::prepare_ms() const { unavailable(); }
 double GlRenderer::build_ms() const { unavailable(); }
 double GlRenderer::volume_upload_ms() const { unavailable(); }

@@ -320,4 +320,69 @@ inline int real_volume_cases(const RenderCaseFn& f) {
     return tested;
 }
 
+
+// Multi-channel volumes: a channel's own blobs (another seed per channel,
+// so that channels overlap in places and not in others) as `type`: uint8 as
+// they are, uint16 times 257, float32 (b - 128) / 64.
+inline Volume channel_volume(Dims d, ScalarType type, std::uint32_t seed) {
+    const Volume bytes = procedural::sparse_blobs(d, 30, seed);
+    if (type == ScalarType::UInt8) return bytes;
+    Volume v = Volume::zeros(d, type);
+    const std::uint8_t* b = bytes.as<std::uint8_t>();
+    for (std::int64_t i = 0; i < v.voxel_count(); ++i) {
+        if (type == ScalarType::UInt16) v.mutable_as<std::uint16_t>()[i] = std::uint16_t(b[i] * 257);
+        else v.mutable_as<float>()[i] = float((int(b[i]) - 128) / 64.0);
+    }
+    return v;
+}
+
+// Channel c's TF over [lo, hi] (the type's span of channel_volume): a ramp
+// of its own tint, from a start and to an opacity that vary with `variant`.
+inline TransferFunction channel_case_tf(double lo, double hi, int c, int variant) {
+    static constexpr double kTint[4][3] = {{0.1, 1, 0.2}, {1, 0.1, 0.9}, {0.1, 0.8, 1}, {1, 0.9, 0.1}};
+    const double w = hi - lo, from = lo + w * (0.1 + 0.07 * ((c + 2 * variant) % 5));
+    const double* t = kTint[c % 4];
+    return TransferFunction::from_points({{from, 0}, {lo + w * (0.5 + 0.1 * (variant % 3)), 0.15 + 0.2 * ((c + variant) % 4)}, {hi, 0.5}},
+                                         {{from, t[0], t[1], t[2]}, {hi, 1, 1, 1}});
+}
+
+inline std::array<double, 2> channel_span(ScalarType type) {
+    return type == ScalarType::UInt16 ? std::array<double, 2>{0, 65535}
+           : type == ScalarType::Float32 ? std::array<double, 2>{-2, 2} : std::array<double, 2>{0, 255};
+}
+
+struct ChannelCase {
+    const std::vector<Volume>& channels;
+    const std::vector<TransferFunction>& tfs;  // one per channel
+    const Camera& camera;
+    const RenderOptions& options;
+    std::string what;
+};
+using ChannelCaseFn = std::function<void(const ChannelCase&)>;
+
+// 2, 3 and 4 channels of uint8, uint16 and float32, shaded and not, from
+// outside (perspective, orthographic along an axis) and inside the volume.
+inline void channel_cases(const ChannelCaseFn& f) {
+    std::vector<std::pair<std::string, Camera>> cams = test_cameras();
+    cams = {cams[0], cams[2], cams[5]};  // default, ortho along +y, inside
+    const std::pair<int, ScalarType> kinds[] = {
+        {2, ScalarType::UInt8}, {3, ScalarType::UInt16}, {4, ScalarType::Float32}, {4, ScalarType::UInt8}};
+    for (const auto& [count, type] : kinds) {
+        std::vector<Volume> channels;
+        std::vector<TransferFunction> tfs;
+        const auto span = channel_span(type);
+        for (int c = 0; c < count; ++c) {
+            channels.push_back(channel_volume({23, 19, 17}, type, std::uint32_t(17 + 7 * c)));
+            tfs.push_back(channel_case_tf(span[0], span[1], c, count));
+        }
+        for (const bool shading : {false, true})
+            for (const auto& [name, cam] : cams) {
+                const RenderOptions opt = view_options(31, 27, shading ? 0.5 : 0.7, shading);
+                f({channels, tfs, cam, opt,
+                   std::to_string(count) + " channels of " + std::string(scalar_name(type)) + ", camera " + name +
+                       (shading ? ", shaded" : "")});
+            }
+    }
+}
+
 }  // namespace kdskip

@@ -4,15 +4,18 @@
 // `none` image byte for byte, with no more samples, and the GL image equals
 // the CPU's within 2/255 per channel on 99.9 % of the pixels, on hostile
 // inputs too (extreme spacings and values, TFs of thousands of features,
-// long rays); errors; the CLI.
+// long rays), and on multi-channel volumes (and their per-channel TF
+// edits); errors; the CLI.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <random>
 #include <nlohmann/json.hpp>
@@ -67,21 +70,15 @@ std::int64_t off_pixels(const Image& a, const Image& b, int& worst) {
     return off;
 }
 
-// CPU (default skipping) against GL in every mode; the GL modes against GL
-// none byte for byte.
-void compare_case(const Volume& v, const TransferFunction& tf, const Camera& cam, const RenderOptions& opt,
-                  const TreeParams& params, const std::string& what, Totals& totals,
-                  Sampling sampling = Sampling::Trilinear) {
-    Renderer cpu(v, kDefaultSkip, 2, kDefaultBuilder, sampling);
-    cpu.set_transfer_function(tf, params);
-    const Image reference = cpu.render(cam, opt);
+// The CPU's image (default skipping) against GL's in every mode (`gl`
+// renders in a mode); the GL modes against GL none byte for byte.
+void compare_images(const Image& reference, const std::function<Image(Skip, GlRenderStats&)>& gl,
+                    const std::string& what, Totals& totals) {
     Image none;
     GlRenderStats none_stats;
     for (Skip s : kModes) {
-        GlRenderer r(v, s, default_threads(), sampling);
-        r.set_transfer_function(tf, params);
         GlRenderStats stats;
-        const Image img = r.render(cam, opt, &stats);
+        const Image img = gl(s, stats);
         ASSERT_EQ(img.rgba.size(), reference.rgba.size());
         if (s == Skip::None) {
             none = img;
@@ -104,6 +101,26 @@ void compare_case(const Volume& v, const TransferFunction& tf, const Camera& cam
         EXPECT_EQ(stats.rays, none_stats.rays) << what << ": " << skip_name(s);
         EXPECT_LE(stats.samples, none_stats.samples) << what << ": " << skip_name(s);
     }
+}
+
+void compare_case(const Volume& v, const TransferFunction& tf, const Camera& cam, const RenderOptions& opt,
+                  const TreeParams& params, const std::string& what, Totals& totals,
+                  Sampling sampling = Sampling::Trilinear) {
+    Renderer cpu(v, kDefaultSkip, 2, kDefaultBuilder, sampling);
+    cpu.set_transfer_function(tf, params);
+    compare_images(
+        cpu.render(cam, opt),
+        [&](Skip s, GlRenderStats& stats) {
+            GlRenderer r(v, s, default_threads(), sampling);
+            r.set_transfer_function(tf, params);
+            return r.render(cam, opt, &stats);
+        },
+        what, totals);
+}
+
+// A multi-channel volume, each channel with its TF.
+void set_channel_tfs(auto& renderer, const std::vector<TransferFunction>& tfs) {
+    for (std::size_t c = 0; c < tfs.size(); ++c) renderer.set_transfer_function(int(c), tfs[c]);
 }
 
 void expect_close_overall(const Totals& t) {
@@ -133,6 +150,84 @@ TEST_F(Gl, MatchesTheCpuWithScreenSpaceBounds) { expect_close_overall(compare_ca
 TEST_F(Gl, MatchesTheCpuOnRandomVolumesWithNaN) { expect_close_overall(compare_cases(random_volume_cases)); }
 
 TEST_F(Gl, MatchesTheCpuOnLabelVolumes) { expect_close_overall(compare_cases(label_cases)); }
+
+TEST_F(Gl, MatchesTheCpuOnMultiChannelVolumes) {
+    Totals totals;
+    channel_cases([&](const ChannelCase& c) {
+        Renderer cpu(c.channels, kDefaultSkip, 2);
+        set_channel_tfs(cpu, c.tfs);
+        const Image reference = cpu.render(c.camera, c.options);
+        std::size_t lit = 0;
+        for (std::size_t i = 0; i < reference.rgba.size(); i += 4) lit += reference.rgba[i] || reference.rgba[i + 1];
+        EXPECT_GT(lit * 20, reference.rgba.size() / 4) << c.what << ": the case renders something";
+        compare_images(
+            reference,
+            [&](Skip s, GlRenderStats& stats) {
+                GlRenderer r(c.channels, s);
+                EXPECT_EQ(r.channels(), int(c.channels.size()));
+                set_channel_tfs(r, c.tfs);
+                return r.render(c.camera, c.options, &stats);
+            },
+            c.what, totals);
+    });
+    expect_close_overall(totals);
+}
+
+// A sequence of edits of one channel's TF (and value range), frames at the
+// default step and another between them: after each, every GL mode's image
+// is a fresh GL renderer's, byte for byte, and the CPU's within 2/255.
+TEST_F(Gl, MultiChannelEditsEqualAFreshRenderer) {
+    std::vector<Volume> channels;
+    std::vector<TransferFunction> tfs;
+    for (int c = 0; c < 3; ++c) {
+        channels.push_back(channel_volume({26, 22, 19}, ScalarType::UInt8, std::uint32_t(5 + 11 * c)));
+        tfs.push_back(channel_case_tf(0, 255, c, 0));
+    }
+    std::vector<std::unique_ptr<GlRenderer>> renderers;
+    for (Skip s : kModes) {
+        renderers.push_back(std::make_unique<GlRenderer>(channels, s));
+        EXPECT_THROW(renderers.back()->render(Camera{}, RenderOptions{}), Error);  // no TF yet
+        renderers.back()->set_transfer_function(0, tfs[0]);
+        EXPECT_THROW(renderers.back()->render(Camera{}, RenderOptions{}), Error);  // channels 1 and 2 have none
+        set_channel_tfs(*renderers.back(), tfs);
+    }
+    const Camera cam = view_camera(50, 25);
+    const std::array<double, 2> range1{0, 300};  // channel 1's, set at edit 3
+    Totals totals;
+    for (int edit = 0; edit < 8; ++edit) {
+        const int c = (edit * 2 + 1) % 3;
+        const RenderOptions o = view_options(33, 29, edit % 2 ? 0.7 : 0.5, edit % 3 == 2);
+        tfs[std::size_t(c)] = edit == 5 ? TransferFunction::alpha_range(300, 400)  // (nothing visible)
+                                        : channel_case_tf(0, 255, c, edit + 1);
+        for (auto& r : renderers) {
+            r->render(cam, view_options(9, 7, 1.3));  // (a frame at another step before the edit)
+            if (edit == 3) r->set_value_range(range1[0], range1[1], 1);
+            r->set_transfer_function(c, tfs[std::size_t(c)]);
+        }
+        GlRenderer fresh(channels, Skip::Hybrid);
+        if (edit >= 3) fresh.set_value_range(range1[0], range1[1], 1);
+        set_channel_tfs(fresh, tfs);
+        Renderer cpu(channels, kDefaultSkip, 2);
+        if (edit >= 3) cpu.set_value_range(range1[0], range1[1], 1);
+        set_channel_tfs(cpu, tfs);
+        const Image expected = fresh.render(cam, o);
+        const std::string what = "edit " + std::to_string(edit) + " of channel " + std::to_string(c);
+        compare_images(
+            cpu.render(cam, o),
+            [&](Skip s, GlRenderStats& stats) {
+                const Image img = renderers[std::size_t(s)]->render(cam, o, &stats);  // (kModes: in Skip's order)
+                EXPECT_EQ(img.rgba, expected.rgba) << what << ", " << skip_name(s) << " against a fresh renderer";
+                return img;
+            },
+            what, totals);
+    }
+    EXPECT_EQ(renderers[0]->value_range(1)[1], 300);
+    EXPECT_THROW(renderers[0]->value_range(3), Error);
+    EXPECT_THROW(renderers[0]->set_transfer_function(3, tfs[0]), Error);
+    const std::vector<Volume> mismatched{channels[0], channel_volume({26, 22, 20}, ScalarType::UInt8, 1)};
+    EXPECT_THROW(GlRenderer(mismatched, Skip::Hybrid), Error);
+    expect_close_overall(totals);
+}
 
 TEST_F(Gl, MatchesTheCpuOnRealVolumes) {
     Totals totals;
@@ -436,6 +531,62 @@ TEST_F(Gl, FrontRendersWithTheThreadsAskedFor) {
     EXPECT_EQ(j["device"], "gl");
     EXPECT_EQ(j["threads"], 1);
     EXPECT_EQ(j["builder"], "fast");
+}
+
+// What a channel costs on this driver (docs/rendering.md, "GPU"): 1 to 4
+// channels of 128^3 uint8 blobs, hybrid, 256x256, the median of 5 frames'
+// dispatch_ms per sample taken, each frame within 2/255 of the CPU's. A
+// measurement, not a test (a minute on llvmpipe):
+//   build/tests/kdskip_gl_tests --gtest_also_run_disabled_tests --gtest_filter=Gl.DISABLED_ChannelCost
+TEST_F(Gl, DISABLED_ChannelCost) {
+    std::vector<Volume> all;
+    std::vector<TransferFunction> tfs;
+    for (int c = 0; c < kMaxChannels; ++c) {
+        all.push_back(channel_volume({128, 128, 128}, ScalarType::UInt8, std::uint32_t(17 + 7 * c)));
+        tfs.push_back(channel_case_tf(0, 255, c, kMaxChannels));
+    }
+    const RenderOptions o = view_options(256, 256);
+    for (int count = 1; count <= kMaxChannels; ++count) {
+        const std::vector<Volume> channels(all.begin(), all.begin() + count);
+        GlRenderer r(channels);
+        set_channel_tfs(r, std::vector<TransferFunction>(tfs.begin(), tfs.begin() + count));
+        std::vector<double> ms;
+        GlRenderStats stats;
+        Image img;
+        for (int i = 0; i < 5; ++i) {
+            img = r.render(Camera{}, o, &stats);
+            ms.push_back(stats.dispatch_ms);
+        }
+        std::sort(ms.begin(), ms.end());
+        Renderer cpu(channels, kDefaultSkip, 2);
+        set_channel_tfs(cpu, std::vector<TransferFunction>(tfs.begin(), tfs.begin() + count));
+        int worst = 0;
+        EXPECT_LE(off_pixels(cpu.render(Camera{}, o), img, worst), std::int64_t(img.rgba.size() / 4) / 1000) << count;
+        std::printf("%d channel%s: %.0f ms, %lld samples, %.2f us a sample\n", count, count > 1 ? "s" : "", ms[2],
+                    (long long)stats.samples, ms[2] * 1e3 / double(std::max<std::int64_t>(1, stats.samples)));
+    }
+}
+
+// The front's device gl takes multi-channel volumes: the GL renderer's image.
+TEST_F(Gl, FrontRendersMultiChannelVolumes) {
+    std::vector<Volume> channels;
+    std::vector<TransferFunction> tfs;
+    for (int c = 0; c < 2; ++c) {
+        channels.push_back(channel_volume({24, 20, 18}, ScalarType::UInt16, std::uint32_t(3 + c)));
+        tfs.push_back(channel_case_tf(0, 65535, c, 1));
+    }
+    RendererConfig config;
+    config.device = Device::Gl;
+    const auto front = make_renderer(channels, config);
+    EXPECT_EQ(front->channels(), 2);
+    set_channel_tfs(*front, tfs);
+    EXPECT_EQ(front->value_range(1), value_range(channels[1]).value());
+    EXPECT_THROW(front->value_range(2), Error);
+    const RenderOptions o = view_options(30, 26);
+    const Image a = front->render(Camera{}, o);
+    GlRenderer direct(channels);
+    set_channel_tfs(direct, tfs);
+    EXPECT_EQ(a.rgba, direct.render(Camera{}, o).rgba);
 }
 
 }  // namespace

@@ -382,6 +382,47 @@ TEST_F(Gl, LongRaysKeepEverySample) {
     expect_close_overall(totals);
 }
 
+// ... with four channels, shaded, each TF of 8 visible intervals (the most
+// the shader scans one by one) whose last holds the values: a sample's
+// loop iterations grow with the channels (200 voxels at step 0.025, 8000
+// samples of four channels, 1 - 0.9985^(4 x 200) = 0.70 opaque; in one
+// dispatch the rays stop short, 0.16 opaque).
+TEST_F(Gl, LongRaysOfFourChannelsKeepEverySample) {
+    std::vector<Volume> channels;
+    for (int c = 0; c < 4; ++c) {
+        Volume v = Volume::zeros({200, 4, 4}, ScalarType::UInt8);
+        std::uint8_t* x = v.mutable_as<std::uint8_t>();
+        for (std::int64_t i = 0; i < v.voxel_count(); ++i) x[i] = std::uint8_t(100 + (i + c) % 7);
+        channels.push_back(std::move(v));
+    }
+    std::vector<OpacityPoint> points;
+    for (int x = 10; x <= 70; x += 10) points.insert(points.end(), {{x - 2.0, 0}, {double(x), 0.0015}, {x + 2.0, 0}});
+    points.insert(points.end(), {{85, 0}, {90, 0.0015}, {255, 0.0015}});
+    const std::vector<TransferFunction> tfs(4, TransferFunction::from_points(points));
+    Camera along;
+    along.azimuth = 270;
+    along.elevation = 0;
+    along.distance = 1.05;
+    along.fov = 0.25;
+    RenderOptions opt = view_options(4, 4, 0.025, true);
+    opt.transparent = true;  // (the opacity in alpha)
+    Renderer cpu(channels, kDefaultSkip, 2);
+    set_channel_tfs(cpu, tfs);
+    const Image reference = cpu.render(along, opt);
+    for (std::size_t i = 0; i < reference.rgba.size(); i += 4)
+        ASSERT_NEAR(reference.rgba[i + 3], 0.70 * 255, 3) << "pixel " << i / 4;
+    Totals totals;
+    compare_images(
+        reference,
+        [&](Skip s, GlRenderStats& stats) {
+            GlRenderer r(channels, s);
+            set_channel_tfs(r, tfs);
+            return r.render(along, opt, &stats);
+        },
+        "4 channels, 200 voxels at step 0.025, shaded", totals);
+    expect_close_overall(totals);
+}
+
 TEST_F(Gl, SignedAndUnsignedIntegerTexturesKeepTheirValues) {
     // int8 / int16 / uint16: each its own integer texture format.
     for (const ScalarType type : {ScalarType::Int8, ScalarType::Int16, ScalarType::UInt16}) {

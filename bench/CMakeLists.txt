@@ -12,3 +12,8 @@ add_executable(kdskip_channels channels.cpp)
 target_include_directories(kdskip_channels PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(kdskip_channels PRIVATE kdskip_core kdskip_tools)
 target_compile_definitions(kdskip_channels PRIVATE KDSKIP_DATA_DIR_DEFAULT="${KDSKIP_DATA_DIR}")
+
+# The fast builder's label mode after one label toggle (bench/label_toggle.cpp).
+add_executable(kdskip_label_toggle label_toggle.cpp)
+target_include_directories(kdskip_label_toggle PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(kdskip_label_toggle PRIVATE kdskip_core)

@@ -27,6 +27,7 @@
 #include "kdskip/procedural.hpp"
 #include "render_cases.hpp"
 #include "test_util.hpp"
+#include "tools/png.hpp"
 
 namespace kdskip {
 namespace {
@@ -628,6 +629,29 @@ TEST_F(Gl, FrontRendersMultiChannelVolumes) {
     GlRenderer direct(channels);
     set_channel_tfs(direct, tfs);
     EXPECT_EQ(a.rgba, direct.render(Camera{}, o).rgba);
+    // The CLI's --channel FILE on gl: the CPU's image within 2/255.
+    std::string files[2];
+    for (int c = 0; c < 2; ++c) {
+        const auto folder = dir_ / ("channel" + std::to_string(c));
+        std::filesystem::create_directories(folder);
+        files[c] = (folder / "ch_24x20x18_uint16.raw").string();
+        save_raw(channels[std::size_t(c)], files[c]);
+    }
+    png::Pixels images[2];
+    for (const char* device : {"cpu", "gl"}) {
+        const auto out = dir_ / (std::string(device) + ".png");
+        const auto r = run_cli("render " + files[0] + " --channel " + files[1] +
+                               " --alpha-range 8000:65535 --alpha-range 12000:65535 --size 30x26 --device " + device +
+                               " --json --out " + out.string());
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(nlohmann::json::parse(r.out)["channels"], 2) << device;
+        images[device[0] == 'g'] = png::read_png(out);
+    }
+    int worst = 0;
+    EXPECT_LE(off_pixels(Image{30, 26, images[0].rgba}, Image{30, 26, images[1].rgba}, worst), 1);
+    std::size_t lit = 0;
+    for (std::size_t i = 0; i < images[1].rgba.size(); i += 4) lit += images[1].rgba[i] || images[1].rgba[i + 1];
+    EXPECT_GT(lit, 30u);  // (the blobs are sparse: about 60 of 780)
 }
 
 }  // namespace

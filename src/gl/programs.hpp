@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
-// Compiled ray-casting programs, kept per HeadlessContext and volume type:
-// a GlRenderer per volume (or per skip mode, as the tests make them) then
-// compiles its shader once per context instead of every time (llvmpipe's
-// compile takes seconds without Mesa's disk cache).
+// Compiled ray-casting programs, kept per HeadlessContext, volume type and
+// channel count: a GlRenderer per volume (or per skip mode, as the tests
+// make them) then compiles its shader once per context instead of every
+// time (llvmpipe's compile takes seconds without Mesa's disk cache).
 
 namespace kdskip::gl::detail {
 

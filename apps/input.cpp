@@ -105,6 +105,7 @@ TransferFunction one_tf(const InputOptions& in, std::size_t i) {
         auto r = report::parse_alpha_range(in.alpha_range[i]);
         return TransferFunction::alpha_range(r[0], r[1]);
     }
+    if (in.fallback_tf) return *in.fallback_tf;
     throw Error("a transfer function is required: --tf FILE or --alpha-range LO:HI");
 }
 

@@ -99,6 +99,9 @@ struct InputOptions {
     // table. --show / --hide IDS: which of its labels are visible.
     std::optional<std::string> labels;
     std::string show, hide;
+    // The TF without --tf or --alpha-range (kdskip view: its default ramp),
+    // placed by --tf-range; none: such a TF is an error.
+    std::optional<TransferFunction> fallback_tf;
 
     Volume load() const;
     // The TF as the options give it, before --tf-range places it on a

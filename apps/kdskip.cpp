@@ -147,7 +147,7 @@ int main(int argc, char** argv) {
     kdskip::cli::ViewOptions view;
     auto* v = app.add_subcommand("view", "an interactive window: the volume, a transfer-function editor, the tree "
                                          "rebuilt at every edit (docs/viewer.md)");
-    kdskip::cli::add_input_options(v, view.input, true);
+    kdskip::cli::add_input_options(v, view.input, true, true);
     kdskip::cli::add_view_options(v, view);
 
     kdskip::cli::refuse_empty_values(app);

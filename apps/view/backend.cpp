@@ -5,16 +5,14 @@
 
 #include <chrono>
 
-#include "kdskip/error.hpp"
-
 namespace kdskip::view {
 
-RendererFactory renderer_factory(RendererConfig config) {
+RendererFactory renderer_factory(const cli::Scene& scene, RendererConfig config) {
     if (config.device == Device::Gl) config.gl_context = GlContext::Current;
-    return [config](const Volume& volume, Skip skip) {
+    return [&scene, config](Skip skip) {
         RendererConfig c = config;
         c.skip = skip;
-        return make_renderer(volume, c);
+        return scene.make_renderer(c);
     };
 }
 
@@ -40,10 +38,9 @@ TreeId TreeId::of(const Tree& tree) {
     return id;
 }
 
-RenderService::RenderService(const Volume& volume, RendererFactory factory, Skip skip)
-    : volume_(volume), factory_(std::move(factory)) {
+RenderService::RenderService(RendererFactory factory, Skip skip) : factory_(std::move(factory)) {
     // The first renderer tells where they run; a CPU one gets the worker.
-    renderer_ = factory_(volume_, skip);
+    renderer_ = factory_(skip);
     renderer_skip_ = skip;
     inline_ = renderer_->needs_calling_thread();
     if (!inline_) worker_ = std::thread([this] { loop(); });
@@ -68,7 +65,8 @@ void RenderService::submit(Job job) {
     }
     {
         std::lock_guard lock(mutex_);
-        if (pending_ && pending_->tf && !job.tf) job.tf = std::move(pending_->tf);
+        if (pending_)
+            for (auto& [channel, tf] : pending_->tfs) job.tfs.try_emplace(channel, std::move(tf));
         last_submitted_ = job.id;
         pending_ = std::move(job);
     }
@@ -126,17 +124,21 @@ Result RenderService::run(Job& job) {
         if (renderer_skip_ != job.skip) {
             renderer_.reset();
             renderer_skip_.reset();
-            renderer_ = factory_(volume_, job.skip);
+            renderer_ = factory_(job.skip);
             renderer_skip_ = job.skip;
-            if (!job.tf && tf_) job.tf = *tf_;
+            // The new renderer has the scene's TFs: the edits since, again.
+            for (const auto& [channel, tf] : tfs_) job.tfs.try_emplace(channel, tf);
         }
-        if (job.tf) {
-            renderer_->set_transfer_function(*job.tf);
-            tf_ = std::move(job.tf);
-            r.rebuilt = true;
-            r.rebuild_ms = renderer_->build_ms();
+        for (auto& [channel, tf] : job.tfs) {
+            if (renderer_->channels() == 1)
+                renderer_->set_transfer_function(tf);
+            else
+                renderer_->set_transfer_function(channel, tf);
+            r.rebuild_ms += renderer_->build_ms();
+            r.rebuilt_channels.push_back(channel);
+            tfs_.insert_or_assign(channel, std::move(tf));
         }
-        if (!tf_) throw Error("no transfer function yet");
+        r.rebuilt = !r.rebuilt_channels.empty();
         FrameStats stats;
         r.image = renderer_->render(job.camera, job.options, &stats);
         r.stats = stats;  // ms, rays, samples

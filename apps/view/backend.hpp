@@ -9,28 +9,34 @@
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include "input.hpp"
 #include "kdskip/front.hpp"
 
 namespace kdskip::view {
 
-// Makes the renderer of a skip mode (a toggle in the window makes a new one).
-using RendererFactory = std::function<std::unique_ptr<VolumeRenderer>(const Volume&, Skip)>;
-// make_renderer with `config` but its skip mode. Device gl renders in the
-// OpenGL 4.3+ context current on the calling thread, the window's
-// (GlContext::Current): it runs on the UI thread, set_transfer_function
-// included (CPU tree build and upload).
-RendererFactory renderer_factory(RendererConfig config);
+// Makes the renderer of a skip mode (a toggle in the window makes a new
+// one), under the scene's TFs.
+using RendererFactory = std::function<std::unique_ptr<VolumeRenderer>(Skip)>;
+// Scene::make_renderer with `config` but its skip mode; `scene` must outlive
+// the factory. Device gl renders in the OpenGL 4.3+ context current on the
+// calling thread, the window's (GlContext::Current): it runs on the UI
+// thread, set_transfer_function included (CPU tree build and upload).
+RendererFactory renderer_factory(const cli::Scene& scene, RendererConfig config);
 
-// One frame to draw: the TF when it changed since the last job, else none.
+// One frame to draw: the TFs that changed since the last job, by channel
+// (a volume or label volume has channel 0 only; a label volume's TF is its
+// table's), so that only those channels are reclassified.
 struct Job {
     std::uint64_t id = 0;
-    std::optional<TransferFunction> tf;
+    std::map<int, TransferFunction> tfs;
     Skip skip = kDefaultSkip;
     Camera camera;
     RenderOptions options;
@@ -51,7 +57,8 @@ struct Result {
     Image image;
     RenderStats stats;
     bool rebuilt = false;
-    double rebuild_ms = 0;  // of this job's set_transfer_function (0 unless rebuilt)
+    double rebuild_ms = 0;              // of this job's set_transfer_function calls (0 unless rebuilt)
+    std::vector<int> rebuilt_channels;  // the channels whose TF this job set
     std::int64_t boxes = 0;
     TreeId tree;
     Skip skip = kDefaultSkip;
@@ -62,13 +69,13 @@ struct Result {
 class RenderService {
 public:
     // The renderer of `skip` is made now (errors of the volume throw here).
-    RenderService(const Volume& volume, RendererFactory factory, Skip skip);
+    RenderService(RendererFactory factory, Skip skip);
     ~RenderService();
     RenderService(const RenderService&) = delete;
     RenderService& operator=(const RenderService&) = delete;
 
-    // Queues a job; a job still waiting is replaced (its TF carried over when
-    // the new one has none, so that no rebuild is lost). Inline renderers run
+    // Queues a job; a job still waiting is replaced (its TFs carried over for
+    // the channels the new one has none for, so that no rebuild is lost). Inline renderers run
     // it now.
     void submit(Job job);
     // The newest finished result, once.
@@ -81,11 +88,10 @@ private:
     void loop();
     Result run(Job& job);
 
-    const Volume& volume_;
     RendererFactory factory_;
     std::unique_ptr<VolumeRenderer> renderer_;
     std::optional<Skip> renderer_skip_;
-    std::optional<TransferFunction> tf_;  // the renderer's TF (kept for a new skip mode)
+    std::map<int, TransferFunction> tfs_;  // the TFs jobs set, by channel (kept for a new skip mode)
     bool inline_ = false;
 
     mutable std::mutex mutex_;

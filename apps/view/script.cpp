@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "view/script.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <sstream>
 
 #include "kdskip/error.hpp"
+#include "kdskip/labels.hpp"
 #include "util/format.hpp"
 #include "util/text.hpp"
 
@@ -29,6 +31,7 @@ constexpr Name kNames[] = {
     {Action::Kind::Skip, "skip"},           {Action::Kind::ColorMap, "colormap"},
     {Action::Kind::LoadTf, "load_tf"},      {Action::Kind::SaveTf, "save_tf"},
     {Action::Kind::Screenshot, "screenshot"}, {Action::Kind::Mouse, "mouse"},
+    {Action::Kind::Label, "label"},         {Action::Kind::LabelsShow, "labels_show"},
 };
 
 }  // namespace
@@ -117,6 +120,22 @@ Script parse_script(std::string_view text, const std::string& path) {
         if (frames < 1 || frames > 100000 || frames != std::floor(frames))
             throw Error(where + " (" + what + "): \"frames\" must be a whole number 1..100000");
         act.frames = int(frames);
+        // A label id: a whole number a volume can hold.
+        const auto label_id = [&](const nlohmann::json& v) {
+            if (!v.is_number_integer() || v.get<std::int64_t>() < kMinLabelId || v.get<std::int64_t>() > kMaxLabelId)
+                throw Error(where + " (" + what + "): label ids must be 32-bit integers");
+            return v.get<std::int64_t>();
+        };
+        // The TF actions edit one channel's TF; which channel the volume has
+        // is known only when the action plays.
+        const bool tf_action = act.kind == Action::Kind::DragPoint || act.kind == Action::Kind::AddPoint ||
+                               act.kind == Action::Kind::DeletePoint || act.kind == Action::Kind::ColorMap ||
+                               act.kind == Action::Kind::LoadTf || act.kind == Action::Kind::SaveTf;
+        if (a.contains("channel")) {
+            if (!tf_action) throw Error(where + " (" + what + "): \"channel\" is for the TF actions only");
+            act.channel = whole("channel", 0, 0, kMaxChannels - 1,
+                                "a channel, a whole number 0.." + std::to_string(kMaxChannels - 1));
+        }
         switch (act.kind) {
             case Action::Kind::Wait:
             case Action::Kind::ResetView: break;
@@ -166,6 +185,40 @@ Script parse_script(std::string_view text, const std::string& path) {
                 act.wheel = number("wheel", 0);
                 if (std::abs(act.wheel) > kMaxScreen)
                     throw Error(where + " (mouse): \"wheel\" must lie within +-1e6");
+                break;
+            case Action::Kind::Label:
+                // Whether the volume holds the id shows when the action plays.
+                if (!a.contains("id")) throw Error(where + " (label): \"id\" is missing (the label's id)");
+                act.id = label_id(a["id"]);
+                if (a.contains("visible")) {
+                    if (!a["visible"].is_boolean()) throw Error(where + " (label): \"visible\" must be true or false");
+                    act.visible = a["visible"].get<bool>();
+                }
+                if (a.contains("opacity")) {
+                    act.opacity = number("opacity", 1);
+                    if (!(*act.opacity >= 0 && *act.opacity <= 1))
+                        throw Error(where + " (label): \"opacity\" must lie in [0, 1]");
+                }
+                if (a.contains("color")) {
+                    const auto& c = a["color"];
+                    if (!c.is_array() || c.size() != 3 ||
+                        !std::all_of(c.begin(), c.end(), [](const nlohmann::json& v) {
+                            return v.is_number() && v.get<double>() >= 0 && v.get<double>() <= 1;
+                        }))
+                        throw Error(where + " (label): \"color\" must be [r, g, b], each in [0, 1]");
+                    act.color = {c[0].get<double>(), c[1].get<double>(), c[2].get<double>()};
+                }
+                if (!act.visible && !act.opacity && !act.color)
+                    throw Error(where + " (label): give \"visible\", \"opacity\" or \"color\"");
+                break;
+            case Action::Kind::LabelsShow:
+                // "ids": [...] shows those only ([]: none); "all": every label.
+                if (!a.contains("ids") || !(a["ids"].is_array() || a["ids"] == "all"))
+                    throw Error(where + " (labels_show): \"ids\" must be a list of label ids or \"all\"");
+                if (a["ids"].is_array()) {
+                    act.ids.emplace();
+                    for (const auto& v : a["ids"]) act.ids->push_back(label_id(v));
+                }
                 break;
         }
         actions.push_back(std::move(act));

@@ -4,6 +4,7 @@
 // (docs/viewer.md gives the format). Parsing checks everything up front, so
 // that a bad script is one error line before any window opens.
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -14,7 +15,7 @@ namespace kdskip::view {
 struct Action {
     enum class Kind {
         Wait, Camera, Orbit, Zoom, Pan, ResetView, DragPoint, AddPoint, DeletePoint,
-        Boxes, Skip, ColorMap, LoadTf, SaveTf, Screenshot, Mouse
+        Boxes, Skip, ColorMap, LoadTf, SaveTf, Screenshot, Mouse, Label, LabelsShow
     };
     Kind kind = Kind::Wait;
     int frames = 1;                // frames the action spans (one step each)
@@ -25,6 +26,12 @@ struct Action {
     double wheel = 0;              // mouse: wheel turns in the action's first frame
     bool on = false;               // boxes
     std::string text;              // camera, skip, colour map, file paths
+    int channel = 0;               // TF actions: whose TF editor (of a multi-channel volume)
+    std::int64_t id = 0;           // label: the label id
+    std::optional<bool> visible;   // label: the edits asked for
+    std::optional<double> opacity;
+    std::optional<std::array<double, 3>> color;
+    std::optional<std::vector<std::int64_t>> ids;  // labels_show: those ids only; none: all
     std::string name() const;      // "drag_point", ... as the script spells it
 };
 

@@ -26,6 +26,7 @@
 #include "tools/png.hpp"
 #include "util/atomic_file.hpp"
 #include "view/backend.hpp"
+#include "view/label_list.hpp"
 #include "view/script.hpp"
 #include "view/tf_editor.hpp"
 
@@ -127,6 +128,34 @@ TransferFunction default_tf(double lo, double hi) {
     return TransferFunction::from_points({{lo + 0.25 * (hi - lo), 0}, {hi, 0.6}});
 }
 
+// The TF editor of a channel, over its values and histogram, starting from
+// the scene's TF (given with --tf or --alpha-range) or default_tf; a channel
+// of several in its colour unless the TF has colours.
+TfEditor channel_editor(const cli::Scene& scene, std::size_t channel, bool have_tf) {
+    const Volume& volume = scene.channels[channel];
+    const auto values = value_range(volume);
+    const double lo = values ? (*values)[0] : 0.0, hi = values && (*values)[1] > lo ? (*values)[1] : lo + 1;
+    const bool integer = volume.type() != ScalarType::Float32 && volume.type() != ScalarType::Float64;
+    TfEditor editor(lo, hi, integer, Histogram::of(volume, lo, hi, 256));
+    TransferFunction tf = have_tf ? scene.tfs[channel] : default_tf(lo, hi);
+    if (scene.channels.size() > 1 && tf.color_points().empty()) tf = tf.tinted(channel_color(int(channel)));
+    editor.set(tf);
+    return editor;
+}
+
+ImVec4 imgui_color(const std::array<double, 3>& rgb, double scale) {
+    return ImVec4(float(rgb[0] * scale), float(rgb[1] * scale), float(rgb[2] * scale), 1);
+}
+
+// ", values LO .. HI" of an editor's range.
+std::string format_values(const TfEditor& editor) {
+    char text[64];
+    std::snprintf(text, sizeof text, ", values %.6g .. %.6g", editor.lo(), editor.hi());
+    return text;
+}
+
+nlohmann::json json_hash(const TransferFunction& tf) { return hex64(tf.visible_set_hash()); }
+
 }  // namespace
 
 int run(const cli::ViewOptions& o) {
@@ -155,14 +184,35 @@ int run(const cli::ViewOptions& o) {
     // waits.
     const bool wait_for_images = scripted ? loaded.wait_for_images : !o.screenshot.empty();
     const bool have_tf = !o.input.tf.empty() || !o.input.alpha_range.empty();
-    const TfRange tf_range = o.input.range();
-    const TransferFunction preset = have_tf ? o.input.transfer_function() : TransferFunction();
-    const Volume volume = o.input.load();
-    const auto values = value_range(volume);
-    const double lo = values ? (*values)[0] : 0.0, hi = values && (*values)[1] > lo ? (*values)[1] : lo + 1;
-    const bool integer = volume.type() != ScalarType::Float32 && volume.type() != ScalarType::Float64;
-    TfEditor editor(lo, hi, integer, Histogram::of(volume, lo, hi, 256));
-    editor.set(have_tf ? cli::for_values(preset, tf_range, values) : default_tf(lo, hi));
+    // Without a TF the editors start from default_tf; the scene's TFs (the
+    // renderer's first) are the same ramp, placed on each channel's values.
+    cli::InputOptions input = o.input;
+    if (!have_tf) {
+        input.fallback_tf = TransferFunction::from_points({{0, 0}, {0.25, 0}, {1, 0.6}});
+        input.tf_range = "data";
+    }
+    const cli::Scene scene = input.scene(threads);
+    const Volume& volume = scene.volume();
+    // What the panel edits: a label volume's label list, else one TF editor
+    // per channel. tf_dirty: the channels whose TF changed since the last job.
+    std::optional<LabelList> label_list;
+    std::vector<TfEditor> editors;
+    if (scene.labels) {
+        label_list.emplace(*scene.labels, label_counts(volume, threads));
+    } else {
+        for (std::size_t c = 0; c < scene.channels.size(); ++c) editors.push_back(channel_editor(scene, c, have_tf));
+    }
+    const int channel_count = int(scene.channels.size());
+    std::vector<char> tf_dirty(std::size_t(channel_count), 1);
+    const auto any_tf_dirty = [&] { return std::find(tf_dirty.begin(), tf_dirty.end(), 1) != tf_dirty.end(); };
+    const auto channel_tf = [&](int c) -> const TransferFunction& {
+        return label_list ? label_list->transfer_function() : editors[std::size_t(c)].transfer_function();
+    };
+    const auto any_dragging = [&] {
+        return std::any_of(editors.begin(), editors.end(), [](const TfEditor& e) { return e.dragging(); });
+    };
+    std::optional<int> select_tab;  // the channel tab a script's TF action selects
+    std::size_t shown_channel = 0;  // the channel whose editor is on screen (its messages shown)
     // The CPU renderer (and its first tree builder's prepare) before the
     // window: a volume it refuses is a one-line error without a window
     // flashing by. The GL renderer needs the window's context: it is made
@@ -171,7 +221,7 @@ int run(const cli::ViewOptions& o) {
     RendererConfig config;
     config.device = use_gl ? Device::Gl : Device::Cpu;
     config.threads = threads;
-    if (!use_gl) cpu_service = std::make_unique<RenderService>(volume, renderer_factory(config), initial_skip);
+    if (!use_gl) cpu_service = std::make_unique<RenderService>(renderer_factory(scene, config), initial_skip);
 
     const int window_w = width + kPanelWidth, window_h = std::max(height, kMinHeight);
     Window win(window_w, window_h, scripted || !o.screenshot.empty());
@@ -180,7 +230,7 @@ int run(const cli::ViewOptions& o) {
         if (win.gl_major * 10 + win.gl_minor < 43)
             throw Error("--device gl: the window's OpenGL context is " + win.gl_version + " (" + win.gl_renderer +
                         "); the GL renderer needs OpenGL 4.3 (compute shaders); use --device cpu");
-        gl_service = std::make_unique<RenderService>(volume, renderer_factory(config), initial_skip);
+        gl_service = std::make_unique<RenderService>(renderer_factory(scene, config), initial_skip);
     }
     // GL state shared with Dear ImGui: GlRenderer leaves its program
     // unbound and texture unit 0 active, and binds only a 3-D texture and
@@ -207,7 +257,7 @@ int run(const cli::ViewOptions& o) {
     bool have_image = false;
     double last_full_ms = 0, last_coarse_ms = 0, last_rebuild_ms = 0;
 
-    bool tf_dirty = true, view_dirty = true;  // since the last job
+    bool view_dirty = true;  // since the last job
     bool last_job_coarse = false;
     std::uint64_t next_id = 1;
     auto last_input = Clock::now() - std::chrono::seconds(1);
@@ -291,6 +341,25 @@ int run(const cli::ViewOptions& o) {
             const Action& a = script[action];
             action_name = a.name();
             const double part = 1.0 / a.frames;
+            // The editor a TF action edits (its channel's tab shown), or a
+            // message and none.
+            const auto edited = [&]() -> TfEditor* {
+                if (label_list) {
+                    message = "script: " + action_name + ": a label volume has no TF editor (label, labels_show)";
+                    return nullptr;
+                }
+                if (a.channel >= channel_count) {
+                    message = "script: " + action_name + ": no channel " + std::to_string(a.channel);
+                    return nullptr;
+                }
+                if (channel_count > 1) select_tab = a.channel;
+                shown_channel = std::size_t(a.channel);
+                return &editors[shown_channel];
+            };
+            const auto needs_labels = [&]() -> LabelList* {
+                if (!label_list) message = "script: " + action_name + ": not a label volume (view it with --labels)";
+                return label_list ? &*label_list : nullptr;
+            };
             switch (a.kind) {
                 case Action::Kind::Wait: break;
                 case Action::Kind::Camera:
@@ -323,27 +392,36 @@ int run(const cli::ViewOptions& o) {
                     pan = {0, 0};
                     view_dirty = true;
                     break;
-                case Action::Kind::DragPoint:
-                    if (a.index >= int(editor.points().size())) {
+                case Action::Kind::DragPoint: {
+                    TfEditor* editor = edited();
+                    if (!editor) break;
+                    if (a.index >= int(editor->points().size())) {
                         message = "script: drag_point: no point " + std::to_string(a.index);
                     } else {
                         // From where the point is to the target, in equal steps.
-                        const OpacityPoint p = editor.points()[std::size_t(a.index)];
+                        const OpacityPoint p = editor->points()[std::size_t(a.index)];
                         const double left = double(a.frames - action_step);
-                        tf_dirty |= editor.move(a.index, p.x + (a.xy[0] - p.x) / left, p.alpha + (a.xy[1] - p.alpha) / left);
+                        tf_dirty[std::size_t(a.channel)] |=
+                            editor->move(a.index, p.x + (a.xy[0] - p.x) / left, p.alpha + (a.xy[1] - p.alpha) / left);
                         script_motion = true;
                     }
                     break;
+                }
                 case Action::Kind::AddPoint:
-                    editor.add(a.xy[0], a.xy[1]);
-                    tf_dirty = true;
+                    if (TfEditor* editor = edited()) {
+                        editor->add(a.xy[0], a.xy[1]);
+                        tf_dirty[std::size_t(a.channel)] = true;
+                    }
                     break;
-                case Action::Kind::DeletePoint:
-                    if (editor.remove(a.index))
-                        tf_dirty = true;
+                case Action::Kind::DeletePoint: {
+                    TfEditor* editor = edited();
+                    if (!editor) break;
+                    if (editor->remove(a.index))
+                        tf_dirty[std::size_t(a.channel)] = true;
                     else
                         message = "script: delete_point: no point " + std::to_string(a.index) + " to delete";
                     break;
+                }
                 case Action::Kind::Boxes:
                     boxes = a.on;
                     view_dirty = true;
@@ -357,19 +435,42 @@ int run(const cli::ViewOptions& o) {
                     }
                     break;
                 case Action::Kind::ColorMap: {
+                    TfEditor* editor = edited();
+                    if (!editor) break;
                     bool found = false;
                     for (const auto& m : builtin_color_maps())
-                        if (m.name == a.text) editor.set_color_map(m), found = true;
+                        if (m.name == a.text) editor->set_color_map(m), found = true;
                     try {
-                        if (!found) editor.set_color_map(load_color_map(a.text));
-                        tf_dirty = true;
+                        if (!found) editor->set_color_map(load_color_map(a.text));
+                        tf_dirty[std::size_t(a.channel)] = true;
                     } catch (const std::exception& e) {
-                        editor.set_message(e.what());
+                        editor->set_message(e.what());
                     }
                     break;
                 }
-                case Action::Kind::LoadTf: tf_dirty |= editor.load(a.text); break;
-                case Action::Kind::SaveTf: editor.save(a.text, o.force); break;
+                case Action::Kind::LoadTf:
+                    if (TfEditor* editor = edited()) tf_dirty[std::size_t(a.channel)] |= editor->load(a.text);
+                    break;
+                case Action::Kind::SaveTf:
+                    if (TfEditor* editor = edited()) editor->save(a.text, o.force);
+                    break;
+                case Action::Kind::Label:
+                    if (LabelList* labels = needs_labels()) {
+                        // (Each edit runs, so that a bad id is one message.)
+                        bool changed = false;
+                        if (a.visible) changed |= labels->set_visible(a.id, *a.visible);
+                        if (a.opacity) changed |= labels->set_opacity(a.id, *a.opacity);
+                        if (a.color) changed |= labels->set_color(a.id, *a.color);
+                        tf_dirty[0] |= changed;
+                        if (!labels->message().empty()) message = "script: label: " + labels->message();
+                    }
+                    break;
+                case Action::Kind::LabelsShow:
+                    if (LabelList* labels = needs_labels()) {
+                        tf_dirty[0] |= a.ids ? labels->show_only(*a.ids) : labels->show_all();
+                        if (!labels->message().empty()) message = "script: labels_show: " + labels->message();
+                    }
+                    break;
                 case Action::Kind::Screenshot:
                     // A file that cannot be written is a message, as for
                     // save_tf; the script goes on.
@@ -429,16 +530,46 @@ int run(const cli::ViewOptions& o) {
                      ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
                          ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoSavedSettings);
         ImGui::Text("%s", o.input.volume.c_str());
-        ImGui::TextDisabled("%lld x %lld x %lld %s, values %.6g .. %.6g", (long long)volume.dims()[0],
-                            (long long)volume.dims()[1], (long long)volume.dims()[2],
-                            std::string(scalar_name(volume.type())).c_str(), lo, hi);
+        const std::string kind = label_list          ? ", labels"
+                                 : channel_count > 1 ? ", " + std::to_string(channel_count) + " channels"
+                                                     : format_values(editors.front());
+        ImGui::TextDisabled("%lld x %lld x %lld %s%s", (long long)volume.dims()[0], (long long)volume.dims()[1],
+                            (long long)volume.dims()[2], std::string(scalar_name(volume.type())).c_str(), kind.c_str());
         ImGui::Separator();
-        ImGui::Text("transfer function (opacity over log histogram)");
-        if (editor.draw()) {
-            tf_dirty = true;
-            last_input = Clock::now();
+        if (label_list) {
+            ImGui::Text("labels (nearest-voxel sampling; a toggle rebuilds)");
+            if (label_list->draw()) {
+                tf_dirty[0] = true;
+                last_input = Clock::now();
+            }
+        } else {
+            // One editor per channel, a tab each in the channel's colour.
+            const bool tabs = channel_count > 1 && ImGui::BeginTabBar("channels");
+            for (int c = 0; c < channel_count; ++c) {
+                TfEditor& editor = editors[std::size_t(c)];
+                if (tabs) {
+                    const auto rgb = channel_color(c);
+                    ImGui::PushStyleColor(ImGuiCol_Tab, imgui_color(rgb, 0.35));
+                    ImGui::PushStyleColor(ImGuiCol_TabHovered, imgui_color(rgb, 0.6));
+                    ImGui::PushStyleColor(ImGuiCol_TabActive, imgui_color(rgb, 0.6));
+                    const ImGuiTabItemFlags flags = select_tab == c ? ImGuiTabItemFlags_SetSelected : 0;
+                    const bool open = ImGui::BeginTabItem(("channel " + std::to_string(c)).c_str(), nullptr, flags);
+                    ImGui::PopStyleColor(3);
+                    if (!open) continue;
+                    shown_channel = std::size_t(c);
+                }
+                if (tabs) ImGui::TextDisabled("%s", format_values(editor).c_str() + 2);
+                ImGui::Text("transfer function (opacity over log histogram)");
+                if (editor.draw()) {
+                    tf_dirty[std::size_t(c)] = true;
+                    last_input = Clock::now();
+                }
+                if (editor.dragging()) last_input = Clock::now();
+                if (tabs) ImGui::EndTabItem();
+            }
+            if (tabs) ImGui::EndTabBar();
+            select_tab.reset();
         }
-        if (editor.dragging()) last_input = Clock::now();
         ImGui::Separator();
         ImGui::Text("rebuild %.3f ms   frame %.1f ms (coarse %.1f ms)", last_rebuild_ms, last_full_ms, last_coarse_ms);
         ImGui::Text("leaves %lld   nodes %lld   skipped %.1f %%", (long long)shown.tree.leaves,
@@ -465,16 +596,17 @@ int run(const cli::ViewOptions& o) {
         ImGui::End();
 
         // --- a job when something changed; the full frame once input settles
-        const bool interacting = scripted ? script_motion : (ms_since(last_input) < kSettleMs || editor.dragging());
+        const bool interacting = scripted ? script_motion : (ms_since(last_input) < kSettleMs || any_dragging());
         const bool last_in = last_result_id + 1 == next_id;  // the newest job's result has come
         const bool last_failed = last_in && !last_error.empty();
         const bool need_full = !interacting && last_job_coarse && ((have_image && shown.coarse) || last_failed);
         const bool want_full_now = !screenshot_now.empty() || (first_full_shot && frame >= 1);
         bool submitted = false;
-        if (tf_dirty || view_dirty || need_full || (want_full_now && last_job_coarse)) {
+        if (any_tf_dirty() || view_dirty || need_full || (want_full_now && last_job_coarse)) {
             Job job;
             job.id = next_id++;
-            if (tf_dirty) job.tf = editor.transfer_function();
+            for (int c = 0; c < channel_count; ++c)
+                if (tf_dirty[std::size_t(c)]) job.tfs.emplace(c, channel_tf(c));
             job.skip = skip;
             job.camera = camera;
             job.boxes = boxes;
@@ -486,7 +618,8 @@ int run(const cli::ViewOptions& o) {
             }
             last_job_coarse = job.coarse;
             service.submit(std::move(job));
-            tf_dirty = view_dirty = false;
+            std::fill(tf_dirty.begin(), tf_dirty.end(), 0);
+            view_dirty = false;
             submitted = true;
         }
         double wait_ms = 0;
@@ -538,7 +671,7 @@ int run(const cli::ViewOptions& o) {
 
         // The newest job is a full frame and its result is in: on screen, or
         // failed (its message is).
-        const bool settled = last_result_id + 1 == next_id && !last_job_coarse && !tf_dirty && !view_dirty;
+        const bool settled = last_result_id + 1 == next_id && !last_job_coarse && !any_tf_dirty() && !view_dirty;
         std::string end_shot;  // --screenshot
         if (first_full_shot && settled && frame >= 1) {
             if (!last_error.empty()) throw Error("--screenshot: the frame failed: " + last_error);
@@ -571,13 +704,21 @@ int run(const cli::ViewOptions& o) {
             nlohmann::json e;
             e["frame"] = frame;
             e["action"] = action_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(action_name);
-            const TransferFunction& tf = editor.transfer_function();
+            // Channel 0's TF (a label volume's: its table's), and each channel's hash.
+            const TransferFunction& tf = channel_tf(0);
             auto points = nlohmann::json::array();
             for (const auto& p : tf.opacity_points()) points.push_back({p.x, p.alpha});
             e["tf_points"] = std::move(points);
-            e["tf_hash"] = hex64(tf.visible_set_hash());
+            e["tf_hash"] = json_hash(tf);
+            if (channel_count > 1) {
+                auto hashes = nlohmann::json::array();
+                for (const TfEditor& editor : editors) hashes.push_back(json_hash(editor.transfer_function()));
+                e["channel_tf_hashes"] = std::move(hashes);
+            }
+            if (label_list) e["labels_visible"] = label_list->visible_ids();
             e["new_image"] = new_result;
             e["rebuilt"] = new_result && shown.rebuilt;
+            e["rebuilt_channels"] = new_result ? shown.rebuilt_channels : std::vector<int>{};
             e["rebuild_ms"] = new_result && shown.rebuilt ? shown.rebuild_ms : 0.0;
             e["render_ms"] = new_result ? shown.stats.ms : 0.0;
             e["wait_ms"] = wait_ms;
@@ -593,7 +734,7 @@ int run(const cli::ViewOptions& o) {
             e["camera"] = cli::camera_text(camera);
             e["boxes"] = boxes;
             if (!shot.empty()) e["screenshot"] = shot;
-            const std::string& m = !message.empty() ? message : editor.message();
+            const std::string& m = !message.empty() || editors.empty() ? message : editors[shown_channel].message();
             if (!m.empty()) e["message"] = m;
             log->write(e.dump() + "\n");
         }

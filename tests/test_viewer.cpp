@@ -15,6 +15,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -433,6 +434,11 @@ TEST_F(Viewer, ScriptRefusesBadIndicesAndNonPngScreenshots) {
         {R"({"do": "pan", "by": [0, -1e39]})", R"("by" must lie within +-1e6)"},
         {R"({"do": "mouse", "at": [1, 1], "wheel": 1e40})", R"("wheel" must lie within +-1e6)"},
         {R"({"do": "screenshot", "file": "x.jpg"})", "(screenshot): x.jpg: kdskip writes PNG images only; give a name ending in .png"},
+        {R"({"do": "label", "id": 2})", R"((label): give "visible", "opacity" or "color")"},
+        {R"({"do": "label", "id": 2, "opacity": 1.5})", R"("opacity" must lie in [0, 1])"},
+        {R"({"do": "labels_show", "ids": [1.5]})", "(labels_show): label ids must be 32-bit integers"},
+        {R"({"do": "add_point", "at": [1, 1], "channel": 4})", R"("channel" must be a channel, a whole number 0..3, got 4)"},
+        {R"({"do": "boxes", "on": true, "channel": 1})", R"("channel" is for the TF actions only)"},
     };
     for (const auto& [action, error] : cases) {
         write_text(script, R"({"actions": [{"do": "wait"}, )" + action + "]}");
@@ -601,5 +607,104 @@ TEST_F(Viewer, TfOfAMillionPoints) {
     ASSERT_EQ(r.status, 0) << r.err;
     const auto window = kdskip::png::read_png(shot), reference = kdskip::png::read_png(ref);
     EXPECT_GT(lit_pixels(reference, 96, 96), 200);
+    EXPECT_LE(mismatch(window, reference), 0.001);
+}
+
+namespace {
+
+// A 24^3 uint8 label volume as dir/NAME_24x24x24_uint8.raw: background 0 and
+// three boxes of labels 1, 2 and 3 side by side along x.
+std::string label_boxes(const fs::path& dir) {
+    const kdskip::Dims dims{24, 24, 24};
+    std::vector<std::byte> voxels(std::size_t(dims[0] * dims[1] * dims[2]), std::byte{0});
+    for (std::int64_t z = 6; z < 18; ++z)
+        for (std::int64_t y = 6; y < 18; ++y)
+            for (std::int64_t x = 2; x < 22; ++x)
+                voxels[std::size_t((z * dims[1] + y) * dims[0] + x)] = std::byte(1 + (x - 2) * 3 / 20);
+    const fs::path p = dir / "labels_24x24x24_uint8.raw";
+    kdskip::save_raw(kdskip::Volume(dims, kdskip::ScalarType::UInt8, std::move(voxels)), p);
+    return p.string();
+}
+
+const nlohmann::json& frame_of(const std::vector<nlohmann::json>& frames, const std::string& action) {
+    const auto it = std::find_if(frames.begin(), frames.end(), [&](const auto& f) { return f["action"] == action; });
+    if (it == frames.end()) throw std::runtime_error("no frame of action " + action);
+    return *it;
+}
+
+}  // namespace
+
+// A label volume (--labels): a scripted toggle of one label rebuilds at once
+// (the log says so, with its tree), the image changes, and the screenshots
+// before and after are `kdskip render --labels`'s with and without --hide.
+TEST_F(Viewer, LabelToggleRebuildsAndMatchesRender) {
+    NEED_VIEWER();
+    const std::string vol = label_boxes(dir_);
+    const fs::path script = scratch("labels.json"), log = scratch("labels.jsonl"), before = scratch("before.png"),
+                   after = scratch("after.png");
+    write_text(script, R"({"actions": [
+        {"do": "wait", "frames": 1},
+        {"do": "screenshot", "file": ")" + before.string() + R"("},
+        {"do": "label", "id": 2, "visible": false},
+        {"do": "wait", "frames": 1}]})");
+    const std::string common = " --labels --camera 30,20,2.5 --size 128x128 --threads 2";
+    const auto v = run_view_x(vol + common + " --script " + script.string() + " --log " + log.string() +
+                              " --screenshot " + after.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 4u);
+    EXPECT_EQ(frames.front()["labels_visible"], nlohmann::json({1, 2, 3}));
+    const auto& toggle = frame_of(frames, "label");
+    EXPECT_TRUE(toggle["rebuilt"].get<bool>()) << toggle;
+    EXPECT_EQ(toggle["rebuilt_channels"], nlohmann::json({0}));
+    EXPECT_EQ(toggle["labels_visible"], nlohmann::json({1, 3}));
+    EXPECT_NE(toggle["nodes_crc32"], frames.front()["nodes_crc32"]);  // the tree followed
+    std::vector<kdskip::png::Pixels> references;
+    for (const auto& [shot, hide] : {std::pair{before, std::string()}, std::pair{after, std::string(" --hide 2")}}) {
+        const fs::path ref = scratch("ref" + std::to_string(hide.size()) + ".png");
+        const auto r = run_cli("render " + vol + common + hide + " --out " + ref.string());
+        ASSERT_EQ(r.status, 0) << r.err;
+        references.push_back(kdskip::png::read_png(ref));
+        EXPECT_GT(lit_pixels(references.back(), 128, 128), 500) << hide;
+        EXPECT_LE(mismatch(kdskip::png::read_png(shot), references.back()), 0.001) << hide;
+    }
+    EXPECT_GT(mismatch(kdskip::png::read_png(before), references[1]), 0.05);  // label 2 went
+}
+
+// Two channels (--channel FILE): a scripted drag of channel 1's TF sends
+// only that channel's TF (only it is rebuilt; channel 0's stays), and the
+// final screenshot is `kdskip render` of the two TFs the viewer saved.
+TEST_F(Viewer, ChannelTfEditRebuildsOnlyThatChannel) {
+    NEED_VIEWER();
+    const kdskip::Dims dims{40, 36, 32};
+    const fs::path a = scratch("a_40x36x32_uint8.raw"), b = scratch("b_40x36x32_uint8.raw");
+    kdskip::save_raw(kdskip::procedural::sparse_blobs(dims, 12, 3), a);
+    kdskip::save_raw(kdskip::procedural::sparse_blobs(dims, 12, 7), b);
+    const fs::path script = scratch("channels.json"), log = scratch("channels.jsonl"), shot = scratch("channels.png"),
+                   tf0 = scratch("tf0.json"), tf1 = scratch("tf1.json");
+    write_text(script, R"({"actions": [
+        {"do": "wait", "frames": 1},
+        {"do": "drag_point", "channel": 1, "point": 0, "to": [160, 0]},
+        {"do": "wait", "frames": 1},
+        {"do": "save_tf", "channel": 0, "file": ")" + tf0.string() + R"("},
+        {"do": "save_tf", "channel": 1, "file": ")" + tf1.string() + R"("}]})");
+    const std::string common = " --camera 40,25,2.5 --size 128x128 --threads 2";
+    const auto v = run_view_x(a.string() + " --channel " + b.string() + common + " --script " + script.string() +
+                              " --log " + log.string() + " --screenshot " + shot.string());
+    ASSERT_EQ(v.status, 0) << v.err;
+    const auto frames = read_log(log);
+    ASSERT_GE(frames.size(), 4u);
+    EXPECT_EQ(frames.front()["rebuilt_channels"], nlohmann::json({0, 1}));
+    const auto& drag = frame_of(frames, "drag_point");
+    EXPECT_EQ(drag["rebuilt_channels"], nlohmann::json({1})) << drag;
+    EXPECT_GT(drag["rebuild_ms"].get<double>(), 0.0);
+    EXPECT_EQ(drag["channel_tf_hashes"][0], frames.front()["channel_tf_hashes"][0]);
+    EXPECT_NE(drag["channel_tf_hashes"][1], frames.front()["channel_tf_hashes"][1]);
+    const fs::path ref = scratch("channels_ref.png");
+    const auto r = run_cli("render " + a.string() + " --channel " + b.string() + " --tf " + tf0.string() + " --tf " +
+                           tf1.string() + " --tf-range preset" + common + " --out " + ref.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto window = kdskip::png::read_png(shot), reference = kdskip::png::read_png(ref);
+    EXPECT_GT(lit_pixels(reference, 128, 128), 500);
     EXPECT_LE(mismatch(window, reference), 0.001);
 }

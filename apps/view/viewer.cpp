@@ -203,7 +203,9 @@ int run(const cli::ViewOptions& o) {
         for (std::size_t c = 0; c < scene.channels.size(); ++c) editors.push_back(channel_editor(scene, c, have_tf));
     }
     const int channel_count = int(scene.channels.size());
-    std::vector<char> tf_dirty(std::size_t(channel_count), 1);
+    // A label list starts with the scene's table, whose TF the renderer was
+    // made with (a table of thousands of labels takes seconds to build once).
+    std::vector<char> tf_dirty(std::size_t(channel_count), label_list ? 0 : 1);
     const auto any_tf_dirty = [&] { return std::find(tf_dirty.begin(), tf_dirty.end(), 1) != tf_dirty.end(); };
     const auto channel_tf = [&](int c) -> const TransferFunction& {
         return label_list ? label_list->transfer_function() : editors[std::size_t(c)].transfer_function();

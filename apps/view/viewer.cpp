@@ -187,6 +187,7 @@ int run(const cli::ViewOptions& o) {
     // Without a TF the editors start from default_tf; the scene's TFs (the
     // renderer's first) are the same ramp, placed on each channel's values.
     cli::InputOptions input = o.input;
+    (void)o.input.range();  // (a bad --tf-range is an error without a TF too)
     if (!have_tf) {
         input.fallback_tf = TransferFunction::from_points({{0, 0}, {0.25, 0}, {1, 0.6}});
         input.tf_range = "data";

@@ -53,10 +53,58 @@ void add_build_options(CLI::App* b, BuildOptions& build) {
     add_alternate_option(b, build.alternate,
                          "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF "
                          "change (a TF being dragged); the tree reported is the TF's");
+    b->add_option("--toggle", build.toggle,
+                  "with --labels: rebuild alternately with label ID shown and hidden (a label toggled in a viewer), "
+                  "timed like --alternate; the tree reported is the table's")
+        ->type_name("ID");
 }
 
+namespace {
+
+// The volume and its TF: a label volume's from its table (--labels: mode
+// label unless --mode says otherwise, --toggle), else --tf's; the rebuilds.
+struct BuildInput {
+    Volume volume;
+    TransferFunction tf;
+    Mode mode;
+    Rebuilds rebuilds;
+    std::size_t labels = 0, visible_labels = 0;  // a label volume's ids, and those its table shows
+};
+
+BuildInput build_input(const BuildOptions& o, int threads) {
+    if (o.input.source.multi_channel())
+        throw Error("--channel: build takes one channel (a multi-channel volume's tree is render's, of its channels' union)");
+    if (!o.input.labels) {
+        if (o.toggle) throw Error("--toggle needs --labels");
+        // The TF and --alternate first: their errors are cheaper to find than a volume's.
+        const TfInput tf_input = o.input.tf_input();
+        Rebuilds rebuilds = Rebuilds::parse(o.repeat, o.alternate);
+        if (!o.input.show.empty() || !o.input.hide.empty())
+            throw Error(std::string(o.input.show.empty() ? "--hide" : "--show") + " needs --labels");
+        Volume volume = o.input.load();
+        TransferFunction tf = tf_input.on(volume);
+        return {std::move(volume), std::move(tf), resolve_mode(o.mode), std::move(rebuilds), 0, 0};
+    }
+    if (!o.alternate.empty())
+        throw Error("--alternate and --labels: a label volume's TF is its table's; --toggle ID rebuilds with a label "
+                    "shown and hidden");
+    // Any mode is allowed: cell builds the tree conservative for trilinear sampling of the table's TF.
+    const Mode mode = o.mode_given ? resolve_mode(o.mode) : Mode::Label;
+    const Scene scene = o.input.scene(threads);
+    Rebuilds rebuilds = Rebuilds::parse(o.repeat, "");
+    if (o.toggle) {
+        check_labels_present({*o.toggle}, scene.label_ids, "--toggle");
+        LabelTable toggled = *scene.labels;
+        toggled.set_visible(*o.toggle, !toggled.find(*o.toggle)->visible);
+        rebuilds.other = toggled.transfer_function(&scene.label_ids);
+    }
+    return {scene.volume(), scene.tfs.front(), mode, std::move(rebuilds), scene.label_ids.size(),
+            scene.labels->visible_ids().size()};
+}
+
+}  // namespace
+
 int run_build(const BuildOptions& o) {
-    const Mode mode = resolve_mode(o.mode);
     const int threads = resolve_threads(o.threads);
     check_positive(o.tree.dl, "--dl");
     check_positive(o.tree.leaf_div, "--leaf-div");
@@ -64,11 +112,11 @@ int run_build(const BuildOptions& o) {
     check_positive(o.repeat, "--repeat");
     auto builder = make_builder(o.builder, threads);
     const TreeParams params = o.tree;
-    // The TF and --alternate first: their errors are cheaper to find than a volume's.
-    const TfInput tf_input = o.input.tf_input();
-    const Rebuilds rebuilds = Rebuilds::parse(o.repeat, o.alternate);
-    const Volume volume = o.input.load();
-    const TransferFunction tf = tf_input.on(volume);
+    const BuildInput in = build_input(o, threads);
+    const Volume& volume = in.volume;
+    const TransferFunction& tf = in.tf;
+    const Mode mode = in.mode;
+    const Rebuilds& rebuilds = in.rebuilds;
 
     if (!o.save.empty()) check_output(o.save, o.force, "--save: ");
 
@@ -98,6 +146,7 @@ int run_build(const BuildOptions& o) {
         tree.save(o.save, o.force);
     }
     if (!o.json) {
+        if (o.input.labels) std::printf("%zu labels, %zu visible\n", in.labels, in.visible_labels);
         print_summary(tree, t, *builder, o.repeat);
         if (!o.save.empty())
             std::printf("tree saved to %s (%zu bytes)\n", o.save.c_str(),
@@ -121,7 +170,12 @@ int run_build(const BuildOptions& o) {
     report::add_tree(out, tree);
     out[field::timings_ms] = report::timings_json(t);
     report::add_memory(out, builder->aux_bytes());
-    if (rebuilds.other) out[field::alternate] = o.alternate;
+    if (!o.alternate.empty()) out[field::alternate] = o.alternate;
+    if (o.toggle) out["toggle"] = *o.toggle;
+    if (o.input.labels) {
+        out["labels"] = in.labels;
+        out["visible_labels"] = in.visible_labels;
+    }
     if (read_pass) {
         out[field::read_pass_ms] = *read_pass;
         out[field::cells_classified] = classified;

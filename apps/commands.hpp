@@ -43,6 +43,7 @@ void check_png_out(const std::string& path, bool force, const std::string& optio
 struct BuildOptions {
     InputOptions input;
     std::string mode = std::string(mode_name(kDefaultMode));
+    bool mode_given = false;  // --mode on the command line (with --labels the mode is label unless given)
     std::string builder = std::string(kDefaultBuilder);
     std::optional<int> threads;  // all cores unless given
     TreeParams tree;             // --dl, --leaf-div, --gain-div
@@ -50,6 +51,7 @@ struct BuildOptions {
     bool json = false;
     bool read_pass = false;  // fast builder: also time a plain read of the voxels it classified
     std::string alternate;   // --alternate LO:HI: every other rebuild under this alpha range (Rebuilds)
+    std::optional<std::int64_t> toggle;  // --toggle ID (--labels): every other rebuild with label ID's visibility flipped
     std::string save;        // --save FILE: write the tree file (docs/tree-format.md)
     bool force = false;      // --force: let --save replace an existing file
 };
@@ -135,6 +137,21 @@ RenderSetup render_setup(const RenderOptions& options);
 // Declares render's options (all but the input ones) on its subcommand.
 void add_render_options(CLI::App* cmd, RenderOptions& options);
 int run_render(const RenderOptions& options);
+
+// `kdskip bench edit` (apps/bench_edit_command.cpp): a viewer's TF edit
+// timed, its skip structures' update and the next frame: a label toggled
+// (--labels) beside --skip none, or a channel's TF dragged (several
+// --channel) beside each channel alone.
+struct BenchEditOptions {
+    InputOptions input;
+    RenderOptions render;  // --size, --camera, --skip, --threads, --repeat (the edits)
+    std::optional<std::int64_t> toggle;  // the label toggled; default: each in turn
+    int drag_channel = 0;
+    double drag_step = 4;  // values the dragged opacity point moves to either side
+    bool json = false;
+};
+void add_bench_edit_options(CLI::App* cmd, BenchEditOptions& options);
+int run_bench_edit(const BenchEditOptions& options);
 
 // `WxH` ("512x512"); kdskip::Error naming `option` otherwise.
 std::array<int, 2> parse_size(const std::string& text, const std::string& option);

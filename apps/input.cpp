@@ -211,11 +211,8 @@ std::unique_ptr<VolumeRenderer> Scene::make_renderer(RendererConfig config) cons
     return r;
 }
 
-namespace {
-
-// The ids of `ids` that `present` (sorted) lacks, as "a, b (of ids lo..hi)".
-void check_present(const std::vector<std::int64_t>& ids, const std::vector<std::int64_t>& present,
-                   const std::string& option) {
+void check_labels_present(const std::vector<std::int64_t>& ids, const std::vector<std::int64_t>& present,
+                          const std::string& option) {
     for (const std::int64_t id : ids)
         if (!std::binary_search(present.begin(), present.end(), id))
             throw Error(option + ": the volume holds no label " + std::to_string(id) + " (" +
@@ -223,7 +220,25 @@ void check_present(const std::vector<std::int64_t>& ids, const std::vector<std::
                         std::to_string(present.back()) + "; kdskip info VOLUME --labels lists them)");
 }
 
-}  // namespace
+std::vector<Volume> InputOptions::load_channels() const {
+    if (!source.multi_channel()) return {load()};
+    if (std::all_of(source.channel.begin(), source.channel.end(), is_channel_index) ||
+        (source.channel.size() == 1 && source.channel.front() == "all")) {
+        // Channels of the volume's channel axis.
+        std::vector<int> picked;
+        if (source.channel.front() != "all")
+            for (const std::string& c : source.channel) picked.push_back(std::stoi(c));
+        return kdskip::load_channels(volume, source.options(), picked);
+    }
+    // The volume, then a file for each further channel.
+    if (std::any_of(source.channel.begin(), source.channel.end(), is_channel_index))
+        throw Error("--channel: give channel numbers of one file, or files for the further channels, not both");
+    const LoadOptions options = source.options();
+    std::vector<Volume> channels{load_volume(volume, options)};
+    for (const std::string& file : source.channel) channels.push_back(load_volume(file, options));
+    check_channels(channels);
+    return channels;
+}
 
 Scene InputOptions::scene(int threads) const {
     Scene scene;
@@ -239,12 +254,12 @@ Scene InputOptions::scene(int threads) const {
                                            : LabelTable::load(*labels).completed(scene.label_ids);
         if (!show.empty()) {
             const auto ids = parse_label_ids(show, "--show");
-            check_present(ids, scene.label_ids, "--show");
+            check_labels_present(ids, scene.label_ids, "--show");
             table.show_only(ids);
         }
         if (!hide.empty()) {
             const auto ids = parse_label_ids(hide, "--hide");
-            check_present(ids, scene.label_ids, "--hide");
+            check_labels_present(ids, scene.label_ids, "--hide");
             for (const std::int64_t id : ids) table.set_visible(id, false);
         }
         scene.labels = std::move(table);
@@ -257,24 +272,7 @@ Scene InputOptions::scene(int threads) const {
     const TfRange placement = range();
     std::vector<TransferFunction> presets;
     for (std::size_t i = 0, n = std::max<std::size_t>(1, tf_count(*this)); i < n; ++i) presets.push_back(one_tf(*this, i));
-    if (!multi) {
-        scene.channels.push_back(load());
-    } else if (std::all_of(source.channel.begin(), source.channel.end(), is_channel_index) ||
-               (source.channel.size() == 1 && source.channel.front() == "all")) {
-        // Channels of the volume's channel axis.
-        std::vector<int> picked;
-        if (source.channel.front() != "all")
-            for (const std::string& c : source.channel) picked.push_back(std::stoi(c));
-        scene.channels = load_channels(volume, source.options(), picked);
-    } else {
-        // The volume, then a file for each further channel.
-        if (std::any_of(source.channel.begin(), source.channel.end(), is_channel_index))
-            throw Error("--channel: give channel numbers of one file, or files for the further channels, not both");
-        LoadOptions options = source.options();
-        scene.channels.push_back(load_volume(volume, options));
-        for (const std::string& file : source.channel) scene.channels.push_back(load_volume(file, options));
-        check_channels(scene.channels);
-    }
+    scene.channels = load_channels();
     const std::size_t n = scene.channels.size();
     if (presets.size() != 1 && presets.size() != n)
         throw Error(std::to_string(n) + " channels need 1 or " + std::to_string(n) + " " +

@@ -101,6 +101,9 @@ struct InputOptions {
     std::string show, hide;
 
     Volume load() const;
+    // The volume, or the channels --channel names (numbers of the volume's
+    // channel axis, all, or files for further channels), checked alike.
+    std::vector<Volume> load_channels() const;
     // The TF as the options give it, before --tf-range places it on a
     // volume's values (for_volume). kdskip::Error when several are given
     // (they are for the channels of a Scene).
@@ -119,6 +122,10 @@ struct InputOptions {
 void add_input_options(CLI::App* cmd, InputOptions& in, bool with_tf, bool with_labels = false);
 // IDS of --show / --hide: "2,5,17" or ranges "1-9,12" (integers); kdskip::Error naming `option`.
 std::vector<std::int64_t> parse_label_ids(const std::string& text, const std::string& option);
+// kdskip::Error naming `option` unless every id of `ids` is in `present`
+// (sorted: Scene::label_ids).
+void check_labels_present(const std::vector<std::int64_t>& ids, const std::vector<std::int64_t>& present,
+                          const std::string& option);
 // --labels [TABLE]: the volume is a label volume, coloured by the label
 // table file TABLE (docs/labels.md: kdskip JSON, ITK-SNAP, FreeSurfer) or,
 // without one, by kdskip's default table. Sets `labels` when given: the path,

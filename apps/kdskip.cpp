@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
 
     kdskip::cli::BuildOptions build;
     auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
-    kdskip::cli::add_input_options(b, build.input, true);
+    kdskip::cli::add_input_options(b, build.input, true, true);
     kdskip::cli::add_build_options(b, build);
     auto* save = b->add_option("--save", build.save, "write the tree to a kdskip tree file (docs/tree-format.md)")
                      ->type_name("FILE");
@@ -127,6 +127,10 @@ int main(int argc, char** argv) {
         ->type_name("DIR");
     bn->add_flag("--force", bench.force, "overwrite existing files in --out");
     bn->add_option("--merge", bench.merge, "report on earlier `bench --json` outputs instead of running");
+    kdskip::cli::BenchEditOptions bench_edit;
+    auto* be = bn->add_subcommand("edit", "time a viewer's edit: a label toggled (--labels) beside --skip none, or one "
+                                          "channel's TF dragged (several --channel) beside each channel alone");
+    kdskip::cli::add_bench_edit_options(be, bench_edit);
 
     kdskip::cli::ChartOptions chart;
     auto* ch = app.add_subcommand("chart", "draw a stacked-bar PNG from a JSON description (for report scripts)");
@@ -171,10 +175,12 @@ int main(int argc, char** argv) {
     return 0;
 #endif
     try {
+        build.mode_given = b->get_option("--mode")->count() > 0;
         if (b->parsed()) return kdskip::cli::run_build(build);
         if (i->parsed()) return kdskip::cli::run_info(info);
         if (d->parsed()) return kdskip::cli::run_demo(demo_threads);
         if (r->parsed()) return kdskip::cli::run_render(render);
+        if (be->parsed()) return kdskip::cli::run_bench_edit(bench_edit);
         if (bn->parsed()) return kdskip::cli::run_bench(bench);
         if (rs->parsed()) return kdskip::cli::run_resample(resample);
         if (ch->parsed()) return kdskip::cli::run_chart(chart);

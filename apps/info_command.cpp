@@ -159,52 +159,9 @@ int print_labels(const Volume& v, const std::string& path, const std::string& ta
     return 0;
 }
 
-}  // namespace
-
-int run_info(const InfoOptions& o) {
-    const InputOptions& in = o.input;
-    if (o.devices) {
-        if (!in.volume.empty()) throw Error("info --devices takes no volume");
-        return run_devices(o.json);
-    }
-    if (in.volume.empty()) throw Error("info needs a volume or tree file (or --devices)");
-    if (is_tree_file(in.volume)) {
-        if (!in.source.dims.empty() || !in.source.type.empty())
-            throw Error("--dims and --type are for raw volumes, not tree files");
-        return print_tree_info(in.volume, o.json);
-    }
-    if (o.json && !o.labels) throw Error("info --json is for tree files and --labels; " + in.volume + " is not a tree file");
-    const LoadOptions options = in.source.options();
-    const VolumeFileInfo file = inspect_volume(in.volume, options);
-    // (Printed once the volume is read: an error leaves stdout empty.)
-    std::string header = in.volume + "\n" + file.format;
-    if (!file.axes.empty()) header += ", axes " + file.axes_text() + " (slowest first)";
-    header += "\n";
-    for (const std::string& line : file.details) header += "  " + line + "\n";
-    if (file.axes.empty()) {  // several volumes (series, datasets): details lists them
-        std::fputs(header.c_str(), stdout);
-        return 0;
-    }
-    std::string pick;  // what must be picked before the values can be shown
-    if (file.size(AxisKind::Channel) > 1 && !options.channel) pick = "--channel C";
-    if (file.size(AxisKind::Time) > 1 && !options.time) pick += (pick.empty() ? "" : " and ") + std::string("--time T");
-    if (!pick.empty()) {
-        std::fputs(header.c_str(), stdout);
-        const auto& s = file.spacing;
-        std::printf("%s, spacing %g %g %g\n", std::string(scalar_name(file.type)).c_str(), s[0], s[1], s[2]);
-        std::printf("pick one with %s to see its values\n", pick.c_str());
-        return 0;
-    }
-    const Volume v = load_volume(in.volume, options);
+// The dims, spacing, value range and histogram of a volume (or channel).
+void print_values(const Volume& v) {
     const auto& d = v.dims();
-    if (o.labels) {  // (the header goes out once nothing can fail)
-        char dims[160];
-        std::snprintf(dims, sizeof dims, "dims %lld x %lld x %lld, %s, %lld voxels\nspacing %g %g %g\n",
-                      (long long)d[0], (long long)d[1], (long long)d[2], std::string(scalar_name(v.type())).c_str(),
-                      (long long)v.voxel_count(), v.spacing()[0], v.spacing()[1], v.spacing()[2]);
-        return print_labels(v, in.volume, *o.labels, o.json, header + dims);
-    }
-    std::fputs(header.c_str(), stdout);
     // The range and histogram are of the finite values; NaN and +-inf
     // voxels are counted apart (an infinite end would make every bin edge
     // NaN and put every count in one bin).
@@ -233,7 +190,7 @@ int run_info(const InfoOptions& o) {
     if (!others.empty()) others += " voxels";
     if (lo > hi) {
         std::printf("value range: none (no finite values: %s)\n", others.substr(2).c_str());
-        return 0;
+        return;
     }
     std::printf("value range %g .. %g%s\n", lo, hi, others.empty() ? "" : (" (finite values)" + others).c_str());
     constexpr int kBins = 16;
@@ -262,6 +219,61 @@ int run_info(const InfoOptions& o) {
         int bar = bins[b] ? int(std::lround(40.0 * std::log1p(double(bins[b])) / std::log1p(double(peak)))) : 0;
         std::printf("  [%12.6g, %12.6g%c %12lld %s\n", edge(b), edge(b + 1), b + 1 == kBins ? ']' : ')',
                     (long long)bins[b], std::string(std::size_t(bar), '#').c_str());
+    }
+}
+
+}  // namespace
+
+int run_info(const InfoOptions& o) {
+    const InputOptions& in = o.input;
+    if (o.devices) {
+        if (!in.volume.empty()) throw Error("info --devices takes no volume");
+        return run_devices(o.json);
+    }
+    if (in.volume.empty()) throw Error("info needs a volume or tree file (or --devices)");
+    if (is_tree_file(in.volume)) {
+        if (!in.source.dims.empty() || !in.source.type.empty())
+            throw Error("--dims and --type are for raw volumes, not tree files");
+        return print_tree_info(in.volume, o.json);
+    }
+    if (o.json && !o.labels) throw Error("info --json is for tree files and --labels; " + in.volume + " is not a tree file");
+    const LoadOptions options = in.source.options();
+    const VolumeFileInfo file = inspect_volume(in.volume, options);
+    // (Printed once the volume is read: an error leaves stdout empty.)
+    std::string header = in.volume + "\n" + file.format;
+    if (!file.axes.empty()) header += ", axes " + file.axes_text() + " (slowest first)";
+    header += "\n";
+    for (const std::string& line : file.details) header += "  " + line + "\n";
+    if (file.axes.empty()) {  // several volumes (series, datasets): details lists them
+        std::fputs(header.c_str(), stdout);
+        return 0;
+    }
+    std::string pick;  // what must be picked before the values can be shown
+    const bool several = in.source.multi_channel();  // --channel all, several, or files
+    if (several && o.labels) throw Error("--labels and several --channel: a label volume has one channel");
+    if (file.size(AxisKind::Channel) > 1 && !options.channel && !several) pick = "--channel C (or --channel all)";
+    if (file.size(AxisKind::Time) > 1 && !options.time) pick += (pick.empty() ? "" : " and ") + std::string("--time T");
+    if (!pick.empty()) {
+        std::fputs(header.c_str(), stdout);
+        const auto& s = file.spacing;
+        std::printf("%s, spacing %g %g %g\n", std::string(scalar_name(file.type)).c_str(), s[0], s[1], s[2]);
+        std::printf("pick one with %s to see its values\n", pick.c_str());
+        return 0;
+    }
+    const std::vector<Volume> channels = in.load_channels();
+    if (o.labels) {
+        const Volume& v = channels.front();
+        const auto& d = v.dims();  // (the header goes out once nothing can fail)
+        char dims[160];
+        std::snprintf(dims, sizeof dims, "dims %lld x %lld x %lld, %s, %lld voxels\nspacing %g %g %g\n",
+                      (long long)d[0], (long long)d[1], (long long)d[2], std::string(scalar_name(v.type())).c_str(),
+                      (long long)v.voxel_count(), v.spacing()[0], v.spacing()[1], v.spacing()[2]);
+        return print_labels(v, in.volume, *o.labels, o.json, header + dims);
+    }
+    std::fputs(header.c_str(), stdout);
+    for (std::size_t c = 0; c < channels.size(); ++c) {
+        if (channels.size() > 1) std::printf("channel %zu of %zu:\n", c, channels.size());
+        print_values(channels[c]);
     }
     return 0;
 }

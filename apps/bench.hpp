@@ -83,5 +83,7 @@ void print_table(const std::vector<Result>& results);
 
 // About 3 significant digits, never an exponent.
 std::string ms(double v);
+// `v` printed with a printf `format` of one double ("%.2fx").
+std::string fmt(const char* format, double v);
 
 }  // namespace kdskip::cli::bench

@@ -20,13 +20,13 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 namespace field = report::field;
 
-namespace {
-
 std::string fmt(const char* format, double v) {
     char buf[64];
     std::snprintf(buf, sizeof buf, format, v);
     return buf;
 }
+
+namespace {
 
 // "aneurism" for "aneurism_256x256x256_uint8": the data set, as table headers and chart titles say it.
 std::string short_name(const std::string& name) { return name.substr(0, name.find('_')); }

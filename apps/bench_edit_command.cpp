@@ -31,8 +31,8 @@ void add_bench_edit_options(CLI::App* cmd, BenchEditOptions& o) {
     cmd->add_option("--drag-channel", o.drag_channel, "with several --channel: the channel whose TF is dragged")
         ->capture_default_str();
     cmd->add_option("--drag-step", o.drag_step,
-                    "with several --channel: the dragged opacity point (the first one above 0) moves between its "
-                    "value - STEP and + STEP")
+                    "with several --channel: the dragged opacity point (the first one above 0; an alpha range's low "
+                    "end) moves between its value - STEP and + STEP")
         ->capture_default_str();
     cmd->add_option("--size", r.size, "image size")->type_name("WxH")->capture_default_str();
     cmd->add_option("--camera", r.camera, "orbit camera as render takes it")->type_name("AZ,EL[,DIST]");
@@ -131,13 +131,18 @@ int run_label_toggles(const BenchEditOptions& o, const Scene& scene, const Rende
     return 0;
 }
 
-// `tf` with its first opacity point above 0 (else its first) at `offset` from where it is.
+// `tf` with its first opacity point above 0 (else its first) at `offset`
+// from where it is; an alpha range (no points) with its low end moved, in
+// the colour it has.
 TransferFunction dragged(const TransferFunction& tf, double offset) {
     std::vector<OpacityPoint> points = tf.opacity_points();
-    if (points.empty()) throw Error("--drag-channel: the channel's TF has no opacity points to drag");
+    if (points.empty()) {
+        if (tf.visible().size() != 1) throw Error("--drag-channel: the channel's TF has no opacity point to drag");
+        const Interval range = tf.visible().front();
+        return TransferFunction::alpha_range(range.lo + offset, range.hi).tinted(tf.color(range.lo));
+    }
     const auto moved = std::find_if(points.begin(), points.end(), [](const OpacityPoint& p) { return p.alpha > 0; });
     (moved == points.end() ? points.front() : *moved).x += offset;
-    std::sort(points.begin(), points.end(), [](const OpacityPoint& a, const OpacityPoint& b) { return a.x < b.x; });
     return TransferFunction::from_points(points, tf.color_points());
 }
 
@@ -199,9 +204,9 @@ int run_bench_edit(const BenchEditOptions& o) {
     const RenderSetup setup = render_setup(o.render);
     if (setup.skip == Skip::None) throw Error("--skip none: bench edit times a skipping mode beside none");
     const bool labels = o.input.labels.has_value(), channels = o.input.source.multi_channel();
+    if (o.toggle && !labels) throw Error("--toggle needs --labels");
     if (!labels && !channels)
         throw Error("bench edit needs --labels (a label toggled) or several --channel (a channel's TF dragged)");
-    if (o.toggle && !labels) throw Error("--toggle needs --labels");
     RendererConfig config;
     config.skip = setup.skip;
     config.threads = resolve_threads(o.render.threads);

@@ -76,11 +76,11 @@ BuildInput build_input(const BuildOptions& o, int threads) {
         throw Error("--channel: build takes one channel (a multi-channel volume's tree is render's, of its channels' union)");
     if (!o.input.labels) {
         if (o.toggle) throw Error("--toggle needs --labels");
+        if (!o.input.show.empty() || !o.input.hide.empty())
+            throw Error(std::string(o.input.show.empty() ? "--hide" : "--show") + " needs --labels");
         // The TF and --alternate first: their errors are cheaper to find than a volume's.
         const TfInput tf_input = o.input.tf_input();
         Rebuilds rebuilds = Rebuilds::parse(o.repeat, o.alternate);
-        if (!o.input.show.empty() || !o.input.hide.empty())
-            throw Error(std::string(o.input.show.empty() ? "--hide" : "--show") + " needs --labels");
         Volume volume = o.input.load();
         TransferFunction tf = tf_input.on(volume);
         return {std::move(volume), std::move(tf), resolve_mode(o.mode), std::move(rebuilds), 0, 0};

@@ -53,10 +53,6 @@ void add_build_options(CLI::App* b, BuildOptions& build) {
     add_alternate_option(b, build.alternate,
                          "rebuild alternately under this alpha range and the TF, so that every rebuild follows a TF "
                          "change (a TF being dragged); the tree reported is the TF's");
-    b->add_option("--toggle", build.toggle,
-                  "with --labels: rebuild alternately with label ID shown and hidden (a label toggled in a viewer), "
-                  "timed like --alternate; the tree reported is the table's")
-        ->type_name("ID");
 }
 
 namespace {

@@ -70,6 +70,10 @@ int main(int argc, char** argv) {
     auto* b = app.add_subcommand("build", "build the k-d tree of a volume under a transfer function");
     kdskip::cli::add_input_options(b, build.input, true, true);
     kdskip::cli::add_build_options(b, build);
+    b->add_option("--toggle", build.toggle,
+                  "with --labels: rebuild alternately with label ID shown and hidden (a label toggled in a viewer), "
+                  "timed like --alternate; the tree reported is the table's")
+        ->type_name("ID");
     auto* save = b->add_option("--save", build.save, "write the tree to a kdskip tree file (docs/tree-format.md)")
                      ->type_name("FILE");
     b->add_flag("--force", build.force, "let --save replace an existing file")->needs(save);

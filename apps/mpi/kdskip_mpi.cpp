@@ -17,6 +17,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
+#include <string_view>
 
 #include "comm.hpp"
 #include "commands.hpp"
@@ -45,6 +46,16 @@ int main(int argc, char** argv) {
                               "being dragged); the image written is the TF's");
     cli::refuse_empty_values(app);
     int status = 0;
+    // Label volumes are not distributed: their table's TF needs the ids of
+    // every brick (a collective before any renderer is made).
+    for (int i = 1; i < argc; ++i)
+        if (std::string_view(argv[i]).starts_with("--labels")) {
+            if (mpi::g_rank == 0)
+                std::fprintf(stderr, "kdskip-mpi: error: --labels: label volumes are not distributed yet; use kdskip "
+                                     "build or kdskip render\n");
+            MPI_Finalize();
+            return 2;
+        }
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -89,6 +89,23 @@ inline Image reference_image(const Dims& d, const std::array<double, 3>& sp, con
     return img;
 }
 
+// Pixels where some channel of a and b differs by more than `tolerance`.
+inline std::size_t pixels_off(const Image& a, const Image& b, int tolerance) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < a.rgba.size(); i += 4) {
+        bool off = false;
+        for (std::size_t c = 0; c < 4; ++c) off = off || std::abs(int(a.rgba[i + c]) - int(b.rgba[i + c])) > tolerance;
+        n += off;
+    }
+    return n;
+}
+// Pixels with any colour (over a black background).
+inline std::size_t lit_pixels(const Image& img) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < img.rgba.size(); i += 4) n += img.rgba[i] || img.rgba[i + 1] || img.rgba[i + 2];
+    return n;
+}
+
 // Every skip mode; none first, which the others are compared with.
 inline constexpr Skip kModes[] = {Skip::None, Skip::KdTree, Skip::Grid, Skip::Hybrid};
 

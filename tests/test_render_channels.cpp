@@ -85,22 +85,6 @@ Image reference_render(const std::vector<Volume>& channels, const std::vector<Tr
     });
 }
 
-std::size_t pixels_off(const Image& a, const Image& b, int tolerance) {
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); i += 4) {
-        bool off = false;
-        for (std::size_t c = 0; c < 4; ++c) off = off || std::abs(int(a.rgba[i + c]) - int(b.rgba[i + c])) > tolerance;
-        n += off;
-    }
-    return n;
-}
-
-std::size_t lit(const Image& img) {
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < img.rgba.size(); i += 4) n += img.rgba[i] || img.rgba[i + 1] || img.rgba[i + 2];
-    return n;
-}
-
 TEST(RenderChannels, EqualsThePlainReferenceAndEveryModeEqualsNone) {
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(0, 1);
@@ -116,7 +100,7 @@ TEST(RenderChannels, EqualsThePlainReferenceAndEveryModeEqualsNone) {
             for (int c = 0; c < count; ++c) r.set_transfer_function(c, tfs[std::size_t(c)]);
             got.push_back(r.render(cam, o));
         }
-        EXPECT_GT(lit(got[0]), std::size_t(o.width * o.height) / 20) << count << " channels: the test renders something";
+        EXPECT_GT(lit_pixels(got[0]), std::size_t(o.width * o.height) / 20) << count << " channels: the test renders something";
         EXPECT_LE(pixels_off(got[0], reference_render(channels, tfs, cam, o), 2), std::size_t(o.width * o.height) / 100)
             << count << " channels";
         for (std::size_t m = 1; m < got.size(); ++m)
@@ -139,7 +123,7 @@ TEST(RenderChannels, EveryTypeShadedAndNot) {
                 for (int c = 0; c < 3; ++c) r.set_transfer_function(c, tfs[std::size_t(c)]);
                 got.push_back(r.render(cam, o));
             }
-            EXPECT_GT(lit(got[0]), std::size_t(o.width * o.height) / 20) << scalar_name(type);
+            EXPECT_GT(lit_pixels(got[0]), std::size_t(o.width * o.height) / 20) << scalar_name(type);
             if (!shading)
                 EXPECT_LE(pixels_off(got[0], reference_render(channels, tfs, cam, o), 2), std::size_t(o.width * o.height) / 100)
                     << scalar_name(type);

@@ -37,22 +37,6 @@ Image render(const Volume& v, const TransferFunction& tf, Skip skip, const Camer
     return r.render(cam, o, stats);
 }
 
-std::size_t differing_pixels(const Image& a, const Image& b, int tolerance) {
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); i += 4) {
-        bool off = false;
-        for (int c = 0; c < 4; ++c) off = off || std::abs(int(a.rgba[i + std::size_t(c)]) - int(b.rgba[i + std::size_t(c)])) > tolerance;
-        n += off;
-    }
-    return n;
-}
-
-std::size_t lit_pixels(const Image& img) {
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < img.rgba.size(); i += 4) n += img.rgba[i] || img.rgba[i + 1] || img.rgba[i + 2];
-    return n;
-}
-
 // Labels 1 and 3 touch along a plane; 2 lies apart. Shown: only 2.
 Volume touching_labels() {
     return label_volume<std::uint8_t>({40, 36, 32}, [](std::int64_t x, std::int64_t y, std::int64_t z) {
@@ -78,7 +62,7 @@ TEST(RenderLabels, NoPhantomShellBetweenTouchingLabels) {
             lit += img.rgba[i + 1] > 0;
         }
         EXPECT_GT(lit, 0u) << "label 2 itself must show";
-        EXPECT_EQ(differing_pixels(img, reference_render(v, only2, cam, o), 0), 0u);
+        EXPECT_EQ(pixels_off(img, reference_render(v, only2, cam, o), 0), 0u);
     }
     // Without label 2's blob, nothing at all shows under nearest sampling,
     // while trilinear interpolation between 1 and 3 passes through 2: the
@@ -111,7 +95,7 @@ void check_against_reference(std::uint32_t seed) {
     // The reference's positions are doubles, the renderer's floats: a sample
     // within a float rounding of a voxel boundary may pick the neighbour. So
     // a few pixels may differ; the rest within 2/255.
-    EXPECT_LE(differing_pixels(got[0], want, 2), std::size_t(o.width * o.height) / 100)
+    EXPECT_LE(pixels_off(got[0], want, 2), std::size_t(o.width * o.height) / 100)
         << scalar_name(scalar_type_of<T>()) << " seed " << seed;
     for (std::size_t m = 1; m < got.size(); ++m)
         EXPECT_EQ(got[m].rgba, got[0].rgba) << skip_name(kModes[m]) << " differs from none, "
@@ -138,7 +122,7 @@ TEST(RenderLabels, LargeIdsAreExact) {
     const Camera cam = view_camera(0, 0);
     const RenderOptions o = view_options(32, 32);
     const Image img = render(v, tf, Skip::None, cam, o);
-    EXPECT_EQ(differing_pixels(img, reference_render(v, tf, cam, o), 2), 0u);
+    EXPECT_EQ(pixels_off(img, reference_render(v, tf, cam, o), 2), 0u);
     EXPECT_EQ(render(v, tf, Skip::Hybrid, cam, o).rgba, img.rgba);
     // The left half (id ...001) is hidden: the image's left columns are dark.
     std::size_t left = 0, right = 0;

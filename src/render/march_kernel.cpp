@@ -69,6 +69,16 @@ struct Accum {
     std::int64_t k_end = -1;  // the last k the ray needs (its end, or where it turned opaque)
     float r = 0, g = 0, b = 0;
     float opacity() const { return 1 - t; }
+    // The ray turned opaque at lane `lane` of the vector of samples k ..
+    // k + n - 1 (`taken`: the lanes taken, as bits): the lanes after it were
+    // not needed.
+    void stop(int lane, std::uint64_t taken, std::size_t n, std::int64_t k) {
+        const std::size_t i = std::size_t(lane);
+        done = true;
+        samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
+        steps -= std::int64_t(n - 1 - i);
+        k_end = k + std::int64_t(i);
+    }
     void store(float r_, float g_, float b_, float t_) {
         r = r_;
         g = g_;
@@ -647,11 +657,7 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
                     c.shading ? composite_channels<T, true>(c, r, channel_bits, any, channel_entries, pos, acc)
                               : composite_channels<T, false>(c, r, channel_bits, any, channel_entries, pos, acc);
                 if (opaque >= 0) {
-                    const std::size_t i = std::size_t(opaque);
-                    acc.done = true;
-                    acc.samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
-                    acc.steps -= std::int64_t(n - 1 - i);
-                    acc.k_end = k + std::int64_t(i);
+                    acc.stop(opaque, taken, n, k);
                     return;
                 }
             }
@@ -700,12 +706,7 @@ void march_in(const FrameContext& c, const Lattice& r, const Segment& s, std::in
         const int opaque = c.shading ? composite<T, true>(c, r, visible_bits, tab.rgba.data(), entries, pos, acc)
                                      : composite<T, false>(c, r, visible_bits, tab.rgba.data(), entries, pos, acc);
         if (opaque >= 0) {
-            const std::size_t i = std::size_t(opaque);
-            acc.done = true;
-            // Lanes after i were not needed.
-            acc.samples -= std::int64_t(hwy::PopCount(i + 1 < 64 ? taken >> (i + 1) : 0));
-            acc.steps -= std::int64_t(n - 1 - i);
-            acc.k_end = k + std::int64_t(i);
+            acc.stop(opaque, taken, n, k);
             return;
         }
         k += std::int64_t(n);

@@ -195,6 +195,18 @@ bool visible(float v, int first, int end) {
 #endif
 }
 
+#if NEAREST || DOUBLE_GRADIENT
+// Blinn-Phong with a headlight from a double gradient g (world units), as
+// the CPU's: flat (or NaN) is unshaded.
+vec3 blinn_phong(dvec3 g, vec3 rgb) {
+    double len2 = g.x * g.x + g.y * g.y + g.z * g.z;
+    if (!(len2 > 0.0)) return rgb;
+    float ndotv = float(abs(dot(g, g_dir) / sqrt(len2)));
+    float spec = 0.3 * pow(ndotv, 32.0);
+    return rgb * (0.25 + 0.75 * ndotv) + spec;
+}
+#endif
+
 #if NEAREST
 // The opacity of the voxel nearest to p (clamped into the volume), whose
 // gradient shades label volumes, as the CPU's label_opacity and shade (in
@@ -211,11 +223,7 @@ vec3 shade(vec3 pos, vec3 rgb) {
         p0[a] -= 1.0;
         g[a] = (label_opacity(p0) - label_opacity(p1)) / (2.0 * u_spacing[a]);
     }
-    double len2 = g.x * g.x + g.y * g.y + g.z * g.z;
-    if (!(len2 > 0.0)) return rgb;
-    float ndotv = float(abs(dot(g, g_dir) / sqrt(len2)));
-    float spec = 0.3 * pow(ndotv, 32.0);
-    return rgb * (0.25 + 0.75 * ndotv) + spec;
+    return blinn_phong(g, rgb);
 }
 #elif DOUBLE_GRADIENT
 double lerp1(double a, double b, double t) { return a + t * (b - a); }
@@ -247,11 +255,7 @@ vec3 shade(vec3 pos, vec3 rgb) {
         p0[a] -= 1.0;
         g[a] = (value_clamped(p1) - value_clamped(p0)) / (2.0 * u_spacing[a]);
     }
-    double len2 = g.x * g.x + g.y * g.y + g.z * g.z;
-    if (!(len2 > 0.0)) return rgb;  // flat (or NaN): unshaded
-    float ndotv = float(abs(dot(g, g_dir) / sqrt(len2)));
-    float spec = 0.3 * pow(ndotv, 32.0);
-    return rgb * (0.25 + 0.75 * ndotv) + spec;
+    return blinn_phong(g, rgb);
 }
 #else
 float lerp1(float a, float b, float t) { return a + t * (b - a); }

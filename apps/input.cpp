@@ -250,7 +250,8 @@ Scene InputOptions::scene(int threads) const {
                         " and --labels: a label volume's colours and opacities come from its label table");
         if (multi) throw Error("--labels and several --channel: a label volume has one channel");
         const Volume volume = load();
-        scene.label_ids = label_ids(label_counts(volume, threads));
+        scene.label_counts = label_counts(volume, threads);
+        scene.label_ids = label_ids(scene.label_counts);
         LabelTable table = labels->empty() ? LabelTable::for_ids(scene.label_ids)
                                            : LabelTable::load(*labels).completed(scene.label_ids);
         if (!show.empty()) {

@@ -76,7 +76,8 @@ struct Scene {
     std::vector<Volume> channels;        // the volume, or 2 to kMaxChannels channels
     std::vector<TransferFunction> tfs;   // per channel, placed on its values (labels: the table's TF)
     std::optional<LabelTable> labels;    // a label volume's table, completed with the ids it holds
-    std::vector<std::int64_t> label_ids; // the ids the label volume holds, sorted
+    std::vector<LabelCount> label_counts;  // the ids the label volume holds and their voxels, sorted
+    std::vector<std::int64_t> label_ids;   // those ids (label_ids(label_counts))
 
     const Volume& volume() const { return channels.front(); }
     Sampling sampling() const { return labels ? Sampling::Nearest : Sampling::Trilinear; }

@@ -199,7 +199,7 @@ int run(const cli::ViewOptions& o) {
     std::optional<LabelList> label_list;
     std::vector<TfEditor> editors;
     if (scene.labels) {
-        label_list.emplace(*scene.labels, label_counts(volume, threads));
+        label_list.emplace(*scene.labels, scene.label_counts);
     } else {
         for (std::size_t c = 0; c < scene.channels.size(); ++c) editors.push_back(channel_editor(scene, c, have_tf));
     }

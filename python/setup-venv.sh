@@ -3,7 +3,8 @@
 # Creates the virtual environment the Python tests run in (`make test-python`)
 # if it is missing, as on a fresh CI machine, with numpy and pytest in it, the
 # test helpers (the programs whose files the format tests read: tifffile,
-# nibabel, SimpleITK, pydicom, h5py, zarr, ome-zarr) and pyproject.toml's
+# nibabel, SimpleITK, pydicom, h5py, zarr, ome-zarr; scipy and scikit-image,
+# whose connected components are the label tests' volumes) and pyproject.toml's
 # build requirements (scikit-build-core, nanobind), so that
 # `pip install --no-build-isolation .` builds without downloading them again.
 # Usage: python/setup-venv.sh PYTHON VENV
@@ -40,7 +41,7 @@ section = open(sys.argv[1]).read().split("[build-system]", 1)[1]
 print(" ".join(re.findall("\"([^\"]+)\"", re.search(r"requires\s*=\s*\[([^\]]*)\]", section).group(1))))
 ' "$(dirname "$0")/../pyproject.toml")
 # Only when something is missing: a complete environment works offline.
-if ! "$venv/bin/python" -c 'import numpy, pytest, tifffile, nibabel, SimpleITK, pydicom, h5py, zarr, ome_zarr, scikit_build_core, nanobind' 2>/dev/null; then
+if ! "$venv/bin/python" -c 'import numpy, pytest, tifffile, nibabel, SimpleITK, pydicom, h5py, zarr, ome_zarr, scipy, skimage, scikit_build_core, nanobind' 2>/dev/null; then
   # shellcheck disable=SC2086  # one word per requirement
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest tifffile nibabel SimpleITK pydicom h5py zarr ome-zarr $build_requires
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest tifffile nibabel SimpleITK pydicom h5py zarr ome-zarr scipy scikit-image $build_requires
 fi
